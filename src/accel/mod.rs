@@ -1,0 +1,163 @@
+//! Acceleration structures: the ways to find the nearest hit among many primitives.
+//!
+//! One small interface, in the spirit of pbrt's aggregates and madmann91/bvh: a structure is *built* from a
+//! [`PrimitiveSet`] that exposes only count, bounds, centroid, clipped bounds and a per-primitive intersection,
+//! and then answers two queries, [`Accelerator::closest_hit`] and the early-exit [`Accelerator::any_hit`] used
+//! by shadow rays. Structures know nothing about spheres or triangles.
+//!
+//! Adding a structure means one new file with a type that implements [`Build`] and [`Accelerator`], and one
+//! line in the [`registry!`] invocation below; the command line, the shared test suite and the benchmarks
+//! find it through [`NAMES`] and [`build`].
+//!
+//! Hot loops are monomorphic: each structure is generic over the primitive set, and a renderer pays one dynamic
+//! call per ray (through `Box<dyn Accelerator<P>>`). A wide (4/8-lane) BVH fits behind the same trait.
+
+mod none;
+mod params;
+mod stats;
+
+pub use none::BruteForce;
+pub use params::{AccelParams, ParamSpec, ParamsError};
+pub use stats::{AccelStats, TraversalCounters};
+
+use crate::geometry::{Aabb, Ray, Vec3};
+
+/// A primitive hit: distance, primitive index and two surface parameters (barycentrics for triangles).
+/// Sixteen bytes, as in tinybvh; everything else about the surface is reconstructed for the winner only.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter of the hit.
+    pub t: f32,
+    /// Index of the primitive in its [`PrimitiveSet`].
+    pub prim: u32,
+    /// First surface parameter (barycentric weight of the second vertex for triangles; 0 for spheres).
+    pub u: f32,
+    /// Second surface parameter (barycentric weight of the third vertex for triangles; 0 for spheres).
+    pub v: f32,
+}
+
+/// What an acceleration structure may know about the primitives it indexes.
+pub trait PrimitiveSet: Sync {
+    /// Number of primitives; indices run from 0 to `len() - 1`.
+    fn len(&self) -> usize;
+
+    /// True when there are no primitives.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Bounding box of primitive `i`.
+    fn bounds(&self, i: u32) -> Aabb;
+
+    /// Representative point of primitive `i`, used to partition primitives when building.
+    fn centroid(&self, i: u32) -> Vec3 {
+        self.bounds(i).center()
+    }
+
+    /// Bounds of the part of primitive `i` inside `clip` (for the kd-tree's "perfect splits", Havran 2000).
+    /// The default, the overlap of the primitive's box with `clip`, is conservative; primitive kinds may
+    /// override it with a tighter answer.
+    fn clipped_bounds(&self, i: u32, clip: &Aabb) -> Aabb {
+        self.bounds(i).intersection(clip)
+    }
+
+    /// Intersection of the ray with primitive `i` in `(t_min, t_max)`, as `(t, u, v)`.
+    fn intersect(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)>;
+}
+
+/// A built acceleration structure over a primitive set `P`.
+///
+/// Both queries take the primitive set (the structure stores indices, not primitives) and a counter block that
+/// the caller owns per thread, so counting costs an add to a local.
+pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
+    /// The registry name (`"bvh"`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Nearest hit with `t` in `(t_min, t_max)`, or `None`.
+    fn closest_hit(
+        &self,
+        prims: &P,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counters: &mut TraversalCounters,
+    ) -> Option<Hit>;
+
+    /// Whether any primitive is hit with `t` in `(t_min, t_max)`; may stop at the first one found.
+    fn any_hit(
+        &self,
+        prims: &P,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        counters: &mut TraversalCounters,
+    ) -> bool;
+
+    /// Build-time statistics of the structure (size, shape, cost).
+    fn stats(&self) -> AccelStats;
+}
+
+/// Construction of a structure from a primitive set, with its named parameters.
+pub trait Build: Sized {
+    /// Name used on the command line and in the registry.
+    const NAME: &'static str;
+    /// One line describing the structure, for `--help` and tables.
+    const SUMMARY: &'static str;
+    /// The parameters it accepts through `--accel-param`.
+    const PARAMS: &'static [ParamSpec];
+
+    /// Builds the structure. Reads its parameters from `params` (which reports unknown keys and bad values).
+    fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams)
+    -> Result<Self, AccelError>;
+}
+
+/// Why a structure could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum AccelError {
+    /// The name is not in the registry.
+    #[error("unknown acceleration structure '{name}' (valid: {valid})")]
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The registered names, comma separated.
+        valid: String,
+    },
+    /// A parameter was unknown or malformed.
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+}
+
+/// Registers the acceleration structures: each entry is `module::Type`, implementing [`Build`] and
+/// [`Accelerator`] for every primitive set.
+macro_rules! registry {
+    ($($module:ident :: $ty:ident),* $(,)?) => {
+        /// Registered structure names, in registry order.
+        pub const NAMES: &[&str] = &[$(<$module::$ty as Build>::NAME),*];
+
+        /// One-line descriptions, in the order of [`NAMES`].
+        pub const SUMMARIES: &[&str] = &[$(<$module::$ty as Build>::SUMMARY),*];
+
+        /// The parameters a registered structure accepts, or `None` for an unknown name.
+        pub fn params_of(name: &str) -> Option<&'static [ParamSpec]> {
+            $(if name == <$module::$ty as Build>::NAME { return Some(<$module::$ty as Build>::PARAMS); })*
+            None
+        }
+
+        /// Builds the structure registered as `name` over `prims`.
+        pub fn build<P: PrimitiveSet + ?Sized + 'static>(
+            name: &str,
+            prims: &P,
+            params: &AccelParams,
+        ) -> Result<Box<dyn Accelerator<P>>, AccelError> {
+            $(if name == <$module::$ty as Build>::NAME {
+                params.check_known(name, <$module::$ty as Build>::PARAMS)?;
+                return Ok(Box::new(<$module::$ty as Build>::build(prims, params)?));
+            })*
+            Err(AccelError::Unknown { name: name.to_string(), valid: NAMES.join(", ") })
+        }
+    };
+}
+
+registry! {
+    none::BruteForce,
+}

@@ -1,0 +1,124 @@
+//! Command-line definitions.
+
+use clap::{Args, Parser, Subcommand};
+use raylab::{accel, scene::builtin};
+use std::path::PathBuf;
+
+/// raylab: a CPU ray tracer for spheres and triangles, and a laboratory for acceleration structures.
+///
+/// Without a command, renders the built-in default scene to render.png.
+#[derive(Parser, Debug)]
+#[command(name = "raylab", version, about, long_about)]
+pub struct Cli {
+    /// What to do (default: render).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene to an image.
+    Render(Box<RenderArgs>),
+    /// List the built-in scenes and their -D parameters.
+    Scenes,
+    /// List the acceleration structures and their --accel-param parameters.
+    Accels,
+}
+
+/// Options of `raylab render`. Unset options take the scene's own settings.
+#[derive(Args, Debug, Default)]
+pub struct RenderArgs {
+    /// Scene file to render (Mitsuba-style XML; not supported yet: use --scene).
+    pub scene_file: Option<PathBuf>,
+
+    /// Built-in scene to render (see `raylab scenes`) [default: sphereflake].
+    #[arg(long, value_name = "NAME")]
+    pub scene: Option<String>,
+
+    /// Set a scene parameter, e.g. `-D level=5` for the sphereflake (repeatable).
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    pub define: Vec<String>,
+
+    /// Image width in pixels [scene default; built-ins: 640].
+    #[arg(long, value_name = "W")]
+    pub width: Option<u32>,
+
+    /// Image height in pixels [scene default; built-ins: 480].
+    #[arg(long, value_name = "H")]
+    pub height: Option<u32>,
+
+    /// Anti-aliasing samples per pixel, stratified and jittered [scene default; built-ins: 4].
+    #[arg(long, value_name = "N")]
+    pub spp: Option<u32>,
+
+    /// Maximum ray depth: 1 = camera rays only; each reflection or refraction adds one [default: 5].
+    #[arg(long, value_name = "D")]
+    pub max_depth: Option<u32>,
+
+    /// Shadow rays per spherical area light at each shading point, for soft shadows [default: 16].
+    #[arg(long, value_name = "N")]
+    pub light_samples: Option<u32>,
+
+    /// Background colour as linear `R,G,B` [scene default].
+    #[arg(long, value_name = "R,G,B")]
+    pub background: Option<String>,
+
+    /// Acceleration structure (see `raylab accels`) [default: bvh].
+    #[arg(long, value_name = "NAME")]
+    pub accel: Option<String>,
+
+    /// Set a parameter of the acceleration structure, `KEY=VALUE` (repeatable; see `raylab accels`).
+    #[arg(long = "accel-param", value_name = "KEY=VALUE")]
+    pub accel_param: Vec<String>,
+
+    /// Worker threads; 0 = one per core [default: 0].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// Seed of the random sequence (the image depends only on seed, scene and settings) [default: 0].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+
+    /// Output image; the extension picks the format: .png or .ppm (binary P6).
+    /// [default: render.png]
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+
+    /// Print nothing but errors (no progress bar, no summary).
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+
+    /// Write the render's statistics as one JSON object to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
+
+    /// Largest framebuffer the render may allocate, e.g. `1GiB`, `512MiB` or a byte count [default: 1GiB].
+    #[arg(long, value_name = "SIZE")]
+    pub memory_limit: Option<String>,
+}
+
+/// Prints the built-in scenes.
+pub fn print_scenes() {
+    for s in builtin::BUILTIN_SCENES {
+        let default = if s.name == builtin::DEFAULT_SCENE {
+            " (default)"
+        } else {
+            ""
+        };
+        println!("{}{default}: {}", s.name, s.summary);
+        for (name, value, help) in s.params {
+            println!("    -D {name}={value}    {help}");
+        }
+    }
+}
+
+/// Prints the acceleration structures.
+pub fn print_accels() {
+    for (name, summary) in accel::NAMES.iter().zip(accel::SUMMARIES) {
+        println!("{name}: {summary}");
+        for p in accel::params_of(name).unwrap_or(&[]) {
+            println!("    --accel-param {}={}    {}", p.key, p.default, p.help);
+        }
+    }
+}

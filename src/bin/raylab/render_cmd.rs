@@ -1,0 +1,210 @@
+//! `raylab render`.
+
+use crate::cli::RenderArgs;
+use raylab::accel::{self, AccelParams};
+use raylab::geometry::Vec3;
+use raylab::render::{self, OutputFormat, PhongIntegrator, RenderOptions, RenderStats};
+use raylab::scene::{Defines, RenderScene, builtin};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A failure of the command, with its exit status: 2 for bad options (nothing was done), 1 for a failure while
+/// working.
+pub enum CmdError {
+    /// Bad command-line input.
+    Usage(String),
+    /// Failure while running.
+    Runtime(String),
+}
+
+impl CmdError {
+    pub fn message(&self) -> &str {
+        match self {
+            CmdError::Usage(m) | CmdError::Runtime(m) => m,
+        }
+    }
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CmdError::Usage(_) => 2,
+            CmdError::Runtime(_) => 1,
+        }
+    }
+}
+
+fn usage(e: impl std::fmt::Display) -> CmdError {
+    CmdError::Usage(e.to_string())
+}
+
+/// Parses a size such as `1GiB`, `512MiB`, `64KiB`, `2GB` or a plain byte count.
+fn parse_size(s: &str) -> Result<u64, CmdError> {
+    let t = s.trim();
+    let split = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let n: u64 = num.parse().map_err(|_| {
+        usage(format!(
+            "bad memory limit '{s}': expected e.g. 1GiB or 512MiB"
+        ))
+    })?;
+    let mult: u64 = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1,
+        "k" | "kb" => 1_000,
+        "kib" => 1 << 10,
+        "m" | "mb" => 1_000_000,
+        "mib" => 1 << 20,
+        "g" | "gb" => 1_000_000_000,
+        "gib" => 1 << 30,
+        _ => {
+            return Err(usage(format!(
+                "bad memory limit '{s}': unknown unit '{unit}'"
+            )));
+        }
+    };
+    n.checked_mul(mult)
+        .ok_or_else(|| usage(format!("memory limit '{s}' is too large")))
+}
+
+fn parse_rgb(s: &str) -> Result<Vec3, CmdError> {
+    let parts: Vec<f32> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| usage(format!("bad colour '{s}': expected R,G,B")))?;
+    match parts[..] {
+        [r, g, b] if [r, g, b].iter().all(|x| x.is_finite() && *x >= 0.0) => Ok(Vec3::new(r, g, b)),
+        _ => Err(usage(format!(
+            "bad colour '{s}': expected three non-negative numbers R,G,B"
+        ))),
+    }
+}
+
+/// Runs a render as the options ask.
+pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
+    // Everything that can be checked is checked before any work, so a bad option leaves nothing behind.
+    if let Some(f) = &args.scene_file {
+        return Err(usage(format!(
+            "cannot read scene file '{}': scene files are not supported yet; use --scene NAME (see `raylab scenes`)",
+            f.display()
+        )));
+    }
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("render.png"));
+    OutputFormat::for_path(&output).map_err(usage)?;
+    if let Some(p) = &args.stats_json {
+        let dir = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            return Err(usage(format!(
+                "folder '{}' for --stats-json does not exist",
+                dir.display()
+            )));
+        }
+    }
+    let defines = Defines::parse(&args.define).map_err(usage)?;
+    let accel_params = AccelParams::parse(&args.accel_param).map_err(usage)?;
+
+    let t_scene = Instant::now();
+    let scene_name = args.scene.as_deref().unwrap_or(builtin::DEFAULT_SCENE);
+    let mut scene = builtin::build(scene_name, &defines).map_err(usage)?;
+    let s = &mut scene.settings;
+    if let Some(v) = args.width {
+        s.width = v;
+    }
+    if let Some(v) = args.height {
+        s.height = v;
+    }
+    if let Some(v) = args.spp {
+        s.samples_per_pixel = v;
+    }
+    if let Some(v) = args.max_depth {
+        s.max_depth = v;
+    }
+    if let Some(v) = args.light_samples {
+        s.light_samples = v;
+    }
+    if let Some(v) = &args.background {
+        s.background = parse_rgb(v)?;
+    }
+    if let Some(v) = &args.accel {
+        s.accel = v.clone();
+    }
+    if let Some(v) = args.threads {
+        s.threads = v;
+    }
+    if let Some(v) = args.seed {
+        s.seed = v;
+    }
+    if let Some(v) = &args.memory_limit {
+        s.memory_limit = parse_size(v)?;
+    }
+    s.validate().map_err(usage)?;
+    let Some(specs) = accel::params_of(&s.accel) else {
+        return Err(usage(format!(
+            "unknown acceleration structure '{}' (valid: {})",
+            s.accel,
+            accel::NAMES.join(", ")
+        )));
+    };
+    accel_params.check_known(&s.accel, specs).map_err(usage)?;
+    let settings = scene.settings.clone();
+    let mut stats = RenderStats {
+        scene: scene.name.clone(),
+        spheres: scene.spheres.len() as u64,
+        triangles: scene.triangle_count() as u64,
+        accel: settings.accel.clone(),
+        width: settings.width,
+        height: settings.height,
+        spp: settings.samples_per_pixel,
+        threads: if settings.threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            settings.threads
+        },
+        ..Default::default()
+    };
+    stats.primitives = stats.spheres + stats.triangles;
+    stats.phases.scene = t_scene.elapsed().as_secs_f64();
+
+    // Bad parameter values surface here, still before anything is written.
+    let rs = RenderScene::build(scene, &settings.accel, &accel_params).map_err(usage)?;
+    stats.phases.build = rs.accel_stats.build_seconds;
+    stats.accel_stats.build = rs.accel_stats.clone();
+
+    let integrator = PhongIntegrator {
+        max_depth: settings.max_depth,
+        light_samples: settings.light_samples,
+    };
+    let options = RenderOptions {
+        progress: !args.quiet && std::io::stderr().is_terminal(),
+    };
+    let t_render = Instant::now();
+    let out = render::render(&rs, &settings, &integrator, options)
+        .map_err(|e| CmdError::Runtime(e.to_string()))?;
+    stats.phases.render = t_render.elapsed().as_secs_f64();
+
+    let t_write = Instant::now();
+    render::write_image(&output, &out.image).map_err(|e| CmdError::Runtime(e.to_string()))?;
+    stats.phases.write = t_write.elapsed().as_secs_f64();
+    stats.set_counters(&out.counters);
+
+    if let Some(p) = &args.stats_json {
+        let json =
+            serde_json::to_string_pretty(&stats).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        render::write_atomic(p, json.as_bytes())
+            .map_err(|e| CmdError::Runtime(format!("cannot write '{}': {e}", p.display())))?;
+    }
+    if !args.quiet {
+        println!(
+            "wrote {} ({}x{})",
+            output.display(),
+            settings.width,
+            settings.height
+        );
+        println!("{}", stats.summary());
+    }
+    Ok(())
+}

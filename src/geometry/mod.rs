@@ -1,0 +1,20 @@
+//! Geometric primitives and the ray queries on them.
+//!
+//! Everything here is plain data plus the two questions a renderer asks of it: where does a ray first meet
+//! this shape, and what are its bounds. Surface detail (normals, barycentrics) is reconstructed only for the
+//! winning hit (the two-phase hit of Tungsten and tinybvh).
+
+mod aabb;
+mod mesh;
+mod ray;
+mod sphere;
+mod triangle;
+
+pub use aabb::Aabb;
+pub use mesh::Mesh;
+pub use ray::{Ray, offset_ray_origin};
+pub use sphere::Sphere;
+pub use triangle::Triangle;
+
+/// The vector type used for all geometry: glam's 16-byte aligned SIMD `Vec3A`.
+pub type Vec3 = glam::Vec3A;

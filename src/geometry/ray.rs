@@ -1,0 +1,84 @@
+use super::Vec3;
+
+/// A ray `origin + t * dir`, with the per-ray constants the box and triangle tests reuse.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    /// Where the ray starts.
+    pub origin: Vec3,
+    /// Direction; need not be normalised (distances are in units of its length).
+    pub dir: Vec3,
+    /// Component-wise reciprocal of `dir` (infinite where a component is zero).
+    pub inv_dir: Vec3,
+    /// Watertight triangle test constants (Woop, Benthin and Wald 2013): `[Sx, Sy, Sz]`.
+    pub(crate) shear: [f32; 3],
+    /// Axis permutation for the watertight test: `[kx, ky, kz]`, `kz` the dominant axis.
+    pub(crate) axes: [u8; 3],
+}
+
+impl Ray {
+    /// A ray from `origin` along `dir` (which must not be the zero vector).
+    #[inline]
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        let a = dir.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Swap to preserve the winding, so that the sign of the edge functions is consistent.
+        if dir[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let sz = 1.0 / dir[kz];
+        Ray {
+            origin,
+            dir,
+            inv_dir: dir.recip(),
+            shear: [dir[kx] * sz, dir[ky] * sz, sz],
+            axes: [kx as u8, ky as u8, kz as u8],
+        }
+    }
+
+    /// The point at parameter `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.dir * t
+    }
+}
+
+/// Moves a surface point off the surface along `n` (the side the new ray leaves from) so that the new ray does
+/// not hit the surface it starts on. The offset is a fixed number of units in the last place of each
+/// coordinate, so it scales with the magnitude of the point and works for scenes of any size: Wächter and
+/// Binder, "A Fast and Robust Method for Avoiding Self-Intersection", Ray Tracing Gems (2019), ch. 6.
+#[inline]
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let of = n * INT_SCALE;
+    let step = |p: f32, of: f32, n: f32| -> f32 {
+        let i = of as i32;
+        let bits = p.to_bits() as i32;
+        let moved = f32::from_bits(
+            (if p < 0.0 {
+                bits.wrapping_sub(i)
+            } else {
+                bits.wrapping_add(i)
+            }) as u32,
+        );
+        if p.abs() < ORIGIN {
+            p + FLOAT_SCALE * n
+        } else {
+            moved
+        }
+    };
+    Vec3::new(
+        step(p.x, of.x, n.x),
+        step(p.y, of.y, n.y),
+        step(p.z, of.z, n.z),
+    )
+}

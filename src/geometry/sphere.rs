@@ -1,0 +1,68 @@
+use super::{Aabb, Ray, Vec3};
+
+/// A sphere: the report's primitive.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sphere {
+    /// Centre.
+    pub center: Vec3,
+    /// Radius (positive).
+    pub radius: f32,
+}
+
+impl Sphere {
+    /// A sphere from centre and radius.
+    pub fn new(center: Vec3, radius: f32) -> Self {
+        Self { center, radius }
+    }
+
+    /// Bounding box.
+    #[inline]
+    pub fn bounds(&self) -> Aabb {
+        let r = Vec3::splat(self.radius);
+        Aabb {
+            min: self.center - r,
+            max: self.center + r,
+        }
+    }
+
+    /// Nearest intersection distance in `(t_min, t_max)`, or `None`.
+    ///
+    /// The quadratic `a t² + 2 b' t + c = 0` solved in the numerically robust form of Haines, Günther and
+    /// Akenine-Möller, "Precision Improvements for Ray/Sphere Intersection", Ray Tracing Gems (2019), ch. 7:
+    /// the discriminant is computed as `r² − |f − (b'/a) d|²` (no cancellation of two large squares, so a
+    /// small sphere far away is still hit), and the two roots as `q/a` and `c/q` with
+    /// `q = −(b' + sign(b') √(a·Δ))` (no cancellation between `−b'` and the root).
+    #[inline(always)]
+    pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<f32> {
+        let f = ray.origin - self.center;
+        let a = ray.dir.length_squared();
+        let b = f.dot(ray.dir); // b' = b / 2
+        let r2 = self.radius * self.radius;
+        let l = f - ray.dir * (b / a);
+        let disc = r2 - l.length_squared(); // Δ / (4a)
+        if disc < 0.0 {
+            return None;
+        }
+        let c = f.length_squared() - r2;
+        let q = -(b + (a * disc).sqrt().copysign(b));
+        let (t0, t1) = if q == 0.0 {
+            (0.0, 0.0)
+        } else {
+            let (x, y) = (c / q, q / a);
+            if x < y { (x, y) } else { (y, x) }
+        };
+        if t0 > t_min && t0 < t_max {
+            Some(t0)
+        } else if t1 > t_min && t1 < t_max {
+            Some(t1)
+        } else {
+            None
+        }
+    }
+
+    /// Outward unit normal at a point on the surface.
+    #[inline]
+    pub fn normal_at(&self, p: Vec3) -> Vec3 {
+        (p - self.center) / self.radius
+    }
+}

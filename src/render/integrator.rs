@@ -1,0 +1,282 @@
+//! The shading model of the report: Whitted-style ray tracing (Whitted 1980) with Phong local shading
+//! (Phong 1975) — ambient, plus for each light a Lambert diffuse term `ρ (n·l)` and a specular term
+//! `k_s (n·l) (r·v)^m` scaled by the light's irradiance — shadow rays, and recursive mirror reflection and
+//! Fresnel-weighted refraction up to the maximum depth (the report's eqs. 6–9).
+
+use crate::accel::TraversalCounters;
+use crate::geometry::{Ray, Sphere, Vec3, offset_ray_origin};
+use crate::render::Rng;
+use crate::scene::{MaterialKind, RenderScene, SurfacePoint};
+use serde::Serialize;
+use std::f32::consts::PI;
+
+/// Rays by kind, plus the traversal work they caused; one per thread, merged at the end.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct RayCounters {
+    /// Primary rays from the camera.
+    pub camera: u64,
+    /// Shadow (occlusion) rays.
+    pub shadow: u64,
+    /// Mirror and Fresnel reflection rays.
+    pub reflection: u64,
+    /// Refraction rays.
+    pub refraction: u64,
+    /// Traversal work of all of them.
+    #[serde(skip)]
+    pub traversal: TraversalCounters,
+}
+
+impl RayCounters {
+    /// All rays together.
+    pub fn total(&self) -> u64 {
+        self.camera + self.shadow + self.reflection + self.refraction
+    }
+}
+
+impl std::ops::AddAssign for RayCounters {
+    fn add_assign(&mut self, o: Self) {
+        self.camera += o.camera;
+        self.shadow += o.shadow;
+        self.reflection += o.reflection;
+        self.refraction += o.refraction;
+        self.traversal += o.traversal;
+    }
+}
+
+/// Computes the radiance arriving along a camera ray. The extension point for later integrators (a path
+/// tracer): one call per camera sample.
+pub trait Integrator: Sync {
+    /// Radiance (linear RGB) along `ray`.
+    fn radiance(
+        &self,
+        scene: &RenderScene,
+        ray: &Ray,
+        rng: &mut Rng,
+        counters: &mut RayCounters,
+    ) -> Vec3;
+}
+
+/// The report's integrator: Phong shading with shadows, reflection and refraction.
+#[derive(Clone, Copy, Debug)]
+pub struct PhongIntegrator {
+    /// Maximum depth: 1 traces camera rays only.
+    pub max_depth: u32,
+    /// Shadow rays per spherical area light.
+    pub light_samples: u32,
+}
+
+/// Mirror reflection of direction `d` about normal `n`.
+#[inline]
+pub fn reflect(d: Vec3, n: Vec3) -> Vec3 {
+    d - n * (2.0 * d.dot(n))
+}
+
+/// Refraction of unit direction `d` through a surface with unit normal `n` (facing against `d`), with
+/// `eta = n_incident / n_transmitted`, by Snell's law; `None` on total internal reflection.
+#[inline]
+pub fn refract(d: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
+    let cos_i = -n.dot(d);
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i).max(0.0);
+    if sin2_t >= 1.0 {
+        return None;
+    }
+    Some(d * eta + n * (eta * cos_i - (1.0 - sin2_t).sqrt()))
+}
+
+/// Unpolarised Fresnel reflectance of a dielectric interface (the exact equations, as in pbrt's
+/// `FrDielectric`), for incidence cosine `cos_i` and `eta = n_incident / n_transmitted`; 1 past the critical
+/// angle.
+#[inline]
+pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+    let cos_i = cos_i.clamp(0.0, 1.0);
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if sin2_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    0.5 * (rs * rs + rp * rp)
+}
+
+impl Integrator for PhongIntegrator {
+    fn radiance(&self, scene: &RenderScene, ray: &Ray, rng: &mut Rng, c: &mut RayCounters) -> Vec3 {
+        self.trace(scene, ray, 1, rng, c)
+    }
+}
+
+impl PhongIntegrator {
+    fn trace(
+        &self,
+        scene: &RenderScene,
+        ray: &Ray,
+        depth: u32,
+        rng: &mut Rng,
+        c: &mut RayCounters,
+    ) -> Vec3 {
+        let Some(hit) =
+            scene
+                .accel
+                .closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal)
+        else {
+            return scene.background;
+        };
+        let sp = scene.geometry.surface(ray, &hit);
+        let m = scene.materials[sp.material as usize];
+        let d = ray.dir.normalize();
+        let v = -d;
+        let deeper = depth < self.max_depth;
+        let mut color = m.emission;
+        match m.kind {
+            MaterialKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c),
+            MaterialKind::Glossy {
+                specular,
+                shininess,
+            } => color += self.direct(scene, &sp, v, m.color, specular, shininess, rng, c),
+            MaterialKind::Reflective { reflectance } => {
+                color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c);
+                if deeper && reflectance.max_element() > 0.0 {
+                    c.reflection += 1;
+                    let r = Ray::new(
+                        offset_ray_origin(sp.position, sp.normal),
+                        reflect(d, sp.shading_normal),
+                    );
+                    color += reflectance * self.trace(scene, &r, depth + 1, rng, c);
+                }
+            }
+            MaterialKind::Refractive { ior } => {
+                if deeper {
+                    let n = sp.shading_normal;
+                    let eta = if sp.front_face { 1.0 / ior } else { ior };
+                    let fresnel = fresnel_dielectric(-n.dot(d), eta);
+                    if fresnel > 0.0 {
+                        c.reflection += 1;
+                        let r = Ray::new(offset_ray_origin(sp.position, sp.normal), reflect(d, n));
+                        color += self.trace(scene, &r, depth + 1, rng, c) * fresnel;
+                    }
+                    if let Some(t) = refract(d, n, eta).filter(|_| fresnel < 1.0) {
+                        c.refraction += 1;
+                        let r = Ray::new(offset_ray_origin(sp.position, -sp.normal), t);
+                        color +=
+                            m.color * self.trace(scene, &r, depth + 1, rng, c) * (1.0 - fresnel);
+                    }
+                }
+            }
+        }
+        color
+    }
+
+    /// Ambient plus direct light from every point light and area light, with shadow rays.
+    #[allow(clippy::too_many_arguments)]
+    fn direct(
+        &self,
+        scene: &RenderScene,
+        sp: &SurfacePoint,
+        v: Vec3,
+        albedo: Vec3,
+        specular: f32,
+        shininess: f32,
+        rng: &mut Rng,
+        c: &mut RayCounters,
+    ) -> Vec3 {
+        let mut sum = scene.ambient * albedo;
+        if albedo.max_element() <= 0.0 && specular <= 0.0 {
+            return sum;
+        }
+        let n = sp.shading_normal;
+        let origin = offset_ray_origin(sp.position, sp.normal);
+        // Phong's BRDF-like factor for a light direction `l`, already multiplied by n·l.
+        let phong = |l: Vec3, n_dot_l: f32| -> Vec3 {
+            let mut f = albedo * n_dot_l;
+            if specular > 0.0 {
+                let r = reflect(-l, n);
+                f += Vec3::splat(specular * n_dot_l * r.dot(v).max(0.0).powf(shininess));
+            }
+            f
+        };
+        for light in &scene.point_lights {
+            let to = light.position - origin;
+            let d2 = to.length_squared();
+            let dist = d2.sqrt();
+            let l = to / dist;
+            let n_dot_l = n.dot(l);
+            if n_dot_l <= 0.0 || sp.normal.dot(l) <= 0.0 {
+                continue;
+            }
+            c.shadow += 1;
+            if scene.accel.any_hit(
+                &scene.geometry,
+                &Ray::new(origin, l),
+                0.0,
+                dist,
+                &mut c.traversal,
+            ) {
+                continue;
+            }
+            // The report's eq. 1: irradiance I / (4 π d²).
+            sum += light.intensity / (4.0 * PI * d2) * phong(l, n_dot_l);
+        }
+        for (sphere, emission) in &scene.area_lights {
+            sum += *emission * self.area_light(scene, sphere, sp, origin, &phong, rng, c);
+        }
+        sum
+    }
+
+    /// Estimates `∫ f(l) dω` over the solid angle of a spherical light, with `light_samples` shadow rays
+    /// stratified over the cone of directions it subtends (uniform cone sampling, as pbrt's `Sphere::Sample`).
+    #[allow(clippy::too_many_arguments)]
+    fn area_light(
+        &self,
+        scene: &RenderScene,
+        sphere: &Sphere,
+        sp: &SurfacePoint,
+        origin: Vec3,
+        phong: &dyn Fn(Vec3, f32) -> Vec3,
+        rng: &mut Rng,
+        c: &mut RayCounters,
+    ) -> Vec3 {
+        let to_center = sphere.center - origin;
+        let dist2 = to_center.length_squared();
+        let r2 = sphere.radius * sphere.radius;
+        if dist2 <= r2 * (1.0 + 1e-3) {
+            return Vec3::ZERO; // on or inside the light
+        }
+        let sin2_max = r2 / dist2;
+        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+        let w = to_center / dist2.sqrt();
+        let (tx, ty) = w.any_orthonormal_pair();
+        let n = sp.shading_normal;
+        let count = self.light_samples;
+        let mut acc = Vec3::ZERO;
+        for k in 0..count {
+            let (u1, u2) =
+                crate::render::stratified_offset(k, count, rng.next_f32(), rng.next_f32());
+            let cos_t = 1.0 - u1 * (1.0 - cos_max);
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let (s, co) = (2.0 * PI * u2).sin_cos();
+            let l = tx * (sin_t * co) + ty * (sin_t * s) + w * cos_t;
+            let n_dot_l = n.dot(l);
+            if n_dot_l <= 0.0 || sp.normal.dot(l) <= 0.0 {
+                continue;
+            }
+            let ray = Ray::new(origin, l);
+            let Some(t_light) = sphere.intersect(&ray, 0.0, f32::INFINITY) else {
+                continue;
+            };
+            c.shadow += 1;
+            // Stop just short of the light itself, which is part of the scene.
+            if scene.accel.any_hit(
+                &scene.geometry,
+                &ray,
+                0.0,
+                t_light * (1.0 - 1e-4),
+                &mut c.traversal,
+            ) {
+                continue;
+            }
+            acc += phong(l, n_dot_l);
+        }
+        let solid_angle = 2.0 * PI * (1.0 - cos_max);
+        acc * (solid_angle / count as f32)
+    }
+}

@@ -1,0 +1,181 @@
+use crate::accel::{Hit, PrimitiveSet};
+use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3};
+
+/// The primitives of a scene in the flat form the acceleration structures index: spheres first (indices
+/// `0..spheres.len()`), then triangles. Triangles are stored with their vertices copied out of the meshes, so
+/// the intersection loop reads one contiguous record; the meshes are kept for shading normals.
+#[derive(Clone, Debug, Default)]
+pub struct Geometry {
+    /// The spheres.
+    pub spheres: Vec<Sphere>,
+    /// Material of each sphere.
+    pub sphere_materials: Vec<u32>,
+    /// The triangles, world space.
+    pub triangles: Vec<Triangle>,
+    /// For each triangle: (mesh index, face index within the mesh).
+    pub triangle_sources: Vec<(u32, u32)>,
+    /// The meshes, for interpolated normals.
+    pub meshes: Vec<Mesh>,
+    /// Material of each mesh.
+    pub mesh_materials: Vec<u32>,
+}
+
+/// What shading needs to know about a hit, reconstructed once for the winning primitive.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    /// Hit position.
+    pub position: Vec3,
+    /// Geometric normal, unit length, facing against the incoming ray.
+    pub normal: Vec3,
+    /// Shading normal (interpolated where the mesh has normals), facing the same side as `normal`.
+    pub shading_normal: Vec3,
+    /// True when the ray arrived from the outside (the side the geometric normal points to).
+    pub front_face: bool,
+    /// Material index.
+    pub material: u32,
+}
+
+impl Geometry {
+    /// Number of primitives.
+    pub fn primitive_count(&self) -> usize {
+        self.spheres.len() + self.triangles.len()
+    }
+
+    /// Bounds of everything.
+    pub fn bounds(&self) -> Aabb {
+        (0..self.primitive_count() as u32)
+            .fold(Aabb::EMPTY, |b, i| b.union(&PrimitiveSet::bounds(self, i)))
+    }
+
+    /// The surface at a hit found by an acceleration structure over this set.
+    pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
+        let ns = self.spheres.len() as u32;
+        let (position, outward, shading, material) = if hit.prim < ns {
+            let s = &self.spheres[hit.prim as usize];
+            // Re-project onto the sphere: the hit distance carries rounding error, the centre and radius don't.
+            let n = (ray.at(hit.t) - s.center).normalize_or(Vec3::Z);
+            (
+                s.center + n * s.radius,
+                n,
+                n,
+                self.sphere_materials[hit.prim as usize],
+            )
+        } else {
+            let i = (hit.prim - ns) as usize;
+            let tri = &self.triangles[i];
+            let (mesh, face) = self.triangle_sources[i];
+            let p = tri.v[0] * (1.0 - hit.u - hit.v) + tri.v[1] * hit.u + tri.v[2] * hit.v;
+            let n = tri.normal();
+            let sn = self.meshes[mesh as usize]
+                .shading_normal(face as usize, hit.u, hit.v)
+                .unwrap_or(n);
+            (p, n, sn, self.mesh_materials[mesh as usize])
+        };
+        let front_face = outward.dot(ray.dir) < 0.0;
+        let normal = if front_face { outward } else { -outward };
+        let shading_normal = if shading.dot(normal) < 0.0 {
+            -shading
+        } else {
+            shading
+        };
+        SurfacePoint {
+            position,
+            normal,
+            shading_normal,
+            front_face,
+            material,
+        }
+    }
+}
+
+impl PrimitiveSet for Geometry {
+    #[inline]
+    fn len(&self) -> usize {
+        self.primitive_count()
+    }
+
+    #[inline]
+    fn bounds(&self, i: u32) -> Aabb {
+        let ns = self.spheres.len() as u32;
+        if i < ns {
+            self.spheres[i as usize].bounds()
+        } else {
+            self.triangles[(i - ns) as usize].bounds()
+        }
+    }
+
+    #[inline]
+    fn centroid(&self, i: u32) -> Vec3 {
+        let ns = self.spheres.len() as u32;
+        if i < ns {
+            self.spheres[i as usize].center
+        } else {
+            let t = &self.triangles[(i - ns) as usize];
+            (t.v[0] + t.v[1] + t.v[2]) * (1.0 / 3.0)
+        }
+    }
+
+    fn clipped_bounds(&self, i: u32, clip: &Aabb) -> Aabb {
+        let ns = self.spheres.len() as u32;
+        if i < ns {
+            self.spheres[i as usize].bounds().intersection(clip)
+        } else {
+            clip_triangle(&self.triangles[(i - ns) as usize], clip)
+        }
+    }
+
+    #[inline(always)]
+    fn intersect(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+        let ns = self.spheres.len() as u32;
+        if i < ns {
+            // SAFETY-free fast path: indices come from a structure built over this set, so they are in range;
+            // the bounds check stays (it is predictable and cheap next to the sphere test).
+            self.spheres[i as usize]
+                .intersect(ray, t_min, t_max)
+                .map(|t| (t, 0.0, 0.0))
+        } else {
+            self.triangles[(i - ns) as usize]
+                .intersect(ray, t_min, t_max)
+                .map(|h| (h.t, h.u, h.v))
+        }
+    }
+}
+
+/// Exact bounds of the part of a triangle inside a box, by Sutherland–Hodgman clipping of the polygon against
+/// the six planes (the "perfect splits" of Havran 2000, used by Wald and Havran 2006).
+fn clip_triangle(tri: &Triangle, clip: &Aabb) -> Aabb {
+    let mut poly: Vec<Vec3> = tri.v.to_vec();
+    for axis in 0..3 {
+        for (bound, keep_below) in [(clip.min[axis], false), (clip.max[axis], true)] {
+            if poly.is_empty() {
+                return Aabb::EMPTY;
+            }
+            let inside = |p: &Vec3| {
+                if keep_below {
+                    p[axis] <= bound
+                } else {
+                    p[axis] >= bound
+                }
+            };
+            let mut out = Vec::with_capacity(poly.len() + 1);
+            for j in 0..poly.len() {
+                let a = poly[j];
+                let b = poly[(j + 1) % poly.len()];
+                let (ia, ib) = (inside(&a), inside(&b));
+                if ia {
+                    out.push(a);
+                }
+                if ia != ib {
+                    let t = (bound - a[axis]) / (b[axis] - a[axis]);
+                    let mut p = a + (b - a) * t;
+                    p[axis] = bound;
+                    out.push(p);
+                }
+            }
+            poly = out;
+        }
+    }
+    poly.iter()
+        .fold(Aabb::EMPTY, |b, &p| b.grow(p))
+        .intersection(clip)
+}

@@ -1,0 +1,123 @@
+//! The render settings: the report's `Settings` struct, plus what a parallel, reproducible renderer needs.
+
+use crate::geometry::Vec3;
+
+/// Everything that controls a render apart from the scene itself. A scene supplies its own defaults; the
+/// command line overrides them field by field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Colour returned by rays that hit nothing (linear RGB).
+    pub background: Vec3,
+    /// Maximum recursion depth of reflection and refraction (1 = camera rays only, no secondary bounces).
+    pub max_depth: u32,
+    /// Anti-aliasing samples per pixel.
+    pub samples_per_pixel: u32,
+    /// Shadow rays per emissive sphere at each shading point (soft shadows).
+    pub light_samples: u32,
+    /// Name of the acceleration structure (see [`crate::accel::NAMES`]).
+    pub accel: String,
+    /// Worker threads; 0 means one per core.
+    pub threads: usize,
+    /// Seed of the random sequence; the image depends only on it, the scene and the settings.
+    pub seed: u64,
+    /// Largest framebuffer, in bytes, that a render may allocate.
+    pub memory_limit: u64,
+}
+
+/// Default memory limit for the framebuffer: 1 GiB.
+pub const DEFAULT_MEMORY_LIMIT: u64 = 1 << 30;
+
+/// Bytes a render allocates per pixel: linear RGB `f32` plus 8-bit sRGB output.
+pub const BYTES_PER_PIXEL: u64 = 3 * 4 + 3;
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            background: Vec3::ZERO,
+            max_depth: 5,
+            samples_per_pixel: 4,
+            light_samples: 16,
+            accel: "bvh".to_string(),
+            threads: 0,
+            seed: 0,
+            memory_limit: DEFAULT_MEMORY_LIMIT,
+        }
+    }
+}
+
+/// Why settings cannot be used.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SettingsError {
+    /// A value outside its allowed range.
+    #[error("{name} must be between {min} and {max}, got {value}")]
+    OutOfRange {
+        /// The setting.
+        name: &'static str,
+        /// Given value.
+        value: u64,
+        /// Smallest allowed.
+        min: u64,
+        /// Largest allowed.
+        max: u64,
+    },
+    /// The framebuffer would be larger than the memory limit.
+    #[error(
+        "a {width}x{height} image needs {needed} bytes of framebuffer, over the memory limit of {limit} bytes \
+         (raise it with --memory-limit)"
+    )]
+    TooLarge {
+        /// Width.
+        width: u32,
+        /// Height.
+        height: u32,
+        /// Bytes needed.
+        needed: u64,
+        /// The limit.
+        limit: u64,
+    },
+}
+
+impl Settings {
+    /// Checks ranges and the memory limit, before anything is allocated.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let range = |name, value: u64, min, max| {
+            if value < min || value > max {
+                Err(SettingsError::OutOfRange {
+                    name,
+                    value,
+                    min,
+                    max,
+                })
+            } else {
+                Ok(())
+            }
+        };
+        range("width", u64::from(self.width), 1, 1 << 20)?;
+        range("height", u64::from(self.height), 1, 1 << 20)?;
+        range(
+            "samples per pixel",
+            u64::from(self.samples_per_pixel),
+            1,
+            1 << 16,
+        )?;
+        range("max depth", u64::from(self.max_depth), 1, 1000)?;
+        range("light samples", u64::from(self.light_samples), 1, 1 << 12)?;
+        range("threads", self.threads as u64, 0, 1024)?;
+        let needed = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
+        if needed > self.memory_limit {
+            return Err(SettingsError::TooLarge {
+                width: self.width,
+                height: self.height,
+                needed,
+                limit: self.memory_limit,
+            });
+        }
+        Ok(())
+    }
+}
