@@ -87,25 +87,11 @@ impl Settings {
     /// Checks ranges and the memory limit, before anything is allocated.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let range = |name, value: u64, min, max| {
-            if value < min || value > max {
-                Err(SettingsError::OutOfRange {
-                    name,
-                    value,
-                    min,
-                    max,
-                })
-            } else {
-                Ok(())
-            }
+            if value < min || value > max { Err(SettingsError::OutOfRange { name, value, min, max }) } else { Ok(()) }
         };
         range("width", u64::from(self.width), 1, 1 << 20)?;
         range("height", u64::from(self.height), 1, 1 << 20)?;
-        range(
-            "samples per pixel",
-            u64::from(self.samples_per_pixel),
-            1,
-            1 << 16,
-        )?;
+        range("samples per pixel", u64::from(self.samples_per_pixel), 1, 1 << 16)?;
         range("max depth", u64::from(self.max_depth), 1, 1000)?;
         range("light samples", u64::from(self.light_samples), 1, 1 << 12)?;
         range("threads", self.threads as u64, 0, 1024)?;

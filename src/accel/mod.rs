@@ -84,17 +84,27 @@ pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
     ) -> Option<Hit>;
 
     /// Whether any primitive is hit with `t` in `(t_min, t_max)`; may stop at the first one found.
-    fn any_hit(
-        &self,
-        prims: &P,
-        ray: &Ray,
-        t_min: f32,
-        t_max: f32,
-        counters: &mut TraversalCounters,
-    ) -> bool;
+    fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, counters: &mut TraversalCounters) -> bool;
 
     /// Build-time statistics of the structure (size, shape, cost).
     fn stats(&self) -> AccelStats;
+
+    /// Checks the structure's invariants against the primitives it was built over: every primitive reachable,
+    /// child bounds inside parent bounds, leaves (or cells) covering their primitives. Run by the shared test
+    /// suite after every build; returns a description of the first violation.
+    fn validate(&self, prims: &P) -> Result<(), String>;
+
+    /// The primitive order the structure's leaves would like the primitive data stored in (each index once),
+    /// or `None`. A caller that reorders its primitive set accordingly then calls
+    /// [`Accelerator::remap_primitives`], so leaves read primitives from contiguous memory.
+    fn leaf_order(&self) -> Option<Vec<u32>> {
+        None
+    }
+
+    /// Tells the structure that primitive `i` is now primitive `new_id[i]`.
+    fn remap_primitives(&mut self, new_id: &[u32]) {
+        let _ = new_id;
+    }
 }
 
 /// Construction of a structure from a primitive set, with its named parameters.
@@ -107,8 +117,7 @@ pub trait Build: Sized {
     const PARAMS: &'static [ParamSpec];
 
     /// Builds the structure. Reads its parameters from `params` (which reports unknown keys and bad values).
-    fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams)
-    -> Result<Self, AccelError>;
+    fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError>;
 }
 
 /// Why a structure could not be built.

@@ -1,10 +1,7 @@
 //! `none`: no acceleration, every ray tests every primitive. The report's baseline, and the reference every
 //! other structure is checked against.
 
-use super::{
-    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet,
-    TraversalCounters,
-};
+use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::Ray;
 
 /// Brute force: a loop over all primitives.
@@ -15,17 +12,11 @@ pub struct BruteForce {
 
 impl Build for BruteForce {
     const NAME: &'static str = "none";
-    const SUMMARY: &'static str =
-        "no acceleration: every ray tests every primitive (the reference)";
+    const SUMMARY: &'static str = "no acceleration: every ray tests every primitive (the reference)";
     const PARAMS: &'static [ParamSpec] = &[];
 
-    fn build<P: PrimitiveSet + ?Sized>(
-        prims: &P,
-        _params: &AccelParams,
-    ) -> Result<Self, AccelError> {
-        Ok(Self {
-            count: prims.len() as u32,
-        })
+    fn build<P: PrimitiveSet + ?Sized>(prims: &P, _params: &AccelParams) -> Result<Self, AccelError> {
+        Ok(Self { count: prims.len() as u32 })
     }
 }
 
@@ -34,14 +25,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for BruteForce {
         Self::NAME
     }
 
-    fn closest_hit(
-        &self,
-        prims: &P,
-        ray: &Ray,
-        t_min: f32,
-        t_max: f32,
-        c: &mut TraversalCounters,
-    ) -> Option<Hit> {
+    fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         for i in 0..self.count {
@@ -54,14 +38,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for BruteForce {
         best
     }
 
-    fn any_hit(
-        &self,
-        prims: &P,
-        ray: &Ray,
-        t_min: f32,
-        t_max: f32,
-        c: &mut TraversalCounters,
-    ) -> bool {
+    fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
         for i in 0..self.count {
             c.intersection_tests += 1;
             if prims.intersect(i, ray, t_min, t_max).is_some() {
@@ -69,6 +46,14 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for BruteForce {
             }
         }
         false
+    }
+
+    fn validate(&self, prims: &P) -> Result<(), String> {
+        if self.count as usize == prims.len() {
+            Ok(())
+        } else {
+            Err(format!("built over {} primitives, the set has {}", self.count, prims.len()))
+        }
     }
 
     fn stats(&self) -> AccelStats {

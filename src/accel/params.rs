@@ -56,9 +56,7 @@ impl AccelParams {
         let mut pairs = Vec::new();
         for item in items {
             let item = item.as_ref();
-            let (k, v) = item
-                .split_once('=')
-                .ok_or_else(|| ParamsError::Syntax(item.to_string()))?;
+            let (k, v) = item.split_once('=').ok_or_else(|| ParamsError::Syntax(item.to_string()))?;
             if k.trim().is_empty() {
                 return Err(ParamsError::Syntax(item.to_string()));
             }
@@ -81,11 +79,7 @@ impl AccelParams {
                 } else {
                     specs.iter().map(|s| s.key).collect::<Vec<_>>().join(", ")
                 };
-                return Err(ParamsError::Unknown {
-                    key: k.clone(),
-                    accel: accel.to_string(),
-                    valid,
-                });
+                return Err(ParamsError::Unknown { key: k.clone(), accel: accel.to_string(), valid });
             }
         }
         Ok(())
@@ -99,11 +93,7 @@ impl AccelParams {
         let Some((_, v)) = self.pairs.iter().rev().find(|(k, _)| k == key) else {
             return Ok(default);
         };
-        let bad = |reason: String| ParamsError::Value {
-            key: key.to_string(),
-            value: v.clone(),
-            reason,
-        };
+        let bad = |reason: String| ParamsError::Value { key: key.to_string(), value: v.clone(), reason };
         let x: T = v.parse().map_err(|_| bad("not a number".to_string()))?;
         // `!(x >= min)` rather than `x < min` so that NaN is refused too.
         if !(x >= min && x <= max) {

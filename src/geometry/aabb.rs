@@ -18,17 +18,11 @@ impl Default for Aabb {
 
 impl Aabb {
     /// The empty box, identity of [`Aabb::union`].
-    pub const EMPTY: Aabb = Aabb {
-        min: Vec3::splat(f32::INFINITY),
-        max: Vec3::splat(f32::NEG_INFINITY),
-    };
+    pub const EMPTY: Aabb = Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) };
 
     /// A box from two corners (in any order).
     pub fn new(a: Vec3, b: Vec3) -> Self {
-        Self {
-            min: a.min(b),
-            max: a.max(b),
-        }
+        Self { min: a.min(b), max: a.max(b) }
     }
 
     /// The box holding a single point.
@@ -44,28 +38,19 @@ impl Aabb {
     /// The smallest box holding both.
     #[inline]
     pub fn union(&self, other: &Aabb) -> Aabb {
-        Aabb {
-            min: self.min.min(other.min),
-            max: self.max.max(other.max),
-        }
+        Aabb { min: self.min.min(other.min), max: self.max.max(other.max) }
     }
 
     /// The smallest box holding this box and a point.
     #[inline]
     pub fn grow(&self, p: Vec3) -> Aabb {
-        Aabb {
-            min: self.min.min(p),
-            max: self.max.max(p),
-        }
+        Aabb { min: self.min.min(p), max: self.max.max(p) }
     }
 
     /// The overlap of two boxes (possibly empty).
     #[inline]
     pub fn intersection(&self, other: &Aabb) -> Aabb {
-        Aabb {
-            min: self.min.max(other.min),
-            max: self.max.min(other.max),
-        }
+        Aabb { min: self.min.max(other.min), max: self.max.min(other.max) }
     }
 
     /// Edge lengths (zero for an empty box).

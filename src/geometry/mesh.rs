@@ -16,11 +16,7 @@ impl Mesh {
     #[inline]
     pub fn triangle(&self, i: usize) -> Triangle {
         let [a, b, c] = self.indices[i];
-        Triangle::new(
-            self.positions[a as usize],
-            self.positions[b as usize],
-            self.positions[c as usize],
-        )
+        Triangle::new(self.positions[a as usize], self.positions[b as usize], self.positions[c as usize])
     }
 
     /// Bounds of all vertices.
@@ -41,8 +37,7 @@ impl Mesh {
     pub fn shading_normal(&self, i: usize, u: f32, v: f32) -> Option<Vec3> {
         let normals = self.normals.as_ref()?;
         let [a, b, c] = self.indices[i];
-        let n =
-            normals[a as usize] * (1.0 - u - v) + normals[b as usize] * u + normals[c as usize] * v;
+        let n = normals[a as usize] * (1.0 - u - v) + normals[b as usize] * u + normals[c as usize] * v;
         let n = n.normalize_or_zero();
         (n != Vec3::ZERO).then_some(n)
     }

@@ -63,22 +63,8 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     let step = |p: f32, of: f32, n: f32| -> f32 {
         let i = of as i32;
         let bits = p.to_bits() as i32;
-        let moved = f32::from_bits(
-            (if p < 0.0 {
-                bits.wrapping_sub(i)
-            } else {
-                bits.wrapping_add(i)
-            }) as u32,
-        );
-        if p.abs() < ORIGIN {
-            p + FLOAT_SCALE * n
-        } else {
-            moved
-        }
+        let moved = f32::from_bits((if p < 0.0 { bits.wrapping_sub(i) } else { bits.wrapping_add(i) }) as u32);
+        if p.abs() < ORIGIN { p + FLOAT_SCALE * n } else { moved }
     };
-    Vec3::new(
-        step(p.x, of.x, n.x),
-        step(p.y, of.y, n.y),
-        step(p.z, of.z, n.z),
-    )
+    Vec3::new(step(p.x, of.x, n.x), step(p.y, of.y, n.y), step(p.z, of.z, n.z))
 }

@@ -19,10 +19,7 @@ impl Sphere {
     #[inline]
     pub fn bounds(&self) -> Aabb {
         let r = Vec3::splat(self.radius);
-        Aabb {
-            min: self.center - r,
-            max: self.center + r,
-        }
+        Aabb { min: self.center - r, max: self.center + r }
     }
 
     /// Nearest intersection distance in `(t_min, t_max)`, or `None`.

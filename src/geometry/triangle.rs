@@ -28,17 +28,12 @@ impl Triangle {
     /// Bounding box.
     #[inline]
     pub fn bounds(&self) -> Aabb {
-        Aabb {
-            min: self.v[0].min(self.v[1]).min(self.v[2]),
-            max: self.v[0].max(self.v[1]).max(self.v[2]),
-        }
+        Aabb { min: self.v[0].min(self.v[1]).min(self.v[2]), max: self.v[0].max(self.v[1]).max(self.v[2]) }
     }
 
     /// Geometric normal (unit length, by the counter-clockwise winding); zero for a degenerate triangle.
     pub fn normal(&self) -> Vec3 {
-        (self.v[1] - self.v[0])
-            .cross(self.v[2] - self.v[0])
-            .normalize_or_zero()
+        (self.v[1] - self.v[0]).cross(self.v[2] - self.v[0]).normalize_or_zero()
     }
 
     /// Watertight ray–triangle intersection of Woop, Benthin and Wald, "Watertight Ray/Triangle
@@ -66,9 +61,7 @@ impl Triangle {
         // On an edge the single-precision products can cancel exactly; recompute in double precision so the
         // sign decision is exact there (section 3 of the paper).
         if u == 0.0 || v == 0.0 || w == 0.0 {
-            let (ax, ay, bx, by, cx, cy) = (
-                ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
-            );
+            let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
             u = (cx * by - cy * bx) as f32;
             v = (ax * cy - ay * cx) as f32;
             w = (bx * ay - by * ax) as f32;
@@ -89,10 +82,6 @@ impl Triangle {
         if !(t > t_min && t < t_max) {
             return None;
         }
-        Some(TriangleHit {
-            t,
-            u: v * inv_det,
-            v: w * inv_det,
-        })
+        Some(TriangleHit { t, u: v * inv_det, v: w * inv_det })
     }
 }

@@ -37,9 +37,6 @@ impl Camera {
     /// normalised, so hit distances are in scene units.
     #[inline]
     pub fn ray(&self, s: f32, t: f32) -> Ray {
-        Ray::new(
-            self.origin,
-            (self.corner + self.horizontal * s + self.vertical * t).normalize(),
-        )
+        Ray::new(self.origin, (self.corner + self.horizontal * s + self.vertical * t).normalize())
     }
 }

@@ -55,10 +55,7 @@ impl OutputFormat {
     /// The format of a path by its extension; also checks that its folder exists, so a render can fail
     /// before it starts rather than after.
     pub fn for_path(path: &Path) -> Result<Self, OutputError> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let format = match ext.as_deref() {
             Some("png") => Self::Png,
             Some("ppm") => Self::Ppm,
@@ -83,30 +80,19 @@ fn output_dir(path: &Path) -> &Path {
 #[inline]
 pub fn linear_to_srgb8(x: f32) -> u8 {
     let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
-    let s = if x <= 0.003_130_8 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    };
+    let s = if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
 }
 
 impl Image {
     /// A black image.
     pub fn new(width: u32, height: u32) -> Self {
-        Self {
-            width,
-            height,
-            pixels: vec![Vec3::ZERO; width as usize * height as usize],
-        }
+        Self { width, height, pixels: vec![Vec3::ZERO; width as usize * height as usize] }
     }
 
     /// 8-bit sRGB bytes, row-major RGB.
     pub fn to_srgb8(&self) -> Vec<u8> {
-        self.pixels
-            .iter()
-            .flat_map(|p| [p.x, p.y, p.z].map(linear_to_srgb8))
-            .collect()
+        self.pixels.iter().flat_map(|p| [p.x, p.y, p.z].map(linear_to_srgb8)).collect()
     }
 
     /// Pixel at `(x, y)`.
@@ -121,42 +107,30 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()
     use image::ImageEncoder as _;
     use image::codecs::pnm::{PnmEncoder, PnmSubtype, SampleEncoding};
     let format = OutputFormat::for_path(path)?;
-    let encode = |source| OutputError::Encode {
-        path: path.to_path_buf(),
-        source,
-    };
+    let encode = |source| OutputError::Encode { path: path.to_path_buf(), source };
     let mut bytes = Vec::with_capacity(rgb.len() + 64);
     let color = image::ExtendedColorType::Rgb8;
     match format {
-        OutputFormat::Png => {
-            image::codecs::png::PngEncoder::new(&mut bytes).write_image(rgb, width, height, color)
-        }
+        OutputFormat::Png => image::codecs::png::PngEncoder::new(&mut bytes).write_image(rgb, width, height, color),
         OutputFormat::Ppm => PnmEncoder::new(&mut bytes)
             .with_subtype(PnmSubtype::Pixmap(SampleEncoding::Binary))
             .write_image(rgb, width, height, color),
     }
     .map_err(encode)?;
-    write_atomic(path, &bytes).map_err(|source| OutputError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    write_atomic(path, &bytes).map_err(|source| OutputError::Io { path: path.to_path_buf(), source })
 }
 
 /// Writes `bytes` to `path` atomically: into a temporary file in the same folder, flushed to disk, then renamed
 /// over the target, so an interrupted run never leaves a half-written file (and never a truncated old one).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".raylab-")
-        .suffix(".part")
-        .tempfile_in(output_dir(path))?;
+    let mut tmp = tempfile::Builder::new().prefix(".raylab-").suffix(".part").tempfile_in(output_dir(path))?;
     tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         // tempfile creates files private to the user; an output is an ordinary file.
-        tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))?;
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644))?;
     }
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())

@@ -47,13 +47,7 @@ impl std::ops::AddAssign for RayCounters {
 /// tracer): one call per camera sample.
 pub trait Integrator: Sync {
     /// Radiance (linear RGB) along `ray`.
-    fn radiance(
-        &self,
-        scene: &RenderScene,
-        ray: &Ray,
-        rng: &mut Rng,
-        counters: &mut RayCounters,
-    ) -> Vec3;
+    fn radiance(&self, scene: &RenderScene, ray: &Ray, rng: &mut Rng, counters: &mut RayCounters) -> Vec3;
 }
 
 /// The report's integrator: Phong shading with shadows, reflection and refraction.
@@ -106,19 +100,8 @@ impl Integrator for PhongIntegrator {
 }
 
 impl PhongIntegrator {
-    fn trace(
-        &self,
-        scene: &RenderScene,
-        ray: &Ray,
-        depth: u32,
-        rng: &mut Rng,
-        c: &mut RayCounters,
-    ) -> Vec3 {
-        let Some(hit) =
-            scene
-                .accel
-                .closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal)
-        else {
+    fn trace(&self, scene: &RenderScene, ray: &Ray, depth: u32, rng: &mut Rng, c: &mut RayCounters) -> Vec3 {
+        let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal) else {
             return scene.background;
         };
         let sp = scene.geometry.surface(ray, &hit);
@@ -129,18 +112,14 @@ impl PhongIntegrator {
         let mut color = m.emission;
         match m.kind {
             MaterialKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c),
-            MaterialKind::Glossy {
-                specular,
-                shininess,
-            } => color += self.direct(scene, &sp, v, m.color, specular, shininess, rng, c),
+            MaterialKind::Glossy { specular, shininess } => {
+                color += self.direct(scene, &sp, v, m.color, specular, shininess, rng, c)
+            }
             MaterialKind::Reflective { reflectance } => {
                 color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c);
                 if deeper && reflectance.max_element() > 0.0 {
                     c.reflection += 1;
-                    let r = Ray::new(
-                        offset_ray_origin(sp.position, sp.normal),
-                        reflect(d, sp.shading_normal),
-                    );
+                    let r = Ray::new(offset_ray_origin(sp.position, sp.normal), reflect(d, sp.shading_normal));
                     color += reflectance * self.trace(scene, &r, depth + 1, rng, c);
                 }
             }
@@ -157,8 +136,7 @@ impl PhongIntegrator {
                     if let Some(t) = refract(d, n, eta).filter(|_| fresnel < 1.0) {
                         c.refraction += 1;
                         let r = Ray::new(offset_ray_origin(sp.position, -sp.normal), t);
-                        color +=
-                            m.color * self.trace(scene, &r, depth + 1, rng, c) * (1.0 - fresnel);
+                        color += m.color * self.trace(scene, &r, depth + 1, rng, c) * (1.0 - fresnel);
                     }
                 }
             }
@@ -204,13 +182,7 @@ impl PhongIntegrator {
                 continue;
             }
             c.shadow += 1;
-            if scene.accel.any_hit(
-                &scene.geometry,
-                &Ray::new(origin, l),
-                0.0,
-                dist,
-                &mut c.traversal,
-            ) {
+            if scene.accel.any_hit(&scene.geometry, &Ray::new(origin, l), 0.0, dist, &mut c.traversal) {
                 continue;
             }
             // The report's eq. 1: irradiance I / (4 π d²).
@@ -249,8 +221,7 @@ impl PhongIntegrator {
         let count = self.light_samples;
         let mut acc = Vec3::ZERO;
         for k in 0..count {
-            let (u1, u2) =
-                crate::render::stratified_offset(k, count, rng.next_f32(), rng.next_f32());
+            let (u1, u2) = crate::render::stratified_offset(k, count, rng.next_f32(), rng.next_f32());
             let cos_t = 1.0 - u1 * (1.0 - cos_max);
             let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             let (s, co) = (2.0 * PI * u2).sin_cos();
@@ -265,13 +236,7 @@ impl PhongIntegrator {
             };
             c.shadow += 1;
             // Stop just short of the light itself, which is part of the scene.
-            if scene.accel.any_hit(
-                &scene.geometry,
-                &ray,
-                0.0,
-                t_light * (1.0 - 1e-4),
-                &mut c.traversal,
-            ) {
+            if scene.accel.any_hit(&scene.geometry, &ray, 0.0, t_light * (1.0 - 1e-4), &mut c.traversal) {
                 continue;
             }
             acc += phong(l, n_dot_l);

@@ -8,12 +8,8 @@ mod sampler;
 mod stats;
 
 pub use camera::Camera;
-pub use film::{
-    Image, OutputError, OutputFormat, linear_to_srgb8, write_atomic, write_image, write_rgb8,
-};
-pub use integrator::{
-    Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract,
-};
+pub use film::{Image, OutputError, OutputFormat, linear_to_srgb8, write_atomic, write_image, write_rgb8};
+pub use integrator::{Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract};
 pub use renderer::{RenderOptions, RenderOutput, render};
 pub use sampler::{Rng, stratified_offset};
 pub use stats::{Phases, RenderStats};

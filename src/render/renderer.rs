@@ -45,18 +45,14 @@ pub fn render(
     let bands = h.div_ceil(BAND_ROWS);
     let bar = if options.progress {
         let bar = ProgressBar::new(bands as u64);
-        if let Ok(style) =
-            ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} eta {eta}")
-        {
+        if let Ok(style) = ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} eta {eta}") {
             bar.set_style(style);
         }
         bar
     } else {
         ProgressBar::hidden()
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads)
-        .build()?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(settings.threads).build()?;
     let inv_spp = 1.0 / spp as f32;
     let counters = pool.install(|| {
         image
@@ -75,10 +71,8 @@ pub fn render(
                             let mut sum = Vec3::ZERO;
                             for s in 0..spp {
                                 let mut rng = Rng::for_sample(pixel, s, seed);
-                                let (ox, oy) =
-                                    stratified_offset(s, spp, rng.next_f32(), rng.next_f32());
-                                let ray = camera
-                                    .ray((x as f32 + ox) / w as f32, (y as f32 + oy) / h as f32);
+                                let (ox, oy) = stratified_offset(s, spp, rng.next_f32(), rng.next_f32());
+                                let ray = camera.ray((x as f32 + ox) / w as f32, (y as f32 + oy) / h as f32);
                                 c.camera += 1;
                                 sum += integrator.radiance(scene, &ray, &mut rng, &mut c);
                             }

@@ -22,10 +22,7 @@ impl Rng {
     pub fn for_sample(pixel: u64, sample: u32, seed: u64) -> Self {
         let a = mix64(pixel ^ mix64(seed.wrapping_add(0x9e37_79b9_7f4a_7c15)));
         let b = mix64(a ^ u64::from(sample).wrapping_mul(0xd6e8_feb8_6659_fd93));
-        let mut r = Rng {
-            state: 0,
-            inc: (mix64(b ^ 0x5851_f42d_4c95_7f2d) << 1) | 1,
-        };
+        let mut r = Rng { state: 0, inc: (mix64(b ^ 0x5851_f42d_4c95_7f2d) << 1) | 1 };
         r.next_u32();
         r.state = r.state.wrapping_add(b);
         r.next_u32();
@@ -36,9 +33,7 @@ impl Rng {
     #[inline]
     pub fn next_u32(&mut self) -> u32 {
         let old = self.state;
-        self.state = old
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(self.inc);
+        self.state = old.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(self.inc);
         let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
         let rot = (old >> 59) as u32;
         xorshifted.rotate_right(rot)
@@ -59,8 +54,5 @@ pub fn stratified_offset(index: u32, count: u32, jx: f32, jy: f32) -> (f32, f32)
     let cols = (count as f32).sqrt().ceil().max(1.0) as u32;
     let rows = count.div_ceil(cols);
     let (cx, cy) = (index % cols, index / cols);
-    (
-        (cx as f32 + jx) / cols as f32,
-        (cy as f32 + jy) / rows as f32,
-    )
+    ((cx as f32 + jx) / cols as f32, (cy as f32 + jy) / rows as f32)
 }

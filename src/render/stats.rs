@@ -91,27 +91,16 @@ impl RenderStats {
             refraction: c.refraction,
             total: c.total(),
         };
-        let TraversalCounters {
-            nodes_visited,
-            intersection_tests,
-        } = c.traversal;
+        let TraversalCounters { nodes_visited, intersection_tests } = c.traversal;
         self.intersection_tests = intersection_tests;
         let per_ray = |x: u64| {
-            if c.total() == 0 {
-                0.0
-            } else {
-                x as f64 / c.total() as f64
-            }
+            if c.total() == 0 { 0.0 } else { x as f64 / c.total() as f64 }
         };
         self.accel_stats.nodes_visited = nodes_visited;
         self.accel_stats.intersection_tests = intersection_tests;
         self.accel_stats.nodes_visited_per_ray = per_ray(nodes_visited);
         self.accel_stats.intersection_tests_per_ray = per_ray(intersection_tests);
-        self.rays_per_second = if self.phases.render > 0.0 {
-            c.total() as f64 / self.phases.render
-        } else {
-            0.0
-        };
+        self.rays_per_second = if self.phases.render > 0.0 { c.total() as f64 / self.phases.render } else { 0.0 };
     }
 
     /// A short human-readable summary.
@@ -154,10 +143,7 @@ impl RenderStats {
         }
         s += &format!(
             "\ntraversal  {} nodes visited ({:.1}/ray), {} intersection tests ({:.1}/ray)",
-            a.nodes_visited,
-            a.nodes_visited_per_ray,
-            a.intersection_tests,
-            a.intersection_tests_per_ray
+            a.nodes_visited, a.nodes_visited_per_ray, a.intersection_tests, a.intersection_tests_per_ray
         );
         s
     }

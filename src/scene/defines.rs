@@ -60,11 +60,7 @@ impl Defines {
     /// Fails on the first name not in `valid`.
     pub fn check_known(&self, scene: &str, valid: &[&str]) -> Result<(), DefineError> {
         match self.values.keys().find(|k| !valid.contains(&k.as_str())) {
-            Some(k) => Err(DefineError::Unknown {
-                scene: scene.into(),
-                name: k.clone(),
-                valid: valid.join(", "),
-            }),
+            Some(k) => Err(DefineError::Unknown { scene: scene.into(), name: k.clone(), valid: valid.join(", ") }),
             None => Ok(()),
         }
     }
@@ -77,11 +73,7 @@ impl Defines {
         let Some(v) = self.values.get(name) else {
             return Ok(default);
         };
-        let bad = |reason: String| DefineError::Value {
-            name: name.into(),
-            value: v.clone(),
-            reason,
-        };
+        let bad = |reason: String| DefineError::Value { name: name.into(), value: v.clone(), reason };
         let x: T = v.parse().map_err(|_| bad("not a number".into()))?;
         if !(x >= min && x <= max) {
             return Err(bad(format!("must be between {min} and {max}")));

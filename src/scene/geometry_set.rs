@@ -43,8 +43,7 @@ impl Geometry {
 
     /// Bounds of everything.
     pub fn bounds(&self) -> Aabb {
-        (0..self.primitive_count() as u32)
-            .fold(Aabb::EMPTY, |b, i| b.union(&PrimitiveSet::bounds(self, i)))
+        (0..self.primitive_count() as u32).fold(Aabb::EMPTY, |b, i| b.union(&PrimitiveSet::bounds(self, i)))
     }
 
     /// The surface at a hit found by an acceleration structure over this set.
@@ -54,37 +53,20 @@ impl Geometry {
             let s = &self.spheres[hit.prim as usize];
             // Re-project onto the sphere: the hit distance carries rounding error, the centre and radius don't.
             let n = (ray.at(hit.t) - s.center).normalize_or(Vec3::Z);
-            (
-                s.center + n * s.radius,
-                n,
-                n,
-                self.sphere_materials[hit.prim as usize],
-            )
+            (s.center + n * s.radius, n, n, self.sphere_materials[hit.prim as usize])
         } else {
             let i = (hit.prim - ns) as usize;
             let tri = &self.triangles[i];
             let (mesh, face) = self.triangle_sources[i];
             let p = tri.v[0] * (1.0 - hit.u - hit.v) + tri.v[1] * hit.u + tri.v[2] * hit.v;
             let n = tri.normal();
-            let sn = self.meshes[mesh as usize]
-                .shading_normal(face as usize, hit.u, hit.v)
-                .unwrap_or(n);
+            let sn = self.meshes[mesh as usize].shading_normal(face as usize, hit.u, hit.v).unwrap_or(n);
             (p, n, sn, self.mesh_materials[mesh as usize])
         };
         let front_face = outward.dot(ray.dir) < 0.0;
         let normal = if front_face { outward } else { -outward };
-        let shading_normal = if shading.dot(normal) < 0.0 {
-            -shading
-        } else {
-            shading
-        };
-        SurfacePoint {
-            position,
-            normal,
-            shading_normal,
-            front_face,
-            material,
-        }
+        let shading_normal = if shading.dot(normal) < 0.0 { -shading } else { shading };
+        SurfacePoint { position, normal, shading_normal, front_face, material }
     }
 }
 
@@ -97,11 +79,7 @@ impl PrimitiveSet for Geometry {
     #[inline]
     fn bounds(&self, i: u32) -> Aabb {
         let ns = self.spheres.len() as u32;
-        if i < ns {
-            self.spheres[i as usize].bounds()
-        } else {
-            self.triangles[(i - ns) as usize].bounds()
-        }
+        if i < ns { self.spheres[i as usize].bounds() } else { self.triangles[(i - ns) as usize].bounds() }
     }
 
     #[inline]
@@ -130,13 +108,9 @@ impl PrimitiveSet for Geometry {
         if i < ns {
             // SAFETY-free fast path: indices come from a structure built over this set, so they are in range;
             // the bounds check stays (it is predictable and cheap next to the sphere test).
-            self.spheres[i as usize]
-                .intersect(ray, t_min, t_max)
-                .map(|t| (t, 0.0, 0.0))
+            self.spheres[i as usize].intersect(ray, t_min, t_max).map(|t| (t, 0.0, 0.0))
         } else {
-            self.triangles[(i - ns) as usize]
-                .intersect(ray, t_min, t_max)
-                .map(|h| (h.t, h.u, h.v))
+            self.triangles[(i - ns) as usize].intersect(ray, t_min, t_max).map(|h| (h.t, h.u, h.v))
         }
     }
 }
@@ -151,11 +125,7 @@ fn clip_triangle(tri: &Triangle, clip: &Aabb) -> Aabb {
                 return Aabb::EMPTY;
             }
             let inside = |p: &Vec3| {
-                if keep_below {
-                    p[axis] <= bound
-                } else {
-                    p[axis] >= bound
-                }
+                if keep_below { p[axis] <= bound } else { p[axis] >= bound }
             };
             let mut out = Vec::with_capacity(poly.len() + 1);
             for j in 0..poly.len() {
@@ -175,7 +145,5 @@ fn clip_triangle(tri: &Triangle, clip: &Aabb) -> Aabb {
             poly = out;
         }
     }
-    poly.iter()
-        .fold(Aabb::EMPTY, |b, &p| b.grow(p))
-        .intersection(clip)
+    poly.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p)).intersection(clip)
 }

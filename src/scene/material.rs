@@ -40,50 +40,27 @@ pub struct Material {
 impl Material {
     /// A diffuse material.
     pub fn diffuse(color: Vec3) -> Self {
-        Self {
-            kind: MaterialKind::Diffuse,
-            color,
-            emission: Vec3::ZERO,
-        }
+        Self { kind: MaterialKind::Diffuse, color, emission: Vec3::ZERO }
     }
 
     /// A glossy (Phong) material.
     pub fn glossy(color: Vec3, specular: f32, shininess: f32) -> Self {
-        Self {
-            kind: MaterialKind::Glossy {
-                specular,
-                shininess,
-            },
-            color,
-            emission: Vec3::ZERO,
-        }
+        Self { kind: MaterialKind::Glossy { specular, shininess }, color, emission: Vec3::ZERO }
     }
 
     /// A mirror with a diffuse part of colour `color`.
     pub fn reflective(color: Vec3, reflectance: Vec3) -> Self {
-        Self {
-            kind: MaterialKind::Reflective { reflectance },
-            color,
-            emission: Vec3::ZERO,
-        }
+        Self { kind: MaterialKind::Reflective { reflectance }, color, emission: Vec3::ZERO }
     }
 
     /// Glass of index `ior`, tinted by `color`.
     pub fn refractive(color: Vec3, ior: f32) -> Self {
-        Self {
-            kind: MaterialKind::Refractive { ior },
-            color,
-            emission: Vec3::ZERO,
-        }
+        Self { kind: MaterialKind::Refractive { ior }, color, emission: Vec3::ZERO }
     }
 
     /// An emitter (diffuse, black, emitting `emission`).
     pub fn emissive(emission: Vec3) -> Self {
-        Self {
-            kind: MaterialKind::Diffuse,
-            color: Vec3::ZERO,
-            emission,
-        }
+        Self { kind: MaterialKind::Diffuse, color: Vec3::ZERO, emission }
     }
 
     /// True when the material emits light.

@@ -109,10 +109,7 @@ impl Scene {
 
     /// Bounds of all shapes.
     pub fn bounds(&self) -> Aabb {
-        let s = self
-            .spheres
-            .iter()
-            .fold(Aabb::EMPTY, |b, s| b.union(&s.sphere.bounds()));
+        let s = self.spheres.iter().fold(Aabb::EMPTY, |b, s| b.union(&s.sphere.bounds()));
         self.meshes.iter().fold(s, |b, m| b.union(&m.mesh.bounds()))
     }
 }

@@ -101,11 +101,7 @@ pub struct RenderArgs {
 /// Prints the built-in scenes.
 pub fn print_scenes() {
     for s in builtin::BUILTIN_SCENES {
-        let default = if s.name == builtin::DEFAULT_SCENE {
-            " (default)"
-        } else {
-            ""
-        };
+        let default = if s.name == builtin::DEFAULT_SCENE { " (default)" } else { "" };
         println!("{}{default}: {}", s.name, s.summary);
         for (name, value, help) in s.params {
             println!("    -D {name}={value}    {help}");

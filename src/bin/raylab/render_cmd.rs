@@ -41,11 +41,7 @@ fn parse_size(s: &str) -> Result<u64, CmdError> {
     let t = s.trim();
     let split = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
     let (num, unit) = t.split_at(split);
-    let n: u64 = num.parse().map_err(|_| {
-        usage(format!(
-            "bad memory limit '{s}': expected e.g. 1GiB or 512MiB"
-        ))
-    })?;
+    let n: u64 = num.parse().map_err(|_| usage(format!("bad memory limit '{s}': expected e.g. 1GiB or 512MiB")))?;
     let mult: u64 = match unit.trim().to_ascii_lowercase().as_str() {
         "" | "b" => 1,
         "k" | "kb" => 1_000,
@@ -55,13 +51,10 @@ fn parse_size(s: &str) -> Result<u64, CmdError> {
         "g" | "gb" => 1_000_000_000,
         "gib" => 1 << 30,
         _ => {
-            return Err(usage(format!(
-                "bad memory limit '{s}': unknown unit '{unit}'"
-            )));
+            return Err(usage(format!("bad memory limit '{s}': unknown unit '{unit}'")));
         }
     };
-    n.checked_mul(mult)
-        .ok_or_else(|| usage(format!("memory limit '{s}' is too large")))
+    n.checked_mul(mult).ok_or_else(|| usage(format!("memory limit '{s}' is too large")))
 }
 
 fn parse_rgb(s: &str) -> Result<Vec3, CmdError> {
@@ -72,9 +65,7 @@ fn parse_rgb(s: &str) -> Result<Vec3, CmdError> {
         .map_err(|_| usage(format!("bad colour '{s}': expected R,G,B")))?;
     match parts[..] {
         [r, g, b] if [r, g, b].iter().all(|x| x.is_finite() && *x >= 0.0) => Ok(Vec3::new(r, g, b)),
-        _ => Err(usage(format!(
-            "bad colour '{s}': expected three non-negative numbers R,G,B"
-        ))),
+        _ => Err(usage(format!("bad colour '{s}': expected three non-negative numbers R,G,B"))),
     }
 }
 
@@ -87,21 +78,12 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             f.display()
         )));
     }
-    let output = args
-        .output
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("render.png"));
+    let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
     OutputFormat::for_path(&output).map_err(usage)?;
     if let Some(p) = &args.stats_json {
-        let dir = p
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         if !dir.is_dir() {
-            return Err(usage(format!(
-                "folder '{}' for --stats-json does not exist",
-                dir.display()
-            )));
+            return Err(usage(format!("folder '{}' for --stats-json does not exist", dir.display())));
         }
     }
     let defines = Defines::parse(&args.define).map_err(usage)?;
@@ -159,11 +141,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         width: settings.width,
         height: settings.height,
         spp: settings.samples_per_pixel,
-        threads: if settings.threads == 0 {
-            rayon::current_num_threads()
-        } else {
-            settings.threads
-        },
+        threads: if settings.threads == 0 { rayon::current_num_threads() } else { settings.threads },
         ..Default::default()
     };
     stats.primitives = stats.spheres + stats.triangles;
@@ -174,16 +152,10 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     stats.phases.build = rs.accel_stats.build_seconds;
     stats.accel_stats.build = rs.accel_stats.clone();
 
-    let integrator = PhongIntegrator {
-        max_depth: settings.max_depth,
-        light_samples: settings.light_samples,
-    };
-    let options = RenderOptions {
-        progress: !args.quiet && std::io::stderr().is_terminal(),
-    };
+    let integrator = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
+    let options = RenderOptions { progress: !args.quiet && std::io::stderr().is_terminal() };
     let t_render = Instant::now();
-    let out = render::render(&rs, &settings, &integrator, options)
-        .map_err(|e| CmdError::Runtime(e.to_string()))?;
+    let out = render::render(&rs, &settings, &integrator, options).map_err(|e| CmdError::Runtime(e.to_string()))?;
     stats.phases.render = t_render.elapsed().as_secs_f64();
 
     let t_write = Instant::now();
@@ -192,18 +164,12 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     stats.set_counters(&out.counters);
 
     if let Some(p) = &args.stats_json {
-        let json =
-            serde_json::to_string_pretty(&stats).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        let json = serde_json::to_string_pretty(&stats).map_err(|e| CmdError::Runtime(e.to_string()))?;
         render::write_atomic(p, json.as_bytes())
             .map_err(|e| CmdError::Runtime(format!("cannot write '{}': {e}", p.display())))?;
     }
     if !args.quiet {
-        println!(
-            "wrote {} ({}x{})",
-            output.display(),
-            settings.width,
-            settings.height
-        );
+        println!("wrote {} ({}x{})", output.display(), settings.width, settings.height);
         println!("{}", stats.summary());
     }
     Ok(())

@@ -55,15 +55,8 @@ pub enum BuiltinError {
 /// Builds built-in scene `name` with `defines`.
 pub fn build(name: &str, defines: &Defines) -> Result<Scene, BuiltinError> {
     let Some(b) = BUILTIN_SCENES.iter().find(|b| b.name == name) else {
-        let valid = BUILTIN_SCENES
-            .iter()
-            .map(|b| b.name)
-            .collect::<Vec<_>>()
-            .join(", ");
-        return Err(BuiltinError::Unknown {
-            name: name.to_string(),
-            valid,
-        });
+        let valid = BUILTIN_SCENES.iter().map(|b| b.name).collect::<Vec<_>>().join(", ");
+        return Err(BuiltinError::Unknown { name: name.to_string(), valid });
     };
     let names: Vec<&str> = b.params.iter().map(|p| p.0).collect();
     defines.check_known(name, &names)?;

@@ -3,17 +3,11 @@
 //! Level L holds Σ_{i=0..L} 9^i spheres: level 4 = 7,381, level 5 = 66,430, level 6 = 597,871.
 
 use crate::geometry::{Mesh, Sphere, Vec3};
-use crate::scene::{
-    CameraDesc, DefineError, Defines, Material, MeshObject, PointLight, Scene, SphereObject,
-};
+use crate::scene::{CameraDesc, DefineError, Defines, Material, MeshObject, PointLight, Scene, SphereObject};
 use glam::{Mat3A, Quat};
 
 /// Parameters: (name, default, help).
-pub const PARAMS: &[(&str, &str, &str)] = &[(
-    "level",
-    "4",
-    "recursion depth, 0 to 7 (level 4 = 7,381 spheres)",
-)];
+pub const PARAMS: &[(&str, &str, &str)] = &[("level", "4", "recursion depth, 0 to 7 (level 4 = 7,381 spheres)")];
 
 /// Builds the scene.
 pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
@@ -21,24 +15,13 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let mut scene = Scene::new(&format!("sphereflake (level {level})"));
     // SPD's "UNC sky blue" background, viewpoint and 45° field of view.
     scene.settings.background = Vec3::new(0.078, 0.361, 0.753);
-    scene.camera = CameraDesc {
-        position: Vec3::new(2.1, 1.3, 1.7),
-        look_at: Vec3::ZERO,
-        up: Vec3::Z,
-        vfov_degrees: 45.0,
-    };
+    scene.camera =
+        CameraDesc { position: Vec3::new(2.1, 1.3, 1.7), look_at: Vec3::ZERO, up: Vec3::Z, vfov_degrees: 45.0 };
     // SPD lights have unit intensity scaled by 1/√3; our lights follow I/(4πd²), so the intensity is chosen to
     // give about that irradiance at the flake (the lights are 5.4 to 5.9 units away).
     let intensity = Vec3::splat(4.0 * std::f32::consts::PI * 30.0 / 3f32.sqrt());
-    for p in [
-        Vec3::new(4.0, 3.0, 2.0),
-        Vec3::new(1.0, -4.0, 4.0),
-        Vec3::new(-3.0, 1.0, 5.0),
-    ] {
-        scene.point_lights.push(PointLight {
-            position: p,
-            intensity,
-        });
+    for p in [Vec3::new(4.0, 3.0, 2.0), Vec3::new(1.0, -4.0, 4.0), Vec3::new(-3.0, 1.0, 5.0)] {
+        scene.point_lights.push(PointLight { position: p, intensity });
     }
     scene.ambient = Vec3::splat(0.1);
 
@@ -46,32 +29,15 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let floor = scene.add_material(Material::diffuse(Vec3::new(1.0, 0.75, 0.33) * 0.8));
     let mut mesh = Mesh::default();
     let (s, z) = (12.0, -0.5);
-    mesh.push_quad(
-        Vec3::new(-s, -s, z),
-        Vec3::new(s, -s, z),
-        Vec3::new(s, s, z),
-        Vec3::new(-s, s, z),
-    );
-    scene.meshes.push(MeshObject {
-        mesh,
-        material: floor,
-    });
+    mesh.push_quad(Vec3::new(-s, -s, z), Vec3::new(s, -s, z), Vec3::new(s, s, z), Vec3::new(-s, s, z));
+    scene.meshes.push(MeshObject { mesh, material: floor });
 
     // Spheres: SPD's "mirrored" surface, diffuse 0.5 and reflection 0.5 of colour (1, 0.9, 0.7).
-    let ball = scene.add_material(Material::reflective(
-        Vec3::new(1.0, 0.9, 0.7) * 0.5,
-        Vec3::splat(0.5),
-    ));
+    let ball = scene.add_material(Material::reflective(Vec3::new(1.0, 0.9, 0.7) * 0.5, Vec3::splat(0.5)));
     let children = child_directions();
     let mut spheres = Vec::with_capacity(sphere_count(level));
     flake(&mut spheres, Vec3::ZERO, 0.5, Vec3::Z, level, &children);
-    scene.spheres = spheres
-        .into_iter()
-        .map(|sphere| SphereObject {
-            sphere,
-            material: ball,
-        })
-        .collect();
+    scene.spheres = spheres.into_iter().map(|sphere| SphereObject { sphere, material: ball }).collect();
     Ok(scene)
 }
 
@@ -84,15 +50,8 @@ pub fn sphere_count(level: u32) -> usize {
 /// each trio rotated 120° about z, six of the children lower and three higher on the parent.
 fn child_directions() -> [Vec3; 9] {
     let d = std::f32::consts::FRAC_1_SQRT_2;
-    let trio = [
-        Vec3::new(d, d, 0.0),
-        Vec3::new(d, 0.0, -d),
-        Vec3::new(0.0, d, -d),
-    ];
-    let tilt = Mat3A::from_axis_angle(
-        Vec3::new(1.0, -1.0, 0.0).normalize().into(),
-        (2.0 / 6f32.sqrt()).asin(),
-    );
+    let trio = [Vec3::new(d, d, 0.0), Vec3::new(d, 0.0, -d), Vec3::new(0.0, d, -d)];
+    let tilt = Mat3A::from_axis_angle(Vec3::new(1.0, -1.0, 0.0).normalize().into(), (2.0 / 6f32.sqrt()).asin());
     let mut out = [Vec3::ZERO; 9];
     for set in 0..3 {
         let spin = Mat3A::from_rotation_z(set as f32 * 2.0 * std::f32::consts::PI / 3.0);
@@ -105,14 +64,7 @@ fn child_directions() -> [Vec3; 9] {
 
 /// Emits the sphere at `center` and, recursively, its children: each of radius r/3, touching the parent, placed
 /// in the parent's frame that maps +z to `dir`.
-fn flake(
-    out: &mut Vec<Sphere>,
-    center: Vec3,
-    radius: f32,
-    dir: Vec3,
-    level: u32,
-    children: &[Vec3; 9],
-) {
+fn flake(out: &mut Vec<Sphere>, center: Vec3, radius: f32, dir: Vec3, level: u32, children: &[Vec3; 9]) {
     out.push(Sphere::new(center, radius));
     if level == 0 {
         return;
