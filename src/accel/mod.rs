@@ -12,6 +12,8 @@
 //! Hot loops are monomorphic: each structure is generic over the primitive set, and a renderer pays one dynamic
 //! call per ray (through `Box<dyn Accelerator<P>>`). A wide (4/8-lane) BVH fits behind the same trait.
 
+pub mod bvh;
+pub mod lbvh;
 mod none;
 mod params;
 mod stats;
@@ -169,4 +171,6 @@ macro_rules! registry {
 
 registry! {
     none::BruteForce,
+    bvh::Bvh,
+    lbvh::Lbvh,
 }

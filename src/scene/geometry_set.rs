@@ -46,6 +46,39 @@ impl Geometry {
         (0..self.primitive_count() as u32).fold(Aabb::EMPTY, |b, i| b.union(&PrimitiveSet::bounds(self, i)))
     }
 
+    /// Reorders the primitives to follow `order` (a permutation of all primitive indices, as given by
+    /// [`crate::accel::Accelerator::leaf_order`]): spheres among spheres and triangles among triangles, each
+    /// kind in the order it appears in `order`, so the primitives of a leaf sit side by side in memory.
+    /// Returns `new_id`, where `new_id[old] = new`.
+    pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
+        let ns = self.spheres.len() as u32;
+        let mut new_id = vec![0u32; self.primitive_count()];
+        let (mut next_sphere, mut next_tri) = (0u32, ns);
+        let mut spheres = Vec::with_capacity(self.spheres.len());
+        let mut sphere_materials = Vec::with_capacity(self.spheres.len());
+        let mut triangles = Vec::with_capacity(self.triangles.len());
+        let mut sources = Vec::with_capacity(self.triangles.len());
+        for &old in order {
+            if old < ns {
+                spheres.push(self.spheres[old as usize]);
+                sphere_materials.push(self.sphere_materials[old as usize]);
+                new_id[old as usize] = next_sphere;
+                next_sphere += 1;
+            } else {
+                let t = (old - ns) as usize;
+                triangles.push(self.triangles[t]);
+                sources.push(self.triangle_sources[t]);
+                new_id[old as usize] = next_tri;
+                next_tri += 1;
+            }
+        }
+        self.spheres = spheres;
+        self.sphere_materials = sphere_materials;
+        self.triangles = triangles;
+        self.triangle_sources = sources;
+        new_id
+    }
+
     /// The surface at a hit found by an acceleration structure over this set.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
         let ns = self.spheres.len() as u32;

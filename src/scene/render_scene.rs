@@ -48,9 +48,15 @@ impl RenderScene {
             .map(|s| (s.sphere, scene.materials[s.material as usize].emission))
             .collect();
         let start = Instant::now();
-        let accel = accel::build(accel_name, &g, params)?;
+        let mut accel = accel::build(accel_name, &g, params)?;
+        // Lay the primitives out in the structure's leaf order (part of the build, and timed with it).
+        if let Some(order) = accel.leaf_order().filter(|o| o.len() == g.primitive_count()) {
+            let new_id = g.reorder(&order);
+            accel.remap_primitives(&new_id);
+        }
+        let build_seconds = start.elapsed().as_secs_f64();
         let mut accel_stats = accel.stats();
-        accel_stats.build_seconds = start.elapsed().as_secs_f64();
+        accel_stats.build_seconds = build_seconds;
         Ok(Self {
             geometry: g,
             accel,
