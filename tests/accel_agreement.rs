@@ -149,11 +149,14 @@ fn triangles(max: usize) -> impl Strategy<Value = Vec<Triangle>> {
 
 /// Rays: general, from near the scene's centre (inside objects), axis-parallel with zero direction components,
 /// and grazing (aimed at primitives' silhouettes) — the kinds are mixed in every case.
-fn rays(max: usize) -> impl Strategy<Value = Vec<(u8, (f32, f32, f32), (f32, f32, f32))>> {
+/// A ray as drawn: kind, origin, direction.
+type RaySpec = (u8, (f32, f32, f32), (f32, f32, f32));
+
+fn rays(max: usize) -> impl Strategy<Value = Vec<RaySpec>> {
     prop::collection::vec((0u8..4, point(), point()), 1..max)
 }
 
-fn make_rays(g: &Geometry, spec: &[(u8, (f32, f32, f32), (f32, f32, f32))]) -> Vec<Ray> {
+fn make_rays(g: &Geometry, spec: &[RaySpec]) -> Vec<Ray> {
     let n = g.primitive_count() as u32;
     spec.iter()
         .enumerate()

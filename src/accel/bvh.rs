@@ -302,7 +302,7 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        let Some(root) = self.nodes.first() else { return None };
+        let root = self.nodes.first()?;
         root.bounds().intersect_ray(ray, t_min, t_max)?;
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;

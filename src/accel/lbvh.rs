@@ -80,10 +80,13 @@ fn expand_bits(v: u64) -> u64 {
     x
 }
 
+/// A Morton code and the primitive it belongs to.
+type Key = (u64, u32);
+
 /// Sorts `(code, index)` pairs by code (stable, so equal codes keep index order): one most-significant-digit
 /// pass on the top 11 of the 63 bits scatters into 2,048 buckets, which are then sorted in parallel by
 /// least-significant-digit radix passes over the remaining 52 bits.
-fn radix_sort(keys: &mut Vec<(u64, u32)>) {
+fn radix_sort(keys: &mut Vec<Key>) {
     const TOP_SHIFT: u32 = 52;
     const BUCKETS: usize = 1 << 11;
     let chunk = keys.len().div_ceil(rayon::current_num_threads().max(1) * 4).max(4096);
@@ -127,7 +130,7 @@ fn radix_sort(keys: &mut Vec<(u64, u32)>) {
 }
 
 /// Stable LSD radix sort on the low `bits` bits, 13 bits per pass; small buckets use a comparison sort.
-fn lsd_sort(keys: &mut [(u64, u32)], bits: u32) {
+fn lsd_sort(keys: &mut [Key], bits: u32) {
     if keys.len() < 256 {
         keys.sort_unstable();
         return;
@@ -138,7 +141,7 @@ fn lsd_sort(keys: &mut [(u64, u32)], bits: u32) {
     let mut shift = 0;
     let mut in_keys = true;
     while shift < bits {
-        let (src, dst): (&[(u64, u32)], &mut [(u64, u32)]) =
+        let (src, dst): (&[Key], &mut [Key]) =
             if in_keys { (&*keys, &mut buf[..]) } else { (&buf[..], &mut *keys) };
         counts.fill(0);
         let mask = (1u64 << DIGIT) - 1;

@@ -28,6 +28,7 @@ pub enum Command {
 
 /// Options of `raylab render`. Unset options take the scene's own settings.
 #[derive(Args, Debug, Default)]
+#[command(allow_negative_numbers = true)]
 pub struct RenderArgs {
     /// Scene file to render (Mitsuba-style XML; not supported yet: use --scene).
     pub scene_file: Option<PathBuf>,

@@ -1,0 +1,129 @@
+//! Ray–sphere and ray–triangle tests against analytic answers.
+
+use raylab::geometry::{Ray, Sphere, Triangle, Vec3, offset_ray_origin};
+
+fn v(x: f32, y: f32, z: f32) -> Vec3 {
+    Vec3::new(x, y, z)
+}
+
+#[test]
+fn sphere_hit_from_outside() {
+    let s = Sphere::new(v(0.0, 0.0, -5.0), 1.0);
+    let t = s.intersect(&Ray::new(Vec3::ZERO, v(0.0, 0.0, -1.0)), 0.0, f32::INFINITY).unwrap();
+    assert!((t - 4.0).abs() < 1e-5, "{t}");
+}
+
+#[test]
+fn sphere_hit_from_inside_gives_the_far_side() {
+    let s = Sphere::new(Vec3::ZERO, 2.0);
+    let t = s.intersect(&Ray::new(v(0.5, 0.0, 0.0), Vec3::X), 0.0, f32::INFINITY).unwrap();
+    assert!((t - 1.5).abs() < 1e-5, "{t}");
+}
+
+#[test]
+fn sphere_tangent_ray_touches_once() {
+    let s = Sphere::new(Vec3::ZERO, 1.0);
+    let t = s.intersect(&Ray::new(v(0.0, 1.0, -5.0), Vec3::Z), 0.0, f32::INFINITY).unwrap();
+    assert!((t - 5.0).abs() < 1e-3, "{t}");
+}
+
+#[test]
+fn sphere_miss_and_behind() {
+    let s = Sphere::new(v(0.0, 0.0, -5.0), 1.0);
+    assert_eq!(s.intersect(&Ray::new(Vec3::ZERO, v(0.0, 1.0, -1.0)), 0.0, f32::INFINITY), None);
+    // The sphere lies behind the ray origin.
+    assert_eq!(s.intersect(&Ray::new(Vec3::ZERO, Vec3::Z), 0.0, f32::INFINITY), None);
+    // Hit beyond t_max is no hit.
+    assert_eq!(s.intersect(&Ray::new(Vec3::ZERO, Vec3::NEG_Z), 0.0, 3.0), None);
+}
+
+/// The textbook form: discriminant `b'² − a c`, roots `(−b' ± √Δ) / a`.
+fn textbook(s: &Sphere, ray: &Ray) -> Option<f32> {
+    let f = ray.origin - s.center;
+    let a = ray.dir.dot(ray.dir);
+    let b = f.dot(ray.dir);
+    let c = f.dot(f) - s.radius * s.radius;
+    let disc = b * b - a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let t = (-b - disc.sqrt()) / a;
+    (t > 0.0).then_some(t)
+}
+
+#[test]
+fn tiny_sphere_far_away_is_hit_by_the_robust_form_and_missed_by_the_textbook_one() {
+    // A unit sphere thousands of units away, aimed at half its radius off centre: the true discriminant is
+    // 0.75, but |f|² ≈ 10⁸ leaves single precision with no digits for it in the textbook form.
+    let (mut robust_hits, mut textbook_misses, mut cases) = (0, 0, 0);
+    for k in 0..400 {
+        let dist = 2_000.0 + 250.0 * k as f32;
+        // Directions all around, so the rounding errors of b'² and a·c fall either way.
+        let a = k as f32 * 2.399_963; // golden angle
+        let dir_to_center = v(a.cos() * 0.6, a.sin() * 0.6, -0.8).normalize();
+        let center = dir_to_center * dist;
+        let s = Sphere::new(center, 1.0);
+        let side = dir_to_center.any_orthonormal_vector();
+        let ray = Ray::new(Vec3::ZERO, (center + side * 0.5).normalize());
+        cases += 1;
+        if let Some(t) = s.intersect(&ray, 0.0, f32::INFINITY) {
+            // The near hit lies about √0.75 before the centre's distance.
+            assert!((t - (dist - 0.75f32.sqrt())).abs() < 0.05, "dist {dist}: t {t}");
+            robust_hits += 1;
+        }
+        if textbook(&s, &ray).is_none() {
+            textbook_misses += 1;
+        }
+    }
+    assert_eq!(robust_hits, cases, "the robust form must hit every time");
+    assert!(textbook_misses > cases / 10, "the textbook form missed only {textbook_misses} of {cases}");
+}
+
+#[test]
+fn triangle_inside_hits_outside_misses() {
+    let tri = Triangle::new(v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(0.0, 1.0, 0.0));
+    let h = tri.intersect(&Ray::new(v(0.2, 0.3, 1.0), Vec3::NEG_Z), 0.0, f32::INFINITY).unwrap();
+    assert!((h.t - 1.0).abs() < 1e-6 && (h.u - 0.2).abs() < 1e-6 && (h.v - 0.3).abs() < 1e-6, "{h:?}");
+    // Also from behind (no culling).
+    assert!(tri.intersect(&Ray::new(v(0.2, 0.3, -1.0), Vec3::Z), 0.0, f32::INFINITY).is_some());
+    for p in [v(0.6, 0.6, 1.0), v(-0.1, 0.5, 1.0), v(0.5, -0.01, 1.0), v(2.0, 2.0, 1.0)] {
+        assert!(tri.intersect(&Ray::new(p, Vec3::NEG_Z), 0.0, f32::INFINITY).is_none(), "{p}");
+    }
+    // Parallel to the plane.
+    assert!(tri.intersect(&Ray::new(v(-1.0, 0.2, 0.0), Vec3::X), 0.0, f32::INFINITY).is_none());
+}
+
+#[test]
+fn rays_through_a_shared_edge_never_miss_both_triangles() {
+    // A square split along its diagonal; rays aimed exactly at points of the diagonal, from all around.
+    let (a, b, c, d) = (v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(1.0, 1.0, 0.0), v(0.0, 1.0, 0.0));
+    let t1 = Triangle::new(a, b, c);
+    let t2 = Triangle::new(a, c, d);
+    let mut state = 12345u64;
+    let mut rnd = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    for _ in 0..100_000 {
+        let s = rnd();
+        let target = v(s, s, 0.0);
+        let origin = v(rnd() * 10.0 - 5.0, rnd() * 10.0 - 5.0, 0.5 + rnd() * 10.0);
+        let ray = Ray::new(origin, target - origin);
+        let hit1 = t1.intersect(&ray, 0.0, f32::INFINITY).is_some();
+        let hit2 = t2.intersect(&ray, 0.0, f32::INFINITY).is_some();
+        assert!(hit1 || hit2, "ray from {origin} to {target} slipped through the edge");
+    }
+}
+
+#[test]
+fn offset_origin_leaves_the_surface() {
+    // A point on a sphere far from the origin: the offset ray must not re-hit the sphere it leaves.
+    for scale in [1e-3f32, 1.0, 1e3, 1e5] {
+        let s = Sphere::new(v(scale, scale * 0.5, -scale), scale * 0.01);
+        let n = v(1.0, 1.0, 1.0).normalize();
+        let p = s.center + n * s.radius;
+        let o = offset_ray_origin(p, n);
+        let away = Ray::new(o, (n + v(0.3, -0.2, 0.1)).normalize());
+        assert_eq!(s.intersect(&away, 0.0, f32::INFINITY), None, "scale {scale}");
+    }
+}
