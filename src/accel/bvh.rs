@@ -20,44 +20,59 @@ use rayon::prelude::*;
 pub(crate) const MAX_DEPTH: usize = 64;
 
 /// A node: bounds, and either the index of the first of two adjacent children (`count == 0`) or a range of
-/// `count` primitive indices starting at `first` (a leaf). 32 bytes, two to a cache line.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// `count` primitive indices starting at `first` (a leaf). 32 bytes, two to a cache line: each half is one
+/// aligned 16-byte load, the box corner in x, y, z and an index in the fourth lane (as tinybvh's layout).
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 pub struct BvhNode {
-    min: [f32; 3],
-    pub(crate) first: u32,
-    max: [f32; 3],
-    count: u32,
+    /// Smallest corner; lane w holds the bits of `first`.
+    lo: glam::Vec4,
+    /// Largest corner; lane w holds the bits of `count`.
+    hi: glam::Vec4,
+}
+
+impl Default for BvhNode {
+    fn default() -> Self {
+        Self::leaf_node(&Aabb::EMPTY, 0, 0)
+    }
 }
 
 impl BvhNode {
     #[inline(always)]
     fn bounds(&self) -> Aabb {
-        Aabb { min: Vec3::from_array(self.min), max: Vec3::from_array(self.max) }
+        Aabb { min: Vec3::from_vec4(self.lo), max: Vec3::from_vec4(self.hi) }
     }
 
-    fn set_bounds(&mut self, b: &Aabb) {
-        self.min = b.min.to_array();
-        self.max = b.max.to_array();
+    /// First child (interior) or first primitive index (leaf).
+    #[inline(always)]
+    pub(crate) fn first(&self) -> u32 {
+        self.lo.w.to_bits()
+    }
+
+    /// Number of primitives; 0 for an interior node.
+    #[inline(always)]
+    pub(crate) fn count(&self) -> u32 {
+        self.hi.w.to_bits()
+    }
+
+    fn with_first(mut self, first: u32) -> Self {
+        self.lo.w = f32::from_bits(first);
+        self
     }
 
     /// A leaf over `count` primitive indices starting at `first`.
     pub(crate) fn leaf_node(b: &Aabb, first: u32, count: u32) -> Self {
-        let mut n = BvhNode { first, count, ..Default::default() };
-        n.set_bounds(b);
-        n
+        Self { lo: b.min.extend(f32::from_bits(first)), hi: b.max.extend(f32::from_bits(count)) }
     }
 
     /// An interior node whose children are nodes `first` and `first + 1`.
     pub(crate) fn interior(b: &Aabb, first: u32) -> Self {
-        let mut n = BvhNode { first, count: 0, ..Default::default() };
-        n.set_bounds(b);
-        n
+        Self::leaf_node(b, first, 0)
     }
 
     #[inline(always)]
     fn is_leaf(&self) -> bool {
-        self.count > 0
+        self.count() > 0
     }
 }
 
@@ -96,13 +111,19 @@ impl BuildPrims {
     }
 }
 
+/// SAH cost of visiting an interior node relative to one primitive test. A visit tests two child boxes and
+/// touches the stack, about twice the work of a sphere test; measured on sphereflake level 5 (320×240, 2 spp,
+/// one thread, instruction counts by callgrind): 1 gives 1-primitive leaves and 30.1 nodes + 1.4 tests per ray,
+/// 2 gives 2.5-primitive leaves and 26.5 + 2.4 per ray, 8 % fewer instructions per ray.
+pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 2.0;
+
 /// Parameters: (key, default, help).
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec { key: "bins", default: "16", help: "SAH bins per axis (2 to 256)" },
+    ParamSpec { key: "bins", default: "16", help: "SAH bins per axis (2 to 64)" },
     ParamSpec { key: "max_leaf", default: "8", help: "largest leaf the SAH may choose (1 to 64)" },
     ParamSpec {
         key: "traversal_cost",
-        default: "1",
+        default: "2",
         help: "SAH cost of visiting a node, relative to a primitive test",
     },
     ParamSpec { key: "intersection_cost", default: "1", help: "SAH cost of one primitive test" },
@@ -118,17 +139,27 @@ impl Build for Bvh {
 
     fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError> {
         let cfg = SahConfig {
-            bins: params.get("bins", 16usize, 2, 256)?,
+            bins: params.get("bins", 16usize, 2, MAX_BINS)?,
             max_leaf: params.get("max_leaf", 8usize, 1, 64)?,
-            traversal_cost: params.get("traversal_cost", 1.0f32, 0.0, 1e6)?,
+            traversal_cost: params.get("traversal_cost", DEFAULT_TRAVERSAL_COST, 0.0, 1e6)?,
             intersection_cost: params.get("intersection_cost", 1.0f32, 1e-6, 1e6)?,
         };
-        let bp = BuildPrims::new(prims);
-        let mut ids: Vec<u32> = (0..prims.len() as u32).collect();
-        let nodes = if ids.is_empty() { Vec::new() } else { build_sah(&bp, &mut ids, 0, &cfg, 0) };
+        let mut refs: Vec<BuildRef> = (0..prims.len() as u32)
+            .into_par_iter()
+            .map(|i| {
+                let b = prims.bounds(i);
+                BuildRef { lo: b.min.extend(f32::from_bits(i)), hi: b.max.extend(0.0) }
+            })
+            .collect();
+        let nodes = if refs.is_empty() {
+            Vec::new()
+        } else {
+            let root = Range::over(&refs, 0, refs.len());
+            build_sah(&mut refs, 0, root, &cfg, 0)
+        };
         Ok(Bvh {
             nodes,
-            prim_ids: ids,
+            prim_ids: refs.par_iter().map(BuildRef::id).collect(),
             traversal_cost: cfg.traversal_cost,
             intersection_cost: cfg.intersection_cost,
             name: Self::NAME,
@@ -136,21 +167,72 @@ impl Build for Bvh {
     }
 }
 
-/// Builds the subtree over `ids` (which it reorders into leaf order; `offset` is their position in the whole
-/// index array). Returns the subtree's nodes, its root first, child indices relative to that root.
-fn build_sah(bp: &BuildPrims, ids: &mut [u32], offset: usize, cfg: &SahConfig, depth: usize) -> Vec<BvhNode> {
-    if ids.len() > PARALLEL_THRESHOLD && depth + 1 < MAX_DEPTH {
-        let bounds = range_bounds(bp, ids);
-        if let Some(mid) = split_sah(bp, ids, cfg, &bounds) {
-            let (left_ids, right_ids) = ids.split_at_mut(mid);
-            let (left, right) = rayon::join(
-                || build_sah(bp, left_ids, offset, cfg, depth + 1),
-                || build_sah(bp, right_ids, offset + mid, cfg, depth + 1),
+/// A primitive as the SAH builder sees it: its bounds, with its index in the fourth lane of the lower corner.
+/// The builder partitions an array of these in place, so every pass reads memory sequentially instead of
+/// chasing indices (at a million primitives the indirect reads were most of the build time). The centroid used
+/// for binning is the centre of the bounds, as in pbrt.
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+struct BuildRef {
+    lo: glam::Vec4,
+    hi: glam::Vec4,
+}
+
+impl BuildRef {
+    #[inline(always)]
+    fn bounds(&self) -> Aabb {
+        Aabb { min: Vec3::from_vec4(self.lo), max: Vec3::from_vec4(self.hi) }
+    }
+
+    #[inline(always)]
+    fn centroid(&self) -> Vec3 {
+        (Vec3::from_vec4(self.lo) + Vec3::from_vec4(self.hi)) * 0.5
+    }
+
+    fn id(&self) -> u32 {
+        self.lo.w.to_bits()
+    }
+}
+
+/// A range of the reference array to build a subtree over, with its bounds and the bounds of its centroids,
+/// which the parent's partition pass computed (so no node needs a pass of its own to find them).
+#[derive(Clone, Copy, Debug)]
+struct Range {
+    start: usize,
+    end: usize,
+    bounds: Aabb,
+    centroids: Aabb,
+}
+
+impl Range {
+    fn over(refs: &[BuildRef], start: usize, end: usize) -> Self {
+        let (bounds, centroids) = refs[start..end]
+            .iter()
+            .fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), r| (b.union(&r.bounds()), c.grow(r.centroid())));
+        Range { start, end, bounds, centroids }
+    }
+
+    fn len(&self) -> usize {
+        self.end - self.start
+    }
+}
+
+/// Builds the subtree over `refs` (which it reorders into leaf order; `offset` is their position in the whole
+/// array). Returns the subtree's nodes, its root first, child indices relative to that root.
+fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Vec<BvhNode> {
+    if r.len() > PARALLEL_THRESHOLD && depth + 1 < MAX_DEPTH {
+        if let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new()) {
+            let mid = left.len();
+            let (left_refs, right_refs) = refs.split_at_mut(mid);
+            let right = Range { start: right.start - mid, end: right.end - mid, ..right };
+            let (l, rt) = rayon::join(
+                || build_sah(left_refs, offset, left, cfg, depth + 1),
+                || build_sah(right_refs, offset + mid, right, cfg, depth + 1),
             );
-            return join_subtrees(BvhNode::interior(&bounds, 1), left, right);
+            return join_subtrees(BvhNode::interior(&r.bounds, 1), l, rt);
         }
     }
-    build_serial(bp, ids, offset, cfg, depth)
+    build_serial(refs, offset, r, cfg, depth)
 }
 
 /// Lays out `[root, left root, right root, rest of left, rest of right]`, renumbering child links, so the two
@@ -160,12 +242,7 @@ pub(crate) fn join_subtrees(root: BvhNode, left: Vec<BvhNode>, right: Vec<BvhNod
     // Position of node k of the left subtree in the joined array, and of node k of the right one.
     let map_l = |k: u32| if k == 0 { 1 } else { k + 2 };
     let map_r = |k: u32| if k == 0 { 2 } else { nl + 1 + k };
-    let fix = |mut n: BvhNode, map: &dyn Fn(u32) -> u32| {
-        if !n.is_leaf() {
-            n.first = map(n.first);
-        }
-        n
-    };
+    let fix = |n: BvhNode, map: &dyn Fn(u32) -> u32| if n.is_leaf() { n } else { n.with_first(map(n.first())) };
     let mut out = Vec::with_capacity((1 + nl + nr) as usize);
     out.push(root);
     out.push(fix(left[0], &map_l));
@@ -175,28 +252,23 @@ pub(crate) fn join_subtrees(root: BvhNode, left: Vec<BvhNode>, right: Vec<BvhNod
     out
 }
 
-fn range_bounds(bp: &BuildPrims, ids: &[u32]) -> Aabb {
-    ids.iter().fold(Aabb::EMPTY, |b, &i| b.union(&bp.bounds[i as usize]))
-}
-
 /// The serial builder: an explicit work stack, each interior node reserving two adjacent child slots.
-fn build_serial(bp: &BuildPrims, ids: &mut [u32], offset: usize, cfg: &SahConfig, depth: usize) -> Vec<BvhNode> {
-    let mut nodes = Vec::with_capacity(2 * ids.len().div_ceil(cfg.max_leaf.max(2)) + 1);
+fn build_serial(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Vec<BvhNode> {
+    let mut nodes = Vec::with_capacity(r.len() + 1);
     nodes.push(BvhNode::default());
-    let mut work = vec![(0usize, 0usize, ids.len(), depth)];
-    while let Some((node, start, end, d)) = work.pop() {
-        let range = &mut ids[start..end];
-        let bounds = range_bounds(bp, range);
-        let split = if d + 1 < MAX_DEPTH { split_sah(bp, range, cfg, &bounds) } else { None };
+    let mut work = vec![(0usize, r, depth)];
+    let mut scratch = Scratch::new();
+    while let Some((node, r, d)) = work.pop() {
+        let split = if d + 1 < MAX_DEPTH { split_sah(refs, r, cfg, d, &mut scratch) } else { None };
         match split {
-            None => nodes[node] = BvhNode::leaf_node(&bounds, (offset + start) as u32, range.len() as u32),
-            Some(mid) => {
+            None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, r.len() as u32),
+            Some((left, right)) => {
                 let child = nodes.len();
                 nodes.push(BvhNode::default());
                 nodes.push(BvhNode::default());
-                nodes[node] = BvhNode::interior(&bounds, child as u32);
-                work.push((child + 1, start + mid, end, d + 1));
-                work.push((child, start, start + mid, d + 1));
+                nodes[node] = BvhNode::interior(&r.bounds, child as u32);
+                work.push((child + 1, right, d + 1));
+                work.push((child, left, d + 1));
             }
         }
     }
@@ -209,34 +281,94 @@ struct Bin {
     count: u32,
 }
 
-/// Chooses and performs the binned-SAH split of `ids`, returning the size of the left part, or `None` when a
-/// leaf is cheaper (and allowed). Ranges too large for a leaf whose centroids coincide are split at the middle.
-fn split_sah(bp: &BuildPrims, ids: &mut [u32], cfg: &SahConfig, bounds: &Aabb) -> Option<usize> {
-    let n = ids.len();
+const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, count: 0 };
+
+/// Nodes with more primitives than this (and deeper than [`ALL_AXES_ABOVE_DEPTH`]) are binned along one axis.
+const ALL_AXES_BELOW: usize = 4096;
+
+/// Nodes shallower than this are binned along all three axes whatever their size.
+const ALL_AXES_ABOVE_DEPTH: usize = 3;
+
+/// Largest number of bins per axis.
+const MAX_BINS: usize = 64;
+
+/// Bins and sweep arrays, allocated once per serial subtree rather than per node.
+struct Scratch {
+    bins: [[Bin; MAX_BINS]; 3],
+    right_area: [f32; MAX_BINS],
+    right_count: [u32; MAX_BINS],
+}
+
+impl Scratch {
+    fn new() -> Box<Self> {
+        Box::new(Scratch { bins: [[EMPTY_BIN; MAX_BINS]; 3], right_area: [0.0; MAX_BINS], right_count: [0; MAX_BINS] })
+    }
+}
+
+/// Chooses and performs the binned-SAH split of range `r`, returning the two child ranges, or `None` when a
+/// leaf is cheaper (and allowed). One pass over the primitives fills the bins of all three axes; the
+/// partition pass computes the children's bounds and centroid bounds. Ranges too large for a leaf whose
+/// centroids coincide are split at the middle.
+fn split_sah(
+    refs: &mut [BuildRef],
+    r: Range,
+    cfg: &SahConfig,
+    depth: usize,
+    scratch: &mut Scratch,
+) -> Option<(Range, Range)> {
+    let n = r.len();
     if n <= 1 {
         return None;
     }
-    let cb = ids.iter().fold(Aabb::EMPTY, |b, &i| b.grow(bp.centroids[i as usize]));
+    let cb = r.centroids;
     let extent = cb.extent();
-    let leaf_cost = cfg.intersection_cost * n as f32;
-    let area = bounds.surface_area().max(f32::MIN_POSITIVE);
-    let mut best: Option<(f32, usize, usize)> = None; // (cost, axis, bins on the left)
-    let nb = cfg.bins.min(n.max(2) * 2);
-    let mut bins = [Bin { bounds: Aabb::EMPTY, count: 0 }; 256];
-    let mut right_area = [0f32; 256];
-    let mut right_count = [0u32; 256];
-    for axis in 0..3 {
-        if extent[axis] <= 0.0 || !extent[axis].is_finite() {
-            continue;
+    let nb = cfg.bins.min(n.max(4));
+    let nbf = nb as f32;
+    // Large nodes below the first levels are binned along their longest centroid axis only, as in Wald (2007):
+    // that is much of the build's work, and the split found is usually on that axis. The first levels try all
+    // three, where a large primitive (a floor) is best cut off along another axis, and so do small nodes.
+    let longest = cb.largest_axis();
+    let all_axes = n <= ALL_AXES_BELOW || depth < ALL_AXES_ABOVE_DEPTH;
+    let usable = |axis: usize, e: f32| e > 0.0 && e.is_finite() && (all_axes || axis == longest);
+    let scale = Vec3::from_array([0, 1, 2].map(|a| if usable(a, extent[a]) { nbf / extent[a] } else { 0.0 }));
+    // Bin of a centroid on every axis: clamped into [0, nb − 1] in floating point, then converted by adding
+    // 2²³, which leaves the rounded integer in the low mantissa bits (cheaper than three checked casts; the
+    // 0.5 shift turns rounding into flooring, and binning and partitioning use the same function).
+    let top = Vec3::splat(nbf - 1.0);
+    let bin_of = |c: Vec3| {
+        let x = ((c - cb.min) * scale - Vec3::splat(0.5)).clamp(Vec3::ZERO, top) + Vec3::splat(8_388_608.0);
+        x.to_array().map(|f| f.to_bits() & 0x7f_ffff)
+    };
+    let range = &mut refs[r.start..r.end];
+    let bins = &mut scratch.bins;
+    for axis_bins in bins.iter_mut() {
+        axis_bins[..nb].fill(EMPTY_BIN);
+    }
+    if all_axes {
+        for p in range.iter() {
+            let k = bin_of(p.centroid());
+            let b = p.bounds();
+            for (axis, axis_bins) in bins.iter_mut().enumerate() {
+                let bin = &mut axis_bins[k[axis] as usize];
+                bin.count += 1;
+                bin.bounds = bin.bounds.union(&b);
+            }
         }
-        let scale = nb as f32 / extent[axis];
-        let lo = cb.min[axis];
-        let bins = &mut bins[..nb];
-        bins.fill(Bin { bounds: Aabb::EMPTY, count: 0 });
-        for &i in ids.iter() {
-            let b = bin_index(bp.centroids[i as usize][axis], lo, scale, nb);
-            bins[b].count += 1;
-            bins[b].bounds = bins[b].bounds.union(&bp.bounds[i as usize]);
+    } else {
+        let axis_bins = &mut bins[longest];
+        for p in range.iter() {
+            let bin = &mut axis_bins[bin_of(p.centroid())[longest] as usize];
+            bin.count += 1;
+            bin.bounds = bin.bounds.union(&p.bounds());
+        }
+    }
+    let leaf_cost = cfg.intersection_cost * n as f32;
+    let area = r.bounds.surface_area().max(f32::MIN_POSITIVE);
+    let mut best: Option<(f32, usize, u32)> = None; // (cost, axis, bins on the left)
+    let (right_area, right_count) = (&mut scratch.right_area, &mut scratch.right_count);
+    for (axis, bins) in bins.iter().enumerate() {
+        if scale[axis] == 0.0 {
+            continue;
         }
         // Sweep from the right, then from the left, evaluating the cost at each of the nb−1 boundaries.
         let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
@@ -257,37 +389,44 @@ fn split_sah(bp: &BuildPrims, ids: &mut [u32], cfg: &SahConfig, bounds: &Aabb) -
                 + cfg.intersection_cost * (acc.surface_area() * cnt as f32 + right_area[k] * right_count[k] as f32)
                     / area;
             if best.is_none_or(|(c, _, _)| cost < c) {
-                best = Some((cost, axis, k));
+                best = Some((cost, axis, k as u32));
             }
         }
     }
-    match best {
+    let mid = match best {
         Some((cost, axis, k)) if cost < leaf_cost || n > cfg.max_leaf => {
-            let scale = nb as f32 / extent[axis];
-            let lo = cb.min[axis];
-            let mid = partition(ids, |i| bin_index(bp.centroids[i as usize][axis], lo, scale, nb) < k);
-            (mid > 0 && mid < n).then_some(mid).or(Some(n / 2))
+            // Partition in place (Hoare's scheme: each misplaced pair is swapped once), accumulating each
+            // side's bounds as we go.
+            let mut sides = [(Aabb::EMPTY, Aabb::EMPTY); 2];
+            let (mut i, mut j) = (0usize, n);
+            while i < j {
+                let c = range[i].centroid();
+                if bin_of(c)[axis] < k {
+                    sides[0].0 = sides[0].0.union(&range[i].bounds());
+                    sides[0].1 = sides[0].1.grow(c);
+                    i += 1;
+                } else {
+                    j -= 1;
+                    range.swap(i, j);
+                    let moved = range[j];
+                    sides[1].0 = sides[1].0.union(&moved.bounds());
+                    sides[1].1 = sides[1].1.grow(moved.centroid());
+                }
+            }
+            if i > 0 && i < n {
+                let [(lb, lc), (rb, rc)] = sides;
+                let (s, e) = (r.start, r.end);
+                return Some((
+                    Range { start: s, end: s + i, bounds: lb, centroids: lc },
+                    Range { start: s + i, end: e, bounds: rb, centroids: rc },
+                ));
+            }
+            n / 2
         }
-        None if n > cfg.max_leaf => Some(n / 2), // all centroids coincide: any split is as good
-        _ => None,
-    }
-}
-
-#[inline(always)]
-fn bin_index(c: f32, lo: f32, scale: f32, nb: usize) -> usize {
-    (((c - lo) * scale) as usize).min(nb - 1)
-}
-
-/// In-place partition; returns the number of elements for which `pred` holds (now at the front).
-fn partition(ids: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
-    let mut i = 0;
-    for j in 0..ids.len() {
-        if pred(ids[j]) {
-            ids.swap(i, j);
-            i += 1;
-        }
-    }
-    i
+        None if n > cfg.max_leaf => n / 2, // all centroids coincide: any split is as good
+        _ => return None,
+    };
+    Some((Range::over(refs, r.start, r.start + mid), Range::over(refs, r.start + mid, r.end)))
 }
 
 impl Bvh {
@@ -312,8 +451,8 @@ impl Bvh {
         let (mut visited, mut tests) = (1u64, 0u64);
         loop {
             if node.is_leaf() {
-                let first = node.first as usize;
-                for &id in &self.prim_ids[first..first + node.count as usize] {
+                let first = node.first() as usize;
+                for &id in &self.prim_ids[first..first + node.count() as usize] {
                     tests += 1;
                     if let Some((t, u, v)) = prims.intersect(id, ray, t_min, t_best) {
                         t_best = t;
@@ -326,14 +465,15 @@ impl Bvh {
                     }
                 }
             } else {
-                let l = &self.nodes[node.first as usize];
-                let r = &self.nodes[node.first as usize + 1];
+                let l = &self.nodes[node.first() as usize];
+                let r = &self.nodes[node.first() as usize + 1];
                 visited += 2;
                 let hl = l.bounds().intersect_ray(ray, t_min, t_best);
                 let hr = r.bounds().intersect_ray(ray, t_min, t_best);
                 match (hl, hr) {
                     (Some((tl, _)), Some((tr, _))) => {
-                        let (near, far, t_far) = if tl <= tr { (l, node.first + 1, tr) } else { (r, node.first, tl) };
+                        let (near, far, t_far) =
+                            if tl <= tr { (l, node.first() + 1, tr) } else { (r, node.first(), tl) };
                         stack[sp] = (far, t_far);
                         sp += 1;
                         node = near;
@@ -385,11 +525,11 @@ impl Bvh {
             s.max_depth = s.max_depth.max(d);
             if n.is_leaf() {
                 s.leaves += 1;
-                cost += rel * self.intersection_cost as f64 * n.count as f64;
+                cost += rel * self.intersection_cost as f64 * n.count() as f64;
             } else {
                 cost += rel * self.traversal_cost as f64;
-                stack.push((n.first as usize, d + 1));
-                stack.push((n.first as usize + 1, d + 1));
+                stack.push((n.first() as usize, d + 1));
+                stack.push((n.first() as usize + 1, d + 1));
             }
         }
         s.sah_cost = Some(cost);
@@ -422,7 +562,7 @@ impl Bvh {
             let node = self.nodes.get(i).ok_or_else(|| format!("link to missing node {i}"))?;
             let b = node.bounds();
             if node.is_leaf() {
-                let (first, count) = (node.first as usize, node.count as usize);
+                let (first, count) = (node.first() as usize, node.count() as usize);
                 let ids =
                     self.prim_ids.get(first..first + count).ok_or_else(|| format!("leaf {i} range out of bounds"))?;
                 for &id in ids {
@@ -432,7 +572,7 @@ impl Bvh {
                 }
                 reached += count;
             } else {
-                for c in [node.first as usize, node.first as usize + 1] {
+                for c in [node.first() as usize, node.first() as usize + 1] {
                     let child = self.nodes.get(c).ok_or_else(|| format!("node {i} links to missing node {c}"))?;
                     if c <= i {
                         return Err(format!("node {i} links backwards to {c}"));

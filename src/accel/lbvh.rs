@@ -9,7 +9,7 @@
 //! the tree is laid out in the [`Bvh`] node format, so the LBVH shares the BVH's traversal exactly: the two differ
 //! only in how they are built.
 
-use super::bvh::{BuildPrims, Bvh, BvhNode, MAX_DEPTH, join_subtrees};
+use super::bvh::{BuildPrims, Bvh, BvhNode, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, join_subtrees};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray};
 use rayon::prelude::*;
@@ -38,35 +38,81 @@ impl Build for Lbvh {
         let max_leaf: usize = params.get("max_leaf", 4, 1, 64)?;
         let bp = BuildPrims::new(prims);
         let n = bp.centroids.len();
-        let mut bvh = Bvh { traversal_cost: 1.0, intersection_cost: 1.0, name: Self::NAME, ..Default::default() };
+        // The SAH figure in the statistics uses the BVH's cost constants, so the two trees compare directly.
+        let mut bvh = Bvh {
+            traversal_cost: DEFAULT_TRAVERSAL_COST,
+            intersection_cost: 1.0,
+            name: Self::NAME,
+            ..Default::default()
+        };
         if n == 0 {
             return Ok(Self { bvh });
         }
-        let cb =
-            bp.centroids.par_iter().fold(|| Aabb::EMPTY, |b, &c| b.grow(c)).reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
-        let scale = cb.extent().to_array().map(|e| if e > 0.0 { (1u32 << 21) as f32 / e } else { 0.0 });
-        let mut keys: Vec<(u64, u32)> = bp
-            .centroids
-            .par_iter()
-            .enumerate()
-            .map(|(i, c)| {
-                let q = |axis: usize| {
-                    let v = (c[axis] - cb.min[axis]) * scale[axis];
-                    (v.max(0.0) as u64).min((1 << 21) - 1)
-                };
-                ((expand_bits(q(0)) << 2) | (expand_bits(q(1)) << 1) | expand_bits(q(2)), i as u32)
-            })
-            .collect();
-        radix_sort(&mut keys);
-        let codes: Vec<u64> = keys.iter().map(|k| k.0).collect();
-        bvh.prim_ids = keys.iter().map(|k| k.1).collect();
-        let internal: Vec<Internal> =
-            (0..n.saturating_sub(1)).into_par_iter().map(|i| karras_node(&codes, i)).collect();
-        let ctx = Emit { bp: &bp, ids: &bvh.prim_ids, internal: &internal, max_leaf };
-        let root = if n == 1 { Child::Leaf(0) } else { Child::Internal(0) };
-        bvh.nodes = ctx.emit(root, 0).1;
+        // Primitives much larger than the scene (a floor under a model) would stretch every box on the path
+        // from the root to their leaf: the Morton order knows nothing of size. They get a subtree of their own
+        // beside the rest, joined under the root (in the spirit of two-level BVHs); the rest, Morton-coded over
+        // its own centroid bounds, keeps full code resolution.
+        let scene = bp.bounds.par_iter().cloned().reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+        let limit = LARGE_FRACTION * scene.extent().max_element();
+        let (large, small): (Vec<u32>, Vec<u32>) =
+            (0..n as u32).partition(|&i| bp.bounds[i as usize].extent().max_element() > limit && n > 1);
+        let mut parts = Vec::new();
+        for ids in [small, large] {
+            if !ids.is_empty() {
+                let base = bvh.prim_ids.len() as u32;
+                let (bounds, nodes, sorted) = karras_tree(&bp, &ids, base, max_leaf, if n > ids.len() { 1 } else { 0 });
+                bvh.prim_ids.extend(sorted);
+                parts.push((bounds, nodes));
+            }
+        }
+        bvh.nodes = match parts.len() {
+            2 => {
+                let (large, small) = (parts.pop().unwrap_or_default(), parts.pop().unwrap_or_default());
+                join_subtrees(BvhNode::interior(&small.0.union(&large.0), 1), small.1, large.1)
+            }
+            _ => parts.pop().map(|p| p.1).unwrap_or_default(),
+        };
         Ok(Self { bvh })
     }
+}
+
+/// A primitive whose bounds are longer than this fraction of the scene's longest extent is "large".
+const LARGE_FRACTION: f32 = 0.25;
+
+/// The Karras tree over primitives `ids`: Morton codes over their own centroid bounds, sorted, the hierarchy
+/// emitted in parallel. Returns its bounds, its nodes (leaf ranges offset by `base`) and the ids in leaf order.
+fn karras_tree(
+    bp: &BuildPrims,
+    ids: &[u32],
+    base: u32,
+    max_leaf: usize,
+    depth: usize,
+) -> (Aabb, Vec<BvhNode>, Vec<u32>) {
+    let cb = ids
+        .par_iter()
+        .fold(|| Aabb::EMPTY, |b, &i| b.grow(bp.centroids[i as usize]))
+        .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+    let scale = cb.extent().to_array().map(|e| if e > 0.0 { (1u32 << 21) as f32 / e } else { 0.0 });
+    let mut keys: Vec<Key> = ids
+        .par_iter()
+        .map(|&i| {
+            let c = bp.centroids[i as usize];
+            let q = |axis: usize| {
+                let v = (c[axis] - cb.min[axis]) * scale[axis];
+                (v.max(0.0) as u64).min((1 << 21) - 1)
+            };
+            ((expand_bits(q(0)) << 2) | (expand_bits(q(1)) << 1) | expand_bits(q(2)), i)
+        })
+        .collect();
+    radix_sort(&mut keys);
+    let codes: Vec<u64> = keys.iter().map(|k| k.0).collect();
+    let sorted: Vec<u32> = keys.iter().map(|k| k.1).collect();
+    let n = sorted.len();
+    let internal: Vec<Internal> = (0..n.saturating_sub(1)).into_par_iter().map(|i| karras_node(&codes, i)).collect();
+    let ctx = Emit { bp, ids: &sorted, base, internal: &internal, max_leaf };
+    let root = if n == 1 { Child::Leaf(0) } else { Child::Internal(0) };
+    let (bounds, nodes) = ctx.emit(root, depth);
+    (bounds, nodes, sorted)
 }
 
 /// Spreads the low 21 bits of `v` to every third bit of a 63-bit word.
@@ -141,8 +187,7 @@ fn lsd_sort(keys: &mut [Key], bits: u32) {
     let mut shift = 0;
     let mut in_keys = true;
     while shift < bits {
-        let (src, dst): (&[Key], &mut [Key]) =
-            if in_keys { (&*keys, &mut buf[..]) } else { (&buf[..], &mut *keys) };
+        let (src, dst): (&[Key], &mut [Key]) = if in_keys { (&*keys, &mut buf[..]) } else { (&buf[..], &mut *keys) };
         counts.fill(0);
         let mask = (1u64 << DIGIT) - 1;
         for k in src {
@@ -235,6 +280,8 @@ fn karras_node(codes: &[u64], i: usize) -> Internal {
 struct Emit<'a> {
     bp: &'a BuildPrims,
     ids: &'a [u32],
+    /// Position of `ids[0]` in the whole primitive-index array.
+    base: u32,
     internal: &'a [Internal],
     max_leaf: usize,
 }
@@ -251,9 +298,7 @@ impl Emit<'_> {
         let b = self.ids[first as usize..=last as usize]
             .iter()
             .fold(Aabb::EMPTY, |b, &id| b.union(&self.bp.bounds[id as usize]));
-        let mut n = BvhNode::leaf_node(&b, first, last - first + 1);
-        n.first = first;
-        (b, n)
+        (b, BvhNode::leaf_node(&b, self.base + first, last - first + 1))
     }
 
     /// The subtree under `c` as nodes with its root first; parallel above the threshold.

@@ -1,6 +1,7 @@
 //! Built-in scenes, selected with `--scene NAME` and parameterised with `-D NAME=VALUE`.
 
 mod cornell;
+mod random;
 mod sphereflake;
 
 use super::{DefineError, Defines, Scene};
@@ -30,6 +31,12 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         summary: "a Cornell box of triangles with a mirror sphere, a glass sphere and a spherical area light",
         params: cornell::PARAMS,
         build: cornell::build,
+    },
+    BuiltinScene {
+        name: "random",
+        summary: "random spheres in a cube (-D count=N): the scaling scene",
+        params: random::PARAMS,
+        build: random::build,
     },
 ];
 
