@@ -41,7 +41,7 @@ impl Default for Settings {
             height: 480,
             background: Vec3::ZERO,
             max_depth: 5,
-            samples_per_pixel: 4,
+            samples_per_pixel: 2,
             light_samples: 16,
             accel: "bvh".to_string(),
             threads: 0,

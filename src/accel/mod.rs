@@ -136,6 +136,14 @@ pub enum AccelError {
     /// A parameter was unknown or malformed.
     #[error(transparent)]
     Params(#[from] ParamsError),
+    /// The built structure failed its own validation (a bug, reported rather than rendered wrongly).
+    #[error("acceleration structure '{name}' failed validation: {reason}")]
+    Invalid {
+        /// The structure.
+        name: String,
+        /// The first violation found.
+        reason: String,
+    },
 }
 
 /// Registers the acceleration structures: each entry is `module::Type`, implementing [`Build`] and

@@ -55,6 +55,11 @@ impl RenderScene {
             accel.remap_primitives(&new_id);
         }
         let build_seconds = start.elapsed().as_secs_f64();
+        // Debug builds check every structure after every build; release builds rely on the test suite, which
+        // validates each registered structure after each of its builds (`tests/accel_agreement.rs`).
+        if cfg!(debug_assertions) {
+            accel.validate(&g).map_err(|reason| AccelError::Invalid { name: accel_name.to_string(), reason })?;
+        }
         let mut accel_stats = accel.stats();
         accel_stats.build_seconds = build_seconds;
         Ok(Self {

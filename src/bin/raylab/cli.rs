@@ -49,7 +49,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "H")]
     pub height: Option<u32>,
 
-    /// Anti-aliasing samples per pixel, stratified and jittered [scene default; built-ins: 4].
+    /// Anti-aliasing samples per pixel, stratified and jittered [scene default; built-ins: 2].
     #[arg(long, value_name = "N")]
     pub spp: Option<u32>,
 
