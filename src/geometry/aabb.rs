@@ -104,12 +104,12 @@ impl Aabb {
     pub fn intersect_ray(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32)> {
         let t0 = (self.min - ray.origin) * ray.inv_dir;
         let t1 = (self.max - ray.origin) * ray.inv_dir;
-        let near = t0.min(t1);
-        let far = t0.max(t1);
-        let t_enter = near.max_element().max(t_min);
+        // Clamping against [t_min, t_max] in the vector (one `maxps`/`minps` each) rather than with `f32::max`,
+        // whose NaN rules cost several instructions: this test is most of the traversal's work.
+        let t_enter = t0.min(t1).max(Vec3::splat(t_min)).max_element();
         // Robust BVH traversal (Ize 2013): scaling the exit distance up by 2 ulps keeps rays that graze a box
         // edge from slipping between boxes through rounding.
-        let t_exit = far.min_element().min(t_max) * (1.0 + 2.0 * f32::EPSILON);
+        let t_exit = t0.max(t1).min(Vec3::splat(t_max)).min_element() * (1.0 + 2.0 * f32::EPSILON);
         (t_enter <= t_exit).then_some((t_enter, t_exit))
     }
 }

@@ -9,6 +9,8 @@ pub struct Ray {
     pub dir: Vec3,
     /// Component-wise reciprocal of `dir` (infinite where a component is zero).
     pub inv_dir: Vec3,
+    /// `1 / |dir|²`, which the sphere test would otherwise divide by twice per primitive.
+    pub(crate) inv_len2: f32,
     /// Watertight triangle test constants (Woop, Benthin and Wald 2013): `[Sx, Sy, Sz]`.
     pub(crate) shear: [f32; 3],
     /// Axis permutation for the watertight test: `[kx, ky, kz]`, `kz` the dominant axis.
@@ -38,6 +40,7 @@ impl Ray {
             origin,
             dir,
             inv_dir: dir.recip(),
+            inv_len2: 1.0 / dir.length_squared(),
             shear: [dir[kx] * sz, dir[ky] * sz, sz],
             axes: [kx as u8, ky as u8, kz as u8],
         }

@@ -35,7 +35,7 @@ impl Sphere {
         let a = ray.dir.length_squared();
         let b = f.dot(ray.dir); // b' = b / 2
         let r2 = self.radius * self.radius;
-        let l = f - ray.dir * (b / a);
+        let l = f - ray.dir * (b * ray.inv_len2);
         let disc = r2 - l.length_squared(); // Δ / (4a)
         if disc < 0.0 {
             return None;
@@ -45,7 +45,7 @@ impl Sphere {
         let (t0, t1) = if q == 0.0 {
             (0.0, 0.0)
         } else {
-            let (x, y) = (c / q, q / a);
+            let (x, y) = (c / q, q * ray.inv_len2);
             if x < y { (x, y) } else { (y, x) }
         };
         if t0 > t_min && t0 < t_max {
