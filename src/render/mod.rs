@@ -2,6 +2,7 @@
 
 mod camera;
 mod film;
+mod heatmap;
 mod integrator;
 mod renderer;
 mod sampler;
@@ -9,6 +10,7 @@ mod stats;
 
 pub use camera::Camera;
 pub use film::{Image, OutputError, OutputFormat, linear_to_srgb8, write_atomic, write_image, write_rgb8};
+pub use heatmap::{HeatMap, heatmap, viridis};
 pub use integrator::{Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract};
 pub use renderer::{RenderOptions, RenderOutput, render};
 pub use sampler::{Rng, stratified_offset};

@@ -17,6 +17,28 @@ const BLOCK_COLS: usize = 16;
 pub struct RenderOptions {
     /// Show a progress bar on stderr.
     pub progress: bool,
+    /// Render only every `pixel_stride`-th pixel of every `pixel_stride`-th row (the pixels for which
+    /// [`RenderOptions::renders_pixel`] holds), leaving the others black: an evenly spread subset for measuring
+    /// slow structures and extrapolating. 0 and 1 render every pixel. The rendered pixels are exactly those of
+    /// a full render, since samples depend only on pixel, sample index and seed.
+    pub pixel_stride: u32,
+}
+
+impl RenderOptions {
+    /// Whether pixel `(x, y)` belongs to the rendered subset: the centre of each `stride × stride` block.
+    #[inline]
+    pub fn renders_pixel(&self, x: u32, y: u32) -> bool {
+        let s = self.pixel_stride.max(1);
+        x % s == s / 2 && y % s == s / 2
+    }
+
+    /// Number of pixels of a `width × height` image that are rendered.
+    pub fn rendered_pixels(&self, width: u32, height: u32) -> u64 {
+        let s = u64::from(self.pixel_stride.max(1));
+        // Pixels with coordinate ≡ s/2 (mod s) in 0..n.
+        let along = |n: u32| (u64::from(n) + s - 1 - s / 2) / s;
+        along(width) * along(height)
+    }
 }
 
 /// A finished render.
@@ -67,6 +89,9 @@ pub fn render(
                     for dy in 0..band_h {
                         for x in x0..(x0 + BLOCK_COLS).min(w) {
                             let y = y0 + dy;
+                            if !options.renders_pixel(x as u32, y as u32) {
+                                continue;
+                            }
                             let pixel = (y * w + x) as u64;
                             let mut sum = Vec3::ZERO;
                             for s in 0..spp {

@@ -1,0 +1,346 @@
+//! Running one case with every structure: warm-up, timed builds and renders, brute force on a subset of
+//! pixels with extrapolation, and the check of every image against brute force's.
+
+use super::cases::Case;
+use super::timing::Timing;
+use super::BenchError;
+use crate::accel::{AccelParams, TraversalCounters};
+use crate::render::{self, PhongIntegrator, RenderOptions};
+use crate::scene::RenderScene;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Camera samples × primitives that brute force may cost per run before it is measured on a subset of the
+/// pixels: about a billion ray–primitive tests, a few seconds on two cores.
+pub const NONE_BUDGET: f64 = 1e9;
+
+/// The same budget for `--quick`, so the smoke run takes seconds.
+pub const QUICK_NONE_BUDGET: f64 = 2e7;
+
+/// Which pixels brute force renders.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NonePixels {
+    /// Every pixel (`--full`).
+    Full,
+    /// Every `n`-th pixel of every `n`-th row (`--none-stride N`).
+    Stride(u32),
+    /// The finest stride whose work stays within this many camera-sample × primitive tests.
+    Budget(f64),
+}
+
+/// How to run the benchmark.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchConfig {
+    /// Image width, or the scene's own.
+    pub width: Option<u32>,
+    /// Image height, or the scene's own.
+    pub height: Option<u32>,
+    /// Samples per pixel, or the scene's own.
+    pub spp: Option<u32>,
+    /// Worker threads for builds and renders; 0 = one per core.
+    pub threads: usize,
+    /// Seed of the samples, or the scene's own.
+    pub seed: Option<u64>,
+    /// Untimed runs before the timed ones (build and render each).
+    pub warmup: usize,
+    /// Timed runs; the median is reported with the spread.
+    pub runs: usize,
+    /// Structures to measure, in order (`none` is measured first when present: the others are checked
+    /// against its image and their speed-up is over it).
+    pub accels: Vec<String>,
+    /// Pixels brute force renders.
+    pub none_pixels: NonePixels,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        Self {
+            width: None,
+            height: None,
+            spp: None,
+            threads: 0,
+            seed: None,
+            warmup: 1,
+            runs: 3,
+            accels: crate::accel::NAMES.iter().map(|s| s.to_string()).collect(),
+            none_pixels: NonePixels::Budget(NONE_BUDGET),
+        }
+    }
+}
+
+/// How a structure's image compares with brute force's, on the pixels brute force rendered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct ImageCheck {
+    /// Pixels compared.
+    pub compared: u64,
+    /// Pixels whose 8-bit colour differs.
+    pub differing: u64,
+}
+
+impl ImageCheck {
+    /// Passes when no pixel differs beyond what exact ties in distance allow (a different but equally near
+    /// primitive may win): at most one pixel in 10,000, and at least one, as the image tests allow.
+    pub fn passed(&self) -> bool {
+        self.differing <= (self.compared / 10_000).max(1)
+    }
+}
+
+/// One structure on one case: the row of the tables, CSV and JSON.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// Suite identifier (`models-spheres`, `scaling-random`, ...).
+    pub suite: &'static str,
+    /// Case label (`bunny`, `level 3`, `N = 1000`).
+    pub case: String,
+    /// The scene's own name.
+    pub scene: String,
+    /// Spheres.
+    pub spheres: u64,
+    /// Triangles.
+    pub triangles: u64,
+    /// Spheres plus triangles: the N of the scaling study.
+    pub primitives: u64,
+    /// Structure.
+    pub accel: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Threads.
+    pub threads: usize,
+    /// Build seconds.
+    pub build: Timing,
+    /// Render seconds, extrapolated to the whole image when `estimated`.
+    pub render: Timing,
+    /// Median build plus median render.
+    pub total_seconds: f64,
+    /// Rays of all kinds (extrapolated when `estimated`).
+    pub rays: u64,
+    /// Camera rays.
+    pub camera_rays: u64,
+    /// Shadow rays.
+    pub shadow_rays: u64,
+    /// Reflection and refraction rays.
+    pub secondary_rays: u64,
+    /// Primitive intersection tests (the report's sphere-test column for sphere scenes).
+    pub intersection_tests: u64,
+    /// Nodes or cells visited.
+    pub nodes_visited: u64,
+    /// Rays per second of the median render.
+    pub rays_per_second: f64,
+    /// The structure's memory in bytes.
+    pub memory_bytes: u64,
+    /// The structure's nodes (cells for a grid).
+    pub nodes: u64,
+    /// Depth of its deepest leaf.
+    pub max_depth: u32,
+    /// Its SAH cost, for trees.
+    pub sah_cost: Option<f64>,
+    /// Whether the render figures are extrapolated from a subset of the pixels.
+    pub estimated: bool,
+    /// Fraction of the pixels rendered (1 for a full render).
+    pub pixel_fraction: f64,
+    /// Brute force's median total time over this one's (total, build included).
+    pub speedup_total: Option<f64>,
+    /// Brute force's median render time over this one's.
+    pub speedup_render: Option<f64>,
+    /// The image against brute force's, when brute force was measured.
+    pub check: Option<ImageCheck>,
+}
+
+/// The stride at which brute force renders `pixels × spp` samples over `primitives` primitives.
+pub fn none_stride(mode: NonePixels, width: u32, height: u32, spp: u32, primitives: u64) -> u32 {
+    let stride = match mode {
+        NonePixels::Full => 1,
+        NonePixels::Stride(s) => s.max(1),
+        NonePixels::Budget(budget) => {
+            let work = f64::from(width) * f64::from(height) * f64::from(spp) * primitives.max(1) as f64;
+            (work / budget).sqrt().ceil().max(1.0) as u32
+        }
+    };
+    // At least one pixel must be rendered.
+    stride.min(width.min(height).max(1))
+}
+
+/// Runs `case` with every structure of `cfg`; `log` receives one line per structure as it finishes.
+pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<Vec<Row>, BenchError> {
+    let mut scene = case.scene()?;
+    let s = &mut scene.settings;
+    if let Some(v) = cfg.width {
+        s.width = v;
+    }
+    if let Some(v) = cfg.height {
+        s.height = v;
+    }
+    if let Some(v) = cfg.spp {
+        s.samples_per_pixel = v;
+    }
+    if let Some(v) = cfg.seed {
+        s.seed = v;
+    }
+    s.threads = cfg.threads;
+    s.validate()?;
+    let settings = scene.settings.clone();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(cfg.threads).build()?;
+    let threads = pool.current_num_threads();
+    let integrator = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
+    let (spheres, triangles) = (scene.spheres.len() as u64, scene.triangle_count() as u64);
+    let primitives = spheres + triangles;
+    let all_pixels = u64::from(settings.width) * u64::from(settings.height);
+
+    // Brute force first: the others are checked against its pixels.
+    let mut order: Vec<&String> = cfg.accels.iter().filter(|a| *a == "none").collect();
+    order.extend(cfg.accels.iter().filter(|a| *a != "none"));
+
+    let mut rows: Vec<Row> = Vec::new();
+    let mut reference: Option<(RenderOptions, Vec<u8>)> = None;
+    for accel in order {
+        let stride = if accel == "none" {
+            none_stride(cfg.none_pixels, settings.width, settings.height, settings.samples_per_pixel, primitives)
+        } else {
+            1
+        };
+        let options = RenderOptions { progress: false, pixel_stride: stride };
+        let rendered = options.rendered_pixels(settings.width, settings.height);
+        let scale = all_pixels as f64 / rendered.max(1) as f64;
+
+        // Builds: the scene is cloned outside the timed region; RenderScene times the build itself.
+        let mut build_runs = Vec::with_capacity(cfg.runs);
+        let mut built = None;
+        for i in 0..cfg.warmup + cfg.runs.max(1) {
+            let copy = scene.clone();
+            let rs = pool.install(|| RenderScene::build(copy, accel, &AccelParams::default()))?;
+            if i >= cfg.warmup {
+                build_runs.push(rs.accel_stats.build_seconds);
+            }
+            built = Some(rs);
+        }
+        let Some(rs) = built else { unreachable!("at least one build runs") };
+
+        let mut render_runs = Vec::with_capacity(cfg.runs);
+        let mut last = None;
+        for i in 0..cfg.warmup + cfg.runs.max(1) {
+            let start = Instant::now();
+            let out = render::render(&rs, &settings, &integrator, options)?;
+            let seconds = start.elapsed().as_secs_f64();
+            if i >= cfg.warmup {
+                render_runs.push(seconds);
+            }
+            last = Some(out);
+        }
+        let Some(out) = last else { unreachable!("at least one render runs") };
+
+        let rgb = out.image.to_srgb8();
+        let check = match &reference {
+            Some((ref_options, ref_rgb)) => Some(compare(&rgb, ref_rgb, ref_options, settings.width)),
+            None => None,
+        };
+        if accel == "none" {
+            reference = Some((options, rgb));
+        }
+
+        let c = &out.counters;
+        let extrapolate = |x: u64| (x as f64 * scale).round() as u64;
+        let build = Timing::from_runs(build_runs);
+        let render = Timing::from_runs(render_runs).scaled(scale);
+        let TraversalCounters { nodes_visited, intersection_tests } = c.traversal;
+        let rays = extrapolate(c.total());
+        let stats = &rs.accel_stats;
+        let row = Row {
+            suite: case.suite.id(),
+            case: case.label.clone(),
+            scene: scene.name.clone(),
+            spheres,
+            triangles,
+            primitives,
+            accel: accel.clone(),
+            width: settings.width,
+            height: settings.height,
+            spp: settings.samples_per_pixel,
+            threads,
+            total_seconds: build.median + render.median,
+            rays,
+            camera_rays: extrapolate(c.camera),
+            shadow_rays: extrapolate(c.shadow),
+            secondary_rays: extrapolate(c.reflection + c.refraction),
+            intersection_tests: extrapolate(intersection_tests),
+            nodes_visited: extrapolate(nodes_visited),
+            rays_per_second: if render.median > 0.0 { rays as f64 / render.median } else { 0.0 },
+            memory_bytes: stats.bytes,
+            nodes: stats.nodes,
+            max_depth: stats.max_depth,
+            sah_cost: stats.sah_cost,
+            estimated: rendered < all_pixels,
+            pixel_fraction: rendered as f64 / all_pixels.max(1) as f64,
+            speedup_total: None,
+            speedup_render: None,
+            check,
+            build,
+            render,
+        };
+        log(&format!(
+            "{} / {}: build {:.4} s, render {:.4} s{}{}",
+            case.label,
+            accel,
+            row.build.median,
+            row.render.median,
+            if row.estimated { format!(" (estimated from {rendered} of {all_pixels} pixels)") } else { String::new() },
+            match row.check {
+                Some(c) if !c.passed() => format!(", IMAGE DIFFERS from brute force in {} pixels", c.differing),
+                _ => String::new(),
+            }
+        ));
+        rows.push(row);
+    }
+    if let Some(none) = rows.iter().find(|r| r.accel == "none").map(|r| (r.total_seconds, r.render.median)) {
+        for r in &mut rows {
+            r.speedup_total = (r.total_seconds > 0.0).then(|| none.0 / r.total_seconds);
+            r.speedup_render = (r.render.median > 0.0).then(|| none.1 / r.render.median);
+        }
+    }
+    Ok(rows)
+}
+
+/// Compares two sRGB images on the pixels `subset` renders.
+fn compare(rgb: &[u8], reference: &[u8], subset: &RenderOptions, width: u32) -> ImageCheck {
+    let (mut compared, mut differing) = (0, 0);
+    for (i, (a, b)) in rgb.chunks_exact(3).zip(reference.chunks_exact(3)).enumerate() {
+        let (x, y) = ((i as u64 % u64::from(width)) as u32, (i as u64 / u64::from(width)) as u32);
+        if subset.renders_pixel(x, y) {
+            compared += 1;
+            differing += u64::from(a != b);
+        }
+    }
+    ImageCheck { compared, differing }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strides_cover_evenly_and_stay_in_budget() {
+        assert_eq!(none_stride(NonePixels::Full, 640, 480, 2, 1_000_000), 1);
+        assert_eq!(none_stride(NonePixels::Stride(10), 640, 480, 2, 1), 10);
+        assert_eq!(none_stride(NonePixels::Budget(1e9), 640, 480, 2, 10), 1);
+        // 640·480·2·134,345 / 1e9 ≈ 165 → stride 13.
+        assert_eq!(none_stride(NonePixels::Budget(1e9), 640, 480, 2, 134_345), 13);
+        assert_eq!(none_stride(NonePixels::Stride(1000), 64, 48, 1, 1), 48);
+        for (w, h, s) in [(640, 480, 13), (64, 48, 48), (7, 5, 3), (10, 10, 1)] {
+            let o = RenderOptions { progress: false, pixel_stride: s };
+            let n = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| o.renders_pixel(x, y)).count();
+            assert_eq!(n as u64, o.rendered_pixels(w, h), "{w}x{h} stride {s}");
+            assert!(n > 0);
+        }
+    }
+
+    #[test]
+    fn image_check_allows_only_ties() {
+        assert!(ImageCheck { compared: 100, differing: 1 }.passed());
+        assert!(!ImageCheck { compared: 100, differing: 2 }.passed());
+        assert!(ImageCheck { compared: 50_000, differing: 5 }.passed());
+    }
+}
