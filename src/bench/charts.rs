@@ -7,6 +7,7 @@
 use super::BenchError;
 use super::cases::Suite;
 use super::runner::Row;
+use super::timing::human_seconds;
 use crate::render::{HeatMap, viridis, write_atomic, write_rgb8};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -175,7 +176,7 @@ fn scaling_chart<DB: DrawingBackend>(
             .label_style((FONT, 12))
             .axis_desc_style((FONT, 13))
             .x_label_formatter(&|v| crate::bench::table::si(*v))
-            .y_label_formatter(&|v| format!("{v:e}"))
+            .y_label_formatter(&|v| human_seconds(*v))
             .draw()
             .map_err(err)?;
         for accel in accels_of(&shown) {
@@ -235,7 +236,7 @@ fn bar_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, row
         .y_desc("total time (s)")
         .label_style((FONT, 13))
         .axis_desc_style((FONT, 13))
-        .y_label_formatter(&|v| format!("{v:e}"))
+        .y_label_formatter(&|v| human_seconds(*v))
         .draw()
         .map_err(err)?;
     for (j, accel) in accels.iter().enumerate() {
@@ -248,7 +249,9 @@ fn bar_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, row
             .filter_map(|r| {
                 let g = cases.iter().position(|c| *c == r.case)? as i32;
                 let x = g * group + j as i32;
-                Some(Rectangle::new([(x, y0), (x + 1, r.total_seconds)], c.filled()))
+                let mut bar = Rectangle::new([(x, y0), (x + 1, r.total_seconds)], c.filled());
+                bar.set_margin(0, 0, 2, 2);
+                Some(bar)
             })
             .collect();
         chart

@@ -24,6 +24,8 @@ pub enum Command {
     Scenes,
     /// List the acceleration structures and their --accel-param parameters.
     Accels,
+    /// Measure every acceleration structure on the report's models, a scaling study or a built-in scene.
+    Bench(Box<crate::bench_cmd::BenchArgs>),
 }
 
 /// Options of `raylab render`. Unset options take the scene's own settings.
@@ -97,6 +99,15 @@ pub struct RenderArgs {
     /// Largest framebuffer the render may allocate, e.g. `1GiB`, `512MiB` or a byte count [default: 1GiB].
     #[arg(long, value_name = "SIZE")]
     pub memory_limit: Option<String>,
+
+    /// Write a traversal-cost heat map instead of the image: each pixel coloured by the nodes visited plus
+    /// primitives tested for its camera ray, with a colour-scale legend.
+    #[arg(long)]
+    pub heatmap: bool,
+
+    /// Top of the heat map's colour scale, to compare structures on one scale [default: the image's maximum].
+    #[arg(long, value_name = "N", requires = "heatmap")]
+    pub heatmap_max: Option<u64>,
 }
 
 /// Prints the built-in scenes.

@@ -1,5 +1,6 @@
 //! The `raylab` command: glue between the command line and the library.
 
+mod bench_cmd;
 mod cli;
 mod render_cmd;
 
@@ -18,6 +19,7 @@ fn main() -> ExitCode {
             cli::print_accels();
             Ok(())
         }
+        cli::Command::Bench(b) => bench_cmd::run(&b),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

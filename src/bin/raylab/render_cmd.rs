@@ -3,7 +3,7 @@
 use crate::cli::RenderArgs;
 use raylab::accel::{self, AccelParams};
 use raylab::geometry::Vec3;
-use raylab::render::{self, OutputFormat, PhongIntegrator, RenderOptions, RenderStats};
+use raylab::render::{self, OutputFormat, PhongIntegrator, RayCounters, RenderOptions, RenderStats};
 use raylab::scene::{Defines, RenderScene, builtin};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -153,15 +153,35 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     stats.accel_stats.build = rs.accel_stats.clone();
 
     let integrator = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
-    let options = RenderOptions { progress: !args.quiet && std::io::stderr().is_terminal() };
+    let options = RenderOptions { progress: !args.quiet && std::io::stderr().is_terminal(), ..Default::default() };
     let t_render = Instant::now();
-    let out = render::render(&rs, &settings, &integrator, options).map_err(|e| CmdError::Runtime(e.to_string()))?;
-    stats.phases.render = t_render.elapsed().as_secs_f64();
+    let mut heat_note = None;
+    if args.heatmap {
+        let map = render::heatmap(&rs, &settings).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        stats.phases.render = t_render.elapsed().as_secs_f64();
+        let t_write = Instant::now();
+        let scale_max = args.heatmap_max.unwrap_or_else(|| map.max_cost()).max(1);
+        let (w, h, rgb) = raylab::bench::charts::heatmap_with_legend(&map, scale_max, &settings.accel)
+            .map_err(|e| CmdError::Runtime(e.to_string()))?;
+        render::write_rgb8(&output, w, h, &rgb).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        stats.phases.write = t_write.elapsed().as_secs_f64();
+        let camera = u64::from(settings.width) * u64::from(settings.height);
+        stats.set_counters(&RayCounters { camera, traversal: map.totals, ..Default::default() });
+        heat_note = Some(format!(
+            "heat map   cost per camera ray (nodes visited + primitive tests): mean {:.1}, max {}, scale 0 to {scale_max}",
+            map.mean_cost(),
+            map.max_cost()
+        ));
+    } else {
+        let out =
+            render::render(&rs, &settings, &integrator, options).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        stats.phases.render = t_render.elapsed().as_secs_f64();
 
-    let t_write = Instant::now();
-    render::write_image(&output, &out.image).map_err(|e| CmdError::Runtime(e.to_string()))?;
-    stats.phases.write = t_write.elapsed().as_secs_f64();
-    stats.set_counters(&out.counters);
+        let t_write = Instant::now();
+        render::write_image(&output, &out.image).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        stats.phases.write = t_write.elapsed().as_secs_f64();
+        stats.set_counters(&out.counters);
+    }
 
     if let Some(p) = &args.stats_json {
         let json = serde_json::to_string_pretty(&stats).map_err(|e| CmdError::Runtime(e.to_string()))?;
@@ -171,6 +191,9 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     if !args.quiet {
         println!("wrote {} ({}x{})", output.display(), settings.width, settings.height);
         println!("{}", stats.summary());
+        if let Some(note) = heat_note {
+            println!("{note}");
+        }
     }
     Ok(())
 }
