@@ -27,8 +27,20 @@ fn check_png(path: &Path) -> (u32, u32) {
 fn quick_bench_writes_every_output_and_checks_every_image() {
     let dir = tempfile::tempdir().unwrap();
     let args = [
-        "bench", "--quick", "--no-models", "--scaling", "--scene", "sphereflake", "-D", "level=2", "--csv", "r.csv",
-        "--json", "r.json", "--charts", "charts",
+        "bench",
+        "--quick",
+        "--no-models",
+        "--scaling",
+        "--scene",
+        "sphereflake",
+        "-D",
+        "level=2",
+        "--csv",
+        "r.csv",
+        "--json",
+        "r.json",
+        "--charts",
+        "charts",
     ];
     let out = raylab(&args, dir.path());
     let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
@@ -142,9 +154,8 @@ fn heatmap_has_the_image_and_a_legend_for_every_structure() {
         .collect();
     for name in &names {
         let file = format!("heat-{name}.png");
-        let args = [
-            "render", "--heatmap", "-D", "level=2", "--width", "80", "--height", "60", "--accel", name, "-o", &file,
-        ];
+        let args =
+            ["render", "--heatmap", "-D", "level=2", "--width", "80", "--height", "60", "--accel", name, "-o", &file];
         let out = raylab(&args, dir.path());
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));

@@ -180,9 +180,5 @@ pub fn scaling_cases(quick: bool) -> Vec<Case> {
 /// A built-in scene as a case.
 pub fn builtin_case(name: &str, defines: &[String]) -> Case {
     let label = if defines.is_empty() { name.to_string() } else { format!("{name} ({})", defines.join(", ")) };
-    Case {
-        suite: Suite::Scene,
-        label,
-        source: Source::Builtin { name: name.to_string(), defines: defines.to_vec() },
-    }
+    Case { suite: Suite::Scene, label, source: Source::Builtin { name: name.to_string(), defines: defines.to_vec() } }
 }

@@ -134,7 +134,8 @@ fn accels_of<'a>(rows: &[&'a Row]) -> Vec<&'a str> {
 
 /// Power-of-ten bounds around the positive values (log axes need positive ranges).
 fn log_bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.filter(|v| *v > 0.0 && v.is_finite()).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) =
+        values.filter(|v| *v > 0.0 && v.is_finite()).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
     if lo > hi {
         return (1e-3, 1.0);
     }
@@ -154,8 +155,11 @@ fn scaling_chart<DB: DrawingBackend>(
             Metric::Build => r.build.median,
         };
         // Brute force builds nothing: its "build" is a few microseconds of noise, left out of the build chart.
-        let shown: Vec<&Row> =
-            rows.iter().copied().filter(|r| value(r) > 0.0 && !(matches!(metric, Metric::Build) && r.accel == "none")).collect();
+        let shown: Vec<&Row> = rows
+            .iter()
+            .copied()
+            .filter(|r| value(r) > 0.0 && !(matches!(metric, Metric::Build) && r.accel == "none"))
+            .collect();
         let (x0, x1) = log_bounds(shown.iter().map(|r| r.primitives as f64));
         let (y0, y1) = log_bounds(shown.iter().map(|r| value(r)));
         let what = match metric {
@@ -231,7 +235,11 @@ fn bar_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, row
         .x_label_formatter(&|x| {
             // The case's name under the middle of its group of bars.
             let (g, k) = (x / group, x % group);
-            if k == accel_count / 2 { names.get(g as usize).map(|s| s.to_string()).unwrap_or_default() } else { String::new() }
+            if k == accel_count / 2 {
+                names.get(g as usize).map(|s| s.to_string()).unwrap_or_default()
+            } else {
+                String::new()
+            }
         })
         .y_desc("total time (s)")
         .label_style((FONT, 13))
@@ -291,7 +299,7 @@ pub fn heatmap_with_legend(map: &HeatMap, scale_max: u64, accel: &str) -> Result
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         let x0 = map.width as i32 + 14;
-        let (top, bottom) = (44i32, h as i32 - 16);
+        let (top, bottom) = (54i32, h as i32 - 16);
         let style = (FONT, 12).into_font().color(&BLACK);
         root.draw(&Text::new(format!("{accel}: cost per"), (x0, 6), style.clone())).map_err(err)?;
         root.draw(&Text::new("camera ray (nodes", (x0, 19), style.clone())).map_err(err)?;

@@ -1,8 +1,8 @@
 //! The results as CSV (one line per structure and case, for spreadsheets and plotting scripts) and as JSON
 //! (everything, with the machine and the configuration), both written atomically.
 
-use super::{BenchError, Report};
 use super::runner::Row;
+use super::{BenchError, Report};
 use crate::render::write_atomic;
 use std::path::Path;
 
@@ -109,7 +109,8 @@ pub fn to_json(report: &Report) -> Result<String, BenchError> {
 
 /// Writes `text` to `path` atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<(), BenchError> {
-    write_atomic(path, text.as_bytes()).map_err(|e| BenchError::Output(format!("cannot write '{}': {e}", path.display())))
+    write_atomic(path, text.as_bytes())
+        .map_err(|e| BenchError::Output(format!("cannot write '{}': {e}", path.display())))
 }
 
 #[cfg(test)]

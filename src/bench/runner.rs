@@ -1,9 +1,9 @@
 //! Running one case with every structure: warm-up, timed builds and renders, brute force on a subset of
 //! pixels with extrapolation, and the check of every image against brute force's.
 
+use super::BenchError;
 use super::cases::Case;
 use super::timing::Timing;
-use super::BenchError;
 use crate::accel::{AccelParams, TraversalCounters};
 use crate::render::{self, PhongIntegrator, RenderOptions};
 use crate::scene::RenderScene;

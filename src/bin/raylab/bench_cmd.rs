@@ -177,7 +177,8 @@ fn plan(args: &BenchArgs) -> Result<(BenchConfig, Vec<Case>), CmdError> {
                 )));
             }
         }
-        cfg.accels = accel::NAMES.iter().filter(|n| args.accel.iter().any(|a| a == *n)).map(|s| s.to_string()).collect();
+        cfg.accels =
+            accel::NAMES.iter().filter(|n| args.accel.iter().any(|a| a == *n)).map(|s| s.to_string()).collect();
     }
     for (path, option) in [(&args.csv, "--csv"), (&args.json, "--json")] {
         if let Some(p) = path {
@@ -276,12 +277,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
         println!("\nSkipped {}: {reason}.", names.join(", "));
     }
 
-    let report = Report {
-        machine,
-        config: cfg,
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        rows,
-    };
+    let report = Report { machine, config: cfg, command: std::env::args().collect::<Vec<_>>().join(" "), rows };
     if let Some(p) = &args.csv {
         output::write_text(p, &output::to_csv(&report.rows)).map_err(runtime)?;
         log(&format!("wrote {}", p.display()));

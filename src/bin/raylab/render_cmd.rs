@@ -168,13 +168,13 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         let camera = u64::from(settings.width) * u64::from(settings.height);
         stats.set_counters(&RayCounters { camera, traversal: map.totals, ..Default::default() });
         heat_note = Some(format!(
-            "heat map   cost per camera ray (nodes visited + primitive tests): mean {:.1}, max {}, scale 0 to {scale_max}",
+            "heat map   cost per camera ray (nodes visited + primitive tests): mean {:.1}, max {}, scale 0 to \
+             {scale_max}; written with its legend as {w}x{h}",
             map.mean_cost(),
             map.max_cost()
         ));
     } else {
-        let out =
-            render::render(&rs, &settings, &integrator, options).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        let out = render::render(&rs, &settings, &integrator, options).map_err(|e| CmdError::Runtime(e.to_string()))?;
         stats.phases.render = t_render.elapsed().as_secs_f64();
 
         let t_write = Instant::now();
