@@ -326,8 +326,8 @@ mod tests {
         assert_eq!(none_stride(NonePixels::Full, 640, 480, 2, 1_000_000), 1);
         assert_eq!(none_stride(NonePixels::Stride(10), 640, 480, 2, 1), 10);
         assert_eq!(none_stride(NonePixels::Budget(1e9), 640, 480, 2, 10), 1);
-        // 640·480·2·134,345 / 1e9 ≈ 165 → stride 13.
-        assert_eq!(none_stride(NonePixels::Budget(1e9), 640, 480, 2, 134_345), 13);
+        // 640·480·2·134,345 / 1e9 ≈ 82.5, √ ≈ 9.1 → stride 10 (1 % of the pixels).
+        assert_eq!(none_stride(NonePixels::Budget(1e9), 640, 480, 2, 134_345), 10);
         assert_eq!(none_stride(NonePixels::Stride(1000), 64, 48, 1, 1), 48);
         for (w, h, s) in [(640, 480, 13), (64, 48, 48), (7, 5, 3), (10, 10, 1)] {
             let o = RenderOptions { progress: false, pixel_stride: s };
