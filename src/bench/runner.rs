@@ -220,15 +220,19 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
         }
         let Some(rs) = built else { unreachable!("at least one build runs") };
 
+        // Warm-up renders fault in the structure and start the threads; for brute force, whose runs take
+        // seconds to minutes, a quarter of its pixels does that as well as all of them.
+        let warm_options =
+            if accel == "none" { RenderOptions { pixel_stride: stride * 2, ..options } } else { options };
+        for _ in 0..cfg.warmup {
+            render::render(&rs, &settings, &integrator, warm_options)?;
+        }
         let mut render_runs = Vec::with_capacity(cfg.runs);
         let mut last = None;
-        for i in 0..cfg.warmup + cfg.runs.max(1) {
+        for _ in 0..cfg.runs.max(1) {
             let start = Instant::now();
             let out = render::render(&rs, &settings, &integrator, options)?;
-            let seconds = start.elapsed().as_secs_f64();
-            if i >= cfg.warmup {
-                render_runs.push(seconds);
-            }
+            render_runs.push(start.elapsed().as_secs_f64());
             last = Some(out);
         }
         let Some(out) = last else { unreachable!("at least one render runs") };
