@@ -3,11 +3,15 @@
 
 pub mod builtin;
 mod defines;
+pub mod error;
 mod geometry_set;
 mod material;
+pub mod mesh_io;
 mod render_scene;
+pub mod vertex_spheres;
 
 pub use defines::{DefineError, Defines};
+pub use error::{LoadError, Location, Position};
 pub use geometry_set::{Geometry, SurfacePoint};
 pub use material::{Material, MaterialKind};
 pub use render_scene::RenderScene;

@@ -1,0 +1,72 @@
+//! Mesh files: Wavefront OBJ ([`obj`]) and Stanford PLY ([`ply`]), loaded into a [`Mesh`].
+//!
+//! Both readers keep every vertex of the file, in file order, as the first [`LoadedMesh::file_vertices`]
+//! positions (the report renders each of them as a sphere, referenced by a face or not), check every index and
+//! coordinate, and report errors with the file and the line or byte offset. Neither panics on any input, and
+//! neither allocates more than a small multiple of the file's size.
+
+mod obj;
+mod ply;
+
+pub use obj::parse_obj;
+pub use ply::parse_ply;
+
+use crate::geometry::Mesh;
+use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
+use std::path::Path;
+
+/// A mesh as read from a file.
+#[derive(Clone, Debug)]
+pub struct LoadedMesh {
+    /// The triangles (empty for a point cloud). Positions past `file_vertices` are copies made where an OBJ
+    /// vertex carries two different normals.
+    pub mesh: Mesh,
+    /// Number of vertices in the file: `mesh.positions[..file_vertices]` are exactly the file's vertices.
+    pub file_vertices: usize,
+    /// The file format, for messages ("OBJ", "PLY (binary little-endian)", ...).
+    pub format: &'static str,
+}
+
+impl LoadedMesh {
+    /// The file's vertices (without the copies made for split normals).
+    pub fn vertices(&self) -> &[crate::geometry::Vec3] {
+        &self.mesh.positions[..self.file_vertices]
+    }
+}
+
+/// The mesh formats, by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// `.obj`
+    Obj,
+    /// `.ply`
+    Ply,
+}
+
+impl MeshFormat {
+    /// The format of `path` by its extension (case-insensitive), or `None`.
+    pub fn of_path(path: &Path) -> Option<Self> {
+        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "obj" => Some(Self::Obj),
+            "ply" => Some(Self::Ply),
+            _ => None,
+        }
+    }
+}
+
+/// Parses mesh data of a known format; `path` is only used in messages.
+pub fn parse_mesh(bytes: &[u8], format: MeshFormat, path: &Path) -> Result<LoadedMesh, LoadError> {
+    match format {
+        MeshFormat::Obj => parse_obj(bytes, path),
+        MeshFormat::Ply => parse_ply(bytes, path),
+    }
+}
+
+/// Loads an OBJ or PLY file, chosen by extension.
+pub fn load_mesh(path: &Path) -> Result<LoadedMesh, LoadError> {
+    let Some(format) = MeshFormat::of_path(path) else {
+        return Err(LoadError::file(path, "unknown mesh format: expected a .obj or .ply file"));
+    };
+    let bytes = read_file_limited(path, MESH_FILE_LIMIT)?;
+    parse_mesh(&bytes, format, path)
+}
