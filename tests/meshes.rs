@@ -14,7 +14,12 @@ fn check_model(file: &str, vertices: usize, triangles: usize) {
     let t = Instant::now();
     let m = load_mesh(&path).unwrap();
     let secs = t.elapsed().as_secs_f64();
-    println!("{file}: {} vertices, {} triangles, loaded in {:.1} ms", m.file_vertices, m.mesh.indices.len(), secs * 1e3);
+    println!(
+        "{file}: {} vertices, {} triangles, loaded in {:.1} ms",
+        m.file_vertices,
+        m.mesh.indices.len(),
+        secs * 1e3
+    );
     assert_eq!(m.file_vertices, vertices, "{file} vertices");
     assert_eq!(m.mesh.indices.len(), triangles, "{file} triangles");
     let rule = auto_radius(&m.mesh, m.vertices()).unwrap();

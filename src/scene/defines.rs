@@ -57,6 +57,16 @@ impl Defines {
         self.values.get(name).map(String::as_str)
     }
 
+    /// All definitions, sorted by name.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, &str)> {
+        self.values.iter().map(|(k, v)| (k.as_str(), v.as_str()))
+    }
+
+    /// True when nothing is defined.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
     /// Fails on the first name not in `valid`.
     pub fn check_known(&self, scene: &str, valid: &[&str]) -> Result<(), DefineError> {
         match self.values.keys().find(|k| !valid.contains(&k.as_str())) {

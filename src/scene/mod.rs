@@ -7,8 +7,10 @@ pub mod error;
 mod geometry_set;
 mod material;
 pub mod mesh_io;
+pub mod models;
 mod render_scene;
 pub mod vertex_spheres;
+pub mod xml;
 
 pub use defines::{DefineError, Defines};
 pub use error::{LoadError, Location, Position};

@@ -24,21 +24,73 @@ pub enum Command {
     Scenes,
     /// List the acceleration structures and their --accel-param parameters.
     Accels,
+    /// Fetch or list the report's models (bunny, armadillo, igea).
+    #[command(subcommand)]
+    Models(ModelsCommand),
+    /// Print what a scene file (.xml) or mesh (.obj, .ply) holds: counts, bounds, materials, lights.
+    Info(InfoArgs),
+}
+
+/// `raylab models ...`.
+#[derive(Subcommand, Debug)]
+pub enum ModelsCommand {
+    /// Download models into the cache folder ($RAYLAB_CACHE, else $XDG_CACHE_HOME/raylab/models, else
+    /// ~/.cache/raylab/models), checking each file's SHA-256. $RAYLAB_MODELS_URL replaces the public addresses
+    /// by <base>/<file>.
+    Fetch {
+        /// bunny, armadillo, igea or all.
+        #[arg(default_value = "all", value_parser = ["bunny", "armadillo", "igea", "all"])]
+        model: String,
+    },
+    /// Show which models are present (in the cache, and in --models DIR or $RAYLAB_MODELS).
+    List {
+        /// A models folder to check as well [default: $RAYLAB_MODELS].
+        #[arg(long, value_name = "DIR")]
+        models: Option<PathBuf>,
+    },
+}
+
+/// Options of `raylab info`.
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// A scene file (.xml) or a mesh (.obj, .ply).
+    pub file: PathBuf,
+
+    /// Set a scene-file parameter (`<default name=...>`), e.g. `-D spp=16` (repeatable).
+    #[arg(short = 'D', value_name = "NAME=VALUE")]
+    pub define: Vec<String>,
+
+    /// Report unsupported or unused parts of a scene file as warnings instead of errors.
+    #[arg(long)]
+    pub lenient: bool,
+
+    /// Folder to look for mesh files in after the scene's own folder [default: $RAYLAB_MODELS].
+    #[arg(long, value_name = "DIR")]
+    pub models: Option<PathBuf>,
 }
 
 /// Options of `raylab render`. Unset options take the scene's own settings.
 #[derive(Args, Debug, Default)]
 pub struct RenderArgs {
-    /// Scene file to render (Mitsuba-style XML; not supported yet: use --scene).
+    /// Scene file to render: Mitsuba-style XML (see docs/scene-files.md). Command-line options override it.
     pub scene_file: Option<PathBuf>,
 
     /// Built-in scene to render (see `raylab scenes`) [default: sphereflake].
     #[arg(long, value_name = "NAME")]
     pub scene: Option<String>,
 
-    /// Set a scene parameter, e.g. `-D level=5` for the sphereflake (repeatable).
+    /// Set a scene parameter, e.g. `-D level=5` for the sphereflake, or a scene file's `<default>` (repeatable).
     #[arg(short = 'D', value_name = "NAME=VALUE")]
     pub define: Vec<String>,
+
+    /// Report unsupported or unused parts of a scene file as warnings, and render what is understood.
+    #[arg(long)]
+    pub lenient: bool,
+
+    /// Folder to look for mesh files in after the scene file's own folder [default: $RAYLAB_MODELS, then the
+    /// `raylab models fetch` cache].
+    #[arg(long, value_name = "DIR")]
+    pub models: Option<PathBuf>,
 
     /// Image width in pixels [scene default; built-ins: 640].
     #[arg(long, value_name = "W")]

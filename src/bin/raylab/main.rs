@@ -1,6 +1,8 @@
 //! The `raylab` command: glue between the command line and the library.
 
 mod cli;
+mod info_cmd;
+mod models_cmd;
 mod render_cmd;
 
 use clap::Parser;
@@ -18,6 +20,8 @@ fn main() -> ExitCode {
             cli::print_accels();
             Ok(())
         }
+        cli::Command::Models(m) => models_cmd::run(&m),
+        cli::Command::Info(i) => info_cmd::run(&i),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

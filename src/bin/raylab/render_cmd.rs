@@ -4,7 +4,8 @@ use crate::cli::RenderArgs;
 use raylab::accel::{self, AccelParams};
 use raylab::geometry::Vec3;
 use raylab::render::{self, OutputFormat, PhongIntegrator, RenderOptions, RenderStats};
-use raylab::scene::{Defines, RenderScene, builtin};
+use raylab::scene::xml::{LoadOptions, LoadedScene, load_scene};
+use raylab::scene::{Defines, RenderScene, builtin, models};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -69,12 +70,43 @@ fn parse_rgb(s: &str) -> Result<Vec3, CmdError> {
     }
 }
 
+/// Loads a scene file with the command line's definitions and models folder; problems in the file are
+/// failures (status 1), bad options usage errors (status 2). Warnings go to stderr unless `quiet`.
+pub fn load_scene_file(
+    path: &Path,
+    define: &[String],
+    lenient: bool,
+    models_dir: Option<&Path>,
+    quiet: bool,
+) -> Result<LoadedScene, CmdError> {
+    let defines = Defines::parse(define).map_err(usage)?;
+    if let Some(d) = models_dir
+        && !d.is_dir()
+    {
+        return Err(usage(format!("--models folder '{}' does not exist", d.display())));
+    }
+    let options = LoadOptions { defines, lenient, extra_folders: models::search_folders(models_dir) };
+    let loaded = load_scene(path, &options).map_err(|e| CmdError::Runtime(e.to_string()))?;
+    if !quiet {
+        for w in &loaded.warnings {
+            eprintln!("raylab: warning: {w}");
+        }
+    }
+    Ok(loaded)
+}
+
 /// Runs a render as the options ask.
 pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     // Everything that can be checked is checked before any work, so a bad option leaves nothing behind.
-    if let Some(f) = &args.scene_file {
+    if args.scene_file.is_some() && args.scene.is_some() {
+        return Err(usage("give either a scene file or --scene NAME, not both"));
+    }
+    if let Some(f) = &args.scene_file
+        && !f.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml"))
+    {
         return Err(usage(format!(
-            "cannot read scene file '{}': scene files are not supported yet; use --scene NAME (see `raylab scenes`)",
+            "'{}' is not a scene file (.xml); to render a mesh, name it in a scene (see scenes/bunny.xml), \
+             or look inside it with `raylab info`",
             f.display()
         )));
     }
@@ -90,8 +122,18 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     let accel_params = AccelParams::parse(&args.accel_param).map_err(usage)?;
 
     let t_scene = Instant::now();
-    let scene_name = args.scene.as_deref().unwrap_or(builtin::DEFAULT_SCENE);
-    let mut scene = builtin::build(scene_name, &defines).map_err(usage)?;
+    let mut fov = None;
+    let mut scene = match &args.scene_file {
+        Some(f) => {
+            let loaded = load_scene_file(f, &args.define, args.lenient, args.models.as_deref(), args.quiet)?;
+            fov = loaded.fov;
+            loaded.scene
+        }
+        None => {
+            let scene_name = args.scene.as_deref().unwrap_or(builtin::DEFAULT_SCENE);
+            builtin::build(scene_name, &defines).map_err(usage)?
+        }
+    };
     let s = &mut scene.settings;
     if let Some(v) = args.width {
         s.width = v;
@@ -124,6 +166,10 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         s.memory_limit = parse_size(v)?;
     }
     s.validate().map_err(usage)?;
+    // A Mitsuba field of view is measured along an axis; the vertical angle follows the final image size.
+    if let Some(f) = fov {
+        scene.camera.vfov_degrees = f.vertical(s.width, s.height);
+    }
     let Some(specs) = accel::params_of(&s.accel) else {
         return Err(usage(format!(
             "unknown acceleration structure '{}' (valid: {})",

@@ -81,7 +81,13 @@ fn parse_f32(tok: &[u8]) -> Option<f32> {
 fn resolve_index(tok: &[u8], count: usize, what: &str) -> Result<u32, String> {
     let s = std::str::from_utf8(tok).map_err(|_| format!("bad {what} index"))?;
     let i: i64 = s.parse().map_err(|_| format!("bad {what} index '{s}'"))?;
-    let resolved = if i > 0 { i - 1 } else if i < 0 { count as i64 + i } else { -1 };
+    let resolved = if i > 0 {
+        i - 1
+    } else if i < 0 {
+        count as i64 + i
+    } else {
+        -1
+    };
     if i == 0 || resolved < 0 || resolved >= count as i64 {
         return Err(format!("{what} index {i} is out of range (there are {count} {what}s so far)"));
     }

@@ -204,7 +204,11 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
                 let (l, _) = line_col(bytes, start);
                 LoadError::at(path, Position::Line(l.saturating_add(k.min(u32::MAX as usize) as u32)), what)
             }
-            _ => LoadError::at(path, Position::Byte(start as u64), format!("in the '{element}' data starting here: {what}")),
+            _ => LoadError::at(
+                path,
+                Position::Byte(start as u64),
+                format!("in the '{element}' data starting here: {what}"),
+            ),
         }
     };
 

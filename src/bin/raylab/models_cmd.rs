@@ -1,0 +1,64 @@
+//! `raylab models fetch|list`.
+
+use crate::cli::ModelsCommand;
+use crate::render_cmd::CmdError;
+use raylab::scene::models::{self, DOWNLOAD_TIMEOUT, Fetched, MODELS, Presence};
+use std::path::PathBuf;
+
+fn cache() -> Result<PathBuf, CmdError> {
+    models::cache_dir()
+        .ok_or_else(|| CmdError::Runtime("no cache folder: set RAYLAB_CACHE (or XDG_CACHE_HOME or HOME)".into()))
+}
+
+/// Runs a models command.
+pub fn run(cmd: &ModelsCommand) -> Result<(), CmdError> {
+    match cmd {
+        ModelsCommand::Fetch { model } => {
+            let dir = cache()?;
+            let base = std::env::var("RAYLAB_MODELS_URL").ok().filter(|s| !s.is_empty());
+            let wanted: Vec<_> = MODELS.iter().filter(|m| model == "all" || m.name == model).collect();
+            let mut failures = Vec::new();
+            for m in wanted {
+                let url = models::url_of(m, base.as_deref());
+                match models::fetch(m, &dir, &url, DOWNLOAD_TIMEOUT) {
+                    Ok(Fetched::AlreadyPresent(p)) => println!("{}: already present ({})", m.name, p.display()),
+                    Ok(Fetched::Downloaded(p, n)) => println!("{}: downloaded {n} bytes to {}", m.name, p.display()),
+                    Err(e) => {
+                        eprintln!("raylab: error: {e}");
+                        failures.push(m.name);
+                    }
+                }
+            }
+            if failures.is_empty() {
+                Ok(())
+            } else {
+                Err(CmdError::Runtime(format!("could not fetch: {}", failures.join(", "))))
+            }
+        }
+        ModelsCommand::List { models: dir } => {
+            let mut folders = Vec::new();
+            if let Ok(c) = cache() {
+                folders.push(("cache", c));
+            }
+            let extra = dir.clone().or_else(|| std::env::var_os("RAYLAB_MODELS").map(PathBuf::from));
+            if let Some(d) = extra {
+                folders.push(("models folder", d));
+            }
+            for (what, dir) in folders {
+                println!("{what}: {}", dir.display());
+                for m in MODELS {
+                    let state = match models::presence(m, &dir) {
+                        Presence::Missing => format!("missing (raylab models fetch {})", m.name),
+                        Presence::Verified(_) => format!("present, {} bytes, SHA-256 verified", m.size),
+                        Presence::Mismatch(_, got) => format!("present but SHA-256 differs ({got})"),
+                    };
+                    println!(
+                        "  {:<10} {:<14} {:>7} vertices {:>7} triangles  {state}",
+                        m.name, m.file, m.vertices, m.triangles
+                    );
+                }
+            }
+            Ok(())
+        }
+    }
+}
