@@ -41,3 +41,196 @@ fn armadillo_counts() {
 fn igea_counts() {
     check_model("igea.ply", 134_345, 268_686);
 }
+
+#[test]
+fn igea_loads_well_under_a_second() {
+    let Some(path) = common::data_file("models/igea.ply") else { return };
+    let _ = load_mesh(&path).unwrap(); // warm the file cache
+    let t = Instant::now();
+    let m = load_mesh(&path).unwrap();
+    let secs = t.elapsed().as_secs_f64();
+    println!("igea.ply: {} vertices, {} triangles in {:.1} ms", m.file_vertices, m.mesh.indices.len(), secs * 1e3);
+    // Optimised builds take a few tens of milliseconds; unoptimised test builds are allowed more.
+    let limit = if cfg!(debug_assertions) { 5.0 } else { 1.0 };
+    assert!(secs < limit, "loading igea.ply took {secs} s");
+}
+
+/// Our OBJ reader and tobj agree on every triangle of the bunny (tobj re-indexes, so compare positions).
+#[test]
+fn obj_triangles_match_tobj() {
+    let Some(path) = common::data_file("models/bunny.obj") else { return };
+    let ours = load_mesh(&path).unwrap();
+    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+    let (models, _) = tobj::load_obj(&path, &opts).unwrap();
+    let m = &models[0].mesh;
+    assert_eq!(m.indices.len() / 3, ours.mesh.indices.len());
+    for (k, tri) in ours.mesh.indices.iter().enumerate() {
+        for c in 0..3 {
+            let i = m.indices[3 * k + c] as usize;
+            let theirs = Vec3::new(m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]);
+            assert_eq!(ours.mesh.positions[tri[c] as usize], theirs, "triangle {k} corner {c}");
+        }
+    }
+}
+
+fn obj(text: &str) -> Result<raylab::scene::mesh_io::LoadedMesh, raylab::scene::LoadError> {
+    parse_obj(text.as_bytes(), Path::new("t.obj"))
+}
+
+#[test]
+fn obj_polygons_relative_indices_and_unreferenced_vertices() {
+    let m = obj("# c\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nf 1 2 3 4\nf -5 -4 -3\ng x\nusemtl y\n").unwrap();
+    assert_eq!(m.file_vertices, 5, "the unreferenced vertex is kept");
+    assert_eq!(m.mesh.indices, vec![[0, 1, 2], [0, 2, 3], [0, 1, 2]]);
+    assert!(m.mesh.normals.is_none());
+    // A pentagon is fan-triangulated; texture and normal indices are accepted.
+    let m =
+        obj("v 0 0 0\nv 1 0 0\nv 2 1 0\nv 1 2 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1 4//1 5//1\n").unwrap();
+    assert_eq!(m.mesh.indices.len(), 3);
+    assert_eq!(m.mesh.normals.as_ref().unwrap().len(), 5);
+}
+
+#[test]
+fn obj_vertex_with_two_normals_is_split_after_the_file_vertices() {
+    let m =
+        obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvn 0 0 1\nvn 1 0 0\nf 1//1 2//1 3//1\nf 1//2 3//2 4//2\n").unwrap();
+    assert_eq!(m.file_vertices, 4);
+    assert_eq!(m.mesh.positions.len(), 6, "vertices 1 and 3 copied for their second normal");
+    assert_eq!(m.vertices().len(), 4);
+    let n = m.mesh.normals.unwrap();
+    assert_eq!(n[m.mesh.indices[1][0] as usize], Vec3::X);
+}
+
+#[test]
+fn obj_point_cloud() {
+    let m = obj("v 0 0 0\nv 1 0 0\nv 0 2 0\n").unwrap();
+    assert_eq!((m.file_vertices, m.mesh.indices.len()), (3, 0));
+    let rule = auto_radius(&m.mesh, m.vertices()).unwrap();
+    assert!(matches!(rule, RadiusRule::NearestNeighbour(d) if (d - 4.0 / 3.0).abs() < 1e-5), "{rule:?}");
+}
+
+#[test]
+fn obj_errors_name_the_line() {
+    for (text, line, what) in [
+        ("v 0 0 0\nv 1 0 0\nf 1 2 3\n", 3, "out of range"),
+        ("v 0 0 0\nv 1 0 0\nv 1 1 1\nf 1 2 -4\n", 4, "out of range"),
+        ("v 0 0 0\nf 0 1 1\n", 2, "out of range"),
+        ("v 0 nan 0\n", 1, "not finite"),
+        ("v 0 inf 0\n", 1, "not finite"),
+        ("\n\nv 0 x 0\n", 3, "bad number"),
+        ("v 0 0\n", 1, "3 coordinates"),
+        ("v 0 0 0\nv 1 0 0\nf 1 2\n", 3, "at least 3"),
+        ("v 0 0 0\nvn 0 0 1\nf 1/1/1/1 1 1\n", 3, "bad face corner"),
+        ("v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1//1 2//1 3//1\n", 4, "normal index"),
+    ] {
+        let e = obj(text).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("t.obj:{line}: ")), "{text:?}: {e}");
+        assert!(e.contains(what), "{text:?}: {e}");
+    }
+}
+
+/// A square (one quad face) plus a triangle strip, as PLY in any encoding.
+fn ply_bytes(format: &str) -> Vec<u8> {
+    let header = format!(
+        "ply\nformat {format} 1.0\ncomment test\nelement vertex 5\nproperty float x\nproperty float y\n\
+         property double z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\n\
+         element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
+    );
+    let verts: [[f64; 3]; 5] = [[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.], [2., 2., 2.]];
+    let face = [0i32, 1, 2, 3];
+    let strip = [0i32, 1, 2, 3, -1, 1, 2, 4, 4, 3];
+    let mut out = header.into_bytes();
+    if format == "ascii" {
+        for v in verts {
+            out.extend(format!("{} {} {} 7\n", v[0], v[1], v[2]).bytes());
+        }
+        out.extend(b"4 0 1 2 3\n");
+        out.extend(format!("{} {}\n", strip.len(), strip.map(|i| i.to_string()).join(" ")).bytes());
+        return out;
+    }
+    let le = format == "binary_little_endian";
+    let f32b = |x: f32| if le { x.to_le_bytes() } else { x.to_be_bytes() };
+    let f64b = |x: f64| if le { x.to_le_bytes() } else { x.to_be_bytes() };
+    let i32b = |x: i32| if le { x.to_le_bytes() } else { x.to_be_bytes() };
+    for v in verts {
+        out.extend(f32b(v[0] as f32));
+        out.extend(f32b(v[1] as f32));
+        out.extend(f64b(v[2]));
+        out.push(7);
+    }
+    out.push(4);
+    for i in face {
+        out.extend(i32b(i));
+    }
+    out.extend(i32b(strip.len() as i32));
+    for i in strip {
+        out.extend(i32b(i));
+    }
+    out
+}
+
+#[test]
+fn ply_all_encodings_agree() {
+    for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
+        let m = parse_ply(&ply_bytes(format), Path::new("t.ply")).unwrap_or_else(|e| panic!("{format}: {e}"));
+        assert_eq!(m.file_vertices, 5, "{format}");
+        assert_eq!(m.mesh.positions[4], Vec3::splat(2.0), "{format}");
+        // Quad: 2 triangles. Strip 0 1 2 3: 2 triangles; strip 1 2 4 4 3: (1 2 4), (2 4 4) degenerate,
+        // (4 4 3) degenerate: 1 triangle.
+        assert_eq!(
+            m.mesh.indices,
+            vec![[0, 1, 2], [0, 2, 3], [0, 1, 2], [2, 1, 3], [1, 2, 4]],
+            "{format}: strips alternate winding"
+        );
+    }
+}
+
+#[test]
+fn ply_point_cloud_and_normals() {
+    let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+                property float nx\nproperty float ny\nproperty float nz\nend_header\n0 0 0 0 0 2\n1 0 0 0 0 1\n0 1 0 0 0 1\n";
+    let m = parse_ply(text.as_bytes(), Path::new("p.ply")).unwrap();
+    assert_eq!((m.file_vertices, m.mesh.indices.len()), (3, 0));
+    assert_eq!(m.mesh.normals.unwrap()[0], Vec3::Z);
+}
+
+#[test]
+fn ply_errors() {
+    let p = Path::new("t.ply");
+    // 10^12 vertices claimed in a 1 KB file: refused from the header, before anything is read or allocated.
+    let mut huge = b"ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\n\
+                     property float y\nproperty float z\nend_header\n"
+        .to_vec();
+    huge.resize(1024, 0);
+    let t = Instant::now();
+    let e = parse_ply(&huge, p).unwrap_err().to_string();
+    assert!(t.elapsed().as_secs_f64() < 0.1);
+    assert!(e.contains("only") && e.contains("bytes follow"), "{e}");
+
+    // Truncated binary data: the byte offset where reading stopped.
+    let full = ply_bytes("binary_little_endian");
+    let e = parse_ply(&full[..full.len() - 7], p).unwrap_err().to_string();
+    assert!(e.contains("byte offset"), "{e}");
+
+    // Index out of range, negative index, NaN, too-small face, unknown format, missing vertex element.
+    let base = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+                element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+    for (face, what) in [("3 0 1 3\n", "out of range"), ("3 0 -1 2\n", "out of range"), ("2 0 1\n", "at least 3")] {
+        let e = parse_ply(format!("{base}{face}").as_bytes(), p).unwrap_err().to_string();
+        assert!(e.contains(what) && e.starts_with("t.ply:13: "), "{face:?}: {e}");
+    }
+    let nan = base.replace("1 0 0\n", "1 nan 0\n") + "3 0 1 2\n";
+    let e = parse_ply(nan.as_bytes(), p).unwrap_err().to_string();
+    assert!(e.contains("cannot read element 'vertex'") && e.starts_with("t.ply:11: "), "{e}");
+    let mut bin = ply_bytes("binary_little_endian");
+    let first_y = bin.windows(11).position(|w| w == b"end_header\n").unwrap() + 11 + 4;
+    bin[first_y..first_y + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    let e = parse_ply(&bin, p).unwrap_err().to_string();
+    assert!(e.contains("vertex 0 has a coordinate that is not finite") && e.contains("byte offset"), "{e}");
+    for bad in ["ply\nformat weird 1.0\nend_header\n", "not a ply\n", "ply\nformat ascii 1.0\nend_header\n", ""] {
+        assert!(parse_ply(bad.as_bytes(), p).is_err(), "{bad:?}");
+    }
+    // Missing file: names the file.
+    let e = load_mesh(Path::new("/nonexistent/x.ply")).unwrap_err().to_string();
+    assert!(e.starts_with("/nonexistent/x.ply: cannot open"), "{e}");
+}

@@ -183,10 +183,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         if let Err(err) = result {
             let offset = bytes.len() - rest.len();
             let position = match encoding {
-                Encoding::Ascii => {
-                    let (l, c) = line_col(bytes, offset);
-                    Position::LineCol(l, c)
-                }
+                // The reader has consumed the bad line: report the line of its last byte.
+                Encoding::Ascii => Position::Line(line_col(bytes, offset.saturating_sub(1)).0),
                 _ => Position::Byte(offset as u64),
             };
             return Err(LoadError::at(
@@ -280,6 +278,23 @@ fn decode_strip(
     Ok(())
 }
 
+/// ply-rs-bw's message on one line, without its own line counter (relative to the element, so misleading next
+/// to ours), at most 300 characters.
 fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+    let mut t = s.split_whitespace().collect::<Vec<_>>().join(" ");
+    if let Some(rest) = t.strip_prefix("Line ")
+        && let Some((n, after)) = rest.split_once(": ")
+        && n.chars().all(|c| c.is_ascii_digit())
+    {
+        t = after.to_string();
+    }
+    if t.len() > 300 {
+        let mut cut = 300;
+        while !t.is_char_boundary(cut) {
+            cut -= 1;
+        }
+        t.truncate(cut);
+        t.push_str("...");
+    }
+    t
 }

@@ -376,7 +376,9 @@ impl<'r> Builder<'r> {
     // ----- materials ----------------------------------------------------------------------------------------
 
     fn ior(&mut self, p: &mut Props, name: &str, default: f32) -> Result<f32, LoadError> {
-        if let Some(v) = p.float(name)? {
+        if p.tag_of(name) != Some("string")
+            && let Some(v) = p.float(name)?
+        {
             if !(v > 0.0) {
                 return Err(p.owner().error(format!("{name} must be positive")));
             }

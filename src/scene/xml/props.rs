@@ -101,6 +101,12 @@ impl<'r> Props<'r> {
         self.props.iter().any(|(p, _)| p == name)
     }
 
+    /// The element tag of property `name`, if given (does not mark it used).
+    pub fn tag_of(&self, name: &str) -> Option<&'r str> {
+        let (_, n) = self.props.iter().find(|(p, _)| p == name)?;
+        Some(self.r.node(*n).tag.as_str())
+    }
+
     fn value<'n>(n: &'n Node) -> Result<&'n str, LoadError> {
         n.attr("value").ok_or_else(|| n.error(format!("<{}> needs a value attribute", n.tag)))
     }
