@@ -12,6 +12,8 @@
 //! Hot loops are monomorphic: each structure is generic over the primitive set, and a renderer pays one dynamic
 //! call per ray (through `Box<dyn Accelerator<P>>`). A wide (4/8-lane) BVH fits behind the same trait.
 
+pub mod bvh;
+pub mod lbvh;
 mod none;
 mod params;
 mod stats;
@@ -134,6 +136,14 @@ pub enum AccelError {
     /// A parameter was unknown or malformed.
     #[error(transparent)]
     Params(#[from] ParamsError),
+    /// The built structure failed its own validation (a bug, reported rather than rendered wrongly).
+    #[error("acceleration structure '{name}' failed validation: {reason}")]
+    Invalid {
+        /// The structure.
+        name: String,
+        /// The first violation found.
+        reason: String,
+    },
 }
 
 /// Registers the acceleration structures: each entry is `module::Type`, implementing [`Build`] and
@@ -169,4 +179,6 @@ macro_rules! registry {
 
 registry! {
     none::BruteForce,
+    bvh::Bvh,
+    lbvh::Lbvh,
 }

@@ -48,9 +48,20 @@ impl RenderScene {
             .map(|s| (s.sphere, scene.materials[s.material as usize].emission))
             .collect();
         let start = Instant::now();
-        let accel = accel::build(accel_name, &g, params)?;
+        let mut accel = accel::build(accel_name, &g, params)?;
+        // Lay the primitives out in the structure's leaf order (part of the build, and timed with it).
+        if let Some(order) = accel.leaf_order().filter(|o| o.len() == g.primitive_count()) {
+            let new_id = g.reorder(&order);
+            accel.remap_primitives(&new_id);
+        }
+        let build_seconds = start.elapsed().as_secs_f64();
+        // Debug builds check every structure after every build; release builds rely on the test suite, which
+        // validates each registered structure after each of its builds (`tests/accel_agreement.rs`).
+        if cfg!(debug_assertions) {
+            accel.validate(&g).map_err(|reason| AccelError::Invalid { name: accel_name.to_string(), reason })?;
+        }
         let mut accel_stats = accel.stats();
-        accel_stats.build_seconds = start.elapsed().as_secs_f64();
+        accel_stats.build_seconds = build_seconds;
         Ok(Self {
             geometry: g,
             accel,

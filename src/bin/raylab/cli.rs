@@ -71,6 +71,7 @@ pub struct InfoArgs {
 
 /// Options of `raylab render`. Unset options take the scene's own settings.
 #[derive(Args, Debug, Default)]
+#[command(allow_negative_numbers = true)]
 pub struct RenderArgs {
     /// Scene file to render: Mitsuba-style XML (see docs/scene-files.md). Command-line options override it.
     pub scene_file: Option<PathBuf>,
@@ -100,7 +101,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "H")]
     pub height: Option<u32>,
 
-    /// Anti-aliasing samples per pixel, stratified and jittered [scene default; built-ins: 4].
+    /// Anti-aliasing samples per pixel, stratified and jittered [scene default; built-ins: 2].
     #[arg(long, value_name = "N")]
     pub spp: Option<u32>,
 
