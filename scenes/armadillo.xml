@@ -25,7 +25,7 @@
         <string name="fov_axis" value="y"/>
         <float name="fov" value="30"/>
         <transform name="to_world">
-            <lookat origin="-60, 80, 380" target="0, 20, 0" up="0, 1, 0"/>
+            <lookat origin="60, 80, -380" target="0, 20, 0" up="0, 1, 0"/>
         </transform>
         <sampler type="stratified">
             <integer name="sample_count" value="$spp"/>
@@ -60,7 +60,7 @@
     </shape>
 
     <emitter type="point">
-        <point name="position" x="230" y="420" z="330"/>
-        <rgb name="intensity" value="350000"/>
+        <point name="position" x="-230" y="420" z="-330"/>
+        <rgb name="intensity" value="450000"/>
     </emitter>
 </scene>

@@ -86,7 +86,9 @@ pub fn load_scene_file(
         return Err(usage(format!("--models folder '{}' does not exist", d.display())));
     }
     let options = LoadOptions { defines, lenient, extra_folders: models::search_folders(models_dir) };
-    let loaded = load_scene(path, &options).map_err(|e| CmdError::Runtime(e.to_string()))?;
+    // An error tied to no file is about the command line (a -D naming no parameter of the scene): status 2.
+    let loaded = load_scene(path, &options)
+        .map_err(|e| if e.location.is_none() { usage(e) } else { CmdError::Runtime(e.to_string()) })?;
     if !quiet {
         for w in &loaded.warnings {
             eprintln!("raylab: warning: {w}");

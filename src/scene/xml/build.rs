@@ -611,6 +611,9 @@ impl<'r> Builder<'r> {
         };
         self.finish(&p)?;
         transform_mesh(&mut mesh, to_world, flip);
+        if !mesh.positions.iter().all(|v| v.is_finite()) {
+            return Err(node.error("the shape's to_world moves vertices out of floating-point range"));
+        }
 
         if as_spheres {
             if radiance.is_some() {
@@ -626,6 +629,9 @@ impl<'r> Builder<'r> {
                     None => return Err(node.error("cannot choose a sphere radius: give raylab_radius")),
                 },
             };
+            if !(radius > 0.0 && radius.is_finite()) {
+                return Err(node.error(format!("the sphere radius {radius} is not a positive finite number")));
+            }
             let material = self.material(bsdf, Vec3::ZERO)?;
             let spheres = vertex_spheres(points, radius);
             self.scene.spheres.extend(spheres.into_iter().map(|sphere| SphereObject { sphere, material }));
