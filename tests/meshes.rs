@@ -65,10 +65,10 @@ fn obj_triangles_match_tobj() {
     let m = &models[0].mesh;
     assert_eq!(m.indices.len() / 3, ours.mesh.indices.len());
     for (k, tri) in ours.mesh.indices.iter().enumerate() {
-        for c in 0..3 {
+        for (c, &v) in tri.iter().enumerate() {
             let i = m.indices[3 * k + c] as usize;
             let theirs = Vec3::new(m.positions[3 * i], m.positions[3 * i + 1], m.positions[3 * i + 2]);
-            assert_eq!(ours.mesh.positions[tri[c] as usize], theirs, "triangle {k} corner {c}");
+            assert_eq!(ours.mesh.positions[v as usize], theirs, "triangle {k} corner {c}");
         }
     }
 }

@@ -40,14 +40,23 @@ fn renders_a_scene_file_with_overrides() {
 #[test]
 fn bad_scene_files_exit_1_with_the_place() {
     let d = tempfile::tempdir().unwrap();
-    std::fs::write(d.path().join("bad.xml"), "<scene version=\"3.0.0\">\n  <shape type=\"sphere\">\n</scene>\n").unwrap();
+    std::fs::write(d.path().join("bad.xml"), "<scene version=\"3.0.0\">\n  <shape type=\"sphere\">\n</scene>\n")
+        .unwrap();
     std::fs::write(
         d.path().join("prop.xml"),
         "<scene version=\"3.0.0\">\n  <shape type=\"sphere\">\n    <float name=\"radus\" value=\"1\"/>\n  </shape>\n</scene>\n",
     )
     .unwrap();
-    std::fs::write(d.path().join("mesh.xml"), "<scene version=\"3.0.0\"><shape type=\"ply\"><string name=\"filename\" value=\"m.ply\"/></shape></scene>").unwrap();
-    std::fs::write(d.path().join("m.ply"), "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nend_header\n").unwrap();
+    std::fs::write(
+        d.path().join("mesh.xml"),
+        "<scene version=\"3.0.0\"><shape type=\"ply\"><string name=\"filename\" value=\"m.ply\"/></shape></scene>",
+    )
+    .unwrap();
+    std::fs::write(
+        d.path().join("m.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\nend_header\n",
+    )
+    .unwrap();
     for (file, want) in [
         ("bad.xml", "bad.xml:3:1: malformed XML"),
         ("prop.xml", "prop.xml:3:5: unsupported or unused property 'radus'"),
@@ -92,7 +101,10 @@ fn info_on_meshes_and_scenes() {
     let o = raylab(&["info", &repo("scenes/cornell.xml")], d.path());
     let (out, err) = text(&o);
     assert!(o.status.success(), "{err}");
-    assert!(out.contains("spheres:   3 (1 emissive") && out.contains("10 triangles") && out.contains("materials: 6"), "{out}");
+    assert!(
+        out.contains("spheres:   3 (1 emissive") && out.contains("10 triangles") && out.contains("materials: 6"),
+        "{out}"
+    );
     let Some(data) = common::data_dir() else { return };
     let igea = data.join("models/igea.ply");
     let o = raylab(&["info", igea.to_str().unwrap()], d.path());

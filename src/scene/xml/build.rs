@@ -379,7 +379,7 @@ impl<'r> Builder<'r> {
         if p.tag_of(name) != Some("string")
             && let Some(v) = p.float(name)?
         {
-            if !(v > 0.0) {
+            if v <= 0.0 {
                 return Err(p.owner().error(format!("{name} must be positive")));
             }
             return Ok(v);
@@ -424,7 +424,7 @@ impl<'r> Builder<'r> {
             (None, None, None) => 0.1,
         };
         p.bool("sample_visible")?;
-        if !(alpha > 0.0) {
+        if alpha <= 0.0 {
             return Err(p.owner().error("alpha must be positive"));
         }
         Ok(alpha)
@@ -549,7 +549,7 @@ impl<'r> Builder<'r> {
             let center = p.vec3("center", "point")?.unwrap_or(Vec3::ZERO);
             let radius = p.float("radius")?.unwrap_or(1.0);
             self.finish(&p)?;
-            if !(radius > 0.0) {
+            if radius <= 0.0 {
                 return Err(node.error("sphere radius must be positive"));
             }
             let lin = Mat3::from_mat4(to_world);
@@ -805,16 +805,13 @@ fn rectangle() -> Mesh {
 
 /// Mitsuba's cube: [−1, 1]³, faces pointing outwards.
 fn cube() -> Mesh {
-    let mut m = Mesh::default();
-    m.positions = (0..8)
+    let positions = (0..8)
         .map(|i| {
-            Vec3::new(
-                if i & 1 != 0 { 1.0 } else { -1.0 },
-                if i & 2 != 0 { 1.0 } else { -1.0 },
-                if i & 4 != 0 { 1.0 } else { -1.0 },
-            )
+            let c = |bit: i32| if i & bit != 0 { 1.0 } else { -1.0 };
+            Vec3::new(c(1), c(2), c(4))
         })
         .collect();
+    let mut m = Mesh { positions, ..Default::default() };
     // Each face as a counter-clockwise quad seen from outside.
     for q in [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]] {
         m.indices.push([q[0], q[1], q[2]]);
@@ -872,7 +869,7 @@ fn emitter_point_light(mesh: &Mesh, l: Vec3) -> Option<PointLight> {
         centroid += (t.v[0] + t.v[1] + t.v[2]) * (a / 3.0);
         nsum += c * 0.5;
     }
-    if !(area > 0.0) || nsum.length() < 0.5 * area {
+    if area <= 0.0 || !area.is_finite() || nsum.length() < 0.5 * area {
         return None;
     }
     let normal = nsum.normalize();

@@ -107,7 +107,7 @@ impl<'r> Props<'r> {
         Some(self.r.node(*n).tag.as_str())
     }
 
-    fn value<'n>(n: &'n Node) -> Result<&'n str, LoadError> {
+    fn value(n: &Node) -> Result<&str, LoadError> {
         n.attr("value").ok_or_else(|| n.error(format!("<{}> needs a value attribute", n.tag)))
     }
 
