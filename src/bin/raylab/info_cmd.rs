@@ -6,7 +6,17 @@ use raylab::geometry::Aabb;
 use raylab::scene::mesh_io::{MeshFormat, load_mesh};
 use raylab::scene::vertex_spheres::auto_radius;
 use raylab::scene::{MaterialKind, Scene};
+use std::io::Write;
 use std::time::Instant;
+
+/// Appends a line to the output text (printed at the end in one write, whose failure, such as a closed pipe
+/// after `| head`, is ignored rather than a panic as `println!` would make it).
+macro_rules! out {
+    ($o:expr, $($t:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($o, $($t)*);
+    }};
+}
 
 fn bounds(b: &Aabb) -> String {
     if b.is_empty() {
@@ -25,53 +35,68 @@ fn v3(v: raylab::geometry::Vec3) -> String {
 
 /// Runs `raylab info`.
 pub fn run(args: &InfoArgs) -> Result<(), CmdError> {
+    let mut o = String::new();
+    let result = info(args, &mut o);
+    let _ = std::io::stdout().write_all(o.as_bytes());
+    result
+}
+
+fn info(args: &InfoArgs, o: &mut String) -> Result<(), CmdError> {
     let path = &args.file;
     if MeshFormat::of_path(path).is_some() {
         let t = Instant::now();
         let m = load_mesh(path).map_err(|e| CmdError::Runtime(e.to_string()))?;
         let secs = t.elapsed().as_secs_f64();
-        println!("{}: {} mesh, loaded in {:.1} ms", path.display(), m.format, secs * 1e3);
-        println!("  vertices:  {} (one sphere each)", m.file_vertices);
-        println!("  triangles: {}", m.mesh.indices.len());
-        println!("  normals:   {}", if m.mesh.normals.is_some() { "per vertex" } else { "none" });
-        println!("  bounds:    {}", bounds(&m.mesh.bounds()));
+        out!(o, "{}: {} mesh, loaded in {:.1} ms", path.display(), m.format, secs * 1e3);
+        out!(o, "  vertices:  {} (one sphere each)", m.file_vertices);
+        out!(o, "  triangles: {}", m.mesh.indices.len());
+        out!(o, "  normals:   {}", if m.mesh.normals.is_some() { "per vertex" } else { "none" });
+        out!(o, "  bounds:    {}", bounds(&m.mesh.bounds()));
         match auto_radius(&m.mesh, m.vertices()) {
-            Some(rule) => println!("  automatic sphere radius: {:.4e} ({rule})", rule.radius()),
-            None => println!("  automatic sphere radius: none (fewer than two distinct vertices)"),
+            Some(rule) => out!(o, "  automatic sphere radius: {:.4e} ({rule})", rule.radius()),
+            None => out!(o, "  automatic sphere radius: none (fewer than two distinct vertices)"),
         }
         return Ok(());
     }
     let t = Instant::now();
     let loaded = load_scene_file(path, &args.define, args.lenient, args.models.as_deref(), false)?;
     let secs = t.elapsed().as_secs_f64();
-    print_scene(&loaded.scene, secs);
+    print_scene(o, &loaded.scene, secs);
     for f in &loaded.files {
-        println!("  mesh file: {}", f.display());
+        out!(o, "  mesh file: {}", f.display());
     }
     Ok(())
 }
 
-fn print_scene(s: &Scene, secs: f64) {
+fn print_scene(o: &mut String, s: &Scene, secs: f64) {
     let st = &s.settings;
     let area_lights = s.spheres.iter().filter(|o| s.materials[o.material as usize].is_emissive()).count();
-    println!("scene '{}', loaded in {:.1} ms", s.name, secs * 1e3);
-    println!("  spheres:   {} ({area_lights} emissive: area lights)", s.spheres.len());
-    println!("  meshes:    {} with {} triangles", s.meshes.len(), s.triangle_count());
-    println!("  bounds:    {}", bounds(&s.bounds()));
-    println!(
+    out!(o, "scene '{}', loaded in {:.1} ms", s.name, secs * 1e3);
+    out!(o, "  spheres:   {} ({area_lights} emissive: area lights)", s.spheres.len());
+    out!(o, "  meshes:    {} with {} triangles", s.meshes.len(), s.triangle_count());
+    out!(o, "  bounds:    {}", bounds(&s.bounds()));
+    out!(
+        o,
         "  settings:  {}x{}, {} spp, max depth {}, {} light samples, accel {}, seed {}",
-        st.width, st.height, st.samples_per_pixel, st.max_depth, st.light_samples, st.accel, st.seed
+        st.width,
+        st.height,
+        st.samples_per_pixel,
+        st.max_depth,
+        st.light_samples,
+        st.accel,
+        st.seed
     );
-    println!("  background {}, ambient {}", v3(st.background), v3(s.ambient));
+    out!(o, "  background {}, ambient {}", v3(st.background), v3(s.ambient));
     let c = &s.camera;
-    println!(
+    out!(
+        o,
         "  camera:    at {} looking at {}, up {}, vertical fov {:.2} deg",
         v3(c.position),
         v3(c.look_at),
         v3(c.up),
         c.vfov_degrees
     );
-    println!("  materials: {}", s.materials.len());
+    out!(o, "  materials: {}", s.materials.len());
     for (i, m) in s.materials.iter().enumerate() {
         let kind = match m.kind {
             MaterialKind::Diffuse => "diffuse".to_string(),
@@ -80,10 +105,10 @@ fn print_scene(s: &Scene, secs: f64) {
             MaterialKind::Refractive { ior } => format!("glass ior {ior}"),
         };
         let emit = if m.is_emissive() { format!(", emission {}", v3(m.emission)) } else { String::new() };
-        println!("    {i}: {kind}, colour {}{emit}", v3(m.color));
+        out!(o, "    {i}: {kind}, colour {}{emit}", v3(m.color));
     }
-    println!("  point lights: {}", s.point_lights.len());
+    out!(o, "  point lights: {}", s.point_lights.len());
     for l in &s.point_lights {
-        println!("    at {} intensity {}", v3(l.position), v3(l.intensity));
+        out!(o, "    at {} intensity {}", v3(l.position), v3(l.intensity));
     }
 }

@@ -3,7 +3,15 @@
 use crate::cli::ModelsCommand;
 use crate::render_cmd::CmdError;
 use raylab::scene::models::{self, DOWNLOAD_TIMEOUT, Fetched, MODELS, Presence};
+use std::io::Write;
 use std::path::PathBuf;
+
+/// Prints a line; a closed stdout (`| head`) is ignored rather than a panic as with `println!`.
+macro_rules! out {
+    ($o:expr, $($t:tt)*) => {{
+        let _ = writeln!($o, $($t)*);
+    }};
+}
 
 fn cache() -> Result<PathBuf, CmdError> {
     models::cache_dir()
@@ -12,6 +20,7 @@ fn cache() -> Result<PathBuf, CmdError> {
 
 /// Runs a models command.
 pub fn run(cmd: &ModelsCommand) -> Result<(), CmdError> {
+    let mut o = std::io::stdout().lock();
     match cmd {
         ModelsCommand::Fetch { model } => {
             let dir = cache()?;
@@ -21,8 +30,8 @@ pub fn run(cmd: &ModelsCommand) -> Result<(), CmdError> {
             for m in wanted {
                 let url = models::url_of(m, base.as_deref());
                 match models::fetch(m, &dir, &url, DOWNLOAD_TIMEOUT) {
-                    Ok(Fetched::AlreadyPresent(p)) => println!("{}: already present ({})", m.name, p.display()),
-                    Ok(Fetched::Downloaded(p, n)) => println!("{}: downloaded {n} bytes to {}", m.name, p.display()),
+                    Ok(Fetched::AlreadyPresent(p)) => out!(o, "{}: already present ({})", m.name, p.display()),
+                    Ok(Fetched::Downloaded(p, n)) => out!(o, "{}: downloaded {n} bytes to {}", m.name, p.display()),
                     Err(e) => {
                         eprintln!("raylab: error: {e}");
                         failures.push(m.name);
@@ -45,16 +54,20 @@ pub fn run(cmd: &ModelsCommand) -> Result<(), CmdError> {
                 folders.push(("models folder", d));
             }
             for (what, dir) in folders {
-                println!("{what}: {}", dir.display());
+                out!(o, "{what}: {}", dir.display());
                 for m in MODELS {
                     let state = match models::presence(m, &dir) {
                         Presence::Missing => format!("missing (raylab models fetch {})", m.name),
                         Presence::Verified(_) => format!("present, {} bytes, SHA-256 verified", m.size),
                         Presence::Mismatch(_, got) => format!("present but SHA-256 differs ({got})"),
                     };
-                    println!(
+                    out!(
+                        o,
                         "  {:<10} {:<14} {:>7} vertices {:>7} triangles  {state}",
-                        m.name, m.file, m.vertices, m.triangles
+                        m.name,
+                        m.file,
+                        m.vertices,
+                        m.triangles
                     );
                 }
             }

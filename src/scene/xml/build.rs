@@ -297,6 +297,10 @@ impl<'r> Builder<'r> {
         }
         self.finish(&p)?;
 
+        if to_world.determinant() < 0.0 {
+            // raylab's camera cannot mirror the image (Mitsuba scenes sometimes flip x with a negative scale).
+            self.unsupported(node.error("a mirroring sensor to_world (negative determinant) is not supported"))?;
+        }
         let position = to_world.transform_point3(V3::ZERO);
         let dir = to_world.transform_vector3(V3::Z).try_normalize();
         let up = to_world.transform_vector3(V3::Y).try_normalize();
