@@ -61,7 +61,6 @@ fn bad_scene_files_exit_1_with_the_place() {
         ("bad.xml", "bad.xml:3:1: malformed XML"),
         ("prop.xml", "prop.xml:3:5: unsupported or unused property 'radus'"),
         ("mesh.xml", "m.ply:"),
-        ("missing.xml", "missing.xml: cannot open"),
     ] {
         let o = raylab(&["render", file, "-o", "x.png"], d.path());
         let (_, err) = text(&o);
@@ -86,6 +85,8 @@ fn bad_options_with_scene_files_exit_2() {
         (vec!["render", &cornell, "--models", "no-such-dir"], "does not exist"),
         (vec!["render", &cornell, "--scene", "cornell"], "not both"),
         (vec!["render", "model.obj"], "not a scene file"),
+        (vec!["render", "missing.xml"], "scene file 'missing.xml' does not exist"),
+        (vec!["info", "missing.ply"], "'missing.ply' does not exist"),
         (vec!["info", &cornell, "-D", "x=1"], "no parameter 'x'"),
     ] {
         let o = raylab(&args, d.path());

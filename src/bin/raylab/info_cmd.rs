@@ -43,6 +43,9 @@ pub fn run(args: &InfoArgs) -> Result<(), CmdError> {
 
 fn info(args: &InfoArgs, o: &mut String) -> Result<(), CmdError> {
     let path = &args.file;
+    if !path.exists() {
+        return Err(CmdError::Usage(format!("'{}' does not exist", path.display())));
+    }
     if MeshFormat::of_path(path).is_some() {
         let t = Instant::now();
         let m = load_mesh(path).map_err(|e| CmdError::Runtime(e.to_string()))?;

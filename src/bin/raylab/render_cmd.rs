@@ -80,6 +80,11 @@ pub fn load_scene_file(
     quiet: bool,
 ) -> Result<LoadedScene, CmdError> {
     let defines = Defines::parse(define).map_err(usage)?;
+    // A file named on the command line that is not there is a bad option (status 2, nothing done); files the
+    // scene names, and the contents of any of them, are input problems (status 1).
+    if !path.exists() {
+        return Err(usage(format!("scene file '{}' does not exist", path.display())));
+    }
     if let Some(d) = models_dir
         && !d.is_dir()
     {
