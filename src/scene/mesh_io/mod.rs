@@ -1,4 +1,4 @@
-//! Mesh files: Wavefront OBJ ([`obj`]) and Stanford PLY ([`ply`]), loaded into a [`Mesh`].
+//! Mesh files: Wavefront OBJ ([`parse_obj`]) and Stanford PLY ([`parse_ply`]), loaded into a [`Mesh`].
 //!
 //! Both readers keep every vertex of the file, in file order, as the first [`LoadedMesh::file_vertices`]
 //! positions (the report renders each of them as a sphere, referenced by a face or not), check every index and
