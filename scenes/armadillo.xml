@@ -1,11 +1,10 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!--
     The report's armadillo: the Stanford Armadillo, reduced (49,990 vertices, about 150 units tall), as one sphere
-    per vertex,
-    on a floor, lit by one point light with shadows. 640x480, 2 samples per pixel.
+    per vertex, on a floor, lit by one point light with shadows. 640x480, 2 samples per pixel.
 
-    The model is looked for beside this file, then in (in order) the -\-models folder or $RAYLAB_MODELS, and the
-    cache of `raylab models fetch armadillo`.
+    The model file is looked for beside this file, then in the folder given by the "models" option or
+    $RAYLAB_MODELS, then in the cache filled by `raylab models fetch armadillo`.
     Render: raylab render scenes/armadillo.xml -o armadillo.png
     The raylab_* properties are raylab's extras (docs/scene-files.md); remove them to render this in Mitsuba.
 -->

@@ -3,8 +3,8 @@
     The report's bunny: the Stanford Bunny (35,947 vertices, about 0.16 units across) as one sphere per vertex,
     on a floor, lit by one point light with shadows. 640x480, 2 samples per pixel.
 
-    The model is looked for beside this file, then in (in order) the -\-models folder or $RAYLAB_MODELS, and the
-    cache of `raylab models fetch bunny`.
+    The model file is looked for beside this file, then in the folder given by the "models" option or
+    $RAYLAB_MODELS, then in the cache filled by `raylab models fetch bunny`.
     Render: raylab render scenes/bunny.xml -o bunny.png
     The raylab_* properties are raylab's extras (docs/scene-files.md); remove them to render this in Mitsuba.
 -->
