@@ -3,8 +3,9 @@
 //! light (early-exit any hit) and diffuse rays (incoherent: cosine-weighted about the normal, closest hit) — on
 //! the report's bunny as spheres. Every result is consumed through `black_box`, so nothing is optimised away.
 //!
-//! Filter as usual: `cargo bench --bench accel -- traverse/shadow`. Until the bunny can be loaded (the scene-file
-//! loader and `RAYLAB_MODELS` / `--models`), the sphereflake at level 4 stands in, and the benchmark says so.
+//! Filter as usual: `cargo bench --bench accel -- traverse/shadow`. The bunny is looked for as `raylab bench` looks
+//! for it (`RAYLAB_MODELS`, the fetch cache, `$RAYLAB_DATA/models`, `../shared/models`); when it is absent the
+//! sphereflake at level 4 stands in, and the benchmark says so.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use raylab::accel::{self, AccelParams, TraversalCounters};
@@ -23,7 +24,7 @@ const NONE_RAY_STRIDE: usize = 64;
 /// The bunny as spheres, or the sphereflake at level 4 when the bunny is unavailable.
 fn scene() -> Scene {
     match model_scene("bunny", Primitives::Spheres, None) {
-        Ok(s) => s,
+        Ok(m) => m.scene,
         Err(e) => {
             eprintln!("benches/accel: {e}; benchmarking the sphereflake at level 4 instead");
             let defines = Defines::parse(&["level=4"]).expect("valid definition");

@@ -2,6 +2,8 @@
 //! through the binary: the files exist and are well-formed, every structure's image equals brute force's, and
 //! bad options exit 2 leaving nothing behind.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -116,6 +118,40 @@ fn quick_bench_writes_every_output_and_checks_every_image() {
 }
 
 #[test]
+fn quick_bench_on_the_report_models_as_spheres_and_triangles() {
+    let Some(data) = common::data_dir() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let models = data.join("models");
+    let args = ["bench", "--quick", "--primitives", "both", "--models", models.to_str().unwrap(), "--json", "r.json"];
+    let out = raylab(&args, dir.path());
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "status {:?}\n{stdout}\n{stderr}", out.status);
+    assert!(!stdout.contains("Skipped"), "{stdout}");
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("r.json")).unwrap()).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    // The report's counts: one sphere per vertex, or the meshes' triangles (plus the floor's two triangles).
+    for (suite, model, spheres, triangles) in [
+        ("models-spheres", "bunny", 35_947, 2),
+        ("models-spheres", "armadillo", 49_990, 2),
+        ("models-spheres", "igea", 134_345, 2),
+        ("models-triangles", "bunny", 0, 69_451 + 2),
+        ("models-triangles", "armadillo", 0, 99_976 + 2),
+        ("models-triangles", "igea", 0, 268_686 + 2),
+    ] {
+        let mine: Vec<_> = rows.iter().filter(|r| r["suite"] == suite && r["case"] == model).collect();
+        assert!(!mine.is_empty(), "no rows for {suite} {model}");
+        for r in mine {
+            assert_eq!((r["spheres"].as_u64(), r["triangles"].as_u64()), (Some(spheres), Some(triangles)), "{r}");
+            if r["accel"] == "none" {
+                assert_eq!(r["estimated"], true, "brute force on {model} should be measured on a subset");
+            } else {
+                assert_eq!(r["check"]["differing"], 0, "{suite} {model} {}: differs from brute force", r["accel"]);
+            }
+        }
+    }
+}
+
+#[test]
 fn bad_bench_options_exit_2_and_write_nothing() {
     let cases: &[(&[&str], &str)] = &[
         (&["bench", "--runs", "0"], "--runs"),
@@ -131,6 +167,7 @@ fn bad_bench_options_exit_2_and_write_nothing() {
         (&["bench", "--none-stride", "0"], "--none-stride"),
         (&["bench", "--width", "0"], "width"),
         (&["bench", "--primitives", "cubes"], "invalid value"),
+        (&["bench", "--models", "missing-folder"], "does not exist"),
     ];
     for (args, needle) in cases {
         let dir = tempfile::tempdir().unwrap();

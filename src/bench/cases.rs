@@ -2,9 +2,10 @@
 //! (sphereflake levels, random spheres of growing count) and any built-in scene.
 
 use super::BenchError;
-use crate::scene::{Defines, Scene, builtin};
+use crate::scene::xml::{self, FieldOfView, LoadOptions};
+use crate::scene::{Defines, Scene, builtin, models};
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The report's models, in its order.
 pub const MODELS: &[&str] = &["bunny", "armadillo", "igea"];
@@ -106,42 +107,75 @@ pub struct Case {
 }
 
 impl Case {
-    /// Makes the case's scene.
-    pub fn scene(&self) -> Result<Scene, BenchError> {
+    /// Makes the case's scene, with the field of view of its scene file when it has one.
+    pub fn scene(&self) -> Result<(Scene, Option<FieldOfView>), BenchError> {
         match &self.source {
             Source::Model { name, primitives, models_dir } => {
-                model_scene(name, *primitives, models_dir.as_deref().map(PathBuf::from))
+                let m = model_scene(name, *primitives, models_dir.as_deref())?;
+                Ok((m.scene, m.fov))
             }
             Source::Builtin { name, defines } => {
                 let defines = Defines::parse(defines)?;
-                Ok(builtin::build(name, &defines)?)
+                Ok((builtin::build(name, &defines)?, None))
             }
         }
     }
 }
 
+/// The report's scene files, embedded so that the benchmark measures the report's setups from any folder.
+const SCENE_FILES: &[(&str, &str)] = &[
+    ("bunny", include_str!("../../scenes/bunny.xml")),
+    ("armadillo", include_str!("../../scenes/armadillo.xml")),
+    ("igea", include_str!("../../scenes/igea.xml")),
+];
+
+/// The folders searched for the model files, in order: `models_dir` (`--models`) or else `RAYLAB_MODELS`, the
+/// fetch cache ([`models::search_folders`]), then the data folder beside the project (`$RAYLAB_DATA/models`,
+/// default `../shared/models`), where a developer's checkout has them.
+pub fn model_folders(models_dir: Option<&Path>) -> Vec<PathBuf> {
+    let mut folders = models::search_folders(models_dir);
+    let data = std::env::var_os("RAYLAB_DATA").filter(|v| !v.is_empty()).map(PathBuf::from);
+    folders.push(data.unwrap_or_else(|| PathBuf::from("../shared")).join("models"));
+    folders
+}
+
+/// A loaded model scene, with the sensor's field of view to recompute the camera for another image size.
+pub struct ModelScene {
+    /// The scene at the report's settings.
+    pub scene: Scene,
+    /// The field of view as the scene file gives it.
+    pub fov: Option<FieldOfView>,
+}
+
 /// The scene of one of the report's models at the report's settings (640×480, 2 samples per pixel, Phong with
-/// one point light and shadows, a camera framing the model), made of `primitives`, with the model file looked
-/// for in `models_dir` (`--models`), then `RAYLAB_MODELS`, then the fetch cache.
+/// one point light and shadows, a camera framing the model: `scenes/<name>.xml`), made of `primitives`, with
+/// the model file looked for in [`model_folders`].
 ///
-/// The one place where the benchmark meets the scene-file loader. Until that loader (issue 4) is on main this
-/// returns [`BenchError::ModelUnavailable`], and `raylab bench` skips the model rows with that message.
-pub fn model_scene(name: &str, primitives: Primitives, models_dir: Option<PathBuf>) -> Result<Scene, BenchError> {
-    if !MODELS.contains(&name) {
-        return Err(BenchError::ModelUnavailable {
-            name: name.to_string(),
-            reason: format!("not one of the report's models ({})", MODELS.join(", ")),
-        });
+/// A model file that is in none of the folders is [`BenchError::ModelUnavailable`] (its rows are skipped);
+/// a file that is there but does not load is [`BenchError::Load`].
+pub fn model_scene(name: &str, primitives: Primitives, models_dir: Option<&Path>) -> Result<ModelScene, BenchError> {
+    let unavailable = |reason: String| BenchError::ModelUnavailable { name: name.to_string(), reason };
+    let (Some(model), Some((_, text))) = (models::find(name), SCENE_FILES.iter().find(|(n, _)| *n == name)) else {
+        return Err(unavailable(format!("not one of the report's models ({})", MODELS.join(", "))));
+    };
+    let folders = model_folders(models_dir);
+    if !folders.iter().any(|f| f.join(model.file).is_file()) {
+        let looked: Vec<String> = folders.iter().map(|f| f.display().to_string()).collect();
+        return Err(unavailable(format!(
+            "{} is in none of {}; give --models DIR or run `raylab models fetch {name}`",
+            model.file,
+            looked.join(", ")
+        )));
     }
-    // TO WIRE (issue 4): load `scenes/<name>.xml` with `scene::xml::load_scene`, searching `models_dir` and
-    // the other model folders; for `Primitives::Triangles`, load the same file with its meshes as triangles.
-    let _ = (primitives, models_dir);
-    Err(BenchError::ModelUnavailable {
-        name: name.to_string(),
-        reason: "model scenes need the scene-file loader (issue 4), which is not in this build yet; \
-                 use --scene NAME or --scaling meanwhile"
-            .to_string(),
-    })
+    // The scene files make the mesh spheres unless `-D spheres=false`.
+    let spheres = match primitives {
+        Primitives::Spheres => "spheres=true",
+        Primitives::Triangles => "spheres=false",
+    };
+    let options = LoadOptions { defines: Defines::parse(&[spheres])?, lenient: false, extra_folders: folders };
+    let path = Path::new("scenes").join(format!("{name}.xml"));
+    let loaded = xml::load_scene_str(text, &path, &options)?;
+    Ok(ModelScene { scene: loaded.scene, fov: loaded.fov })
 }
 
 /// The model cases of `primitives`.

@@ -139,7 +139,9 @@ fn log_bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     if lo > hi {
         return (1e-3, 1.0);
     }
-    (10f64.powf(lo.log10().floor()), 10f64.powf(hi.log10().ceil()).max(10f64.powf(lo.log10().floor() + 1.0)))
+    // A little room below the smallest value, so its bar or point does not sit on the axis.
+    let floor = (lo.log10() - 0.3).floor();
+    (10f64.powf(floor), 10f64.powf(hi.log10().ceil()).max(10f64.powf(floor + 1.0)))
 }
 
 fn scaling_chart<DB: DrawingBackend>(

@@ -16,7 +16,10 @@ pub mod runner;
 pub mod table;
 pub mod timing;
 
-pub use cases::{Case, MODELS, Primitives, Source, Suite, builtin_case, model_cases, model_scene, scaling_cases};
+pub use cases::{
+    Case, MODELS, ModelScene, Primitives, Source, Suite, builtin_case, model_cases, model_folders, model_scene,
+    scaling_cases,
+};
 pub use machine::Machine;
 pub use runner::{BenchConfig, ImageCheck, NonePixels, Row, run_case};
 pub use timing::Timing;
@@ -37,6 +40,9 @@ pub enum BenchError {
     /// A built-in scene or its definitions were refused.
     #[error(transparent)]
     Scene(#[from] crate::scene::builtin::BuiltinError),
+    /// A model's scene file or mesh did not load.
+    #[error(transparent)]
+    Load(#[from] crate::scene::LoadError),
     /// A `-D` definition was malformed.
     #[error(transparent)]
     Define(#[from] crate::scene::DefineError),

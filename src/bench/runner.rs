@@ -167,7 +167,7 @@ pub fn none_stride(mode: NonePixels, width: u32, height: u32, spp: u32, primitiv
 
 /// Runs `case` with every structure of `cfg`; `log` receives one line per structure as it finishes.
 pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<Vec<Row>, BenchError> {
-    let mut scene = case.scene()?;
+    let (mut scene, fov) = case.scene()?;
     let s = &mut scene.settings;
     if let Some(v) = cfg.width {
         s.width = v;
@@ -183,6 +183,10 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
     }
     s.threads = cfg.threads;
     s.validate()?;
+    // A scene file's field of view may be horizontal: the camera's vertical angle follows the image size.
+    if let Some(f) = fov {
+        scene.camera.vfov_degrees = f.vertical(scene.settings.width, scene.settings.height);
+    }
     let settings = scene.settings.clone();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(cfg.threads).build()?;
     let threads = pool.current_num_threads();

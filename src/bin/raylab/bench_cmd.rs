@@ -50,7 +50,8 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value_t = PrimitivesArg::Spheres)]
     pub primitives: PrimitivesArg,
 
-    /// Folder holding bunny.obj, armadillo.obj and igea.ply [default: RAYLAB_MODELS, then the fetch cache].
+    /// Folder holding bunny.obj, armadillo.obj and igea.ply [default: RAYLAB_MODELS; then the fetch cache and
+    /// $RAYLAB_DATA/models (default ../shared/models) are searched].
     #[arg(long = "models", value_name = "DIR")]
     pub models_dir: Option<PathBuf>,
 
@@ -193,6 +194,12 @@ fn plan(args: &BenchArgs) -> Result<(BenchConfig, Vec<Case>), CmdError> {
         if !d.exists() && !parent.is_dir() {
             return Err(usage(format!("folder '{}' for --charts does not exist", parent.display())));
         }
+    }
+
+    if let Some(d) = &args.models_dir
+        && !d.is_dir()
+    {
+        return Err(usage(format!("--models folder '{}' does not exist", d.display())));
     }
 
     let mut cases = Vec::new();

@@ -2,6 +2,8 @@
 
 mod bench_cmd;
 mod cli;
+mod info_cmd;
+mod models_cmd;
 mod render_cmd;
 
 use clap::Parser;
@@ -20,6 +22,8 @@ fn main() -> ExitCode {
             Ok(())
         }
         cli::Command::Bench(b) => bench_cmd::run(&b),
+        cli::Command::Models(m) => models_cmd::run(&m),
+        cli::Command::Info(i) => info_cmd::run(&i),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
