@@ -44,7 +44,7 @@ pub struct BenchConfig {
     pub seed: Option<u64>,
     /// Untimed runs before the timed ones (build and render each).
     pub warmup: usize,
-    /// Timed runs; the median is reported with the spread.
+    /// Timed runs (at least one is made); the median is reported with the spread.
     pub runs: usize,
     /// Structures to measure, in order (`none` is measured first when present: the others are checked
     /// against its image and their speed-up is over it).
@@ -212,17 +212,19 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
         let scale = all_pixels as f64 / rendered.max(1) as f64;
 
         // Builds: the scene is cloned outside the timed region; RenderScene times the build itself.
-        let mut build_runs = Vec::with_capacity(cfg.runs);
-        let mut built = None;
-        for i in 0..cfg.warmup + cfg.runs.max(1) {
+        let build_once = || {
             let copy = scene.clone();
-            let rs = pool.install(|| RenderScene::build(copy, accel, &AccelParams::default()))?;
-            if i >= cfg.warmup {
-                build_runs.push(rs.accel_stats.build_seconds);
-            }
-            built = Some(rs);
+            pool.install(|| RenderScene::build(copy, accel, &AccelParams::default()))
+        };
+        for _ in 0..cfg.warmup {
+            build_once()?;
         }
-        let Some(rs) = built else { unreachable!("at least one build runs") };
+        let mut rs = build_once()?;
+        let mut build_runs = vec![rs.accel_stats.build_seconds];
+        for _ in 1..cfg.runs {
+            rs = build_once()?;
+            build_runs.push(rs.accel_stats.build_seconds);
+        }
 
         // Warm-up renders fault in the structure and start the threads; for brute force, whose runs take
         // seconds to minutes, a quarter of its pixels does that as well as all of them.
@@ -231,15 +233,18 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
         for _ in 0..cfg.warmup {
             render::render(&rs, &settings, &integrator, warm_options)?;
         }
-        let mut render_runs = Vec::with_capacity(cfg.runs);
-        let mut last = None;
-        for _ in 0..cfg.runs.max(1) {
+        let render_once = || -> Result<_, BenchError> {
             let start = Instant::now();
             let out = render::render(&rs, &settings, &integrator, options)?;
-            render_runs.push(start.elapsed().as_secs_f64());
-            last = Some(out);
+            Ok((out, start.elapsed().as_secs_f64()))
+        };
+        let (mut out, seconds) = render_once()?;
+        let mut render_runs = vec![seconds];
+        for _ in 1..cfg.runs {
+            let (o, seconds) = render_once()?;
+            out = o;
+            render_runs.push(seconds);
         }
-        let Some(out) = last else { unreachable!("at least one render runs") };
 
         let rgb = out.image.to_srgb8();
         let check = match &reference {
