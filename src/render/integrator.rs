@@ -4,7 +4,7 @@
 //! Fresnel-weighted refraction up to the maximum depth (the report's eqs. 6–9).
 
 use crate::accel::TraversalCounters;
-use crate::geometry::{Ray, Sphere, Vec3, offset_ray_origin};
+use crate::geometry::{Ray, Sphere, Vec3};
 use crate::render::Rng;
 use crate::scene::{MaterialKind, RenderScene, SurfacePoint};
 use serde::Serialize;
@@ -119,7 +119,7 @@ impl PhongIntegrator {
                 color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c);
                 if deeper && reflectance.max_element() > 0.0 {
                     c.reflection += 1;
-                    let r = Ray::new(offset_ray_origin(sp.position, sp.normal), reflect(d, sp.shading_normal));
+                    let r = Ray::new(sp.spawn_origin(true), reflect(d, sp.shading_normal));
                     color += reflectance * self.trace(scene, &r, depth + 1, rng, c);
                 }
             }
@@ -130,12 +130,12 @@ impl PhongIntegrator {
                     let fresnel = fresnel_dielectric(-n.dot(d), eta);
                     if fresnel > 0.0 {
                         c.reflection += 1;
-                        let r = Ray::new(offset_ray_origin(sp.position, sp.normal), reflect(d, n));
+                        let r = Ray::new(sp.spawn_origin(true), reflect(d, n));
                         color += self.trace(scene, &r, depth + 1, rng, c) * fresnel;
                     }
                     if let Some(t) = refract(d, n, eta).filter(|_| fresnel < 1.0) {
                         c.refraction += 1;
-                        let r = Ray::new(offset_ray_origin(sp.position, -sp.normal), t);
+                        let r = Ray::new(sp.spawn_origin(false), t);
                         color += m.color * self.trace(scene, &r, depth + 1, rng, c) * (1.0 - fresnel);
                     }
                 }
@@ -162,7 +162,7 @@ impl PhongIntegrator {
             return sum;
         }
         let n = sp.shading_normal;
-        let origin = offset_ray_origin(sp.position, sp.normal);
+        let origin = sp.spawn_origin(true);
         // Phong's BRDF-like factor for a light direction `l`, already multiplied by n·l.
         let phong = |l: Vec3, n_dot_l: f32| -> Vec3 {
             let mut f = albedo * n_dot_l;
@@ -173,16 +173,18 @@ impl PhongIntegrator {
             f
         };
         for light in &scene.point_lights {
-            let to = light.position - origin;
+            // Shading uses the surface point; the shadow ray starts from the offset origin.
+            let to = light.position - sp.position;
             let d2 = to.length_squared();
-            let dist = d2.sqrt();
-            let l = to / dist;
+            let l = to / d2.sqrt();
             let n_dot_l = n.dot(l);
             if n_dot_l <= 0.0 || sp.normal.dot(l) <= 0.0 {
                 continue;
             }
             c.shadow += 1;
-            if scene.accel.any_hit(&scene.geometry, &Ray::new(origin, l), 0.0, dist, &mut c.traversal) {
+            let to_light = light.position - origin;
+            let dist = to_light.length();
+            if scene.accel.any_hit(&scene.geometry, &Ray::new(origin, to_light / dist), 0.0, dist, &mut c.traversal) {
                 continue;
             }
             // The report's eq. 1: irradiance I / (4 π d²).

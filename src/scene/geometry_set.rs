@@ -1,5 +1,5 @@
 use crate::accel::{Hit, PrimitiveSet};
-use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3};
+use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3, offset_ray_origin};
 
 /// The primitives of a scene in the flat form the acceleration structures index: spheres first (indices
 /// `0..spheres.len()`), then triangles. Triangles are stored with their vertices copied out of the meshes, so
@@ -33,6 +33,21 @@ pub struct SurfacePoint {
     pub front_face: bool,
     /// Material index.
     pub material: u32,
+    /// Bound on the absolute error of `position` in each coordinate: rounding in the reconstruction scales with
+    /// the magnitude of the primitive's coordinates, not of the hit point, so a point near the origin on a
+    /// large triangle is as uncertain as the triangle's vertices (pbrt-v3, section 3.9).
+    pub position_error: f32,
+}
+
+impl SurfacePoint {
+    /// The origin for a ray leaving the surface to the side of the geometric normal (`outward`, as reflection
+    /// and shadow rays do) or through it (refraction): moved off the surface by the position error bound, then
+    /// by the ulp-scaled offset of Wächter and Binder (Ray Tracing Gems, ch. 6).
+    #[inline]
+    pub fn spawn_origin(&self, outward: bool) -> Vec3 {
+        let n = if outward { self.normal } else { -self.normal };
+        offset_ray_origin(self.position + n * self.position_error, n)
+    }
 }
 
 impl Geometry {
@@ -82,11 +97,14 @@ impl Geometry {
     /// The surface at a hit found by an acceleration structure over this set.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
         let ns = self.spheres.len() as u32;
-        let (position, outward, shading, material) = if hit.prim < ns {
+        // A few units of rounding in the largest coordinate involved (γ₇ of pbrt's bounds, rounded up).
+        const ERR: f32 = 8.0 * f32::EPSILON;
+        let (position, outward, shading, material, position_error) = if hit.prim < ns {
             let s = &self.spheres[hit.prim as usize];
             // Re-project onto the sphere: the hit distance carries rounding error, the centre and radius don't.
             let n = (ray.at(hit.t) - s.center).normalize_or(Vec3::Z);
-            (s.center + n * s.radius, n, n, self.sphere_materials[hit.prim as usize])
+            let err = ERR * (s.center.abs().max_element() + s.radius);
+            (s.center + n * s.radius, n, n, self.sphere_materials[hit.prim as usize], err)
         } else {
             let i = (hit.prim - ns) as usize;
             let tri = &self.triangles[i];
@@ -94,12 +112,13 @@ impl Geometry {
             let p = tri.v[0] * (1.0 - hit.u - hit.v) + tri.v[1] * hit.u + tri.v[2] * hit.v;
             let n = tri.normal();
             let sn = self.meshes[mesh as usize].shading_normal(face as usize, hit.u, hit.v).unwrap_or(n);
-            (p, n, sn, self.mesh_materials[mesh as usize])
+            let err = ERR * tri.v[0].abs().max(tri.v[1].abs()).max(tri.v[2].abs()).max_element();
+            (p, n, sn, self.mesh_materials[mesh as usize], err)
         };
         let front_face = outward.dot(ray.dir) < 0.0;
         let normal = if front_face { outward } else { -outward };
         let shading_normal = if shading.dot(normal) < 0.0 { -shading } else { shading };
-        SurfacePoint { position, normal, shading_normal, front_face, material }
+        SurfacePoint { position, normal, shading_normal, front_face, material, position_error }
     }
 }
 
