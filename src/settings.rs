@@ -28,6 +28,20 @@ pub struct Settings {
     pub memory_limit: u64,
 }
 
+/// Parses `value` as a number of type `T` and checks that it lies in `[min, max]` (NaN is refused); the error
+/// says what is wrong. Shared by `-D` scene parameters and `--accel-param` structure parameters.
+pub fn parse_in_range<T>(value: &str, min: T, max: T) -> Result<T, String>
+where
+    T: std::str::FromStr + PartialOrd + Copy + std::fmt::Display,
+{
+    let x: T = value.trim().parse().map_err(|_| "not a number".to_string())?;
+    // `!(x >= min && x <= max)` rather than `x < min || x > max`, so that NaN is refused too.
+    if !(x >= min && x <= max) {
+        return Err(format!("must be between {min} and {max}"));
+    }
+    Ok(x)
+}
+
 /// Default memory limit for the framebuffer: 1 GiB.
 pub const DEFAULT_MEMORY_LIMIT: u64 = 1 << 30;
 

@@ -93,12 +93,10 @@ impl AccelParams {
         let Some((_, v)) = self.pairs.iter().rev().find(|(k, _)| k == key) else {
             return Ok(default);
         };
-        let bad = |reason: String| ParamsError::Value { key: key.to_string(), value: v.clone(), reason };
-        let x: T = v.parse().map_err(|_| bad("not a number".to_string()))?;
-        // `!(x >= min)` rather than `x < min` so that NaN is refused too.
-        if !(x >= min && x <= max) {
-            return Err(bad(format!("must be between {min} and {max}")));
-        }
-        Ok(x)
+        crate::settings::parse_in_range(v, min, max).map_err(|reason| ParamsError::Value {
+            key: key.to_string(),
+            value: v.clone(),
+            reason,
+        })
     }
 }

@@ -83,11 +83,10 @@ impl Defines {
         let Some(v) = self.values.get(name) else {
             return Ok(default);
         };
-        let bad = |reason: String| DefineError::Value { name: name.into(), value: v.clone(), reason };
-        let x: T = v.parse().map_err(|_| bad("not a number".into()))?;
-        if !(x >= min && x <= max) {
-            return Err(bad(format!("must be between {min} and {max}")));
-        }
-        Ok(x)
+        crate::settings::parse_in_range(v, min, max).map_err(|reason| DefineError::Value {
+            name: name.into(),
+            value: v.clone(),
+            reason,
+        })
     }
 }
