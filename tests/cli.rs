@@ -40,7 +40,6 @@ fn bad_options_exit_2_with_a_message_and_no_output() {
         (&["render", "--background", "1,2"], "colour"),
         (&["render", "--memory-limit", "lots"], "memory limit"),
         (&["render", "--frobnicate"], "unexpected argument"),
-        (&["render", "scene.xml"], "scene file"),
     ];
     for (args, needle) in cases {
         let dir = tempfile::tempdir().unwrap();

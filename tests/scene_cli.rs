@@ -85,14 +85,27 @@ fn bad_options_with_scene_files_exit_2() {
         (vec!["render", &cornell, "--models", "no-such-dir"], "does not exist"),
         (vec!["render", &cornell, "--scene", "cornell"], "not both"),
         (vec!["render", "model.obj"], "not a scene file"),
-        (vec!["render", "missing.xml"], "scene file 'missing.xml' does not exist"),
-        (vec!["info", "missing.ply"], "'missing.ply' does not exist"),
         (vec!["info", &cornell, "-D", "x=1"], "no parameter 'x'"),
     ] {
         let o = raylab(&args, d.path());
         let (_, err) = text(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn missing_input_files_exit_1_naming_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (vec!["render", "missing.xml"], "scene file 'missing.xml' does not exist"),
+        (vec!["info", "missing.ply"], "'missing.ply' does not exist"),
+    ] {
+        let o = raylab(&args, d.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(std::fs::read_dir(d.path()).unwrap().next().is_none(), "{args:?} left a file");
     }
 }
 

@@ -44,7 +44,7 @@ pub fn run(args: &InfoArgs) -> Result<(), CmdError> {
 fn info(args: &InfoArgs, o: &mut String) -> Result<(), CmdError> {
     let path = &args.file;
     if !path.exists() {
-        return Err(CmdError::Usage(format!("'{}' does not exist", path.display())));
+        return Err(CmdError::Runtime(format!("'{}' does not exist", path.display())));
     }
     if MeshFormat::of_path(path).is_some() {
         let t = Instant::now();

@@ -80,10 +80,10 @@ pub fn load_scene_file(
     quiet: bool,
 ) -> Result<LoadedScene, CmdError> {
     let defines = Defines::parse(define).map_err(usage)?;
-    // A file named on the command line that is not there is a bad option (status 2, nothing done); files the
-    // scene names, and the contents of any of them, are input problems (status 1).
+    // A missing or unreadable scene file is an input problem (status 1, as issue 4 asks for every file), like
+    // the files the scene names and the contents of any of them; bad options are status 2.
     if !path.exists() {
-        return Err(usage(format!("scene file '{}' does not exist", path.display())));
+        return Err(CmdError::Runtime(format!("scene file '{}' does not exist", path.display())));
     }
     if let Some(d) = models_dir
         && !d.is_dir()
