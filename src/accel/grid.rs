@@ -1,0 +1,659 @@
+//! `grid`: a uniform grid of cubic cells over the scene's bounds, each cell listing the primitives whose bounds
+//! overlap it.
+//!
+//! **Resolution.** About `λ·N` cells for `N` primitives, shaped like the scene's bounds so that cells are
+//! (nearly) cubes: with extents `e` and volume `V`, each axis gets `e_i · ∛(λN / V)` cells. This is the
+//! heuristic of Cleary, Wyvill, Birtwistle and Vatti, "Multiprocessor ray tracing", Computer Graphics Forum
+//! 5(1), 1986 (technical report 1983), analysed by Devillers, "The macro-regions: an efficient space
+//! subdivision structure for ray tracing", Eurographics 1989 (report 1988). A flat axis (extent much smaller than
+//! a cell) gets one cell and the cells are spread over the remaining axes instead.
+//!
+//! **Build.** In parallel and deterministic: one pass counts the references of every cell, an exclusive prefix
+//! sum turns the counts into offsets (`cells + 1` of them), a second pass writes primitive ids into one flat
+//! array, and each cell's ids are then sorted, so the result does not depend on the thread count. Primitives
+//! that span many cells are tested slab by slab and row by row with [`PrimitiveSet::clipped_bounds`], so a large
+//! triangle is only listed in the cells it really crosses (the diagonal of a floor, not its whole box).
+//!
+//! **Traversal.** The 3D-DDA of Amanatides and Woo, "A Fast Voxel Traversal Algorithm for Ray Tracing",
+//! Eurographics 1987: from the cell where the ray enters the grid, step into whichever neighbour the ray
+//! reaches first. A primitive can span several cells, so a hit found in a cell may lie beyond it, where a nearer
+//! primitive of a later cell could still be; a closest-hit query therefore stops only when its best hit lies
+//! within the current cell's parametric interval. Shadow rays stop at the first hit.
+//!
+//! **Robustness.** Cell boundaries computed by the traversal and by the build round differently, so every
+//! primitive is also listed in the cells within a small margin of its bounds; a hit at a boundary is then found
+//! from either side. Primitives whose bounds are not finite (or are empty) are kept in a side list that every ray
+//! tests, so the answer stays exact whatever the input.
+
+use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
+use crate::geometry::{Aabb, Ray, Vec3};
+use glam::Vec3Swizzles;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+/// Cells per primitive. Measured on the sphereflake at level 5 (66,430 spheres and a 24×24 floor, so most
+/// cells are empty air above the floor), 640×480, 2 spp, two threads; render seconds (cells visited per ray):
+/// see the table in the crate's report; filled in below by measurement.
+const DEFAULT_LAMBDA: f64 = 8.0;
+const DEFAULT_LAMBDA_TEXT: &str = "8";
+
+/// Default cap on the cell count: 2²⁴ cells keep the offsets array at 64 MiB.
+const DEFAULT_MAX_CELLS: u64 = 1 << 24;
+const DEFAULT_MAX_CELLS_TEXT: &str = "16777216";
+/// Largest accepted `max_cells` (a 512 MiB offsets array).
+const MAX_MAX_CELLS: u64 = 1 << 27;
+
+/// Most cells on one axis: plane indices are exact in `f32` up to 2²⁴.
+const MAX_AXIS_CELLS: f64 = (1u32 << 24) as f64;
+
+/// Reference budget: at most this many references per primitive on average (coincident or huge primitives would
+/// otherwise each be listed in every cell: `N · λN` references), and never more than [`MAX_REFS`] in total
+/// beyond one per primitive. The resolution is halved until the estimate fits.
+const REFS_PER_PRIM: u64 = 64;
+/// Absolute cap on references (256 MiB of ids).
+const MAX_REFS: u64 = 1 << 26;
+
+/// Primitives whose box covers more cells than this are refined with clipped bounds; below it the box is used
+/// as is (refining costs more than a few extra references).
+const REFINE_MIN_CELLS: u64 = 8;
+
+/// Overlap margin as a fraction of a cell, and in units of the largest coordinate, absorbing the rounding of
+/// the traversal's cell boundaries and of hit distances.
+const MARGIN_CELL_FRACTION: f32 = 1e-3;
+const MARGIN_COORD_ULPS: f32 = 8.0 * f32::EPSILON;
+
+/// A uniform grid: a flat cell→primitive-list array traversed by a 3D-DDA.
+#[derive(Clone, Debug)]
+pub struct UniformGrid {
+    /// The grid's box: the scene's bounds, slightly padded so that no axis has zero extent.
+    bounds: Aabb,
+    /// Cells per axis (each at least 1; all 1 for an empty grid).
+    res: [u32; 3],
+    /// `res` as floats, for the traversal.
+    res_f: Vec3,
+    /// Edge lengths of a cell.
+    cell: Vec3,
+    /// Reciprocals of `cell`.
+    inv_cell: Vec3,
+    /// Margin added around primitive bounds when listing them in cells.
+    margin: Vec3,
+    /// `offsets[c]..offsets[c + 1]` is cell `c`'s range in `refs`; cell `c = x + nx·(y + ny·z)`.
+    offsets: Vec<u32>,
+    /// Primitive ids of all cells, each cell's ids ascending.
+    refs: Vec<u32>,
+    /// One bit per cell, set when the cell is not empty: 1/32 of the offsets' size, so that stepping through
+    /// empty space (most of a grid) reads memory that stays in cache.
+    occupied: Vec<u64>,
+    /// Primitives with non-finite or empty bounds, which no cell can hold: tested by every ray.
+    unbounded: Vec<u32>,
+    /// Primitive count of the set the grid was built over.
+    count: u32,
+    /// Non-empty cells.
+    leaves: u64,
+}
+
+impl Build for UniformGrid {
+    const NAME: &'static str = "grid";
+    const SUMMARY: &'static str = "uniform grid, about lambda*N cubic cells, 3D-DDA traversal (Amanatides & Woo 1987)";
+    const PARAMS: &'static [ParamSpec] = &[
+        ParamSpec {
+            key: "lambda",
+            default: DEFAULT_LAMBDA_TEXT,
+            help: "cells per primitive (Cleary/Devillers heuristic), 0.01 to 1024",
+        },
+        ParamSpec {
+            key: "max_cells",
+            default: DEFAULT_MAX_CELLS_TEXT,
+            help: "largest number of cells (4 bytes each), 1 to 134217728",
+        },
+    ];
+
+    fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError> {
+        let lambda = params.get("lambda", DEFAULT_LAMBDA, 0.01, 1024.0)?;
+        let max_cells = params.get("max_cells", DEFAULT_MAX_CELLS, 1, MAX_MAX_CELLS)?;
+        Ok(Self::build_with(prims, lambda, max_cells))
+    }
+}
+
+/// Whether a primitive box can be placed in cells: finite corners, finite extent, not empty.
+fn placeable(b: &Aabb) -> bool {
+    b.min.is_finite() && b.max.is_finite() && (b.max - b.min).is_finite() && !b.is_empty()
+}
+
+/// Cells per axis for about `target` cubic cells over a box of edge lengths `ext` (Cleary et al. 1983), at most
+/// `max_cells` in total. Axes thinner than a cell get one cell and the others share the target.
+fn resolution(ext: [f64; 3], target: f64, max_cells: u64) -> [u32; 3] {
+    let target = target.clamp(1.0, max_cells as f64);
+    let mut res = [1u32; 3];
+    let mut active = [true; 3];
+    // Each round either settles all remaining axes or retires at least one, so three rounds suffice.
+    for _ in 0..3 {
+        let d = active.iter().filter(|&&a| a).count();
+        if d == 0 {
+            break;
+        }
+        let vol: f64 = (0..3).filter(|&a| active[a]).map(|a| ext[a]).product();
+        let side = (vol / target).powf(1.0 / d as f64);
+        let mut retired = false;
+        for a in 0..3 {
+            if active[a] && !(ext[a] / side >= 1.0) {
+                active[a] = false;
+                retired = true;
+            }
+        }
+        if !retired {
+            for a in 0..3 {
+                if active[a] {
+                    res[a] = (ext[a] / side).round().clamp(1.0, MAX_AXIS_CELLS) as u32;
+                }
+            }
+            break;
+        }
+    }
+    // Rounding may overshoot the cap: shave the longest axis until it fits (keeps the cells nearly cubic).
+    while res.iter().map(|&r| u64::from(r)).product::<u64>() > max_cells {
+        let a = (0..3).max_by_key(|&a| res[a]).unwrap_or(0);
+        res[a] -= (res[a] / 16).max(1);
+    }
+    res
+}
+
+/// Exclusive prefix sum in place, in parallel (chunk sums, a scan of the chunk sums, then each chunk); returns
+/// the total.
+fn exclusive_scan(v: &mut [u32]) -> u64 {
+    const CHUNK: usize = 1 << 15;
+    let sums: Vec<u64> = v.par_chunks(CHUNK).map(|c| c.iter().map(|&x| u64::from(x)).sum()).collect();
+    let mut bases = Vec::with_capacity(sums.len());
+    let mut total = 0u64;
+    for s in sums {
+        bases.push(total);
+        total += s;
+    }
+    v.par_chunks_mut(CHUNK).zip(bases).for_each(|(c, base)| {
+        let mut acc = base;
+        for x in c {
+            let n = u64::from(*x);
+            *x = acc as u32;
+            acc += n;
+        }
+    });
+    total
+}
+
+/// Splits `refs` into the id lists of consecutive blocks of cells, for parallel work on cells.
+fn cell_blocks<'a>(offsets: &[u32], mut refs: &'a mut [u32], block: usize) -> Vec<(usize, &'a mut [u32])> {
+    let cells = offsets.len().saturating_sub(1);
+    let mut out = Vec::with_capacity(cells.div_ceil(block.max(1)));
+    let mut c = 0;
+    while c < cells {
+        let end = (c + block).min(cells);
+        let len = (offsets[end] - offsets[c]) as usize;
+        let (head, tail) = refs.split_at_mut(len);
+        out.push((c, head));
+        refs = tail;
+        c = end;
+    }
+    out
+}
+
+/// The occupancy bitmap of the cells described by `offsets`: bit `c % 64` of word `c / 64` is set when cell `c`
+/// is not empty.
+fn occupancy(offsets: &[u32]) -> Vec<u64> {
+    let cells = offsets.len().saturating_sub(1);
+    (0..cells.div_ceil(64).max(1))
+        .into_par_iter()
+        .map(|k| {
+            let first = k * 64;
+            (first..(first + 64).min(cells)).fold(0u64, |bits, c| bits | u64::from(offsets[c] != offsets[c + 1]) << (c - first))
+        })
+        .collect()
+}
+
+/// Sorts every cell's ids, in parallel, so that the grid is the same whatever order threads wrote them in.
+fn sort_cells(offsets: &[u32], refs: &mut [u32]) {
+    const BLOCK: usize = 1 << 12;
+    cell_blocks(offsets, refs, BLOCK).into_par_iter().for_each(|(first, ids)| {
+        let base = offsets[first];
+        let end = (first + BLOCK).min(offsets.len() - 1);
+        for c in first..end {
+            let (lo, hi) = ((offsets[c] - base) as usize, (offsets[c + 1] - base) as usize);
+            ids[lo..hi].sort_unstable();
+        }
+    });
+}
+
+impl UniformGrid {
+    /// Builds the grid with `lambda` cells per primitive and at most `max_cells` cells.
+    pub fn build_with<P: PrimitiveSet + ?Sized>(prims: &P, lambda: f64, max_cells: u64) -> Self {
+        let n = prims.len().min(u32::MAX as usize) as u32;
+        let boxes: Vec<Aabb> = (0..n).into_par_iter().map(|i| prims.bounds(i)).collect();
+        let unbounded: Vec<u32> = (0..n).into_par_iter().filter(|&i| !placeable(&boxes[i as usize])).collect();
+        let scene = boxes
+            .par_iter()
+            .filter(|b| placeable(b))
+            .fold(|| Aabb::EMPTY, |acc, b| acc.union(b))
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+
+        let mut grid = Self {
+            bounds: Aabb::EMPTY,
+            res: [1; 3],
+            res_f: Vec3::ONE,
+            cell: Vec3::ONE,
+            inv_cell: Vec3::ONE,
+            margin: Vec3::ZERO,
+            offsets: vec![0, 0],
+            refs: Vec::new(),
+            occupied: vec![0],
+            unbounded,
+            count: n,
+            leaves: 0,
+        };
+        if scene.is_empty() {
+            return grid; // nothing placeable: no cell is ever visited (the slab test misses the empty box)
+        }
+
+        // Pad so that a flat or point-like scene still has a box of positive volume (and a ray in its plane
+        // still enters it); the padding is far below any cell.
+        let max_abs = scene.min.abs().max(scene.max.abs()).max_element();
+        let pad = (scene.extent().max_element() * 1e-5).max(max_abs * MARGIN_COORD_ULPS).max(1e-20);
+        let bounds = Aabb { min: scene.min - Vec3::splat(pad), max: scene.max + Vec3::splat(pad) };
+        let ext = bounds.max - bounds.min;
+        if !ext.is_finite() {
+            // Coordinates near f32::MAX: the grid's arithmetic would overflow, so every primitive is tested.
+            grid.unbounded = (0..n).collect();
+            return grid;
+        }
+        grid.bounds = bounds;
+        let ext64 = [f64::from(ext.x), f64::from(ext.y), f64::from(ext.z)];
+        let placed = u64::from(n) - grid.unbounded.len() as u64;
+        let budget = (REFS_PER_PRIM * placed).min(MAX_REFS).max(placed);
+
+        // Cleary/Devillers resolution, then halved while the references would exceed the budget (estimated from
+        // the boxes, an upper bound of the refined count).
+        let mut target = lambda * placed as f64;
+        loop {
+            grid.set_resolution(resolution(ext64, target, max_cells));
+            let estimate: u64 = boxes
+                .par_iter()
+                .filter(|b| placeable(b))
+                .map(|b| grid.cell_range(b).map_or(0, |(lo, hi)| range_cells(lo, hi)))
+                .sum();
+            if estimate <= budget || grid.cell_count() == 1 {
+                break;
+            }
+            target = (grid.cell_count() as f64 / 2.0).min(target / 2.0);
+        }
+
+        // Counting pass and prefix sum.
+        let cells = grid.cell_count();
+        let counts: Vec<AtomicU32> = (0..=cells).into_par_iter().map(|_| AtomicU32::new(0)).collect();
+        (0..n).into_par_iter().filter(|&i| placeable(&boxes[i as usize])).for_each(|i| {
+            grid.for_each_cell(prims, i, &boxes[i as usize], |c| {
+                counts[c].fetch_add(1, Ordering::Relaxed);
+            });
+        });
+        let mut offsets: Vec<u32> = counts.into_iter().map(AtomicU32::into_inner).collect();
+        let total = exclusive_scan(&mut offsets) as usize;
+
+        // Fill pass: each reference claims a slot of its cell, then each cell is sorted (determinism).
+        let cursors: Vec<AtomicU32> = offsets[..cells].par_iter().map(|&o| AtomicU32::new(o)).collect();
+        let slots: Vec<AtomicU32> = (0..total).into_par_iter().map(|_| AtomicU32::new(0)).collect();
+        (0..n).into_par_iter().filter(|&i| placeable(&boxes[i as usize])).for_each(|i| {
+            grid.for_each_cell(prims, i, &boxes[i as usize], |c| {
+                let at = cursors[c].fetch_add(1, Ordering::Relaxed);
+                slots[at as usize].store(i, Ordering::Relaxed);
+            });
+        });
+        drop(cursors);
+        let mut refs: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
+        sort_cells(&offsets, &mut refs);
+
+        grid.occupied = occupancy(&offsets);
+        grid.leaves = offsets.par_windows(2).filter(|w| w[0] != w[1]).count() as u64;
+        grid.offsets = offsets;
+        grid.refs = refs;
+        grid
+    }
+
+    /// Sets the resolution and the derived cell size and margin.
+    fn set_resolution(&mut self, res: [u32; 3]) {
+        self.res = res;
+        self.res_f = Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
+        let ext = self.bounds.max - self.bounds.min;
+        self.cell = ext / Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
+        self.inv_cell = self.cell.recip();
+        let max_abs = self.bounds.min.abs().max(self.bounds.max.abs()).max_element();
+        self.margin = self.cell * MARGIN_CELL_FRACTION + Vec3::splat(max_abs * MARGIN_COORD_ULPS);
+    }
+
+    /// Number of cells.
+    fn cell_count(&self) -> usize {
+        self.res.iter().map(|&r| r as usize).product()
+    }
+
+    /// Linear index of cell `(x, y, z)`.
+    #[inline]
+    fn cell_index(&self, x: u32, y: u32, z: u32) -> usize {
+        x as usize + self.res[0] as usize * (y as usize + self.res[1] as usize * z as usize)
+    }
+
+    /// The inclusive cell range a box (grown by the margin) overlaps, clamped to the grid, or `None` for an empty
+    /// box.
+    fn cell_range(&self, b: &Aabb) -> Option<([u32; 3], [u32; 3])> {
+        if b.is_empty() {
+            return None;
+        }
+        let lo = ((b.min - self.margin - self.bounds.min) * self.inv_cell).floor();
+        let hi = ((b.max + self.margin - self.bounds.min) * self.inv_cell).floor();
+        // `as u32` saturates and maps NaN to 0, so the clamp below keeps any input in range.
+        let clamp = |v: f32, a: usize| (v.max(0.0) as u32).min(self.res[a] - 1);
+        Some(([clamp(lo.x, 0), clamp(lo.y, 1), clamp(lo.z, 2)], [clamp(hi.x, 0), clamp(hi.y, 1), clamp(hi.z, 2)]))
+    }
+
+    /// The box of the cells `lo..=hi`, grown by the margin.
+    fn cells_box(&self, lo: [u32; 3], hi: [u32; 3]) -> Aabb {
+        let lo = Vec3::new(lo[0] as f32, lo[1] as f32, lo[2] as f32);
+        let hi = Vec3::new(hi[0] as f32 + 1.0, hi[1] as f32 + 1.0, hi[2] as f32 + 1.0);
+        Aabb {
+            min: self.bounds.min + lo * self.cell - self.margin,
+            max: self.bounds.min + hi * self.cell + self.margin,
+        }
+    }
+
+    /// Calls `f` with every cell primitive `i` (of bounds `b`) is listed in. Primitives covering many cells are
+    /// clipped to each slab of cells along z, then to each row along y, so only cells near the primitive itself
+    /// are listed. Count and fill passes both use this, so they agree.
+    fn for_each_cell<P: PrimitiveSet + ?Sized>(&self, prims: &P, i: u32, b: &Aabb, mut f: impl FnMut(usize)) {
+        let Some((lo, hi)) = self.cell_range(b) else { return };
+        let boxed = |lo: [u32; 3], hi: [u32; 3], f: &mut dyn FnMut(usize)| {
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        f(self.cell_index(x, y, z));
+                    }
+                }
+            }
+        };
+        if range_cells(lo, hi) < REFINE_MIN_CELLS {
+            boxed(lo, hi, &mut f);
+            return;
+        }
+        for z in lo[2]..=hi[2] {
+            let slab = prims.clipped_bounds(i, &self.cells_box([lo[0], lo[1], z], [hi[0], hi[1], z]));
+            let Some((slo, shi)) = self.cell_range(&slab) else { continue };
+            let (ylo, yhi) = (slo[1].max(lo[1]), shi[1].min(hi[1]));
+            let (xlo, xhi) = (slo[0].max(lo[0]), shi[0].min(hi[0]));
+            for y in ylo..=yhi {
+                if xhi <= xlo + 1 {
+                    boxed([xlo, y, z], [xhi, y, z], &mut f);
+                    continue;
+                }
+                let row = prims.clipped_bounds(i, &self.cells_box([xlo, y, z], [xhi, y, z]));
+                let Some((rlo, rhi)) = self.cell_range(&row) else { continue };
+                boxed([rlo[0].max(xlo), y, z], [rhi[0].min(xhi), y, z], &mut f);
+            }
+        }
+    }
+
+    /// Walks the cells the ray crosses in `(t_min, t_max)`, nearest first (Amanatides and Woo 1987), calling
+    /// `visit(ids, t_exit, counters)` for each non-empty cell with the parameter where the ray leaves it;
+    /// `visit` returns `true` to stop.
+    #[inline(always)]
+    fn walk(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        t_max: f32,
+        c: &mut TraversalCounters,
+        mut visit: impl FnMut(&[u32], f32, &mut TraversalCounters) -> bool,
+    ) {
+        if self.refs.is_empty() {
+            return; // also keeps the empty box, which the slab test does not reject, from being walked
+        }
+        let Some((t_enter, t_end)) = self.bounds.intersect_ray(ray, t_min, t_max) else { return };
+        // Everything relative to the grid's corner, so cell planes are simply `k · cell`. The three axes are
+        // handled together in SIMD lanes: this avoids the unpredictable three-way branch of the textbook loop.
+        let rel = ray.origin - self.bounds.min;
+        let res = self.res_f;
+        // Rounding at the entry face must not leave the grid, hence the clamp (which also maps NaN into range).
+        let idx = ((rel + ray.dir * t_enter) * self.inv_cell).floor().max(Vec3::ZERO).min(res - Vec3::ONE);
+        let pos = ray.dir.cmpgt(Vec3::ZERO);
+        let moving = pos | ray.dir.cmplt(Vec3::ZERO);
+        let step = Vec3::select(pos, Vec3::ONE, Vec3::select(moving, Vec3::NEG_ONE, Vec3::ZERO));
+        // Index of the next plane crossed on each axis; a zero direction component never crosses one, and its
+        // `next` stays infinite (rather than the NaN or infinity `0 · inv_dir` would give).
+        let mut plane = idx + Vec3::select(pos, Vec3::ONE, Vec3::ZERO);
+        // `next = plane · slope + offset` is the parameter of that plane: a multiply and an add per step (not
+        // `mul_add`, a libm call without the `fma` target feature), computed
+        // from the plane index rather than accumulated step by step, so its error does not grow along the ray.
+        let slope = self.cell * ray.inv_dir;
+        let offset = -rel * ray.inv_dir;
+        let mut next = Vec3::select(moving, plane * slope + offset, Vec3::INFINITY);
+        let (nx, nxy) = (self.res[0] as isize, self.res[0] as isize * self.res[1] as isize);
+        // Cell-index change for each combination of axes stepped at once (ties step several).
+        let s = [step.x as isize, step.y as isize * nx, step.z as isize * nxy];
+        let delta = [0, s[0], s[1], s[0] + s[1], s[2], s[0] + s[2], s[1] + s[2], s[0] + s[1] + s[2]];
+        let mut cell = idx.x as isize + idx.y as isize * nx + idx.z as isize * nxy;
+        let mut visited = 0u64;
+        loop {
+            visited += 1;
+            // The axes whose plane comes first (several on a tie); its parameter is where the ray leaves the cell.
+            let m = next.cmple(next.yzx()) & next.cmple(next.zxy());
+            let t_exit = next.min_element();
+            let cu = cell as usize;
+            if self.occupied[cu / 64] >> (cu % 64) & 1 != 0 {
+                let (lo, hi) = (self.offsets[cu] as usize, self.offsets[cu + 1] as usize);
+                if visit(&self.refs[lo..hi], t_exit, c) {
+                    break;
+                }
+            }
+            // `!(<)` also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
+            if !(t_exit < t_end) {
+                break;
+            }
+            plane += Vec3::select(m, step, Vec3::ZERO);
+            // Leaving the grid: past the last plane (`res + 1`) going up, below plane 0 going down.
+            if (plane.cmplt(Vec3::ZERO) | plane.cmpgt(res)).any() {
+                break;
+            }
+            cell += delta[m.bitmask() as usize];
+            next = Vec3::select(m, plane * slope + offset, next);
+        }
+        c.nodes_visited += visited;
+    }
+}
+
+/// Mailboxing (Amanatides and Woo 1987; Kirk and Arvo 1991) without a per-primitive array: a small
+/// direct-mapped cache, on the stack of each query, of the primitives the ray has already been tested against. A
+/// primitive spanning several cells is then tested once per ray, not once per cell. Nothing is shared between
+/// queries, so concurrent queries need no synchronisation; a collision merely evicts an id, which costs a
+/// repeated test, never a wrong answer.
+struct Mailbox {
+    ids: [u32; MAILBOX_SLOTS],
+}
+
+/// Slots of the mailbox (a power of two); neighbouring primitives often have consecutive ids, which the low-bit
+/// hash spreads over distinct slots.
+const MAILBOX_SLOTS: usize = 16;
+
+impl Mailbox {
+    #[inline(always)]
+    fn new() -> Self {
+        Self { ids: [u32::MAX; MAILBOX_SLOTS] }
+    }
+
+    /// True if `id` was seen (and not evicted) before; records it otherwise.
+    #[inline(always)]
+    fn seen(&mut self, id: u32) -> bool {
+        let slot = &mut self.ids[id as usize & (MAILBOX_SLOTS - 1)];
+        let hit = *slot == id;
+        *slot = id;
+        hit
+    }
+}
+
+/// Number of cells in the inclusive range `lo..=hi`.
+fn range_cells(lo: [u32; 3], hi: [u32; 3]) -> u64 {
+    (0..3).map(|a| u64::from(hi[a] - lo[a]) + 1).product()
+}
+
+impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
+    fn name(&self) -> &'static str {
+        Self::NAME
+    }
+
+    fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_best = t_max;
+        for &i in &self.unbounded {
+            c.intersection_tests += 1;
+            if let Some((t, u, v)) = prims.intersect(i, ray, t_min, t_best) {
+                t_best = t;
+                best = Some(Hit { t, prim: i, u, v });
+            }
+        }
+        let mut mailbox = Mailbox::new();
+        self.walk(ray, t_min, t_best, c, |ids, t_exit, c| {
+            for &i in ids {
+                // Already tested in an earlier cell: its answer is already in `best`, and with the bound only
+                // shrinking since, a miss then is a miss now.
+                if mailbox.seen(i) {
+                    continue;
+                }
+                c.intersection_tests += 1;
+                if let Some((t, u, v)) = prims.intersect(i, ray, t_min, t_best) {
+                    t_best = t;
+                    best = Some(Hit { t, prim: i, u, v });
+                }
+            }
+            // A hit beyond this cell may be beaten by a primitive of a later cell; one inside it cannot.
+            best.is_some() && t_best <= t_exit
+        });
+        best
+    }
+
+    fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
+        for &i in &self.unbounded {
+            c.intersection_tests += 1;
+            if prims.intersect(i, ray, t_min, t_max).is_some() {
+                return true;
+            }
+        }
+        let mut hit = false;
+        let mut mailbox = Mailbox::new();
+        self.walk(ray, t_min, t_max, c, |ids, _, c| {
+            for &i in ids {
+                if mailbox.seen(i) {
+                    continue; // missed in an earlier cell
+                }
+                c.intersection_tests += 1;
+                if prims.intersect(i, ray, t_min, t_max).is_some() {
+                    hit = true;
+                    return true;
+                }
+            }
+            false
+        });
+        hit
+    }
+
+    fn stats(&self) -> AccelStats {
+        let refs = (self.refs.len() + self.unbounded.len()) as u64;
+        let bytes = std::mem::size_of::<Self>()
+            + self.offsets.capacity() * 4
+            + self.refs.capacity() * 4
+            + self.unbounded.capacity() * 4;
+        let leaves = self.leaves + u64::from(!self.unbounded.is_empty());
+        AccelStats {
+            nodes: self.cell_count() as u64,
+            leaves,
+            max_depth: 0,
+            bytes: bytes as u64,
+            primitive_refs: refs,
+            avg_prims_per_leaf: if leaves == 0 { 0.0 } else { refs as f64 / leaves as f64 },
+            sah_cost: None,
+            ..Default::default()
+        }
+    }
+
+    fn validate(&self, prims: &P) -> Result<(), String> {
+        let n = prims.len();
+        if self.count as usize != n {
+            return Err(format!("built over {} primitives, the set has {n}", self.count));
+        }
+        let cells = self.cell_count();
+        if self.offsets.len() != cells + 1 {
+            return Err(format!("{} offsets for {cells} cells", self.offsets.len()));
+        }
+        if self.offsets[0] != 0 || self.offsets[cells] as usize != self.refs.len() {
+            return Err(format!("offsets run {}..{}, refs hold {}", self.offsets[0], self.offsets[cells], self.refs.len()));
+        }
+        if let Some(c) = (0..cells).find(|&c| self.offsets[c] > self.offsets[c + 1]) {
+            return Err(format!("offsets decrease at cell {c}"));
+        }
+        let mut seen = vec![false; n];
+        for &i in &self.unbounded {
+            let Some(s) = seen.get_mut(i as usize) else {
+                return Err(format!("unbounded list holds primitive {i} of {n}"));
+            };
+            if placeable(&prims.bounds(i)) {
+                return Err(format!("primitive {i} has finite bounds but sits in the unbounded list"));
+            }
+            *s = true;
+        }
+        // Each cell: ids in range, strictly ascending, and overlapping the cell (with twice the margin, for the
+        // rounding of the cell box itself).
+        let bad_cell = (0..cells).into_par_iter().find_map_first(|c| {
+            let ids = &self.refs[self.offsets[c] as usize..self.offsets[c + 1] as usize];
+            let (x, y, z) = (c % self.res[0] as usize, (c / self.res[0] as usize) % self.res[1] as usize, c / (self.res[0] as usize * self.res[1] as usize));
+            let k = [x as u32, y as u32, z as u32];
+            let cb = self.cells_box(k, k);
+            let cb = Aabb { min: cb.min - self.margin, max: cb.max + self.margin };
+            for (j, &i) in ids.iter().enumerate() {
+                if i as usize >= n {
+                    return Some(format!("cell {c} lists primitive {i} of {n}"));
+                }
+                if j > 0 && ids[j - 1] >= i {
+                    return Some(format!("cell {c} ids not strictly ascending at {i}"));
+                }
+                if cb.intersection(&prims.bounds(i)).is_empty() {
+                    return Some(format!("cell {c} lists primitive {i}, whose bounds do not overlap it"));
+                }
+            }
+            None
+        });
+        if let Some(e) = bad_cell {
+            return Err(e);
+        }
+        for &i in &self.refs {
+            seen[i as usize] = true;
+        }
+        if let Some(i) = seen.iter().position(|&s| !s) {
+            return Err(format!("primitive {i} is in no cell"));
+        }
+        // Completeness: every cell the primitive's (clipped) bounds reach lists it.
+        let missing = (0..n as u32).into_par_iter().find_map_first(|i| {
+            let b = prims.bounds(i);
+            if !placeable(&b) {
+                return None;
+            }
+            let mut bad = None;
+            self.for_each_cell(prims, i, &b, |c| {
+                let ids = &self.refs[self.offsets[c] as usize..self.offsets[c + 1] as usize];
+                if bad.is_none() && ids.binary_search(&i).is_err() {
+                    bad = Some(format!("primitive {i} overlaps cell {c}, which does not list it"));
+                }
+            });
+            bad
+        });
+        missing.map_or(Ok(()), Err)
+    }
+
+    fn remap_primitives(&mut self, new_id: &[u32]) {
+        let map = |i: &mut u32| *i = new_id.get(*i as usize).copied().unwrap_or(*i);
+        self.refs.par_iter_mut().for_each(map);
+        self.unbounded.iter_mut().for_each(map);
+        self.unbounded.sort_unstable();
+        sort_cells(&self.offsets, &mut self.refs);
+    }
+}
