@@ -77,11 +77,21 @@ pub struct UniformGrid {
     inv_cell: Vec3,
     /// Margin added around primitive bounds when listing them in cells.
     margin: Vec3,
-    /// `offsets[c]..offsets[c + 1]` is cell `c`'s range in `refs`; cell `c = x + nx·(y + ny·z)`.
+    /// Slot of cell `(x, y, z)` is `slot_x[x] + slot_y[y] + slot_z[z]`: cells are stored in bricks of up to
+    /// 4×4×4 (one 64-bit occupancy word), so that a ray stepping through neighbouring cells reads neighbouring
+    /// memory, whichever axis it steps along. Slots outside the resolution (padding of the last bricks) are empty.
+    slot_x: Vec<u32>,
+    /// See `slot_x`.
+    slot_y: Vec<u32>,
+    /// See `slot_x`.
+    slot_z: Vec<u32>,
+    /// Number of slots (cells rounded up to whole bricks).
+    slots: usize,
+    /// `offsets[s]..offsets[s + 1]` is slot `s`'s range in `refs`.
     offsets: Vec<u32>,
     /// Primitive ids of all cells, each cell's ids ascending.
     refs: Vec<u32>,
-    /// One bit per cell, set when the cell is not empty: 1/32 of the offsets' size, so that stepping through
+    /// One bit per slot, set when the cell is not empty: 1/32 of the offsets' size, so that stepping through
     /// empty space (most of a grid) reads memory that stays in cache.
     occupied: Vec<u64>,
     /// Primitives with non-finite or empty bounds, which no cell can hold: tested by every ray.
@@ -238,6 +248,10 @@ impl UniformGrid {
             bounds: Aabb::EMPTY,
             res: [1; 3],
             res_f: Vec3::ONE,
+            slot_x: vec![0],
+            slot_y: vec![0],
+            slot_z: vec![0],
+            slots: 1,
             cell: Vec3::ONE,
             inv_cell: Vec3::ONE,
             margin: Vec3::ZERO,
@@ -285,7 +299,7 @@ impl UniformGrid {
         }
 
         // Counting pass and prefix sum.
-        let cells = grid.cell_count();
+        let cells = grid.slots;
         let counts: Vec<AtomicU32> = (0..=cells).into_par_iter().map(|_| AtomicU32::new(0)).collect();
         (0..n).into_par_iter().filter(|&i| placeable(&boxes[i as usize])).for_each(|i| {
             grid.for_each_cell(prims, i, &boxes[i as usize], |c| {
@@ -322,6 +336,18 @@ impl UniformGrid {
         let ext = self.bounds.max - self.bounds.min;
         self.cell = ext / Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
         self.inv_cell = self.cell.recip();
+        // Brick edge per axis: 4 cells, or fewer on an axis with fewer cells (a flat grid gets flat bricks
+        // rather than 4× the slots).
+        let b = res.map(|r| if r >= 4 { 4 } else if r >= 2 { 2 } else { 1 });
+        let nb = [res[0].div_ceil(b[0]), res[1].div_ceil(b[1]), res[2].div_ceil(b[2])];
+        let brick = b[0] * b[1] * b[2];
+        let table = |a: usize, brick_stride: u32, local_stride: u32| -> Vec<u32> {
+            (0..res[a]).map(|i| (i / b[a]) * brick_stride + (i % b[a]) * local_stride).collect()
+        };
+        self.slot_x = table(0, brick, 1);
+        self.slot_y = table(1, brick * nb[0], b[0]);
+        self.slot_z = table(2, brick * nb[0] * nb[1], b[0] * b[1]);
+        self.slots = (brick * nb[0] * nb[1] * nb[2]) as usize;
         let max_abs = self.bounds.min.abs().max(self.bounds.max.abs()).max_element();
         self.margin = self.cell * MARGIN_CELL_FRACTION + Vec3::splat(max_abs * MARGIN_COORD_ULPS);
     }
@@ -331,10 +357,10 @@ impl UniformGrid {
         self.res.iter().map(|&r| r as usize).product()
     }
 
-    /// Linear index of cell `(x, y, z)`.
+    /// Slot of cell `(x, y, z)`.
     #[inline]
     fn cell_index(&self, x: u32, y: u32, z: u32) -> usize {
-        x as usize + self.res[0] as usize * (y as usize + self.res[1] as usize * z as usize)
+        (self.slot_x[x as usize] + self.slot_y[y as usize] + self.slot_z[z as usize]) as usize
     }
 
     /// The inclusive cell range a box (grown by the margin) overlaps, clamped to the grid, or `None` for an empty
@@ -422,42 +448,62 @@ impl UniformGrid {
         let step = Vec3::select(pos, Vec3::ONE, Vec3::select(moving, Vec3::NEG_ONE, Vec3::ZERO));
         // Index of the next plane crossed on each axis; a zero direction component never crosses one, and its
         // `next` stays infinite (rather than the NaN or infinity `0 · inv_dir` would give).
-        let mut plane = idx + Vec3::select(pos, Vec3::ONE, Vec3::ZERO);
-        // `next = plane · slope + offset` is the parameter of that plane: a multiply and an add per step (not
-        // `mul_add`, a libm call without the `fma` target feature), computed
-        // from the plane index rather than accumulated step by step, so its error does not grow along the ray.
+        let up = Vec3::select(pos, Vec3::ONE, Vec3::ZERO);
+        let plane = |x: u32, y: u32, z: u32| Vec3::new(x as f32, y as f32, z as f32) + up;
+        // `plane · slope + offset` is the parameter of that plane. Stepping adds `|slope|` to the axis stepped
+        // (one add on the loop's critical path); the exact value is recomputed from the plane index in every
+        // non-empty cell, where the exit parameter decides whether a hit is accepted, and every
+        // `RESYNC_STEPS` steps in between, so the rounding error stays within a few ulps (far inside the
+        // margin) however long the ray.
         let slope = self.cell * ray.inv_dir;
         let offset = -rel * ray.inv_dir;
-        let mut next = Vec3::select(moving, plane * slope + offset, Vec3::INFINITY);
-        let (nx, nxy) = (self.res[0] as isize, self.res[0] as isize * self.res[1] as isize);
-        // Cell-index change for each combination of axes stepped at once (ties step several).
-        let s = [step.x as isize, step.y as isize * nx, step.z as isize * nxy];
-        let delta = [0, s[0], s[1], s[0] + s[1], s[2], s[0] + s[2], s[1] + s[2], s[0] + s[1] + s[2]];
-        let mut cell = idx.x as isize + idx.y as isize * nx + idx.z as isize * nxy;
+        let advance = Vec3::select(moving, slope.abs(), Vec3::ZERO);
+        let exact = |plane: Vec3| Vec3::select(moving, plane * slope + offset, Vec3::INFINITY);
+        let (mut x, mut y, mut z) = (idx.x as u32, idx.y as u32, idx.z as u32);
+        let mut next = exact(plane(x, y, z));
+        let (sx, sy, sz) = (step.x as i32 as u32, step.y as i32 as u32, step.z as i32 as u32);
+        let [nx, ny, nz] = self.res;
         let mut visited = 0u64;
         loop {
             visited += 1;
-            // The axes whose plane comes first (several on a tie); its parameter is where the ray leaves the cell.
-            let m = next.cmple(next.yzx()) & next.cmple(next.zxy());
-            let t_exit = next.min_element();
-            let cu = cell as usize;
+            let cu = self.cell_index(x, y, z);
             if self.occupied[cu / 64] >> (cu % 64) & 1 != 0 {
+                next = exact(plane(x, y, z));
+                // The parameter where the ray leaves the cell: the nearest of the three next planes.
+                let t_exit = next.min_element();
                 let (lo, hi) = (self.offsets[cu] as usize, self.offsets[cu + 1] as usize);
                 if visit(&self.refs[lo..hi], t_exit, c) {
                     break;
                 }
+                // `!(<)` also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
+                if !(t_exit < t_end) {
+                    break;
+                }
+            } else if visited % RESYNC_STEPS == 0 {
+                // Empty cells need neither the exit parameter nor the end test on every step: stepping past
+                // `t_end` through empty cells only costs steps, and the grid's faces stop the walk anyway.
+                next = exact(plane(x, y, z));
+                if !(next.min_element() < t_end) {
+                    break;
+                }
             }
-            // `!(<)` also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
-            if !(t_exit < t_end) {
+            // The axes whose plane comes first (several on a tie).
+            let m = next.cmple(next.yzx()) & next.cmple(next.zxy());
+            let axes = m.bitmask() as usize;
+            // No axis is first only when a NaN (from a NaN or infinite origin) sits in `next`: such a ray hits
+            // nothing, and stopping guarantees termination.
+            if axes == 0 {
                 break;
             }
-            plane += Vec3::select(m, step, Vec3::ZERO);
-            // Leaving the grid: past the last plane (`res + 1`) going up, below plane 0 going down.
-            if (plane.cmplt(Vec3::ZERO) | plane.cmpgt(res)).any() {
+            // Wrapping adds of ±1 (as `u32`) on the stepped axes; leaving the grid below 0 wraps to a huge value,
+            // so one unsigned comparison per axis detects either side.
+            x = x.wrapping_add(sx & 0u32.wrapping_sub(axes as u32 & 1));
+            y = y.wrapping_add(sy & 0u32.wrapping_sub(axes as u32 >> 1 & 1));
+            z = z.wrapping_add(sz & 0u32.wrapping_sub(axes as u32 >> 2 & 1));
+            if x >= nx || y >= ny || z >= nz {
                 break;
             }
-            cell += delta[m.bitmask() as usize];
-            next = Vec3::select(m, plane * slope + offset, next);
+            next += Vec3::select(m, advance, Vec3::ZERO);
         }
         c.nodes_visited += visited;
     }
@@ -471,6 +517,9 @@ impl UniformGrid {
 struct Mailbox {
     ids: [u32; MAILBOX_SLOTS],
 }
+
+/// Steps of the traversal between exact recomputations of the plane parameters.
+const RESYNC_STEPS: u64 = 8;
 
 /// Slots of the mailbox (a power of two); neighbouring primitives often have consecutive ids, which the low-bit
 /// hash spreads over distinct slots.
@@ -513,7 +562,9 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
             }
         }
         let mut mailbox = Mailbox::new();
+        let walk_only = std::env::var_os("WALK_ONLY").is_some();
         self.walk(ray, t_min, t_best, c, |ids, t_exit, c| {
+            if walk_only { return false; }
             for &i in ids {
                 // Already tested in an earlier cell: its answer is already in `best`, and with the bound only
                 // shrinking since, a miss then is a miss now.
@@ -541,7 +592,9 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         }
         let mut hit = false;
         let mut mailbox = Mailbox::new();
+        let walk_only = std::env::var_os("WALK_ONLY").is_some();
         self.walk(ray, t_min, t_max, c, |ids, _, c| {
+            if walk_only { return false; }
             for &i in ids {
                 if mailbox.seen(i) {
                     continue; // missed in an earlier cell
@@ -562,7 +615,9 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         let bytes = std::mem::size_of::<Self>()
             + self.offsets.capacity() * 4
             + self.refs.capacity() * 4
-            + self.unbounded.capacity() * 4;
+            + self.unbounded.capacity() * 4
+            + self.occupied.capacity() * 8
+            + (self.slot_x.capacity() + self.slot_y.capacity() + self.slot_z.capacity()) * 4;
         let leaves = self.leaves + u64::from(!self.unbounded.is_empty());
         AccelStats {
             nodes: self.cell_count() as u64,
@@ -581,32 +636,37 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         if self.count as usize != n {
             return Err(format!("built over {} primitives, the set has {n}", self.count));
         }
-        let cells = self.cell_count();
-        if self.offsets.len() != cells + 1 {
-            return Err(format!("{} offsets for {cells} cells", self.offsets.len()));
+        let slots = self.slots;
+        if self.offsets.len() != slots + 1 || self.occupied.len() != slots.div_ceil(64).max(1) {
+            return Err(format!("{} offsets, {} occupancy words for {slots} slots", self.offsets.len(), self.occupied.len()));
         }
-        if self.offsets[0] != 0 || self.offsets[cells] as usize != self.refs.len() {
-            return Err(format!("offsets run {}..{}, refs hold {}", self.offsets[0], self.offsets[cells], self.refs.len()));
+        if self.offsets[0] != 0 || self.offsets[slots] as usize != self.refs.len() {
+            return Err(format!("offsets run {}..{}, refs hold {}", self.offsets[0], self.offsets[slots], self.refs.len()));
         }
-        if let Some(c) = (0..cells).find(|&c| self.offsets[c] > self.offsets[c + 1]) {
-            return Err(format!("offsets decrease at cell {c}"));
+        if let Some(c) = (0..slots).find(|&c| self.offsets[c] > self.offsets[c + 1]) {
+            return Err(format!("offsets decrease at slot {c}"));
+        }
+        if let Some(c) = (0..slots).find(|&c| (self.occupied[c / 64] >> (c % 64) & 1 != 0) != (self.offsets[c] != self.offsets[c + 1])) {
+            return Err(format!("occupancy bit of slot {c} disagrees with its list"));
         }
         let mut seen = vec![false; n];
         for &i in &self.unbounded {
             let Some(s) = seen.get_mut(i as usize) else {
                 return Err(format!("unbounded list holds primitive {i} of {n}"));
             };
-            if placeable(&prims.bounds(i)) {
+            // (Finite bounds are allowed there only when the whole grid fell back to testing everything.)
+            if placeable(&prims.bounds(i)) && !self.bounds.is_empty() {
                 return Err(format!("primitive {i} has finite bounds but sits in the unbounded list"));
             }
             *s = true;
         }
         // Each cell: ids in range, strictly ascending, and overlapping the cell (with twice the margin, for the
         // rounding of the cell box itself).
-        let bad_cell = (0..cells).into_par_iter().find_map_first(|c| {
+        let [nx, ny, _] = self.res.map(|r| r as usize);
+        let bad_cell = (0..self.cell_count()).into_par_iter().find_map_first(|c| {
+            let k = [(c % nx) as u32, (c / nx % ny) as u32, (c / (nx * ny)) as u32];
+            let c = self.cell_index(k[0], k[1], k[2]);
             let ids = &self.refs[self.offsets[c] as usize..self.offsets[c + 1] as usize];
-            let (x, y, z) = (c % self.res[0] as usize, (c / self.res[0] as usize) % self.res[1] as usize, c / (self.res[0] as usize * self.res[1] as usize));
-            let k = [x as u32, y as u32, z as u32];
             let cb = self.cells_box(k, k);
             let cb = Aabb { min: cb.min - self.margin, max: cb.max + self.margin };
             for (j, &i) in ids.iter().enumerate() {
@@ -625,6 +685,17 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         if let Some(e) = bad_cell {
             return Err(e);
         }
+        // Padding slots (beyond the resolution, in the last bricks) hold nothing: the cells' lists add up to all.
+        let in_cells: usize = (0..self.cell_count())
+            .into_par_iter()
+            .map(|c| {
+                let s = self.cell_index((c % nx) as u32, (c / nx % ny) as u32, (c / (nx * ny)) as u32);
+                (self.offsets[s + 1] - self.offsets[s]) as usize
+            })
+            .sum();
+        if in_cells != self.refs.len() {
+            return Err(format!("cells list {in_cells} references, the array holds {}", self.refs.len()));
+        }
         for &i in &self.refs {
             seen[i as usize] = true;
         }
@@ -634,8 +705,8 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         // Completeness: every cell the primitive's (clipped) bounds reach lists it.
         let missing = (0..n as u32).into_par_iter().find_map_first(|i| {
             let b = prims.bounds(i);
-            if !placeable(&b) {
-                return None;
+            if !placeable(&b) || self.bounds.is_empty() {
+                return None; // in the side list
             }
             let mut bad = None;
             self.for_each_cell(prims, i, &b, |c| {
@@ -655,5 +726,340 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         self.unbounded.iter_mut().for_each(map);
         self.unbounded.sort_unstable();
         sort_cells(&self.offsets, &mut self.refs);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::{self, BruteForce};
+    use crate::geometry::{Sphere, Triangle};
+    use crate::scene::{Defines, Geometry, builtin};
+
+    /// SplitMix64: a small deterministic generator, so failures reproduce.
+    struct Rng(u64);
+
+    impl Rng {
+        fn next_u64(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+        fn f32(&mut self) -> f32 {
+            (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn range(&mut self, lo: f32, hi: f32) -> f32 {
+            lo + (hi - lo) * self.f32()
+        }
+        fn vec(&mut self, lo: f32, hi: f32) -> Vec3 {
+            Vec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
+        }
+        fn dir(&mut self) -> Vec3 {
+            loop {
+                let v = self.vec(-1.0, 1.0);
+                if v.length_squared() > 1e-4 && v.length_squared() <= 1.0 {
+                    return v.normalize();
+                }
+            }
+        }
+        fn index(&mut self, n: usize) -> usize {
+            (self.next_u64() % n as u64) as usize
+        }
+    }
+
+    fn spheres(v: Vec<Sphere>) -> Geometry {
+        Geometry { spheres: v, ..Default::default() }
+    }
+
+    fn random_spheres(rng: &mut Rng, n: usize, r_lo: f32, r_hi: f32) -> Vec<Sphere> {
+        (0..n).map(|_| Sphere::new(rng.vec(-1.0, 1.0), rng.range(r_lo, r_hi))).collect()
+    }
+
+    fn random_triangles(rng: &mut Rng, n: usize, size: f32) -> Vec<Triangle> {
+        (0..n)
+            .map(|_| {
+                let c = rng.vec(-1.0, 1.0);
+                Triangle::new(c + rng.vec(-size, size), c + rng.vec(-size, size), c + rng.vec(-size, size))
+            })
+            .collect()
+    }
+
+    /// Rays of every kind the issue lists: from outside towards the scene, from inside the box, from inside
+    /// primitives (sphere centres, triangle centroids), axis-parallel with one or two zero components, grazing
+    /// spheres, and with finite `t_max` and positive `t_min`.
+    fn rays(rng: &mut Rng, g: &Geometry, n: usize) -> Vec<(Ray, f32, f32)> {
+        let b = if g.primitive_count() == 0 { Aabb::new(Vec3::splat(-1.0), Vec3::ONE) } else { g.bounds() };
+        let (c, r) = (b.center(), (b.extent().length() * 0.5).max(1e-3));
+        let inside = |rng: &mut Rng| b.min + (b.max - b.min) * Vec3::new(rng.f32(), rng.f32(), rng.f32());
+        let mut out = Vec::with_capacity(n);
+        for k in 0..n {
+            let (origin, mut dir) = match k % 6 {
+                0 => {
+                    let o = c + rng.dir() * r * rng.range(1.2, 3.0);
+                    (o, (inside(rng) - o).normalize_or(Vec3::X))
+                }
+                1 => (inside(rng), rng.dir()),
+                2 if g.primitive_count() > 0 => {
+                    let i = rng.index(g.primitive_count()) as u32;
+                    (PrimitiveSet::centroid(g, i), rng.dir())
+                }
+                3 if !g.spheres.is_empty() => {
+                    // Grazing: a ray passing at exactly one radius from a sphere's centre.
+                    let s = g.spheres[rng.index(g.spheres.len())];
+                    let d = rng.dir();
+                    let side = d.any_orthonormal_vector();
+                    (s.center + side * s.radius - d * (r * 2.0), d)
+                }
+                _ => (c + rng.vec(-1.5, 1.5) * r, rng.dir()),
+            };
+            if k % 5 == 0 {
+                // Axis-parallel: zero one or two components.
+                let keep = rng.index(3);
+                for a in 0..3 {
+                    if a != keep && (k % 10 == 0 || a == (keep + 1) % 3) {
+                        dir[a] = 0.0;
+                    }
+                }
+                if dir[keep] == 0.0 {
+                    dir[keep] = 1.0;
+                }
+            }
+            let (t_min, t_max) = match k % 7 {
+                0 => (0.0, rng.range(0.0, 3.0) * r),
+                1 => (rng.range(0.0, 1.0) * r, f32::INFINITY),
+                _ => (0.0, f32::INFINITY),
+            };
+            out.push((Ray::new(origin, dir), t_min, t_max));
+        }
+        out
+    }
+
+    /// Builds a grid over `g` with these settings, validates it and compares every query with brute force.
+    fn check_with(g: &Geometry, lambda: f64, max_cells: u64, seed: u64, n_rays: usize) -> UniformGrid {
+        let grid = UniformGrid::build_with(g, lambda, max_cells);
+        Accelerator::<Geometry>::validate(&grid, g).unwrap();
+        let bf = BruteForce::build(g, &AccelParams::default()).unwrap();
+        let mut rng = Rng(seed);
+        let (mut cg, mut cb) = (TraversalCounters::default(), TraversalCounters::default());
+        for (k, (ray, t_min, t_max)) in rays(&mut rng, g, n_rays).into_iter().enumerate() {
+            let want = bf.closest_hit(g, &ray, t_min, t_max, &mut cb);
+            let got = grid.closest_hit(g, &ray, t_min, t_max, &mut cg);
+            match (want, got) {
+                (None, None) => {}
+                (Some(w), Some(h)) => {
+                    let close = (h.t - w.t).abs() <= 1e-5 * w.t.abs().max(f32::MIN_POSITIVE);
+                    assert!(close, "ray {k} {ray:?} ({t_min}, {t_max}): grid hit {h:?}, brute force {w:?}");
+                    if h.prim != w.prim {
+                        // A tie: the other primitive really is hit there.
+                        let again = g.intersect(h.prim, &ray, t_min, t_max).map(|x| x.0);
+                        assert_eq!(again, Some(h.t), "ray {k}: grid reports a hit its primitive does not have");
+                    }
+                }
+                _ => panic!("ray {k} {ray:?} ({t_min}, {t_max}): grid {got:?}, brute force {want:?}"),
+            }
+            let want_any = bf.any_hit(g, &ray, t_min, t_max, &mut cb);
+            let got_any = grid.any_hit(g, &ray, t_min, t_max, &mut cg);
+            assert_eq!(got_any, want_any, "any-hit of ray {k} {ray:?} ({t_min}, {t_max})");
+        }
+        grid
+    }
+
+    fn check(g: &Geometry, seed: u64) -> UniformGrid {
+        check_with(g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS, seed, 4000)
+    }
+
+    #[test]
+    fn grid_uniform_spheres_match_brute_force() {
+        let mut rng = Rng(1);
+        let g = spheres(random_spheres(&mut rng, 400, 0.01, 0.15));
+        let grid = check(&g, 2);
+        let s = Accelerator::<Geometry>::stats(&grid);
+        assert!(s.nodes > 1000 && s.leaves > 0 && s.primitive_refs >= 400, "{s:?}");
+    }
+
+    #[test]
+    fn grid_clustered_and_mixed_sizes_match_brute_force() {
+        let mut rng = Rng(3);
+        let mut v = Vec::new();
+        for c in [Vec3::new(-5.0, 0.0, 0.0), Vec3::new(4.0, 3.0, -2.0), Vec3::ZERO] {
+            for _ in 0..150 {
+                v.push(Sphere::new(c + rng.vec(-0.05, 0.05), rng.range(1e-3, 0.02)));
+            }
+        }
+        v.push(Sphere::new(Vec3::new(0.0, 10.0, 0.0), 8.0)); // huge among tiny
+        v.push(Sphere::new(Vec3::new(1.0, 1.0, 1.0), 1e-5));
+        check(&spheres(v), 4);
+    }
+
+    #[test]
+    fn grid_triangles_match_brute_force() {
+        let mut rng = Rng(5);
+        let g = Geometry { triangles: random_triangles(&mut rng, 400, 0.2), ..Default::default() };
+        check(&g, 6);
+        // Long thin and large triangles, which the clipped refinement lists row by row.
+        let g = Geometry { triangles: random_triangles(&mut rng, 60, 1.5), ..Default::default() };
+        check(&g, 7);
+    }
+
+    #[test]
+    fn grid_spheres_and_triangles_match_brute_force() {
+        let mut rng = Rng(8);
+        let mut g = spheres(random_spheres(&mut rng, 300, 0.005, 0.1));
+        g.triangles = random_triangles(&mut rng, 200, 0.3);
+        // A large floor, as in the sphereflake (a "teapot in a stadium").
+        let (s, z) = (20.0, -1.0);
+        g.triangles.push(Triangle::new(Vec3::new(-s, -s, z), Vec3::new(s, -s, z), Vec3::new(s, s, z)));
+        g.triangles.push(Triangle::new(Vec3::new(-s, -s, z), Vec3::new(s, s, z), Vec3::new(-s, s, z)));
+        for (lambda, seed) in [(0.01, 9), (1.0, 10), (8.0, 11), (100.0, 12)] {
+            check_with(&g, lambda, DEFAULT_MAX_CELLS, seed, 3000);
+        }
+    }
+
+    #[test]
+    fn grid_sphereflake_matches_brute_force() {
+        let scene = builtin::build("sphereflake", &Defines::parse(&["level=3"]).unwrap()).unwrap();
+        let mut g = spheres(scene.spheres.iter().map(|s| s.sphere).collect());
+        for m in &scene.meshes {
+            g.triangles.extend((0..m.mesh.indices.len()).map(|f| m.mesh.triangle(f)));
+        }
+        check(&g, 13);
+    }
+
+    #[test]
+    fn grid_degenerate_scenes_match_brute_force() {
+        let mut rng = Rng(14);
+        // None.
+        let grid = check(&Geometry::default(), 15);
+        let s = Accelerator::<Geometry>::stats(&grid);
+        assert_eq!((s.leaves, s.primitive_refs), (0, 0));
+        // One sphere, one triangle, one point-like sphere.
+        check(&spheres(vec![Sphere::new(Vec3::new(0.3, -0.2, 0.1), 0.5)]), 16);
+        check(&Geometry { triangles: random_triangles(&mut rng, 1, 0.5), ..Default::default() }, 17);
+        check(&spheres(vec![Sphere::new(Vec3::new(2.0, 2.0, 2.0), 0.0)]), 18);
+        // All coincident.
+        check(&spheres(vec![Sphere::new(Vec3::new(1.0, 2.0, 3.0), 0.25); 60]), 19);
+        let t = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y);
+        check(&Geometry { triangles: vec![t; 40], ..Default::default() }, 20);
+        // All in one plane (z = 0.5): a flat grid with one cell on z.
+        let flat: Vec<Triangle> = (0..300)
+            .map(|_| {
+                let c = rng.vec(-1.0, 1.0) * Vec3::new(1.0, 1.0, 0.0) + Vec3::new(0.0, 0.0, 0.5);
+                let p = |rng: &mut Rng| c + rng.vec(-0.1, 0.1) * Vec3::new(1.0, 1.0, 0.0);
+                Triangle::new(p(&mut rng), p(&mut rng), p(&mut rng))
+            })
+            .collect();
+        let grid = check(&Geometry { triangles: flat, ..Default::default() }, 21);
+        assert_eq!(grid.res[2], 1, "flat axis gets one cell: {:?}", grid.res);
+        // All on a line (two flat axes), and points.
+        let line: Vec<Sphere> = (0..200).map(|i| Sphere::new(Vec3::new(i as f32 * 0.01, 0.0, 0.0), 0.0)).collect();
+        check(&spheres(line), 22);
+    }
+
+    #[test]
+    fn grid_caps_cells_and_references() {
+        let mut rng = Rng(23);
+        let g = spheres(random_spheres(&mut rng, 500, 0.01, 0.1));
+        for max_cells in [1, 2, 7, 1000] {
+            let grid = check_with(&g, 64.0, max_cells, 24, 1000);
+            assert!(grid.cell_count() as u64 <= max_cells, "{:?}", grid.res);
+        }
+        // Huge coincident spheres would each be listed in every cell: the budget lowers the resolution.
+        let mut v = vec![Sphere::new(Vec3::ZERO, 10.0); 2000];
+        v.extend(random_spheres(&mut rng, 2000, 0.001, 0.01));
+        let g = spheres(v);
+        let grid = check_with(&g, 1024.0, DEFAULT_MAX_CELLS, 25, 500);
+        assert!(grid.refs.len() as u64 <= REFS_PER_PRIM * 4000, "{} refs", grid.refs.len());
+    }
+
+    #[test]
+    fn grid_unplaceable_primitives_are_tested_by_every_ray() {
+        let mut rng = Rng(26);
+        let mut g = spheres(random_spheres(&mut rng, 100, 0.01, 0.1));
+        // A sphere of NaN centre and one of infinite radius: no cell can hold them.
+        g.spheres.push(Sphere::new(Vec3::new(f32::NAN, 0.0, 0.0), 1.0));
+        g.spheres.push(Sphere::new(Vec3::ZERO, f32::INFINITY));
+        let grid = check(&g, 27);
+        assert_eq!(grid.unbounded, vec![100, 101]);
+        // Coordinates near the largest float: everything goes to the side list, answers stay exact.
+        let g = spheres(vec![Sphere::new(Vec3::splat(-3e38), 1e37), Sphere::new(Vec3::splat(3e38), 1e37)]);
+        check(&g, 28);
+    }
+
+    #[test]
+    fn grid_queries_never_panic_on_odd_rays() {
+        let mut rng = Rng(29);
+        let g = spheres(random_spheres(&mut rng, 200, 0.01, 0.1));
+        let grid = UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS);
+        let mut c = TraversalCounters::default();
+        let odd = [
+            (Vec3::ZERO, Vec3::ZERO),
+            (Vec3::splat(f32::NAN), Vec3::X),
+            (Vec3::ZERO, Vec3::new(f32::NAN, 1.0, 0.0)),
+            (Vec3::splat(f32::INFINITY), -Vec3::ONE),
+            (Vec3::new(-1e30, 0.0, 0.0), Vec3::X),
+            (Vec3::new(0.0, 0.0, 1e-30), Vec3::new(1e-30, 1.0, -1e-38)),
+        ];
+        for (o, d) in odd {
+            let r = Ray::new(o, d);
+            for (t0, t1) in [(0.0, f32::INFINITY), (f32::NAN, 1.0), (1.0, 0.0), (-f32::INFINITY, f32::INFINITY)] {
+                let _ = grid.closest_hit(&g, &r, t0, t1, &mut c);
+                let _ = grid.any_hit(&g, &r, t0, t1, &mut c);
+            }
+        }
+    }
+
+    #[test]
+    fn grid_build_is_deterministic_across_thread_counts() {
+        let mut rng = Rng(30);
+        let mut g = spheres(random_spheres(&mut rng, 3000, 0.005, 0.08));
+        g.triangles = random_triangles(&mut rng, 500, 0.5);
+        let build = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS))
+        };
+        let (a, b) = (build(1), build(4));
+        assert_eq!((a.res, &a.offsets, &a.refs), (b.res, &b.offsets, &b.refs));
+    }
+
+    #[test]
+    fn grid_remap_follows_a_permutation() {
+        let mut rng = Rng(31);
+        let g = spheres(random_spheres(&mut rng, 300, 0.01, 0.1));
+        let mut grid = UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS);
+        // Reverse the primitive order, as a caller following `leaf_order` would.
+        let n = g.spheres.len() as u32;
+        let new_id: Vec<u32> = (0..n).map(|i| n - 1 - i).collect();
+        let reversed = spheres(g.spheres.iter().rev().copied().collect());
+        Accelerator::<Geometry>::remap_primitives(&mut grid, &new_id);
+        Accelerator::<Geometry>::validate(&grid, &reversed).unwrap();
+    }
+
+    #[test]
+    fn grid_registry_and_parameters() {
+        let mut rng = Rng(32);
+        let g = spheres(random_spheres(&mut rng, 50, 0.01, 0.1));
+        assert!(accel::NAMES.contains(&"grid"));
+        let p = AccelParams::parse(&["lambda=2", "max_cells=5000"]).unwrap();
+        let a = accel::build("grid", &g, &p).unwrap();
+        assert_eq!(a.name(), "grid");
+        assert!(a.stats().nodes <= 5000);
+        a.validate(&g).unwrap();
+        for bad in ["lambda=0", "lambda=nan", "lambda=x", "max_cells=0", "cells=3"] {
+            assert!(accel::build("grid", &g, &AccelParams::parse(&[bad]).unwrap()).is_err(), "{bad} accepted");
+        }
+    }
+
+    #[test]
+    fn grid_counts_cells_and_tests() {
+        let g = spheres(vec![Sphere::new(Vec3::new(0.0, 0.0, 0.0), 0.1), Sphere::new(Vec3::new(5.0, 0.0, 0.0), 0.1)]);
+        let grid = UniformGrid::build_with(&g, 1000.0, DEFAULT_MAX_CELLS);
+        let mut c = TraversalCounters::default();
+        let hit = grid.closest_hit(&g, &Ray::new(Vec3::new(-1.0, 0.0, 0.0), Vec3::X), 0.0, f32::INFINITY, &mut c);
+        assert_eq!(hit.map(|h| h.prim), Some(0));
+        // It stopped in the first sphere's cells, long before the second one.
+        assert!(c.nodes_visited >= 1 && c.nodes_visited < u64::from(grid.res[0]) / 2, "{c:?} {:?}", grid.res);
+        assert_eq!(c.intersection_tests, 1);
     }
 }
