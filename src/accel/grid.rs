@@ -77,21 +77,11 @@ pub struct UniformGrid {
     inv_cell: Vec3,
     /// Margin added around primitive bounds when listing them in cells.
     margin: Vec3,
-    /// Slot of cell `(x, y, z)` is `slot_x[x] + slot_y[y] + slot_z[z]`: cells are stored in bricks of up to
-    /// 4×4×4 (one 64-bit occupancy word), so that a ray stepping through neighbouring cells reads neighbouring
-    /// memory, whichever axis it steps along. Slots outside the resolution (padding of the last bricks) are empty.
-    slot_x: Vec<u32>,
-    /// See `slot_x`.
-    slot_y: Vec<u32>,
-    /// See `slot_x`.
-    slot_z: Vec<u32>,
-    /// Number of slots (cells rounded up to whole bricks).
-    slots: usize,
-    /// `offsets[s]..offsets[s + 1]` is slot `s`'s range in `refs`.
+    /// `offsets[c]..offsets[c + 1]` is cell `c`'s range in `refs`, for cell `c = x + nx·(y + ny·z)`.
     offsets: Vec<u32>,
     /// Primitive ids of all cells, each cell's ids ascending.
     refs: Vec<u32>,
-    /// One bit per slot, set when the cell is not empty: 1/32 of the offsets' size, so that stepping through
+    /// One bit per cell, set when the cell is not empty: 1/32 of the offsets' size, so that stepping through
     /// empty space (most of a grid) reads memory that stays in cache.
     occupied: Vec<u64>,
     /// Primitives with non-finite or empty bounds, which no cell can hold: tested by every ray.
@@ -248,10 +238,6 @@ impl UniformGrid {
             bounds: Aabb::EMPTY,
             res: [1; 3],
             res_f: Vec3::ONE,
-            slot_x: vec![0],
-            slot_y: vec![0],
-            slot_z: vec![0],
-            slots: 1,
             cell: Vec3::ONE,
             inv_cell: Vec3::ONE,
             margin: Vec3::ZERO,
@@ -299,7 +285,7 @@ impl UniformGrid {
         }
 
         // Counting pass and prefix sum.
-        let cells = grid.slots;
+        let cells = grid.cell_count();
         let counts: Vec<AtomicU32> = (0..=cells).into_par_iter().map(|_| AtomicU32::new(0)).collect();
         (0..n).into_par_iter().filter(|&i| placeable(&boxes[i as usize])).for_each(|i| {
             grid.for_each_cell(prims, i, &boxes[i as usize], |c| {
@@ -336,18 +322,6 @@ impl UniformGrid {
         let ext = self.bounds.max - self.bounds.min;
         self.cell = ext / Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
         self.inv_cell = self.cell.recip();
-        // Brick edge per axis: 4 cells, or fewer on an axis with fewer cells (a flat grid gets flat bricks
-        // rather than 4× the slots).
-        let b = res.map(|r| if r >= 4 { 4 } else if r >= 2 { 2 } else { 1 });
-        let nb = [res[0].div_ceil(b[0]), res[1].div_ceil(b[1]), res[2].div_ceil(b[2])];
-        let brick = b[0] * b[1] * b[2];
-        let table = |a: usize, brick_stride: u32, local_stride: u32| -> Vec<u32> {
-            (0..res[a]).map(|i| (i / b[a]) * brick_stride + (i % b[a]) * local_stride).collect()
-        };
-        self.slot_x = table(0, brick, 1);
-        self.slot_y = table(1, brick * nb[0], b[0]);
-        self.slot_z = table(2, brick * nb[0] * nb[1], b[0] * b[1]);
-        self.slots = (brick * nb[0] * nb[1] * nb[2]) as usize;
         let max_abs = self.bounds.min.abs().max(self.bounds.max.abs()).max_element();
         self.margin = self.cell * MARGIN_CELL_FRACTION + Vec3::splat(max_abs * MARGIN_COORD_ULPS);
     }
@@ -357,10 +331,10 @@ impl UniformGrid {
         self.res.iter().map(|&r| r as usize).product()
     }
 
-    /// Slot of cell `(x, y, z)`.
+    /// Index of cell `(x, y, z)`.
     #[inline]
     fn cell_index(&self, x: u32, y: u32, z: u32) -> usize {
-        (self.slot_x[x as usize] + self.slot_y[y as usize] + self.slot_z[z as usize]) as usize
+        x as usize + self.res[0] as usize * (y as usize + self.res[1] as usize * z as usize)
     }
 
     /// The inclusive cell range a box (grown by the margin) overlaps, clamped to the grid, or `None` for an empty
@@ -448,8 +422,7 @@ impl UniformGrid {
         let step = Vec3::select(pos, Vec3::ONE, Vec3::select(moving, Vec3::NEG_ONE, Vec3::ZERO));
         // Index of the next plane crossed on each axis; a zero direction component never crosses one, and its
         // `next` stays infinite (rather than the NaN or infinity `0 · inv_dir` would give).
-        let up = Vec3::select(pos, Vec3::ONE, Vec3::ZERO);
-        let plane = |x: u32, y: u32, z: u32| Vec3::new(x as f32, y as f32, z as f32) + up;
+        let mut plane = idx + Vec3::select(pos, Vec3::ONE, Vec3::ZERO);
         // `plane · slope + offset` is the parameter of that plane. Stepping adds `|slope|` to the axis stepped
         // (one add on the loop's critical path); the exact value is recomputed from the plane index in every
         // non-empty cell, where the exit parameter decides whether a hit is accepted, and every
@@ -459,16 +432,18 @@ impl UniformGrid {
         let offset = -rel * ray.inv_dir;
         let advance = Vec3::select(moving, slope.abs(), Vec3::ZERO);
         let exact = |plane: Vec3| Vec3::select(moving, plane * slope + offset, Vec3::INFINITY);
-        let (mut x, mut y, mut z) = (idx.x as u32, idx.y as u32, idx.z as u32);
-        let mut next = exact(plane(x, y, z));
-        let (sx, sy, sz) = (step.x as i32 as u32, step.y as i32 as u32, step.z as i32 as u32);
-        let [nx, ny, nz] = self.res;
+        let mut next = exact(plane);
+        // Cell-index change for each combination of axes stepped at once (ties step several).
+        let (ny, nxy) = (self.res[0] as isize, self.res[0] as isize * self.res[1] as isize);
+        let d = [step.x as isize, step.y as isize * ny, step.z as isize * nxy];
+        let delta = [0, d[0], d[1], d[0] + d[1], d[2], d[0] + d[2], d[1] + d[2], d[0] + d[1] + d[2]];
+        let mut cell = idx.x as isize + idx.y as isize * ny + idx.z as isize * nxy;
         let mut visited = 0u64;
         loop {
             visited += 1;
-            let cu = self.cell_index(x, y, z);
+            let cu = cell as usize;
             if self.occupied[cu / 64] >> (cu % 64) & 1 != 0 {
-                next = exact(plane(x, y, z));
+                next = exact(plane);
                 // The parameter where the ray leaves the cell: the nearest of the three next planes.
                 let t_exit = next.min_element();
                 let (lo, hi) = (self.offsets[cu] as usize, self.offsets[cu + 1] as usize);
@@ -482,7 +457,7 @@ impl UniformGrid {
             } else if visited % RESYNC_STEPS == 0 {
                 // Empty cells need neither the exit parameter nor the end test on every step: stepping past
                 // `t_end` through empty cells only costs steps, and the grid's faces stop the walk anyway.
-                next = exact(plane(x, y, z));
+                next = exact(plane);
                 if !(next.min_element() < t_end) {
                     break;
                 }
@@ -495,14 +470,12 @@ impl UniformGrid {
             if axes == 0 {
                 break;
             }
-            // Wrapping adds of ±1 (as `u32`) on the stepped axes; leaving the grid below 0 wraps to a huge value,
-            // so one unsigned comparison per axis detects either side.
-            x = x.wrapping_add(sx & 0u32.wrapping_sub(axes as u32 & 1));
-            y = y.wrapping_add(sy & 0u32.wrapping_sub(axes as u32 >> 1 & 1));
-            z = z.wrapping_add(sz & 0u32.wrapping_sub(axes as u32 >> 2 & 1));
-            if x >= nx || y >= ny || z >= nz {
+            plane += Vec3::select(m, step, Vec3::ZERO);
+            // Leaving the grid: past the last plane (`res + 1`) going up, below plane 0 going down.
+            if (plane.cmplt(Vec3::ZERO) | plane.cmpgt(res)).any() {
                 break;
             }
+            cell += delta[axes];
             next += Vec3::select(m, advance, Vec3::ZERO);
         }
         c.nodes_visited += visited;
@@ -616,8 +589,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
             + self.offsets.capacity() * 4
             + self.refs.capacity() * 4
             + self.unbounded.capacity() * 4
-            + self.occupied.capacity() * 8
-            + (self.slot_x.capacity() + self.slot_y.capacity() + self.slot_z.capacity()) * 4;
+            + self.occupied.capacity() * 8;
         let leaves = self.leaves + u64::from(!self.unbounded.is_empty());
         AccelStats {
             nodes: self.cell_count() as u64,
@@ -636,18 +608,18 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         if self.count as usize != n {
             return Err(format!("built over {} primitives, the set has {n}", self.count));
         }
-        let slots = self.slots;
+        let slots = self.cell_count();
         if self.offsets.len() != slots + 1 || self.occupied.len() != slots.div_ceil(64).max(1) {
-            return Err(format!("{} offsets, {} occupancy words for {slots} slots", self.offsets.len(), self.occupied.len()));
+            return Err(format!("{} offsets, {} occupancy words for {slots} cells", self.offsets.len(), self.occupied.len()));
         }
         if self.offsets[0] != 0 || self.offsets[slots] as usize != self.refs.len() {
             return Err(format!("offsets run {}..{}, refs hold {}", self.offsets[0], self.offsets[slots], self.refs.len()));
         }
         if let Some(c) = (0..slots).find(|&c| self.offsets[c] > self.offsets[c + 1]) {
-            return Err(format!("offsets decrease at slot {c}"));
+            return Err(format!("offsets decrease at cell {c}"));
         }
         if let Some(c) = (0..slots).find(|&c| (self.occupied[c / 64] >> (c % 64) & 1 != 0) != (self.offsets[c] != self.offsets[c + 1])) {
-            return Err(format!("occupancy bit of slot {c} disagrees with its list"));
+            return Err(format!("occupancy bit of cell {c} disagrees with its list"));
         }
         let mut seen = vec![false; n];
         for &i in &self.unbounded {
@@ -665,7 +637,6 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         let [nx, ny, _] = self.res.map(|r| r as usize);
         let bad_cell = (0..self.cell_count()).into_par_iter().find_map_first(|c| {
             let k = [(c % nx) as u32, (c / nx % ny) as u32, (c / (nx * ny)) as u32];
-            let c = self.cell_index(k[0], k[1], k[2]);
             let ids = &self.refs[self.offsets[c] as usize..self.offsets[c + 1] as usize];
             let cb = self.cells_box(k, k);
             let cb = Aabb { min: cb.min - self.margin, max: cb.max + self.margin };
@@ -684,17 +655,6 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         });
         if let Some(e) = bad_cell {
             return Err(e);
-        }
-        // Padding slots (beyond the resolution, in the last bricks) hold nothing: the cells' lists add up to all.
-        let in_cells: usize = (0..self.cell_count())
-            .into_par_iter()
-            .map(|c| {
-                let s = self.cell_index((c % nx) as u32, (c / nx % ny) as u32, (c / (nx * ny)) as u32);
-                (self.offsets[s + 1] - self.offsets[s]) as usize
-            })
-            .sum();
-        if in_cells != self.refs.len() {
-            return Err(format!("cells list {in_cells} references, the array holds {}", self.refs.len()));
         }
         for &i in &self.refs {
             seen[i as usize] = true;
