@@ -397,7 +397,7 @@ impl UniformGrid {
 
     /// Walks the cells the ray crosses in `(t_min, t_max)`, nearest first (Amanatides and Woo 1987), calling
     /// `visit(ids, t_exit, counters)` for each non-empty cell with the parameter where the ray leaves it;
-    /// `visit` returns `true` to stop.
+    /// `visit` returns `true` to stop. Every cell walked counts as a node visited.
     #[inline(always)]
     fn walk(
         &self,
@@ -411,12 +411,15 @@ impl UniformGrid {
             return; // also keeps the empty box, which the slab test does not reject, from being walked
         }
         let Some((t_enter, t_end)) = self.bounds.intersect_ray(ray, t_min, t_max) else { return };
-        // Everything relative to the grid's corner, so cell planes are simply `k · cell`. The three axes are
-        // handled together in SIMD lanes: this avoids the unpredictable three-way branch of the textbook loop.
-        let rel = ray.origin - self.bounds.min;
+        // Positions relative to the grid's corner, so cell planes are simply `k · cell`, and parameters relative
+        // to the entry point, so their rounding error scales with the distance travelled in the grid, not with
+        // the distance from a far-away origin. The three axes are handled together in SIMD lanes: this avoids
+        // the unpredictable three-way branch of the textbook loop.
+        let entry = ray.origin - self.bounds.min + ray.dir * t_enter;
+        let t_end = t_end - t_enter;
         let res = self.res_f;
         // Rounding at the entry face must not leave the grid, hence the clamp (which also maps NaN into range).
-        let idx = ((rel + ray.dir * t_enter) * self.inv_cell).floor().max(Vec3::ZERO).min(res - Vec3::ONE);
+        let idx = (entry * self.inv_cell).floor().max(Vec3::ZERO).min(res - Vec3::ONE);
         let pos = ray.dir.cmpgt(Vec3::ZERO);
         let moving = pos | ray.dir.cmplt(Vec3::ZERO);
         let step = Vec3::select(pos, Vec3::ONE, Vec3::select(moving, Vec3::NEG_ONE, Vec3::ZERO));
@@ -429,7 +432,7 @@ impl UniformGrid {
         // `RESYNC_STEPS` steps in between, so the rounding error stays within a few ulps (far inside the
         // margin) however long the ray.
         let slope = self.cell * ray.inv_dir;
-        let offset = -rel * ray.inv_dir;
+        let offset = -entry * ray.inv_dir;
         let advance = Vec3::select(moving, slope.abs(), Vec3::ZERO);
         let exact = |plane: Vec3| Vec3::select(moving, plane * slope + offset, Vec3::INFINITY);
         let mut next = exact(plane);
@@ -447,7 +450,7 @@ impl UniformGrid {
                 // The parameter where the ray leaves the cell: the nearest of the three next planes.
                 let t_exit = next.min_element();
                 let (lo, hi) = (self.offsets[cu] as usize, self.offsets[cu + 1] as usize);
-                if visit(&self.refs[lo..hi], t_exit, c) {
+                if visit(&self.refs[lo..hi], t_enter + t_exit, c) {
                     break;
                 }
                 // `!(<)` also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
@@ -535,9 +538,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
             }
         }
         let mut mailbox = Mailbox::new();
-        let walk_only = std::env::var_os("WALK_ONLY").is_some();
         self.walk(ray, t_min, t_best, c, |ids, t_exit, c| {
-            if walk_only { return false; }
             for &i in ids {
                 // Already tested in an earlier cell: its answer is already in `best`, and with the bound only
                 // shrinking since, a miss then is a miss now.
@@ -565,9 +566,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         }
         let mut hit = false;
         let mut mailbox = Mailbox::new();
-        let walk_only = std::env::var_os("WALK_ONLY").is_some();
         self.walk(ray, t_min, t_max, c, |ids, _, c| {
-            if walk_only { return false; }
             for &i in ids {
                 if mailbox.seen(i) {
                     continue; // missed in an earlier cell
