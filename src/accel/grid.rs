@@ -84,8 +84,13 @@ pub struct UniformGrid {
     /// One bit per cell, set when the cell is not empty: 1/32 of the offsets' size, so that stepping through
     /// empty space (most of a grid) reads memory that stays in cache.
     occupied: Vec<u64>,
-    /// Primitives with non-finite or empty bounds, which no cell can hold: tested by every ray.
-    unbounded: Vec<u32>,
+    /// Primitives no cell holds, tested by every ray: those with non-finite or empty bounds, and with
+    /// `separate_large` the few large ones.
+    side: Vec<u32>,
+    /// Bounds of all primitives with finite bounds (the grid's box without `separate_large`).
+    scene: Aabb,
+    /// Whether large primitives were kept out of the cells.
+    separate_large: bool,
     /// Primitive count of the set the grid was built over.
     count: u32,
     /// Non-empty cells.
@@ -106,13 +111,37 @@ impl Build for UniformGrid {
             default: DEFAULT_MAX_CELLS_TEXT,
             help: "largest number of cells (4 bytes each), 1 to 134217728",
         },
+        ParamSpec {
+            key: "separate_large",
+            default: "0",
+            help: "1: keep a few large primitives (spanning half the scene, e.g. a floor) out of the cells, tested by \
+                   every ray, and fit the grid to the rest; 0: the grid covers the whole scene",
+        },
     ];
 
     fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError> {
         let lambda = params.get("lambda", DEFAULT_LAMBDA, 0.01, 1024.0)?;
         let max_cells = params.get("max_cells", DEFAULT_MAX_CELLS, 1, MAX_MAX_CELLS)?;
-        Ok(Self::build_with(prims, lambda, max_cells))
+        let separate_large = params.get("separate_large", 0u32, 0, 1)? == 1;
+        Ok(Self::build_with(prims, lambda, max_cells, separate_large))
     }
+}
+
+/// With `separate_large`, a primitive is large when its box spans at least this fraction of the scene's
+/// extent on all axes but one (of those with extent): a floor, a wall, a sky sphere.
+const LARGE_FRACTION: f32 = 0.5;
+/// Large primitives are separated only when there are at most `max(N / LARGE_SHARE, LARGE_MIN)` of them: a
+/// scene made of large primitives is left to the grid.
+const LARGE_SHARE: usize = 256;
+/// See [`LARGE_SHARE`].
+const LARGE_MIN: usize = 16;
+
+/// Whether box `b` is large in a scene of bounds `scene` (see [`LARGE_FRACTION`]).
+fn is_large(b: &Aabb, scene: &Aabb) -> bool {
+    let (e, s) = (b.extent(), scene.extent());
+    let axes = (0..3).filter(|&a| s[a] > 0.0).count();
+    let wide = (0..3).filter(|&a| s[a] > 0.0 && e[a] >= LARGE_FRACTION * s[a]).count();
+    wide >= 1 && wide + 1 >= axes
 }
 
 /// Whether a primitive box can be placed in cells: finite corners, finite extent, not empty.
@@ -136,7 +165,7 @@ fn resolution(ext: [f64; 3], target: f64, max_cells: u64) -> [u32; 3] {
         let side = (vol / target).powf(1.0 / d as f64);
         let mut retired = false;
         for a in 0..3 {
-            if active[a] && !(ext[a] / side >= 1.0) {
+            if active[a] && ext[a] < side {
                 active[a] = false;
                 retired = true;
             }
@@ -204,7 +233,8 @@ fn occupancy(offsets: &[u32]) -> Vec<u64> {
         .into_par_iter()
         .map(|k| {
             let first = k * 64;
-            (first..(first + 64).min(cells)).fold(0u64, |bits, c| bits | u64::from(offsets[c] != offsets[c + 1]) << (c - first))
+            (first..(first + 64).min(cells))
+                .fold(0u64, |bits, c| bits | u64::from(offsets[c] != offsets[c + 1]) << (c - first))
         })
         .collect()
 }
@@ -224,15 +254,30 @@ fn sort_cells(offsets: &[u32], refs: &mut [u32]) {
 
 impl UniformGrid {
     /// Builds the grid with `lambda` cells per primitive and at most `max_cells` cells.
-    pub fn build_with<P: PrimitiveSet + ?Sized>(prims: &P, lambda: f64, max_cells: u64) -> Self {
+    pub fn build_with<P: PrimitiveSet + ?Sized>(prims: &P, lambda: f64, max_cells: u64, separate_large: bool) -> Self {
         let n = prims.len().min(u32::MAX as usize) as u32;
         let boxes: Vec<Aabb> = (0..n).into_par_iter().map(|i| prims.bounds(i)).collect();
-        let unbounded: Vec<u32> = (0..n).into_par_iter().filter(|&i| !placeable(&boxes[i as usize])).collect();
-        let scene = boxes
-            .par_iter()
-            .filter(|b| placeable(b))
-            .fold(|| Aabb::EMPTY, |acc, b| acc.union(b))
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+        let union = |keep: &(dyn Fn(usize) -> bool + Sync)| {
+            (0..boxes.len())
+                .into_par_iter()
+                .filter(|&i| keep(i))
+                .fold(|| Aabb::EMPTY, |acc, i| acc.union(&boxes[i]))
+                .reduce(|| Aabb::EMPTY, |a, b| a.union(&b))
+        };
+        let all = union(&|i| placeable(&boxes[i]));
+        // Which primitives the cells hold; the others go to the side list that every ray tests.
+        let mut gridded: Vec<bool> = boxes.par_iter().map(placeable).collect();
+        if separate_large {
+            let large: Vec<u32> =
+                (0..n).into_par_iter().filter(|&i| gridded[i as usize] && is_large(&boxes[i as usize], &all)).collect();
+            if large.len() <= (n as usize / LARGE_SHARE).max(LARGE_MIN) {
+                for &i in &large {
+                    gridded[i as usize] = false;
+                }
+            }
+        }
+        let side: Vec<u32> = (0..n).into_par_iter().filter(|&i| !gridded[i as usize]).collect();
+        let scene = union(&|i| gridded[i]);
 
         let mut grid = Self {
             bounds: Aabb::EMPTY,
@@ -244,7 +289,9 @@ impl UniformGrid {
             offsets: vec![0, 0],
             refs: Vec::new(),
             occupied: vec![0],
-            unbounded,
+            side,
+            scene: all,
+            separate_large,
             count: n,
             leaves: 0,
         };
@@ -260,12 +307,13 @@ impl UniformGrid {
         let ext = bounds.max - bounds.min;
         if !ext.is_finite() {
             // Coordinates near f32::MAX: the grid's arithmetic would overflow, so every primitive is tested.
-            grid.unbounded = (0..n).collect();
+            grid.side = (0..n).collect();
             return grid;
         }
         grid.bounds = bounds;
         let ext64 = [f64::from(ext.x), f64::from(ext.y), f64::from(ext.z)];
-        let placed = u64::from(n) - grid.unbounded.len() as u64;
+        let placed = u64::from(n) - grid.side.len() as u64;
+        let grid_boxes = || (0..n).into_par_iter().filter(|&i| gridded[i as usize]).map(|i| &boxes[i as usize]);
         let budget = (REFS_PER_PRIM * placed).min(MAX_REFS).max(placed);
 
         // Cleary/Devillers resolution, then halved while the references would exceed the budget (estimated from
@@ -273,11 +321,8 @@ impl UniformGrid {
         let mut target = lambda * placed as f64;
         loop {
             grid.set_resolution(resolution(ext64, target, max_cells));
-            let estimate: u64 = boxes
-                .par_iter()
-                .filter(|b| placeable(b))
-                .map(|b| grid.cell_range(b).map_or(0, |(lo, hi)| range_cells(lo, hi)))
-                .sum();
+            let estimate: u64 =
+                grid_boxes().map(|b| grid.cell_range(b).map_or(0, |(lo, hi)| range_cells(lo, hi))).sum();
             if estimate <= budget || grid.cell_count() == 1 {
                 break;
             }
@@ -287,7 +332,7 @@ impl UniformGrid {
         // Counting pass and prefix sum.
         let cells = grid.cell_count();
         let counts: Vec<AtomicU32> = (0..=cells).into_par_iter().map(|_| AtomicU32::new(0)).collect();
-        (0..n).into_par_iter().filter(|&i| placeable(&boxes[i as usize])).for_each(|i| {
+        (0..n).into_par_iter().filter(|&i| gridded[i as usize]).for_each(|i| {
             grid.for_each_cell(prims, i, &boxes[i as usize], |c| {
                 counts[c].fetch_add(1, Ordering::Relaxed);
             });
@@ -298,7 +343,7 @@ impl UniformGrid {
         // Fill pass: each reference claims a slot of its cell, then each cell is sorted (determinism).
         let cursors: Vec<AtomicU32> = offsets[..cells].par_iter().map(|&o| AtomicU32::new(o)).collect();
         let slots: Vec<AtomicU32> = (0..total).into_par_iter().map(|_| AtomicU32::new(0)).collect();
-        (0..n).into_par_iter().filter(|&i| placeable(&boxes[i as usize])).for_each(|i| {
+        (0..n).into_par_iter().filter(|&i| gridded[i as usize]).for_each(|i| {
             grid.for_each_cell(prims, i, &boxes[i as usize], |c| {
                 let at = cursors[c].fetch_add(1, Ordering::Relaxed);
                 slots[at as usize].store(i, Ordering::Relaxed);
@@ -453,15 +498,15 @@ impl UniformGrid {
                 if visit(&self.refs[lo..hi], t_enter + t_exit, c) {
                     break;
                 }
-                // `!(<)` also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
-                if !(t_exit < t_end) {
+                // Also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
+                if !before(t_exit, t_end) {
                     break;
                 }
             } else if visited % RESYNC_STEPS == 0 {
                 // Empty cells need neither the exit parameter nor the end test on every step: stepping past
                 // `t_end` through empty cells only costs steps, and the grid's faces stop the walk anyway.
                 next = exact(plane);
-                if !(next.min_element() < t_end) {
+                if !before(next.min_element(), t_end) {
                     break;
                 }
             }
@@ -517,6 +562,12 @@ impl Mailbox {
     }
 }
 
+/// `a < b`, false when either is NaN.
+#[inline(always)]
+fn before(a: f32, b: f32) -> bool {
+    a < b
+}
+
 /// Number of cells in the inclusive range `lo..=hi`.
 fn range_cells(lo: [u32; 3], hi: [u32; 3]) -> u64 {
     (0..3).map(|a| u64::from(hi[a] - lo[a]) + 1).product()
@@ -530,7 +581,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
     fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
-        for &i in &self.unbounded {
+        for &i in &self.side {
             c.intersection_tests += 1;
             if let Some((t, u, v)) = prims.intersect(i, ray, t_min, t_best) {
                 t_best = t;
@@ -558,7 +609,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
     }
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
-        for &i in &self.unbounded {
+        for &i in &self.side {
             c.intersection_tests += 1;
             if prims.intersect(i, ray, t_min, t_max).is_some() {
                 return true;
@@ -583,13 +634,13 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
     }
 
     fn stats(&self) -> AccelStats {
-        let refs = (self.refs.len() + self.unbounded.len()) as u64;
+        let refs = (self.refs.len() + self.side.len()) as u64;
         let bytes = std::mem::size_of::<Self>()
             + self.offsets.capacity() * 4
             + self.refs.capacity() * 4
-            + self.unbounded.capacity() * 4
+            + self.side.capacity() * 4
             + self.occupied.capacity() * 8;
-        let leaves = self.leaves + u64::from(!self.unbounded.is_empty());
+        let leaves = self.leaves + u64::from(!self.side.is_empty());
         AccelStats {
             nodes: self.cell_count() as u64,
             leaves,
@@ -609,25 +660,38 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         }
         let slots = self.cell_count();
         if self.offsets.len() != slots + 1 || self.occupied.len() != slots.div_ceil(64).max(1) {
-            return Err(format!("{} offsets, {} occupancy words for {slots} cells", self.offsets.len(), self.occupied.len()));
+            return Err(format!(
+                "{} offsets, {} occupancy words for {slots} cells",
+                self.offsets.len(),
+                self.occupied.len()
+            ));
         }
         if self.offsets[0] != 0 || self.offsets[slots] as usize != self.refs.len() {
-            return Err(format!("offsets run {}..{}, refs hold {}", self.offsets[0], self.offsets[slots], self.refs.len()));
+            return Err(format!(
+                "offsets run {}..{}, refs hold {}",
+                self.offsets[0],
+                self.offsets[slots],
+                self.refs.len()
+            ));
         }
         if let Some(c) = (0..slots).find(|&c| self.offsets[c] > self.offsets[c + 1]) {
             return Err(format!("offsets decrease at cell {c}"));
         }
-        if let Some(c) = (0..slots).find(|&c| (self.occupied[c / 64] >> (c % 64) & 1 != 0) != (self.offsets[c] != self.offsets[c + 1])) {
+        if let Some(c) = (0..slots)
+            .find(|&c| (self.occupied[c / 64] >> (c % 64) & 1 != 0) != (self.offsets[c] != self.offsets[c + 1]))
+        {
             return Err(format!("occupancy bit of cell {c} disagrees with its list"));
         }
         let mut seen = vec![false; n];
-        for &i in &self.unbounded {
+        for &i in &self.side {
             let Some(s) = seen.get_mut(i as usize) else {
-                return Err(format!("unbounded list holds primitive {i} of {n}"));
+                return Err(format!("side list holds primitive {i} of {n}"));
             };
-            // (Finite bounds are allowed there only when the whole grid fell back to testing everything.)
-            if placeable(&prims.bounds(i)) && !self.bounds.is_empty() {
-                return Err(format!("primitive {i} has finite bounds but sits in the unbounded list"));
+            // (Finite bounds are allowed there for large primitives set apart, or when the whole grid fell back
+            // to testing everything.)
+            let b = prims.bounds(i);
+            if placeable(&b) && !self.bounds.is_empty() && !(self.separate_large && is_large(&b, &self.scene)) {
+                return Err(format!("primitive {i} has finite bounds but sits in the side list"));
             }
             *s = true;
         }
@@ -664,7 +728,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
         // Completeness: every cell the primitive's (clipped) bounds reach lists it.
         let missing = (0..n as u32).into_par_iter().find_map_first(|i| {
             let b = prims.bounds(i);
-            if !placeable(&b) || self.bounds.is_empty() {
+            if self.side.binary_search(&i).is_ok() {
                 return None; // in the side list
             }
             let mut bad = None;
@@ -682,8 +746,8 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
     fn remap_primitives(&mut self, new_id: &[u32]) {
         let map = |i: &mut u32| *i = new_id.get(*i as usize).copied().unwrap_or(*i);
         self.refs.par_iter_mut().for_each(map);
-        self.unbounded.iter_mut().for_each(map);
-        self.unbounded.sort_unstable();
+        self.side.iter_mut().for_each(map);
+        self.side.sort_unstable();
         sort_cells(&self.offsets, &mut self.refs);
     }
 }
@@ -754,9 +818,14 @@ mod tests {
         let inside = |rng: &mut Rng| b.min + (b.max - b.min) * Vec3::new(rng.f32(), rng.f32(), rng.f32());
         let mut out = Vec::with_capacity(n);
         for k in 0..n {
-            let (origin, mut dir) = match k % 6 {
+            let (origin, mut dir) = match k % 7 {
                 0 => {
                     let o = c + rng.dir() * r * rng.range(1.2, 3.0);
+                    (o, (inside(rng) - o).normalize_or(Vec3::X))
+                }
+                6 => {
+                    // From far away (a hundred times the scene's size), as a distant camera.
+                    let o = c + rng.dir() * r * 100.0;
                     (o, (inside(rng) - o).normalize_or(Vec3::X))
                 }
                 1 => (inside(rng), rng.dir()),
@@ -795,10 +864,19 @@ mod tests {
         out
     }
 
-    /// Builds a grid over `g` with these settings, validates it and compares every query with brute force.
+    /// Builds grids over `g` with these settings, with and without `separate_large`, validates them and compares
+    /// every query with brute force; returns the grid without `separate_large`.
     fn check_with(g: &Geometry, lambda: f64, max_cells: u64, seed: u64, n_rays: usize) -> UniformGrid {
-        let grid = UniformGrid::build_with(g, lambda, max_cells);
-        Accelerator::<Geometry>::validate(&grid, g).unwrap();
+        let separated = UniformGrid::build_with(g, lambda, max_cells, true);
+        compare(g, &separated, seed, n_rays);
+        let grid = UniformGrid::build_with(g, lambda, max_cells, false);
+        compare(g, &grid, seed, n_rays);
+        grid
+    }
+
+    /// Validates `grid` and compares its answers with brute force's, ray by ray.
+    fn compare(g: &Geometry, grid: &UniformGrid, seed: u64, n_rays: usize) {
+        Accelerator::<Geometry>::validate(grid, g).unwrap();
         let bf = BruteForce::build(g, &AccelParams::default()).unwrap();
         let mut rng = Rng(seed);
         let (mut cg, mut cb) = (TraversalCounters::default(), TraversalCounters::default());
@@ -822,7 +900,6 @@ mod tests {
             let got_any = grid.any_hit(g, &ray, t_min, t_max, &mut cg);
             assert_eq!(got_any, want_any, "any-hit of ray {k} {ray:?} ({t_min}, {t_max})");
         }
-        grid
     }
 
     fn check(g: &Geometry, seed: u64) -> UniformGrid {
@@ -874,6 +951,11 @@ mod tests {
         for (lambda, seed) in [(0.01, 9), (1.0, 10), (8.0, 11), (100.0, 12)] {
             check_with(&g, lambda, DEFAULT_MAX_CELLS, seed, 3000);
         }
+        // With `separate_large` the floor leaves the cells, and the grid shrinks to the rest.
+        let grid = UniformGrid::build_with(&g, 8.0, DEFAULT_MAX_CELLS, true);
+        let floor = g.primitive_count() as u32 - 2;
+        assert_eq!(grid.side, vec![floor, floor + 1]);
+        assert!(grid.bounds.max.x < 2.0 && grid.bounds.min.z > -1.5, "{:?}", grid.bounds);
     }
 
     #[test]
@@ -916,6 +998,73 @@ mod tests {
         check(&spheres(line), 22);
     }
 
+    /// Compares one ray with brute force (closest and any hit).
+    fn same_as_brute_force(g: &Geometry, grid: &UniformGrid, ray: &Ray, t_min: f32, t_max: f32) {
+        let mut c = TraversalCounters::default();
+        let bf = BruteForce::build(g, &AccelParams::default()).unwrap();
+        let want = bf.closest_hit(g, ray, t_min, t_max, &mut c).map(|h| h.t);
+        let got = grid.closest_hit(g, ray, t_min, t_max, &mut c).map(|h| h.t);
+        let close = match (want, got) {
+            (Some(w), Some(h)) => (h - w).abs() <= 1e-5 * w.abs(),
+            (w, h) => w == h,
+        };
+        assert!(close, "{ray:?}: grid {got:?}, brute force {want:?}");
+        assert_eq!(grid.any_hit(g, ray, t_min, t_max, &mut c), bf.any_hit(g, ray, t_min, t_max, &mut c), "{ray:?}");
+    }
+
+    #[test]
+    fn grid_rays_along_cell_boundaries_match_brute_force() {
+        // Unit spheres touching on a lattice, so that with one cell per sphere every sphere's bounds end on cell
+        // planes; and squares lying in those planes. Rays run in the planes, along the edges and through the
+        // corners where cells meet.
+        let n = 6;
+        let mut g = Geometry::default();
+        for z in 0..n {
+            for y in 0..n {
+                for x in 0..n {
+                    g.spheres.push(Sphere::new(Vec3::new(x as f32, y as f32, z as f32), 0.5));
+                }
+            }
+        }
+        let grid = check_with(&g, 1.0, DEFAULT_MAX_CELLS, 33, 2000);
+        assert_eq!(grid.res, [n as u32; 3]);
+        let mut with_squares = g.clone();
+        for k in 0..=n {
+            let z = k as f32 - 0.5;
+            let (a, b) = (-0.5, n as f32 - 0.5);
+            with_squares.triangles.push(Triangle::new(Vec3::new(a, a, z), Vec3::new(b, a, z), Vec3::new(b, b, z)));
+            with_squares.triangles.push(Triangle::new(Vec3::new(a, a, z), Vec3::new(b, b, z), Vec3::new(a, b, z)));
+        }
+        let mut rng = Rng(34);
+        for scene in [&g, &with_squares] {
+            let grid = UniformGrid::build_with(scene, 1.0, DEFAULT_MAX_CELLS, false);
+            Accelerator::<Geometry>::validate(&grid, scene).unwrap();
+            let plane = |i: usize| i as f32 - 0.5;
+            for i in 0..=n {
+                for j in 0..=n {
+                    // Along an edge where four cells meet, both ways, and on the faces between them.
+                    for dir in [Vec3::X, -Vec3::X] {
+                        let o = Vec3::new(if dir.x > 0.0 { -3.0 } else { n as f32 + 2.0 }, plane(i), plane(j));
+                        same_as_brute_force(scene, &grid, &Ray::new(o, dir), 0.0, f32::INFINITY);
+                        let o = Vec3::new(o.x, plane(i), j as f32);
+                        same_as_brute_force(scene, &grid, &Ray::new(o, dir), 0.0, f32::INFINITY);
+                    }
+                    // In a face plane (x fixed), in a random direction.
+                    let o = Vec3::new(plane(i), rng.range(-1.0, n as f32), rng.range(-1.0, n as f32));
+                    let d = Vec3::new(0.0, rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+                    if d != Vec3::ZERO {
+                        same_as_brute_force(scene, &grid, &Ray::new(o, d), 0.0, f32::INFINITY);
+                    }
+                    // Through a corner where eight cells meet, diagonally.
+                    let corner = Vec3::new(plane(i), plane(j), plane(rng.index(n + 1)));
+                    let d = Vec3::new(1.0, if i % 2 == 0 { 1.0 } else { -1.0 }, if j % 2 == 0 { 1.0 } else { -1.0 });
+                    same_as_brute_force(scene, &grid, &Ray::new(corner - d * 10.0, d), 0.0, f32::INFINITY);
+                    same_as_brute_force(scene, &grid, &Ray::new(corner, d), 0.0, f32::INFINITY);
+                }
+            }
+        }
+    }
+
     #[test]
     fn grid_caps_cells_and_references() {
         let mut rng = Rng(23);
@@ -940,7 +1089,7 @@ mod tests {
         g.spheres.push(Sphere::new(Vec3::new(f32::NAN, 0.0, 0.0), 1.0));
         g.spheres.push(Sphere::new(Vec3::ZERO, f32::INFINITY));
         let grid = check(&g, 27);
-        assert_eq!(grid.unbounded, vec![100, 101]);
+        assert_eq!(grid.side, vec![100, 101]);
         // Coordinates near the largest float: everything goes to the side list, answers stay exact.
         let g = spheres(vec![Sphere::new(Vec3::splat(-3e38), 1e37), Sphere::new(Vec3::splat(3e38), 1e37)]);
         check(&g, 28);
@@ -950,7 +1099,7 @@ mod tests {
     fn grid_queries_never_panic_on_odd_rays() {
         let mut rng = Rng(29);
         let g = spheres(random_spheres(&mut rng, 200, 0.01, 0.1));
-        let grid = UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS);
+        let grid = UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS, false);
         let mut c = TraversalCounters::default();
         let odd = [
             (Vec3::ZERO, Vec3::ZERO),
@@ -976,7 +1125,7 @@ mod tests {
         g.triangles = random_triangles(&mut rng, 500, 0.5);
         let build = |threads| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS))
+            pool.install(|| UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS, false))
         };
         let (a, b) = (build(1), build(4));
         assert_eq!((a.res, &a.offsets, &a.refs), (b.res, &b.offsets, &b.refs));
@@ -986,7 +1135,7 @@ mod tests {
     fn grid_remap_follows_a_permutation() {
         let mut rng = Rng(31);
         let g = spheres(random_spheres(&mut rng, 300, 0.01, 0.1));
-        let mut grid = UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS);
+        let mut grid = UniformGrid::build_with(&g, DEFAULT_LAMBDA, DEFAULT_MAX_CELLS, false);
         // Reverse the primitive order, as a caller following `leaf_order` would.
         let n = g.spheres.len() as u32;
         let new_id: Vec<u32> = (0..n).map(|i| n - 1 - i).collect();
@@ -1005,7 +1154,9 @@ mod tests {
         assert_eq!(a.name(), "grid");
         assert!(a.stats().nodes <= 5000);
         a.validate(&g).unwrap();
-        for bad in ["lambda=0", "lambda=nan", "lambda=x", "max_cells=0", "cells=3"] {
+        let p = AccelParams::parse(&["separate_large=1"]).unwrap();
+        accel::build("grid", &g, &p).unwrap().validate(&g).unwrap();
+        for bad in ["lambda=0", "lambda=nan", "lambda=x", "max_cells=0", "cells=3", "separate_large=2"] {
             assert!(accel::build("grid", &g, &AccelParams::parse(&[bad]).unwrap()).is_err(), "{bad} accepted");
         }
     }
@@ -1013,7 +1164,7 @@ mod tests {
     #[test]
     fn grid_counts_cells_and_tests() {
         let g = spheres(vec![Sphere::new(Vec3::new(0.0, 0.0, 0.0), 0.1), Sphere::new(Vec3::new(5.0, 0.0, 0.0), 0.1)]);
-        let grid = UniformGrid::build_with(&g, 1000.0, DEFAULT_MAX_CELLS);
+        let grid = UniformGrid::build_with(&g, 1000.0, DEFAULT_MAX_CELLS, false);
         let mut c = TraversalCounters::default();
         let hit = grid.closest_hit(&g, &Ray::new(Vec3::new(-1.0, 0.0, 0.0), Vec3::X), 0.0, f32::INFINITY, &mut c);
         assert_eq!(hit.map(|h| h.prim), Some(0));
