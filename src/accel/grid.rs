@@ -18,12 +18,23 @@
 //! Eurographics 1987: from the cell where the ray enters the grid, step into whichever neighbour the ray
 //! reaches first. A primitive can span several cells, so a hit found in a cell may lie beyond it, where a nearer
 //! primitive of a later cell could still be; a closest-hit query therefore stops only when its best hit lies
-//! within the current cell's parametric interval. Shadow rays stop at the first hit.
+//! within the current cell's parametric interval. Shadow rays stop at the first hit. A small per-query mailbox
+//! keeps a primitive spanning several cells from being tested once per cell. Most of the time goes into
+//! stepping through empty cells, so the step is kept short: the three axes sit in SIMD lanes (no unpredictable
+//! three-way branch), the next plane parameters advance by one add and are recomputed exactly in every
+//! non-empty cell and every few steps, and a one-bit-per-cell occupancy map, small enough to stay in cache,
+//! says which cells have a list at all.
 //!
 //! **Robustness.** Cell boundaries computed by the traversal and by the build round differently, so every
 //! primitive is also listed in the cells within a small margin of its bounds; a hit at a boundary is then found
 //! from either side. Primitives whose bounds are not finite (or are empty) are kept in a side list that every ray
 //! tests, so the answer stays exact whatever the input.
+//!
+//! **Parameters.** `lambda` (cells per primitive, default 64, measured: see `DEFAULT_LAMBDA`), `max_cells`
+//! (default 2²⁴) and `separate_large` (default 0). The grid's weakness is a small, detailed object in a large
+//! scene box (the "teapot in a stadium"): the sphereflake's floor makes the flake fill under 1 % of the box.
+//! `separate_large=1` keeps a few primitives spanning half the scene (the floor) out of the cells, in the side
+//! list, and fits the grid to the rest; it is off by default so that `grid` is the textbook structure.
 
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray, Vec3};
@@ -31,11 +42,29 @@ use glam::Vec3Swizzles;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};
 
-/// Cells per primitive. Measured on the sphereflake at level 5 (66,430 spheres and a 24×24 floor, so most
-/// cells are empty air above the floor), 640×480, 2 spp, two threads; render seconds (cells visited per ray):
-/// see the table in the crate's report; filled in below by measurement.
-const DEFAULT_LAMBDA: f64 = 8.0;
-const DEFAULT_LAMBDA_TEXT: &str = "8";
+/// Cells per primitive, chosen by measurement on the benchmark scene: the sphereflake at level 5 (66,430
+/// spheres above a 24×24 floor, so the flake fills under 1 % of the grid's box: Haines' "teapot in a
+/// stadium"), `raylab render -D level=5 --width 640 --height 480 --spp 2 --accel grid --accel-param lambda=L`,
+/// 3.14 M rays. Render seconds with one free core (the second was busy during the measurement; best of three),
+/// cells visited and primitive tests per ray:
+///
+/// | λ   | cells | MiB  | build s | render s | cells/ray | tests/ray |
+/// |-----|-------|------|---------|----------|-----------|-----------|
+/// | 4   | 254 k | 1.4  | 0.019   | 4.26     | 19.8      | 191.9     |
+/// | 8   | 539 k | 2.6  | 0.014   | 3.04     | 25.3      | 119.4     |
+/// | 16  | 1.07 M| 4.8  | 0.019   | 2.36     | 31.7      | 76.5      |
+/// | 32  | 2.16 M| 9.3  | 0.027   | 1.98     | 40.0      | 50.0      |
+/// | 48  | 3.13 M| 13.2 | 0.032   | 1.86     | 45.3      | 39.9      |
+/// | 64  | 4.34 M| 18.1 | 0.045   | 1.84     | 50.5      | 33.0      |
+/// | 96  | 6.38 M| 26.4 | 0.066   | 1.77     | 57.4      | 27.0      |
+/// | 128 | 8.59 M| 35.3 | 0.075   | 1.80     | 63.3      | 22.5      |
+///
+/// The curve is flat from 48 to 128; 64 is its knee, at half the memory of 128. The stadium is why it is far
+/// above the textbook 1–8: on a compact scene (the Stanford bunny as 35,947 spheres of radius 0.001) primary
+/// rays are fastest at λ = 4–8 and 15 % slower at 64, shadow rays flat. With `separate_large=1` the floor
+/// leaves the grid and λ = 2–4 is best (render 1.00–1.05 s on the same core; 1: 1.05, 8: 1.00–1.08).
+const DEFAULT_LAMBDA: f64 = 64.0;
+const DEFAULT_LAMBDA_TEXT: &str = "64";
 
 /// Default cap on the cell count: 2²⁴ cells keep the offsets array at 64 MiB.
 const DEFAULT_MAX_CELLS: u64 = 1 << 24;
@@ -253,7 +282,9 @@ fn sort_cells(offsets: &[u32], refs: &mut [u32]) {
 }
 
 impl UniformGrid {
-    /// Builds the grid with `lambda` cells per primitive and at most `max_cells` cells.
+    /// Builds the grid with about `lambda` cells per primitive and at most `max_cells` cells. With
+    /// `separate_large`, a few primitives spanning half the scene (see `LARGE_FRACTION`) are kept out of the
+    /// cells and tested by every ray, and the grid covers the remaining primitives only.
     pub fn build_with<P: PrimitiveSet + ?Sized>(prims: &P, lambda: f64, max_cells: u64, separate_large: bool) -> Self {
         let n = prims.len().min(u32::MAX as usize) as u32;
         let boxes: Vec<Aabb> = (0..n).into_par_iter().map(|i| prims.bounds(i)).collect();
@@ -296,7 +327,7 @@ impl UniformGrid {
             leaves: 0,
         };
         if scene.is_empty() {
-            return grid; // nothing placeable: no cell is ever visited (the slab test misses the empty box)
+            return grid; // nothing for the cells: the walk returns at once
         }
 
         // Pad so that a flat or point-like scene still has a box of positive volume (and a ray in its plane
@@ -640,14 +671,14 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for UniformGrid {
             + self.refs.capacity() * 4
             + self.side.capacity() * 4
             + self.occupied.capacity() * 8;
-        let leaves = self.leaves + u64::from(!self.side.is_empty());
+        let leaves = self.leaves;
         AccelStats {
             nodes: self.cell_count() as u64,
             leaves,
             max_depth: 0,
             bytes: bytes as u64,
             primitive_refs: refs,
-            avg_prims_per_leaf: if leaves == 0 { 0.0 } else { refs as f64 / leaves as f64 },
+            avg_prims_per_leaf: if leaves == 0 { 0.0 } else { self.refs.len() as f64 / leaves as f64 },
             sah_cost: None,
             ..Default::default()
         }
