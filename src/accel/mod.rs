@@ -13,11 +13,13 @@
 //! call per ray (through `Box<dyn Accelerator<P>>`). A wide (4/8-lane) BVH fits behind the same trait.
 
 pub mod bvh;
+mod grid;
 pub mod lbvh;
 mod none;
 mod params;
 mod stats;
 
+pub use grid::UniformGrid;
 pub use none::BruteForce;
 pub use params::{AccelParams, ParamSpec, ParamsError};
 pub use stats::{AccelStats, TraversalCounters};
@@ -179,6 +181,7 @@ macro_rules! registry {
 
 registry! {
     none::BruteForce,
+    grid::UniformGrid,
     bvh::Bvh,
     lbvh::Lbvh,
 }
