@@ -12,10 +12,12 @@
 //! Hot loops are monomorphic: each structure is generic over the primitive set, and a renderer pays one dynamic
 //! call per ray (through `Box<dyn Accelerator<P>>`). A wide (4/8-lane) BVH fits behind the same trait.
 
+mod kdtree;
 mod none;
 mod params;
 mod stats;
 
+pub use kdtree::KdTree;
 pub use none::BruteForce;
 pub use params::{AccelParams, ParamSpec, ParamsError};
 pub use stats::{AccelStats, TraversalCounters};
@@ -169,4 +171,5 @@ macro_rules! registry {
 
 registry! {
     none::BruteForce,
+    kdtree::KdTree,
 }
