@@ -60,8 +60,8 @@ const PAD: f32 = 1.0 / 262_144.0;
 /// 1.5 ulps), so that a ray crossing near a cell's corner cannot skip the cell through rounding.
 const T_SLACK: f32 = 4.0 * f32::EPSILON;
 /// Reference budget: along any root-to-leaf path the references can multiply by at most this factor. Real
-/// scenes stay far below it (sphereflake: about 1.3); it stops pathological inputs (many long crossing
-/// slivers) from duplicating without bound.
+/// scenes stay far below it (the sphereflake has 1.6 references per primitive in all); it stops pathological
+/// inputs (many long crossing slivers) from duplicating without bound.
 const MAX_DUPLICATION: f64 = 32.0;
 
 /// Entries of the per-ray mailbox of recently tested primitives.
@@ -152,13 +152,37 @@ pub struct KdTree {
 impl Build for KdTree {
     const NAME: &'static str = "kdtree";
     const SUMMARY: &'static str = "SAH kd-tree: Wald-Havran O(N log N) build, perfect splits, 8-byte nodes";
+    // The defaults were measured on the benchmark scene, the sphereflake at level 5 (66,432 primitives), 640×480,
+    // 2 spp: its 3.1 M rays of all kinds, recorded from a render, replayed on one thread through the kd-tree and
+    // through a plain binned-SAH BVH (16 bins, leaves of at most 4, ordered traversal) in turns; the last column
+    // is the median over 3–7 runs of kd-tree time / BVH time (run-to-run spread ±0.03 on the shared machine).
+    //
+    //   K_T/K_I  bonus  nodes    refs/prim  depth  nodes/ray  tests/ray  kd/BVH
+    //   0.33     0.2    358,677  3.25       29     30.9       2.69       1.25
+    //   0.67     0.2    244,165  2.53       29     29.5       3.33       1.24
+    //   1.33     0.2    121,853  1.95       29     27.1       4.71       1.21
+    //   2.0      0.2     76,459  1.69       29     25.9       6.16       1.18
+    //   2.5      0.0     45,005  1.60       23     25.5       8.22       1.19
+    //   2.5      0.1     50,557  1.57       24     25.3       7.30       1.19
+    //   2.5      0.2     59,779  1.56       28     25.4       6.97       1.17   <- defaults
+    //   2.5      0.3     68,521  1.56       29     26.2       6.81       1.23
+    //   2.67     0.2     56,185  1.53       26     25.2       7.19       1.18
+    //   2.67     0.4     64,013  1.53       29     27.3       7.09       1.25
+    //   4.0      0.2     37,421  1.42       25     23.8      10.40       1.22
+    //   6.0      0.2     23,443  1.34       23     22.9      13.58       1.26
+    //
+    // The optimum is flat. A node step (about 9 ns: a dependent load and an unpredictable branch) costs somewhat
+    // more than a sphere test (about 7 ns of independent work that the processor overlaps), and the greedy SAH
+    // does best with interior nodes priced at about 2.5 tests; past that, leaves grow faster than paths shorten.
+    // At these costs no node of two primitives is worth splitting, so `leaf_size` 1 and 2 give the same tree, and
+    // the automatic depth cap (29 here) does not bind.
     const PARAMS: &'static [ParamSpec] = &[
+        ParamSpec { key: "traversal_cost", default: "1", help: "SAH cost of visiting an interior node (K_T)" },
         ParamSpec {
-            key: "traversal_cost",
-            default: "1",
-            help: "SAH cost of visiting an interior node (K_T), relative to intersection_cost",
+            key: "intersection_cost",
+            default: "0.4",
+            help: "SAH cost of one primitive test (K_I), relative to traversal_cost",
         },
-        ParamSpec { key: "intersection_cost", default: "1.5", help: "SAH cost of one primitive test (K_I)" },
         ParamSpec {
             key: "empty_bonus",
             default: "0.2",
@@ -184,7 +208,7 @@ impl Build for KdTree {
         };
         let config = Config {
             traversal_cost: params.get("traversal_cost", 1.0f64, 1e-3, 1e6)?,
-            intersection_cost: params.get("intersection_cost", 1.5f64, 1e-3, 1e6)?,
+            intersection_cost: params.get("intersection_cost", 0.4f64, 1e-3, 1e6)?,
             empty_bonus: params.get("empty_bonus", 0.2f64, 0.0, 0.99)?,
             max_depth,
             leaf_size: params.get("leaf_size", 1usize, 1, INDEX_LIMIT)?,
@@ -452,20 +476,14 @@ impl<P: PrimitiveSet + ?Sized> Builder<'_, P> {
             let (mut below, mut above) = (0usize, n);
             let mut i = 0;
             while i < ev.len() {
+                // The events at one position, counted by kind (they are sorted end, planar, start).
                 let p = ev[i].pos;
-                let (mut ends, mut planars, mut starts) = (0, 0, 0);
-                while i < ev.len() && ev[i].pos == p && ev[i].kind() == END {
-                    ends += 1;
+                let mut counts = [0usize; 3];
+                while let Some(e) = ev.get(i).filter(|e| e.pos == p) {
+                    counts[e.kind() as usize] += 1;
                     i += 1;
                 }
-                while i < ev.len() && ev[i].pos == p && ev[i].kind() == PLANAR {
-                    planars += 1;
-                    i += 1;
-                }
-                while i < ev.len() && ev[i].pos == p && ev[i].kind() == START {
-                    starts += 1;
-                    i += 1;
-                }
+                let [ends, planars, starts] = counts;
                 above -= planars + ends;
 
                 let (wb, wa) = (f64::from(p - lo), f64::from(hi - p));
@@ -473,6 +491,9 @@ impl<P: PrimitiveSet + ?Sized> Builder<'_, P> {
                 let pa = 2.0 * (cross + wa * perimeter) * inv_area;
                 // Both placements of the primitives lying in the plane (Wald and Havran, section 4.2).
                 for planar_below in [true, false] {
+                    if !planar_below && planars == 0 {
+                        break;
+                    }
                     let (nb, na) = if planar_below { (below + planars, above) } else { (below, above + planars) };
                     // A child that is the whole cell again with all the references is no progress (this happens
                     // only for planes on the cell's boundary); refusing it rules out endless recursion.
@@ -521,7 +542,8 @@ impl<P: PrimitiveSet + ?Sized> Builder<'_, P> {
             }
         }
 
-        // New node-local indices of the references in each child (u32::MAX: not in that child).
+        // New node-local indices of the references that go to one child only (u32::MAX: not, or to both, whose
+        // events are made afresh from their clipped boxes).
         let mut below_id = vec![u32::MAX; refs.len()];
         let mut above_id = vec![u32::MAX; refs.len()];
         let mut below_refs = Vec::with_capacity(split.below);
@@ -547,13 +569,11 @@ impl<P: PrimitiveSet + ?Sized> Builder<'_, P> {
                         bb = r.bounds.intersection(below_cell);
                         ba = r.bounds.intersection(above_cell);
                     }
-                    for (b, ids, child, new) in [
-                        (bb, &mut below_id, &mut below_refs, &mut below_new),
-                        (ba, &mut above_id, &mut above_refs, &mut above_new),
-                    ] {
+                    for (b, child, new) in
+                        [(bb, &mut below_refs, &mut below_new), (ba, &mut above_refs, &mut above_new)]
+                    {
                         if !b.is_empty() {
                             let id = child.len() as u32;
-                            ids[j] = id;
                             child.push(Ref { bounds: b, ..*r });
                             for (axis, ev) in new.iter_mut().enumerate() {
                                 push_events(ev, axis, id, &b);
@@ -563,6 +583,8 @@ impl<P: PrimitiveSet + ?Sized> Builder<'_, P> {
                 }
             }
         }
+        let (below_only, above_only) =
+            (below_id.iter().filter(|&&i| i != u32::MAX).count(), above_id.iter().filter(|&&i| i != u32::MAX).count());
         drop(refs);
 
         let mut below_events: [Vec<Event>; 3] = Default::default();
@@ -570,8 +592,8 @@ impl<P: PrimitiveSet + ?Sized> Builder<'_, P> {
         for (axis, ev) in events.into_iter().enumerate() {
             sort_events(&mut below_new[axis]);
             sort_events(&mut above_new[axis]);
-            below_events[axis] = merge(kept(&ev, &side, Side::Below, &below_id), &below_new[axis]);
-            above_events[axis] = merge(kept(&ev, &side, Side::Above, &above_id), &above_new[axis]);
+            below_events[axis] = merge(&ev, &below_id, below_only, &below_new[axis]);
+            above_events[axis] = merge(&ev, &above_id, above_only, &above_new[axis]);
         }
         ((below_refs, below_events), (above_refs, above_events))
     }
@@ -602,29 +624,25 @@ fn split_cell(cell: &Aabb, axis: usize, pos: f32) -> (Aabb, Aabb) {
     (below, above)
 }
 
-/// The events of the references that go to one side only, renumbered for the child; their order is kept.
-fn kept<'a>(ev: &'a [Event], side: &'a [Side], wanted: Side, ids: &'a [u32]) -> impl Iterator<Item = Event> + 'a {
-    ev.iter()
-        .filter(move |e| side[e.index()] == wanted)
-        .map(move |e| Event { pos: e.pos, code: (ids[e.index()] << 2) | e.kind() })
-}
-
-/// Merges a sorted event stream with a sorted slice.
-fn merge(a: impl Iterator<Item = Event>, b: &[Event]) -> Vec<Event> {
-    let mut out = Vec::with_capacity(b.len() + 16);
-    let mut b = b.iter().copied().peekable();
-    for e in a {
-        while let Some(&f) = b.peek() {
-            if event_order(&f, &e) == Ordering::Less {
-                out.push(f);
-                b.next();
-            } else {
-                break;
-            }
+/// The events of `ev` whose references have a new index in `ids` (renumbered, in order), merged with the sorted
+/// `new` events.
+/// `kept` references (each with one or two events) keep theirs.
+fn merge(ev: &[Event], ids: &[u32], kept: usize, new: &[Event]) -> Vec<Event> {
+    let mut out = Vec::with_capacity(ev.len().min(2 * kept) + new.len());
+    let mut j = 0;
+    for e in ev {
+        let id = ids[e.index()];
+        if id == u32::MAX {
+            continue;
+        }
+        let e = Event { pos: e.pos, code: (id << 2) | e.kind() };
+        while j < new.len() && event_order(&new[j], &e) == Ordering::Less {
+            out.push(new[j]);
+            j += 1;
         }
         out.push(e);
     }
-    out.extend(b);
+    out.extend_from_slice(&new[j..]);
     out
 }
 
@@ -689,11 +707,25 @@ impl KdTree {
                     } else if t_plane < t0 - t0.abs() * T_SLACK {
                         node = second;
                     } else {
-                        stack[sp] = MaybeUninit::new((second as u32, if t_plane > t0 { t_plane } else { t0 }, t1));
-                        sp += 1;
-                        node = first;
-                        if t_plane < t1 {
-                            t1 = t_plane;
+                        let t_split = if t_plane > t0 { t_plane } else { t0 };
+                        // Half the leaves are empty (cut-off empty space). A glance at the two children, the
+                        // below one in the same cache line and the other needed soon anyway, spares a stack
+                        // round trip and a loop iteration for an empty one.
+                        if self.nodes[second].flags == LEAF {
+                            node = first;
+                            if t_plane < t1 {
+                                t1 = t_plane;
+                            }
+                        } else if self.nodes[first].flags == LEAF {
+                            node = second;
+                            t0 = t_split;
+                        } else {
+                            stack[sp] = MaybeUninit::new((second as u32, t_split, t1));
+                            sp += 1;
+                            node = first;
+                            if t_plane < t1 {
+                                t1 = t_plane;
+                            }
                         }
                     }
                     continue;
@@ -739,7 +771,9 @@ impl KdTree {
                     // SAFETY: entries `0..sp` were all written by the push above before `sp` passed them.
                     let (nd, a, b) = unsafe { stack[sp].assume_init() };
                     if a <= t_best {
-                        (node, t0, t1) = (nd as usize, a, b);
+                        // Nothing beyond the best hit matters: clipping the interval there turns the planes past
+                        // it into one-sided steps instead of pushes that would only be popped and skipped.
+                        (node, t0, t1) = (nd as usize, a, if b < t_best { b } else { t_best });
                         break;
                     }
                 }
