@@ -678,6 +678,10 @@ impl KdTree {
         }
         let root = if self.bounds.is_empty() { None } else { self.bounds.intersect_ray(ray, t_min, t_best) };
         if let Some((mut t0, mut t1)) = root {
+            // The interval widened by a few ulps (see `T_SLACK`), kept up to date next to it so the widening is
+            // off the per-node critical path.
+            let mut t1w = t1 + t1.abs() * T_SLACK;
+            let mut t0w = t0 - t0.abs() * T_SLACK;
             // Per-axis ray constants as arrays: indexing a SIMD vector by a run-time axis goes through memory.
             let org = ray.origin.to_array();
             let inv = ray.inv_dir.to_array();
@@ -699,12 +703,12 @@ impl KdTree {
                     // `0 · ∞ = NaN`, every comparison below fails and both children get the whole interval.
                     let (below, above) = (node + 1, n.above());
                     let (first, second) = if inv[axis].is_sign_positive() { (below, above) } else { (above, below) };
-                    // Compare against the interval widened by a few ulps (see `T_SLACK`), so that rounding in
-                    // `t_plane` cannot make the ray skip a cell it passes through near a corner. `a < b ? a : b`
-                    // keeps the other operand when `t_plane` is NaN.
-                    if t_plane > t1 + t1.abs() * T_SLACK {
+                    // Compare against the widened interval, so that rounding in `t_plane` cannot make the ray
+                    // skip a cell it passes through near a corner. `a < b ? a : b` keeps the other operand when
+                    // `t_plane` is NaN.
+                    if t_plane > t1w {
                         node = first;
-                    } else if t_plane < t0 - t0.abs() * T_SLACK {
+                    } else if t_plane < t0w {
                         node = second;
                     } else {
                         let t_split = if t_plane > t0 { t_plane } else { t0 };
@@ -715,16 +719,19 @@ impl KdTree {
                             node = first;
                             if t_plane < t1 {
                                 t1 = t_plane;
+                                t1w = t1 + t1.abs() * T_SLACK;
                             }
                         } else if self.nodes[first].flags == LEAF {
                             node = second;
                             t0 = t_split;
+                            t0w = t0 - t0.abs() * T_SLACK;
                         } else {
                             stack[sp] = MaybeUninit::new((second as u32, t_split, t1));
                             sp += 1;
                             node = first;
                             if t_plane < t1 {
                                 t1 = t_plane;
+                                t1w = t1 + t1.abs() * T_SLACK;
                             }
                         }
                     }
@@ -774,6 +781,8 @@ impl KdTree {
                         // Nothing beyond the best hit matters: clipping the interval there turns the planes past
                         // it into one-sided steps instead of pushes that would only be popped and skipped.
                         (node, t0, t1) = (nd as usize, a, if b < t_best { b } else { t_best });
+                        t1w = t1 + t1.abs() * T_SLACK;
+                        t0w = t0 - t0.abs() * T_SLACK;
                         break;
                     }
                 }
@@ -1255,6 +1264,44 @@ mod tests {
             let g = scene(vec![], t);
             check(&g, "triangles", seed, 1500);
         }
+    }
+
+    #[test]
+    fn crossing_slivers_stay_bounded() {
+        // Long thin triangles through the whole scene in all directions: their boxes overlap nearly everything,
+        // so references could multiply; the budget and the SAH keep the tree small and the build quick.
+        let mut r = rng(25);
+        let t: Vec<Triangle> = (0..3000)
+            .map(|_| {
+                let a = point(&mut r, -1.0, 1.0);
+                let b = point(&mut r, -1.0, 1.0);
+                Triangle::new(a, b, b + point(&mut r, -0.002, 0.002))
+            })
+            .collect();
+        let g = scene(vec![], t);
+        let kd = build(&g, &[]);
+        let st = Accelerator::<Geometry>::stats(&kd);
+        assert!(st.primitive_refs <= 32 * 3000, "{} references", st.primitive_refs);
+        compare(&g, &kd, &queries(&g, &kd, 26, 1000), "slivers");
+        let kd = build(&g, &["traversal_cost=0.001", "empty_bonus=0.99"]);
+        let st = Accelerator::<Geometry>::stats(&kd);
+        assert!(st.primitive_refs <= 32 * 3000, "{} references with cheap traversal", st.primitive_refs);
+        compare(&g, &kd, &queries(&g, &kd, 27, 1000), "slivers, cheap traversal");
+    }
+
+    #[test]
+    fn far_from_the_origin() {
+        // Coordinates around 1000 (ulp 6e-5) with spheres of a few hundredths: the padding is relative to the
+        // coordinates, not to the primitive.
+        let mut r = rng(35);
+        let base = Vec3::splat(1000.0);
+        let s: Vec<Sphere> =
+            (0..400).map(|_| Sphere::new(base + point(&mut r, -1.0, 1.0), uniform(&mut r, 0.005, 0.05))).collect();
+        let t = random_triangles(&mut r, 200, 0.2)
+            .into_iter()
+            .map(|t| Triangle::new(t.v[0] + base, t.v[1] + base, t.v[2] + base));
+        let g = scene(s, t.collect());
+        check(&g, "far", 35, 1500);
     }
 
     #[test]
