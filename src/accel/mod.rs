@@ -14,12 +14,14 @@
 
 pub mod bvh;
 mod grid;
+mod kdtree;
 pub mod lbvh;
 mod none;
 mod params;
 mod stats;
 
 pub use grid::UniformGrid;
+pub use kdtree::KdTree;
 pub use none::BruteForce;
 pub use params::{AccelParams, ParamSpec, ParamsError};
 pub use stats::{AccelStats, TraversalCounters};
@@ -182,6 +184,7 @@ macro_rules! registry {
 registry! {
     none::BruteForce,
     grid::UniformGrid,
+    kdtree::KdTree,
     bvh::Bvh,
     lbvh::Lbvh,
 }
