@@ -176,6 +176,11 @@ impl Build for KdTree {
     // does best with interior nodes priced at about 2.5 tests; past that, leaves grow faster than paths shorten.
     // At these costs no node of two primitives is worth splitting, so `leaf_size` 1 and 2 give the same tree, and
     // the automatic depth cap (29 here) does not bind.
+    //
+    // End to end, `raylab render -D level=5 --width 640 --height 480 --spp 2 --accel kdtree` on the two cores
+    // when they were otherwise idle: build 0.16 s, render 0.68 s, 4.6 M rays/s, 25.4 nodes visited and 7.0
+    // primitive tests per ray (59,779 nodes, 866 KiB). A later rerun of the replay puts the kd-tree at 1.09–1.10
+    // times the simple BVH's time at K_I 0.4 and 0.6, and 1.13 at 0.25 and 1.0.
     const PARAMS: &'static [ParamSpec] = &[
         ParamSpec { key: "traversal_cost", default: "1", help: "SAH cost of visiting an interior node (K_T)" },
         ParamSpec {
