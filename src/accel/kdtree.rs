@@ -377,15 +377,16 @@ struct Out {
 }
 
 impl Out {
-    /// Appends a subtree built into its own arrays, shifting its child and primitive offsets.
+    /// Appends a subtree built into its own arrays, shifting its child and primitive offsets. Wrapping: a tree
+    /// beyond the 30-bit indices is refused after the build rather than panicking here.
     fn append(&mut self, sub: Out) {
         let node_base = self.nodes.len() as u32;
         let prim_base = self.prims.len() as u32;
         self.nodes.extend(sub.nodes.into_iter().map(|mut n| {
             if !n.is_leaf() {
-                n.flags += node_base << 2;
+                n.flags = n.flags.wrapping_add(node_base << 2);
             } else if n.count() > 1 {
-                n.data += prim_base;
+                n.data = n.data.wrapping_add(prim_base);
             }
             n
         }));
