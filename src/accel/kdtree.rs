@@ -176,6 +176,11 @@ impl Build for KdTree {
     // does best with interior nodes priced at about 2.5 tests; past that, leaves grow faster than paths shorten.
     // At these costs no node of two primitives is worth splitting, so `leaf_size` 1 and 2 give the same tree, and
     // the automatic depth cap (29 here) does not bind.
+    //
+    // End to end, `raylab render -D level=5 --width 640 --height 480 --spp 2 --accel kdtree` on the two cores
+    // when they were otherwise idle: build 0.16 s, render 0.68 s, 4.6 M rays/s, 25.4 nodes visited and 7.0
+    // primitive tests per ray (59,779 nodes, 866 KiB). A later rerun of the replay puts the kd-tree at 1.09–1.10
+    // times the simple BVH's time at K_I 0.4 and 0.6, and 1.13 at 0.25 and 1.0.
     const PARAMS: &'static [ParamSpec] = &[
         ParamSpec { key: "traversal_cost", default: "1", help: "SAH cost of visiting an interior node (K_T)" },
         ParamSpec {
@@ -372,15 +377,16 @@ struct Out {
 }
 
 impl Out {
-    /// Appends a subtree built into its own arrays, shifting its child and primitive offsets.
+    /// Appends a subtree built into its own arrays, shifting its child and primitive offsets. Wrapping: a tree
+    /// beyond the 30-bit indices is refused after the build rather than panicking here.
     fn append(&mut self, sub: Out) {
         let node_base = self.nodes.len() as u32;
         let prim_base = self.prims.len() as u32;
         self.nodes.extend(sub.nodes.into_iter().map(|mut n| {
             if !n.is_leaf() {
-                n.flags += node_base << 2;
+                n.flags = n.flags.wrapping_add(node_base << 2);
             } else if n.count() > 1 {
-                n.data += prim_base;
+                n.data = n.data.wrapping_add(prim_base);
             }
             n
         }));
