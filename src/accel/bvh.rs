@@ -445,7 +445,8 @@ impl Bvh {
         root.bounds().intersect_ray(ray, t_min, t_max)?;
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
-        let mut stack = [(0u32, 0f32); MAX_DEPTH];
+        // Left uninitialised: zeroing 512 bytes per query cost about 4 % of the render (perf, sphereflake level 5).
+        let mut stack = [const { std::mem::MaybeUninit::<(u32, f32)>::uninit() }; MAX_DEPTH];
         let mut sp = 0usize;
         let mut node = root;
         let (mut visited, mut tests) = (1u64, 0u64);
@@ -474,7 +475,7 @@ impl Bvh {
                     (Some((tl, _)), Some((tr, _))) => {
                         let (near, far, t_far) =
                             if tl <= tr { (l, node.first() + 1, tr) } else { (r, node.first(), tl) };
-                        stack[sp] = (far, t_far);
+                        stack[sp].write((far, t_far));
                         sp += 1;
                         node = near;
                         continue;
@@ -498,7 +499,8 @@ impl Bvh {
                     return best;
                 }
                 sp -= 1;
-                let (idx, t_enter) = stack[sp];
+                // SAFETY: entries below `sp` were written by the push above before `sp` was raised past them.
+                let (idx, t_enter) = unsafe { stack[sp].assume_init() };
                 if t_enter <= t_best {
                     node = &self.nodes[idx as usize];
                     break;

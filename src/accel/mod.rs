@@ -6,7 +6,7 @@
 //! by shadow rays. Structures know nothing about spheres or triangles.
 //!
 //! Adding a structure means one new file with a type that implements [`Build`] and [`Accelerator`], and one
-//! line in the [`registry!`] invocation below; the command line, the shared test suite and the benchmarks
+//! line in the `registry!` invocation below; the command line, the shared test suite and the benchmarks
 //! find it through [`NAMES`] and [`build`].
 //!
 //! Hot loops are monomorphic: each structure is generic over the primitive set, and a renderer pays one dynamic
