@@ -317,7 +317,9 @@ fn split_sah(
     scratch: &mut Scratch,
 ) -> Option<(Range, Range)> {
     let n = r.len();
-    if n <= 1 {
+    // A split costs at least the traversal cost, so a range whose leaf costs no more than that stays a leaf
+    // without binning (with the default costs: every range of one or two primitives, most calls).
+    if n <= 1 || (n <= cfg.max_leaf && cfg.intersection_cost * n as f32 <= cfg.traversal_cost) {
         return None;
     }
     let cb = r.centroids;
