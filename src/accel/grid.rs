@@ -59,10 +59,12 @@ use std::sync::atomic::{AtomicU32, Ordering};
 /// | 96  | 6.38 M| 26.4 | 0.066   | 1.77     | 57.4      | 27.0      |
 /// | 128 | 8.59 M| 35.3 | 0.075   | 1.80     | 63.3      | 22.5      |
 ///
-/// The curve is flat from 48 to 128; 64 is its knee, at half the memory of 128. The stadium is why it is far
+/// With both cores free (2 threads): λ = 32 renders in 1.21–1.25 s, 64 in 0.99–1.16 s (2.7–3.2 M rays/s),
+/// 96 in 1.12–1.16 s. The curve is flat from 48 to 128; 64 is its knee, at half the memory of 128. The stadium is why it is far
 /// above the textbook 1–8: on a compact scene (the Stanford bunny as 35,947 spheres of radius 0.001) primary
 /// rays are fastest at λ = 4–8 and 15 % slower at 64, shadow rays flat. With `separate_large=1` the floor
-/// leaves the grid and λ = 2–4 is best (render 1.00–1.05 s on the same core; 1: 1.05, 8: 1.00–1.08).
+/// leaves the grid and λ = 2–4 is best (render 1.00–1.05 s on the same core; 1: 1.05, 8: 1.00–1.08; with
+/// both cores, λ = 4: 0.62 s, 5.0 M rays/s).
 const DEFAULT_LAMBDA: f64 = 64.0;
 const DEFAULT_LAMBDA_TEXT: &str = "64";
 
