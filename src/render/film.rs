@@ -69,7 +69,8 @@ impl OutputFormat {
     }
 }
 
-fn output_dir(path: &Path) -> &Path {
+/// The folder an output file goes into (`.` for a bare file name).
+pub fn output_dir(path: &Path) -> &Path {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

@@ -126,7 +126,7 @@ fn runtime(e: impl std::fmt::Display) -> CmdError {
 
 /// The folder a file will be written into must exist.
 fn check_file_target(path: &Path, option: &str) -> Result<(), CmdError> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = raylab::render::output_dir(path);
     if !dir.is_dir() {
         return Err(usage(format!("folder '{}' for {option} does not exist", dir.display())));
     }

@@ -120,7 +120,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
     OutputFormat::for_path(&output).map_err(usage)?;
     if let Some(p) = &args.stats_json {
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let dir = render::output_dir(p);
         if !dir.is_dir() {
             return Err(usage(format!("folder '{}' for --stats-json does not exist", dir.display())));
         }
