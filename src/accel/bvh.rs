@@ -76,10 +76,154 @@ impl BvhNode {
     }
 }
 
+/// The two children of an interior node on one 64-byte cache line, transposed so that one 4-wide operation
+/// works on both boxes: `x` holds `[left min, right min, left max, right max]` of the x coordinates, likewise
+/// `y` and `z`; `links` holds `[left first, left count, right first, right count]`, where `first` is, for an
+/// interior child (count 0), the index of the pair holding *its* children, and for a leaf its first primitive.
+/// Each node still takes 32 bytes (its box and link), stored with its sibling as in tinybvh's and Embree's
+/// wide layouts; the lane count is what a 4- or 8-wide BVH would widen.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct NodePair {
+    x: glam::Vec4,
+    y: glam::Vec4,
+    z: glam::Vec4,
+    links: [u32; 4],
+}
+
+const _: () = assert!(size_of::<NodePair>() == 2 * size_of::<BvhNode>());
+
+impl NodePair {
+    const EMPTY: NodePair = NodePair { x: glam::Vec4::ZERO, y: glam::Vec4::ZERO, z: glam::Vec4::ZERO, links: [0; 4] };
+
+    /// Stores `n` as child `side` (0 left, 1 right); `n` links by node index, as the builders produce.
+    fn set(&mut self, side: usize, n: &BvhNode) {
+        let b = n.bounds();
+        self.x[side] = b.min.x;
+        self.x[side + 2] = b.max.x;
+        self.y[side] = b.min.y;
+        self.y[side + 2] = b.max.y;
+        self.z[side] = b.min.z;
+        self.z[side + 2] = b.max.z;
+        // Children of an interior node sit at node indices 2k + 1 and 2k + 2, which is pair k.
+        self.links[2 * side] = if n.is_leaf() { n.first() } else { (n.first() - 1) / 2 };
+        self.links[2 * side + 1] = n.count();
+    }
+
+    /// Child `side` as a node linking by node index (the inverse of [`NodePair::set`]).
+    fn get(&self, side: usize) -> BvhNode {
+        let min = Vec3::new(self.x[side], self.y[side], self.z[side]);
+        let max = Vec3::new(self.x[side + 2], self.y[side + 2], self.z[side + 2]);
+        let (first, count) = (self.links[2 * side], self.links[2 * side + 1]);
+        let first = if count > 0 { first } else { 2 * first + 1 };
+        BvhNode::leaf_node(&Aabb { min, max }, first, count)
+    }
+}
+
+/// The nodes of a tree: the root, and the children of every interior node as a [`NodePair`] in one
+/// contiguous, cache-line-aligned array. Node `i > 0` (in the builders' numbering, siblings at `2k + 1` and
+/// `2k + 2`) is side `(i − 1) % 2` of pair `(i − 1) / 2`.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct NodeArray {
+    root: BvhNode,
+    pairs: Vec<NodePair>,
+    len: usize,
+}
+
+impl NodeArray {
+    /// Lays `tree` out, copying each node once: root first, then recursively `[left root, right root, rest of
+    /// left, rest of right]`, so the two children of every node are adjacent and start at an odd index.
+    pub(crate) fn from_subtree(tree: Subtree) -> Self {
+        let len = tree.len();
+        let mut nodes = NodeArray { root: BvhNode::default(), pairs: vec![NodePair::EMPTY; len / 2], len };
+        place(tree, &mut nodes, 0, 1);
+        nodes
+    }
+
+    /// Number of nodes.
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True for the tree of no primitives.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Node `i`, linking by node index.
+    pub(crate) fn get(&self, i: usize) -> Option<BvhNode> {
+        match i {
+            _ if i >= self.len => None,
+            0 => Some(self.root),
+            _ => Some(self.pairs[(i - 1) / 2].get((i - 1) % 2)),
+        }
+    }
+
+    fn put(&mut self, i: usize, n: BvhNode) {
+        if i == 0 {
+            self.root = n;
+        } else {
+            self.pairs[(i - 1) / 2].set((i - 1) % 2, &n);
+        }
+    }
+
+    /// Bytes of node storage.
+    fn bytes(&self) -> usize {
+        size_of::<BvhNode>() + self.pairs.len() * size_of::<NodePair>()
+    }
+}
+
+/// A subtree as a builder returns it, before layout: nodes built serially (root first, child links relative
+/// to that root), or two subtrees built in parallel under a root node. [`NodeArray::from_subtree`] lays the
+/// whole tree out once; joining the arrays at every parallel level instead copied the lower levels again at
+/// each (7 % of the LBVH's build on sphereflake level 5).
+#[derive(Debug)]
+pub(crate) enum Subtree {
+    /// Serially built nodes.
+    Nodes(Vec<BvhNode>),
+    /// A root (its child link is set at layout) over two subtrees; `len` counts all their nodes.
+    Join { root: BvhNode, children: Box<(Subtree, Subtree)>, len: usize },
+}
+
+impl Subtree {
+    /// The subtree with root `root` (an interior node) over `left` and `right`.
+    pub(crate) fn join(root: BvhNode, left: Subtree, right: Subtree) -> Self {
+        let len = 1 + left.len() + right.len();
+        Subtree::Join { root, children: Box::new((left, right)), len }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Subtree::Nodes(v) => v.len(),
+            Subtree::Join { len, .. } => *len,
+        }
+    }
+}
+
+/// Writes `tree` into `out`, its root at node index `root` and its other nodes from `rest` on.
+fn place(tree: Subtree, out: &mut NodeArray, root: usize, rest: usize) {
+    match tree {
+        Subtree::Nodes(v) => {
+            // Local index k > 0 goes to rest + k − 1.
+            let fix = |n: BvhNode| if n.is_leaf() { n } else { n.with_first(n.first() + rest as u32 - 1) };
+            for (k, &n) in v.iter().enumerate() {
+                out.put(if k == 0 { root } else { rest + k - 1 }, fix(n));
+            }
+        }
+        Subtree::Join { root: node, children, .. } => {
+            let (left, right) = *children;
+            out.put(root, node.with_first(rest as u32));
+            let right_rest = rest + 2 + left.len() - 1;
+            place(left, out, rest, rest + 2);
+            place(right, out, rest + 1, right_rest);
+        }
+    }
+}
+
 /// A built BVH: nodes (root first) and primitive indices in leaf order.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
-    pub(crate) nodes: Vec<BvhNode>,
+    pub(crate) nodes: NodeArray,
     pub(crate) prim_ids: Vec<u32>,
     /// Cost constants the SAH figure of [`Bvh::stats`] is computed with.
     pub(crate) traversal_cost: f32,
@@ -152,10 +296,10 @@ impl Build for Bvh {
             })
             .collect();
         let nodes = if refs.is_empty() {
-            Vec::new()
+            NodeArray::default()
         } else {
             let root = Range::over(&refs, 0, refs.len());
-            build_sah(&mut refs, 0, root, &cfg, 0)
+            NodeArray::from_subtree(build_sah(&mut refs, 0, root, &cfg, 0))
         };
         Ok(Bvh {
             nodes,
@@ -218,8 +362,8 @@ impl Range {
 }
 
 /// Builds the subtree over `refs` (which it reorders into leaf order; `offset` is their position in the whole
-/// array). Returns the subtree's nodes, its root first, child indices relative to that root.
-fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Vec<BvhNode> {
+/// array).
+fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Subtree {
     if r.len() > PARALLEL_THRESHOLD && depth + 1 < MAX_DEPTH {
         if let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new()) {
             let mid = left.len();
@@ -229,27 +373,10 @@ fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, de
                 || build_sah(left_refs, offset, left, cfg, depth + 1),
                 || build_sah(right_refs, offset + mid, right, cfg, depth + 1),
             );
-            return join_subtrees(BvhNode::interior(&r.bounds, 1), l, rt);
+            return Subtree::join(BvhNode::interior(&r.bounds, 0), l, rt);
         }
     }
-    build_serial(refs, offset, r, cfg, depth)
-}
-
-/// Lays out `[root, left root, right root, rest of left, rest of right]`, renumbering child links, so the two
-/// children of every node stay adjacent.
-pub(crate) fn join_subtrees(root: BvhNode, left: Vec<BvhNode>, right: Vec<BvhNode>) -> Vec<BvhNode> {
-    let (nl, nr) = (left.len() as u32, right.len() as u32);
-    // Position of node k of the left subtree in the joined array, and of node k of the right one.
-    let map_l = |k: u32| if k == 0 { 1 } else { k + 2 };
-    let map_r = |k: u32| if k == 0 { 2 } else { nl + 1 + k };
-    let fix = |n: BvhNode, map: &dyn Fn(u32) -> u32| if n.is_leaf() { n } else { n.with_first(map(n.first())) };
-    let mut out = Vec::with_capacity((1 + nl + nr) as usize);
-    out.push(root);
-    out.push(fix(left[0], &map_l));
-    out.push(fix(right[0], &map_r));
-    out.extend(left[1..].iter().map(|&n| fix(n, &map_l)));
-    out.extend(right[1..].iter().map(|&n| fix(n, &map_r)));
-    out
+    Subtree::Nodes(build_serial(refs, offset, r, cfg, depth))
 }
 
 /// The serial builder: an explicit work stack, each interior node reserving two adjacent child slots.
@@ -431,9 +558,16 @@ fn split_sah(
     Some((Range::over(refs, r.start, r.start + mid), Range::over(refs, r.start + mid, r.end)))
 }
 
+/// `[a2, a3, a0, a1]`: the far planes' distances beside the near planes' (see [`NodePair`]).
+#[inline(always)]
+fn swap_halves(v: glam::Vec4) -> glam::Vec4 {
+    glam::Vec4Swizzles::zwxy(v)
+}
+
 impl Bvh {
-    /// The one traversal loop. `ANY` selects the early-exit occlusion query. Children are visited nearer
-    /// first; the farther one is pushed with its entry distance and skipped on pop if a closer hit was found.
+    /// The one traversal loop. `ANY` selects the early-exit occlusion query. Both children of a node are tested
+    /// at once (see [`NodePair`]) and visited nearer first; the farther one is pushed with its entry distance
+    /// and skipped on pop if a closer hit was found.
     #[inline(always)]
     fn traverse<P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
@@ -443,19 +577,27 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        let root = self.nodes.first()?;
+        let root = self.nodes.get(0)?;
         root.bounds().intersect_ray(ray, t_min, t_max)?;
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
-        // Left uninitialised: zeroing 512 bytes per query cost about 4 % of the render (perf, sphereflake level 5).
-        let mut stack = [const { std::mem::MaybeUninit::<(u32, f32)>::uninit() }; MAX_DEPTH];
+        // Left uninitialised: zeroing the stack per query cost about 4 % of the render (perf, sphereflake level 5).
+        let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; MAX_DEPTH];
         let mut sp = 0usize;
-        let mut node = root;
+        // The node being visited: (pair of its children, 0) if interior, (first primitive, count) if a leaf.
+        let (mut first, mut count) = (root.first(), root.count());
+        if count == 0 {
+            first = (first - 1) / 2;
+        }
+        let (o, inv) = (ray.origin, ray.inv_dir);
+        let (ox, oy, oz) = (glam::Vec4::splat(o.x), glam::Vec4::splat(o.y), glam::Vec4::splat(o.z));
+        let (ix, iy, iz) = (glam::Vec4::splat(inv.x), glam::Vec4::splat(inv.y), glam::Vec4::splat(inv.z));
+        let t_lo = glam::Vec4::splat(t_min);
         let (mut visited, mut tests) = (1u64, 0u64);
         loop {
-            if node.is_leaf() {
-                let first = node.first() as usize;
-                for &id in &self.prim_ids[first..first + node.count() as usize] {
+            if count > 0 {
+                let start = first as usize;
+                for &id in &self.prim_ids[start..start + count as usize] {
                     tests += 1;
                     if let Some((t, u, v)) = prims.intersect(id, ray, t_min, t_best) {
                         t_best = t;
@@ -468,29 +610,38 @@ impl Bvh {
                     }
                 }
             } else {
-                let l = &self.nodes[node.first() as usize];
-                let r = &self.nodes[node.first() as usize + 1];
+                let p = &self.nodes.pairs[first as usize];
                 visited += 2;
-                let hl = l.bounds().intersect_ray(ray, t_min, t_best);
-                let hr = r.bounds().intersect_ray(ray, t_min, t_best);
-                match (hl, hr) {
-                    (Some((tl, _)), Some((tr, _))) => {
-                        let (near, far, t_far) =
-                            if tl <= tr { (l, node.first() + 1, tr) } else { (r, node.first(), tl) };
-                        stack[sp].write((far, t_far));
-                        sp += 1;
-                        node = near;
-                        continue;
+                // The slab test of `Aabb::intersect_ray` on both boxes: lanes 0 and 1 are the left and right
+                // child. Per axis, the distances to both planes of both boxes, then each box's near and far
+                // distance by swapping halves; operands that can be NaN (0 · ∞ on a slab plane) come first, so
+                // `minps`/`maxps` return the other, exactly as the single-box test does.
+                let (tx, ty, tz) = ((p.x - ox) * ix, (p.y - oy) * iy, (p.z - oz) * iz);
+                let (sx, sy, sz) = (swap_halves(tx), swap_halves(ty), swap_halves(tz));
+                let enter = tz.min(sz).max(ty.min(sy).max(tx.min(sx).max(t_lo)));
+                let exit = tz.max(sz).min(ty.max(sy).min(tx.max(sx).min(glam::Vec4::splat(t_best))));
+                let hit = enter.cmple(exit * (1.0 + 2.0 * f32::EPSILON)).bitmask() & 0b11;
+                let l = &p.links;
+                // Branches rather than a branch-free select: a predicted branch lets the processor fetch the
+                // next pair before this test completes; a select made every step wait for it (8 % slower).
+                if hit == 0b11 {
+                    // Shadow rays need any hit, not the nearest: they take the left child first, which saves
+                    // the hard-to-predict ordering branch.
+                    if ANY || enter.x <= enter.y {
+                        stack[sp].write((l[2], l[3], enter.y));
+                        (first, count) = (l[0], l[1]);
+                    } else {
+                        stack[sp].write((l[0], l[1], enter.x));
+                        (first, count) = (l[2], l[3]);
                     }
-                    (Some(_), None) => {
-                        node = l;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = r;
-                        continue;
-                    }
-                    (None, None) => {}
+                    sp += 1;
+                    continue;
+                } else if hit == 0b01 {
+                    (first, count) = (l[0], l[1]);
+                    continue;
+                } else if hit == 0b10 {
+                    (first, count) = (l[2], l[3]);
+                    continue;
                 }
             }
             // Pop the next node that can still hold a closer hit.
@@ -502,9 +653,9 @@ impl Bvh {
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written by the push above before `sp` was raised past them.
-                let (idx, t_enter) = unsafe { stack[sp].assume_init() };
+                let (f, n, t_enter) = unsafe { stack[sp].assume_init() };
                 if t_enter <= t_best {
-                    node = &self.nodes[idx as usize];
+                    (first, count) = (f, n);
                     break;
                 }
             }
@@ -514,9 +665,9 @@ impl Bvh {
     /// Shape statistics of the tree: nodes, leaves, depth, bytes, references and SAH cost.
     pub(crate) fn tree_stats(&self) -> AccelStats {
         let mut s = AccelStats { nodes: self.nodes.len() as u64, ..Default::default() };
-        s.bytes = (self.nodes.len() * size_of::<BvhNode>() + self.prim_ids.len() * 4) as u64;
+        s.bytes = (self.nodes.bytes() + self.prim_ids.len() * 4) as u64;
         s.primitive_refs = self.prim_ids.len() as u64;
-        let Some(root) = self.nodes.first() else {
+        let Some(root) = self.nodes.get(0) else {
             s.sah_cost = Some(0.0);
             return s;
         };
@@ -524,7 +675,7 @@ impl Bvh {
         let mut cost = 0.0f64;
         let mut stack = vec![(0usize, 0u32)];
         while let Some((i, d)) = stack.pop() {
-            let n = &self.nodes[i];
+            let Some(n) = self.nodes.get(i) else { continue };
             let rel = n.bounds().surface_area() as f64 / root_area;
             s.max_depth = s.max_depth.max(d);
             if n.is_leaf() {

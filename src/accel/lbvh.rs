@@ -1,15 +1,19 @@
 //! `lbvh`: a linear BVH, built by sorting primitives along a Morton curve and emitting the hierarchy from the
 //! sorted codes, with no surface area heuristic.
 //!
-//! Lauterbach et al., "Fast BVH Construction on GPUs" (Eurographics 2009) introduced the method; the hierarchy
-//! here is emitted as in Karras, "Maximizing Parallelism in the Construction of BVHs, Octrees, and k-d Trees"
-//! (HPG 2012): every internal node finds its own key range and split independently from the sorted 63-bit codes
-//! (21 bits per axis), so all of them are computed in parallel. Equal codes are told apart by their index, as
-//! Karras proposes. Codes are sorted by a parallel radix sort. Node bounds are then computed bottom-up while
-//! the tree is laid out in the [`Bvh`] node format, so the LBVH shares the BVH's traversal exactly: the two differ
-//! only in how they are built.
+//! Lauterbach et al., "Fast BVH Construction on GPUs" (Eurographics 2009) introduced the method. The hierarchy
+//! is Karras' binary radix tree over the sorted 63-bit codes (21 bits per axis; "Maximizing Parallelism in the
+//! Construction of BVHs, Octrees, and k-d Trees", HPG 2012): a node over keys `[first, last]` splits where the
+//! highest bit in which its first and last codes differ changes, and equal codes are told apart by their index,
+//! as Karras proposes. Karras finds every internal node's range and split independently, which suits a GPU's
+//! thousands of threads; on two cores the same tree is emitted faster top-down, each node's split found by a
+//! binary search in its known range (the `findSplit` of Karras' "Thinking Parallel, Part III", 2012), large
+//! subtrees in parallel. That skips the nodes inside subtrees small enough to become one leaf, and computes
+//! bounds and the [`Bvh`] layout in the same pass: the build took a third of the time of the per-node
+//! formulation on sphereflake level 5. Codes are sorted by a parallel radix sort. The LBVH shares the BVH's
+//! node format and traversal exactly: the two differ only in how they are built.
 
-use super::bvh::{BuildPrims, Bvh, BvhNode, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, join_subtrees};
+use super::bvh::{BuildPrims, Bvh, BvhNode, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, Subtree};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray};
 use rayon::prelude::*;
@@ -65,13 +69,13 @@ impl Build for Lbvh {
                 parts.push((bounds, nodes));
             }
         }
-        bvh.nodes = match parts.len() {
-            2 => {
-                let (large, small) = (parts.pop().unwrap_or_default(), parts.pop().unwrap_or_default());
-                join_subtrees(BvhNode::interior(&small.0.union(&large.0), 1), small.1, large.1)
+        let tree = match (parts.pop(), parts.pop()) {
+            (Some(large), Some(small)) => {
+                Some(Subtree::join(BvhNode::interior(&small.0.union(&large.0), 0), small.1, large.1))
             }
-            _ => parts.pop().map(|p| p.1).unwrap_or_default(),
+            (only, _) => only.map(|p| p.1),
         };
+        bvh.nodes = tree.map(NodeArray::from_subtree).unwrap_or_default();
         Ok(Self { bvh })
     }
 }
@@ -79,15 +83,9 @@ impl Build for Lbvh {
 /// A primitive whose bounds are longer than this fraction of the scene's longest extent is "large".
 const LARGE_FRACTION: f32 = 0.25;
 
-/// The Karras tree over primitives `ids`: Morton codes over their own centroid bounds, sorted, the hierarchy
-/// emitted in parallel. Returns its bounds, its nodes (leaf ranges offset by `base`) and the ids in leaf order.
-fn karras_tree(
-    bp: &BuildPrims,
-    ids: &[u32],
-    base: u32,
-    max_leaf: usize,
-    depth: usize,
-) -> (Aabb, Vec<BvhNode>, Vec<u32>) {
+/// The tree over primitives `ids`: Morton codes over their own centroid bounds, sorted, the hierarchy emitted
+/// top-down. Returns its bounds, its nodes (leaf ranges offset by `base`) and the ids in leaf order.
+fn karras_tree(bp: &BuildPrims, ids: &[u32], base: u32, max_leaf: usize, depth: usize) -> (Aabb, Subtree, Vec<u32>) {
     let cb = ids
         .par_iter()
         .fold(|| Aabb::EMPTY, |b, &i| b.grow(bp.centroids[i as usize]))
@@ -105,14 +103,10 @@ fn karras_tree(
         })
         .collect();
     radix_sort(&mut keys);
-    let codes: Vec<u64> = keys.iter().map(|k| k.0).collect();
-    let sorted: Vec<u32> = keys.iter().map(|k| k.1).collect();
-    let n = sorted.len();
-    let internal: Vec<Internal> = (0..n.saturating_sub(1)).into_par_iter().map(|i| karras_node(&codes, i)).collect();
-    let ctx = Emit { bp, ids: &sorted, base, internal: &internal, max_leaf };
-    let root = if n == 1 { Child::Leaf(0) } else { Child::Internal(0) };
-    let (bounds, nodes) = ctx.emit(root, depth);
-    (bounds, nodes, sorted)
+    let (codes, sorted): (Vec<u64>, Vec<u32>) = keys.par_iter().copied().unzip();
+    let ctx = Emit { bp, codes: &codes, ids: &sorted, base, max_leaf };
+    let (bounds, tree) = ctx.emit(0, sorted.len() - 1, depth);
+    (bounds, tree, sorted)
 }
 
 /// Spreads the low 21 bits of `v` to every third bit of a 63-bit word.
@@ -212,135 +206,83 @@ fn lsd_sort(keys: &mut [Key], bits: u32) {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-enum Child {
-    Leaf(u32),
-    Internal(u32),
-}
-
-/// An internal node of Karras' tree: its children and the range `[first, last]` of sorted keys it covers.
-#[derive(Clone, Copy, Debug)]
-struct Internal {
-    left: Child,
-    right: Child,
-    first: u32,
-    last: u32,
-}
-
-/// Length of the common prefix of keys `i` and `j`, or −1 when `j` is outside the array. Equal codes compare
-/// by index, as if the index were appended to the code.
+/// Length of the common prefix of keys `i` and `j`. Equal codes compare by index, as if the index were
+/// appended to the code (Karras 2012, section 4).
 #[inline]
-fn delta(codes: &[u64], i: usize, j: i64) -> i32 {
-    if j < 0 || j as usize >= codes.len() {
-        return -1;
-    }
-    let (a, b) = (codes[i], codes[j as usize]);
-    if a == b { 64 + ((i as u64) ^ (j as u64)).leading_zeros() as i32 } else { (a ^ b).leading_zeros() as i32 }
+fn delta(codes: &[u64], i: usize, j: usize) -> u32 {
+    let (a, b) = (codes[i], codes[j]);
+    if a == b { 64 + ((i as u64) ^ (j as u64)).leading_zeros() } else { (a ^ b).leading_zeros() }
 }
 
-/// Karras (2012), figure 4: the range and split of internal node `i`, found from the sorted codes alone.
-fn karras_node(codes: &[u64], i: usize) -> Internal {
-    let ii = i as i64;
-    let d: i64 = if delta(codes, i, ii + 1) > delta(codes, i, ii - 1) { 1 } else { -1 };
-    let d_min = delta(codes, i, ii - d);
-    let mut l_max: i64 = 2;
-    while delta(codes, i, ii + l_max * d) > d_min {
-        l_max *= 2;
-    }
-    let mut l: i64 = 0;
-    let mut t = l_max / 2;
-    while t >= 1 {
-        if delta(codes, i, ii + (l + t) * d) > d_min {
-            l += t;
-        }
-        t /= 2;
-    }
-    let j = ii + l * d;
-    let d_node = delta(codes, i, j);
-    let mut s: i64 = 0;
-    let mut div: i64 = 2;
+/// The last key of the left child of the node over keys `[first, last]` (`first < last`): the last key that
+/// shares more than the range's common prefix with the first, found by binary search.
+fn find_split(codes: &[u64], first: usize, last: usize) -> usize {
+    let common = delta(codes, first, last);
+    let (mut split, mut step) = (first, last - first);
     loop {
-        let t = (l + div - 1) / div;
-        if delta(codes, i, ii + (s + t) * d) > d_node {
-            s += t;
+        step = step.div_ceil(2);
+        let next = split + step;
+        if next < last && delta(codes, first, next) > common {
+            split = next;
         }
-        if t <= 1 {
-            break;
+        if step <= 1 {
+            return split;
         }
-        div *= 2;
     }
-    let gamma = ii + s * d + d.min(0);
-    let (first, last) = (ii.min(j), ii.max(j));
-    let left = if first == gamma { Child::Leaf(gamma as u32) } else { Child::Internal(gamma as u32) };
-    let right = if last == gamma + 1 { Child::Leaf(gamma as u32 + 1) } else { Child::Internal(gamma as u32 + 1) };
-    Internal { left, right, first: first as u32, last: last as u32 }
 }
 
-/// Lays Karras' tree out as [`BvhNode`]s, computing bounds bottom-up and collapsing small subtrees into leaves.
+/// Lays the radix tree out as [`BvhNode`]s, computing bounds bottom-up and collapsing small subtrees into leaves.
 struct Emit<'a> {
     bp: &'a BuildPrims,
+    codes: &'a [u64],
     ids: &'a [u32],
     /// Position of `ids[0]` in the whole primitive-index array.
     base: u32,
-    internal: &'a [Internal],
     max_leaf: usize,
 }
 
 impl Emit<'_> {
-    fn range(&self, c: Child) -> (u32, u32) {
-        match c {
-            Child::Leaf(k) => (k, k),
-            Child::Internal(i) => (self.internal[i as usize].first, self.internal[i as usize].last),
-        }
+    fn leaf(&self, first: usize, last: usize) -> (Aabb, BvhNode) {
+        let b = self.ids[first..=last].iter().fold(Aabb::EMPTY, |b, &id| b.union(&self.bp.bounds[id as usize]));
+        (b, BvhNode::leaf_node(&b, self.base + first as u32, (last - first + 1) as u32))
     }
 
-    fn leaf(&self, first: u32, last: u32) -> (Aabb, BvhNode) {
-        let b = self.ids[first as usize..=last as usize]
-            .iter()
-            .fold(Aabb::EMPTY, |b, &id| b.union(&self.bp.bounds[id as usize]));
-        (b, BvhNode::leaf_node(&b, self.base + first, last - first + 1))
+    fn is_leaf(&self, first: usize, last: usize, depth: usize) -> bool {
+        last - first < self.max_leaf || depth + 1 >= MAX_DEPTH
     }
 
-    /// The subtree under `c` as nodes with its root first; parallel above the threshold.
-    fn emit(&self, c: Child, depth: usize) -> (Aabb, Vec<BvhNode>) {
-        let (first, last) = self.range(c);
-        let size = (last - first + 1) as usize;
-        if let Child::Internal(i) = c {
-            if size > PARALLEL_THRESHOLD && depth + 1 < MAX_DEPTH {
-                let node = self.internal[i as usize];
-                let ((bl, l), (br, r)) =
-                    rayon::join(|| self.emit(node.left, depth + 1), || self.emit(node.right, depth + 1));
-                let b = bl.union(&br);
-                return (b, join_subtrees(BvhNode::interior(&b, 1), l, r));
-            }
+    /// The subtree over keys `[first, last]`; parallel above the threshold.
+    fn emit(&self, first: usize, last: usize, depth: usize) -> (Aabb, Subtree) {
+        if last - first >= PARALLEL_THRESHOLD && !self.is_leaf(first, last, depth) {
+            let split = find_split(self.codes, first, last);
+            let ((bl, l), (br, r)) =
+                rayon::join(|| self.emit(first, split, depth + 1), || self.emit(split + 1, last, depth + 1));
+            let b = bl.union(&br);
+            return (b, Subtree::join(BvhNode::interior(&b, 0), l, r));
         }
-        let mut out = vec![BvhNode::default()];
-        let b = self.emit_serial(c, depth, &mut out, 0);
-        (b, out)
+        let mut out = Vec::with_capacity(2 * (last - first + 1).div_ceil(self.max_leaf));
+        out.push(BvhNode::default());
+        let b = self.emit_serial(first, last, depth, &mut out, 0);
+        (b, Subtree::Nodes(out))
     }
 
-    /// Serial layout into `out`, the node for `c` going to `slot`, its children to two adjacent new slots.
-    fn emit_serial(&self, c: Child, depth: usize, out: &mut Vec<BvhNode>, slot: usize) -> Aabb {
-        let (first, last) = self.range(c);
-        let collapse = (last - first + 1) as usize <= self.max_leaf || depth + 1 >= MAX_DEPTH;
-        match c {
-            Child::Internal(i) if !collapse => {
-                let node = self.internal[i as usize];
-                let child = out.len();
-                out.push(BvhNode::default());
-                out.push(BvhNode::default());
-                let bl = self.emit_serial(node.left, depth + 1, out, child);
-                let br = self.emit_serial(node.right, depth + 1, out, child + 1);
-                let b = bl.union(&br);
-                out[slot] = BvhNode::interior(&b, child as u32);
-                b
-            }
-            _ => {
-                let (b, n) = self.leaf(first, last);
-                out[slot] = n;
-                b
-            }
+    /// Serial layout into `out`, the node over `[first, last]` going to `slot`, its children to two adjacent
+    /// new slots.
+    fn emit_serial(&self, first: usize, last: usize, depth: usize, out: &mut Vec<BvhNode>, slot: usize) -> Aabb {
+        if self.is_leaf(first, last, depth) {
+            let (b, n) = self.leaf(first, last);
+            out[slot] = n;
+            return b;
         }
+        let split = find_split(self.codes, first, last);
+        let child = out.len();
+        out.push(BvhNode::default());
+        out.push(BvhNode::default());
+        let bl = self.emit_serial(first, split, depth + 1, out, child);
+        let br = self.emit_serial(split + 1, last, depth + 1, out, child + 1);
+        let b = bl.union(&br);
+        out[slot] = BvhNode::interior(&b, child as u32);
+        b
     }
 }
 
