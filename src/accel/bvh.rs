@@ -402,18 +402,31 @@ fn build_serial(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig,
     nodes
 }
 
+/// A bin: the bounds of its primitives and of their centroids, and their number. Keeping the centroid bounds
+/// gives each child's centroid bounds from the bins, so the partition pass need not compute them.
 #[derive(Clone, Copy)]
 struct Bin {
     bounds: Aabb,
+    centroids: Aabb,
     count: u32,
 }
 
-const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, count: 0 };
+const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, centroids: Aabb::EMPTY, count: 0 };
 
-/// Nodes with more primitives than this (and deeper than [`ALL_AXES_ABOVE_DEPTH`]) are binned along one axis.
-const ALL_AXES_BELOW: usize = 4096;
+impl Bin {
+    #[inline(always)]
+    fn add(&mut self, p: &BuildRef, c: Vec3) {
+        self.count += 1;
+        self.bounds = self.bounds.union(&p.bounds());
+        self.centroids = self.centroids.grow(c);
+    }
 
-/// Nodes shallower than this are binned along all three axes whatever their size.
+    fn merge(bins: &[Bin]) -> (Aabb, Aabb) {
+        bins.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), bin| (b.union(&bin.bounds), c.union(&bin.centroids)))
+    }
+}
+
+/// Nodes shallower than this are binned along all three axes, deeper ones along their longest centroid axis.
 const ALL_AXES_ABOVE_DEPTH: usize = 3;
 
 /// Largest number of bins per axis.
@@ -453,11 +466,14 @@ fn split_sah(
     let extent = cb.extent();
     let nb = cfg.bins.min(n.max(4));
     let nbf = nb as f32;
-    // Large nodes below the first levels are binned along their longest centroid axis only, as in Wald (2007):
-    // that is much of the build's work, and the split found is usually on that axis. The first levels try all
-    // three, where a large primitive (a floor) is best cut off along another axis, and so do small nodes.
+    // Below the first levels, nodes are binned along their longest centroid axis only, as in Wald (2007); the
+    // first levels try all three, where a large primitive (a floor) is best cut off along another axis.
+    // Binning every node of up to 4,096 primitives on all three axes as well found trees within 1 % of the
+    // same SAH cost and traversal work (sphereflake level 5: 4.47 against 4.49; the bunny's and Igea's
+    // triangles: 7.17 and 7.40 against 7.22 and 7.46), but took 30–55 % longer to build (the per-node sweeps of
+    // small nodes dominate): 1,000,000 random spheres in 590 ms against 425 ms of SAH build.
     let longest = cb.largest_axis();
-    let all_axes = n <= ALL_AXES_BELOW || depth < ALL_AXES_ABOVE_DEPTH;
+    let all_axes = depth < ALL_AXES_ABOVE_DEPTH;
     let usable = |axis: usize, e: f32| e > 0.0 && e.is_finite() && (all_axes || axis == longest);
     let scale = Vec3::from_array([0, 1, 2].map(|a| if usable(a, extent[a]) { nbf / extent[a] } else { 0.0 }));
     // Bin of a centroid on every axis: clamped into [0, nb − 1] in floating point, then converted by adding
@@ -475,20 +491,17 @@ fn split_sah(
     }
     if all_axes {
         for p in range.iter() {
-            let k = bin_of(p.centroid());
-            let b = p.bounds();
+            let c = p.centroid();
+            let k = bin_of(c);
             for (axis, axis_bins) in bins.iter_mut().enumerate() {
-                let bin = &mut axis_bins[k[axis] as usize];
-                bin.count += 1;
-                bin.bounds = bin.bounds.union(&b);
+                axis_bins[k[axis] as usize].add(p, c);
             }
         }
     } else {
         let axis_bins = &mut bins[longest];
         for p in range.iter() {
-            let bin = &mut axis_bins[bin_of(p.centroid())[longest] as usize];
-            bin.count += 1;
-            bin.bounds = bin.bounds.union(&p.bounds());
+            let c = p.centroid();
+            axis_bins[bin_of(c)[longest] as usize].add(p, c);
         }
     }
     let leaf_cost = cfg.intersection_cost * n as f32;
@@ -524,30 +537,23 @@ fn split_sah(
     }
     let mid = match best {
         Some((cost, axis, k)) if cost < leaf_cost || n > cfg.max_leaf => {
-            // Partition in place (Hoare's scheme: each misplaced pair is swapped once), accumulating each
-            // side's bounds as we go.
-            let mut sides = [(Aabb::EMPTY, Aabb::EMPTY); 2];
-            let (mut i, mut j) = (0usize, n);
-            while i < j {
-                let c = range[i].centroid();
-                if bin_of(c)[axis] < k {
-                    sides[0].0 = sides[0].0.union(&range[i].bounds());
-                    sides[0].1 = sides[0].1.grow(c);
-                    i += 1;
-                } else {
-                    j -= 1;
-                    range.swap(i, j);
-                    let moved = range[j];
-                    sides[1].0 = sides[1].0.union(&moved.bounds());
-                    sides[1].1 = sides[1].1.grow(moved.centroid());
-                }
+            // Partition in place without branches (Lomuto's scheme, swapping unconditionally and advancing
+            // the boundary by the comparison): which side a primitive goes to is a coin toss the branch
+            // predictor loses, and Hoare's branching loop was a fifth of the build. The children's bounds come
+            // from the bins.
+            let mut store = 0usize;
+            for i in 0..n {
+                let left = bin_of(range[i].centroid())[axis] < k;
+                range.swap(i, store);
+                store += usize::from(left);
             }
-            if i > 0 && i < n {
-                let [(lb, lc), (rb, rc)] = sides;
+            if store > 0 && store < n {
+                let axis_bins = &scratch.bins[axis][..nb];
+                let ((lb, lc), (rb, rc)) = (Bin::merge(&axis_bins[..k as usize]), Bin::merge(&axis_bins[k as usize..]));
                 let (s, e) = (r.start, r.end);
                 return Some((
-                    Range { start: s, end: s + i, bounds: lb, centroids: lc },
-                    Range { start: s + i, end: e, bounds: rb, centroids: rc },
+                    Range { start: s, end: s + store, bounds: lb, centroids: lc },
+                    Range { start: s + store, end: e, bounds: rb, centroids: rc },
                 ));
             }
             n / 2
@@ -772,8 +778,6 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Bvh {
     }
 
     fn remap_primitives(&mut self, new_id: &[u32]) {
-        for id in &mut self.prim_ids {
-            *id = new_id[*id as usize];
-        }
+        self.prim_ids.par_iter_mut().for_each(|id| *id = new_id[*id as usize]);
     }
 }
