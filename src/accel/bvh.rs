@@ -76,100 +76,137 @@ impl BvhNode {
     }
 }
 
-/// The two children of an interior node on one 64-byte cache line, transposed so that one 4-wide operation
-/// works on both boxes: `x` holds `[left min, right min, left max, right max]` of the x coordinates, likewise
-/// `y` and `z`; `links` holds `[left first, left count, right first, right count]`, where `first` is, for an
-/// interior child (count 0), the index of the pair holding *its* children, and for a leaf its first primitive.
-/// Each node still takes 32 bytes (its box and link), stored with its sibling as in tinybvh's and Embree's
-/// wide layouts; the lane count is what a 4- or 8-wide BVH would widen.
+/// Width of the traversal tree: the binary tree the builders produce is collapsed so that every node has up to
+/// this many children, tested together with one 4-wide operation per step.
+const WIDTH: usize = 4;
+
+/// The children of one node of the 4-wide tree, transposed so that each coordinate of the four boxes is one
+/// vector: `planes` holds min x, min y, min z, max x, max y, max z, one lane per child. `first[k]` is, for an
+/// interior child (`count[k] == 0`), the index of the `WideNode` holding its children, and for a leaf its first
+/// primitive. An unused slot has an inverted box (min +∞, max −∞), which no ray enters. Each child takes 32
+/// bytes (its box and link), as a node of the binary tree does, stored with its siblings as in Embree's BVH4
+/// (Dammertz et al. 2008, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray Tracing of Incoherent Rays";
+/// Ernst and Greiner 2008, "Multi Bounding Volume Hierarchies"): 128 bytes, two cache lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct NodePair {
-    x: glam::Vec4,
-    y: glam::Vec4,
-    z: glam::Vec4,
-    links: [u32; 4],
+struct WideNode {
+    planes: [glam::Vec4; 6],
+    first: [u32; WIDTH],
+    count: [u32; WIDTH],
 }
 
-const _: () = assert!(size_of::<NodePair>() == 2 * size_of::<BvhNode>());
+const _: () = assert!(size_of::<WideNode>() == WIDTH * size_of::<BvhNode>());
 
-impl NodePair {
-    const EMPTY: NodePair = NodePair { x: glam::Vec4::ZERO, y: glam::Vec4::ZERO, z: glam::Vec4::ZERO, links: [0; 4] };
+impl WideNode {
+    const EMPTY: WideNode = WideNode {
+        planes: [
+            glam::Vec4::INFINITY,
+            glam::Vec4::INFINITY,
+            glam::Vec4::INFINITY,
+            glam::Vec4::NEG_INFINITY,
+            glam::Vec4::NEG_INFINITY,
+            glam::Vec4::NEG_INFINITY,
+        ],
+        first: [0; WIDTH],
+        count: [0; WIDTH],
+    };
 
-    /// Stores `n` as child `side` (0 left, 1 right); `n` links by node index, as the builders produce.
-    fn set(&mut self, side: usize, n: &BvhNode) {
-        let b = n.bounds();
-        self.x[side] = b.min.x;
-        self.x[side + 2] = b.max.x;
-        self.y[side] = b.min.y;
-        self.y[side + 2] = b.max.y;
-        self.z[side] = b.min.z;
-        self.z[side + 2] = b.max.z;
-        // Children of an interior node sit at node indices 2k + 1 and 2k + 2, which is pair k.
-        self.links[2 * side] = if n.is_leaf() { n.first() } else { (n.first() - 1) / 2 };
-        self.links[2 * side + 1] = n.count();
+    fn set(&mut self, k: usize, child: &Child) {
+        for axis in 0..3 {
+            self.planes[axis][k] = child.bounds.min[axis];
+            self.planes[axis + 3][k] = child.bounds.max[axis];
+        }
+        (self.first[k], self.count[k]) = (child.first, child.count);
     }
 
-    /// Child `side` as a node linking by node index (the inverse of [`NodePair::set`]).
-    fn get(&self, side: usize) -> BvhNode {
-        let min = Vec3::new(self.x[side], self.y[side], self.z[side]);
-        let max = Vec3::new(self.x[side + 2], self.y[side + 2], self.z[side + 2]);
-        let (first, count) = (self.links[2 * side], self.links[2 * side + 1]);
-        let first = if count > 0 { first } else { 2 * first + 1 };
-        BvhNode::leaf_node(&Aabb { min, max }, first, count)
+    /// The used slots, as children.
+    fn children(&self) -> impl Iterator<Item = Child> + '_ {
+        (0..WIDTH).filter(|&k| self.planes[0][k] <= self.planes[3][k]).map(|k| Child {
+            bounds: Aabb {
+                min: Vec3::new(self.planes[0][k], self.planes[1][k], self.planes[2][k]),
+                max: Vec3::new(self.planes[3][k], self.planes[4][k], self.planes[5][k]),
+            },
+            first: self.first[k],
+            count: self.count[k],
+        })
     }
 }
 
-/// The nodes of a tree: the root, and the children of every interior node as a [`NodePair`] in one
-/// contiguous, cache-line-aligned array. Node `i > 0` (in the builders' numbering, siblings at `2k + 1` and
-/// `2k + 2`) is side `(i − 1) % 2` of pair `(i − 1) / 2`.
+/// A node of the 4-wide tree as its parent sees it: bounds, and a wide-node index (`count == 0`) or a leaf's
+/// primitive range.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Child {
+    pub(crate) bounds: Aabb,
+    pub(crate) first: u32,
+    pub(crate) count: u32,
+}
+
+/// The traversal tree: the root, and the wide nodes in one contiguous, cache-line-aligned array in depth-first
+/// order.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct NodeArray {
-    root: BvhNode,
-    pairs: Vec<NodePair>,
-    len: usize,
+    root: Option<Child>,
+    wide: Vec<WideNode>,
 }
 
 impl NodeArray {
-    /// Lays `tree` out, copying each node once: root first, then recursively `[left root, right root, rest of
-    /// left, rest of right]`, so the two children of every node are adjacent and start at an odd index.
+    /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the 4-wide
+    /// tree: each wide node takes a binary node's children and keeps replacing the interior child of largest
+    /// surface area by its two children until it has four, the greedy rule of Embree's BVH4 builders.
     pub(crate) fn from_subtree(tree: Subtree) -> Self {
-        let len = tree.len();
-        let mut nodes = NodeArray { root: BvhNode::default(), pairs: vec![NodePair::EMPTY; len / 2], len };
-        place(tree, &mut nodes, 0, 1);
+        let mut binary = vec![BvhNode::default(); tree.len()];
+        place(tree, &mut binary, 0, 1);
+        let mut nodes = NodeArray { root: None, wide: Vec::with_capacity(binary.len() / 3 + 1) };
+        let root = &binary[0];
+        let first = if root.is_leaf() { root.first() } else { nodes.collapse(&binary, 0) };
+        nodes.root = Some(Child { bounds: root.bounds(), first, count: root.count() });
         nodes
     }
 
-    /// Number of nodes.
-    pub(crate) fn len(&self) -> usize {
-        self.len
-    }
-
-    /// True for the tree of no primitives.
-    pub(crate) fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// Node `i`, linking by node index.
-    pub(crate) fn get(&self, i: usize) -> Option<BvhNode> {
-        match i {
-            _ if i >= self.len => None,
-            0 => Some(self.root),
-            _ => Some(self.pairs[(i - 1) / 2].get((i - 1) % 2)),
+    /// Emits the wide node holding the (collapsed) children of binary interior node `i`; returns its index.
+    fn collapse(&mut self, binary: &[BvhNode], i: usize) -> u32 {
+        let first = binary[i].first() as usize;
+        let (mut kids, mut n) = ([first, first + 1, 0, 0], 2);
+        while n < WIDTH {
+            let area = |k: usize| binary[kids[k]].bounds().surface_area();
+            let Some(open) =
+                (0..n).filter(|&k| !binary[kids[k]].is_leaf()).max_by(|&a, &b| area(a).total_cmp(&area(b)))
+            else {
+                break;
+            };
+            let c = binary[kids[open]].first() as usize;
+            (kids[open], kids[n]) = (c, c + 1);
+            n += 1;
         }
+        kids[..n].sort_by(|&a, &b| binary[a].bounds().surface_area().total_cmp(&binary[b].bounds().surface_area()));
+        let slot = self.wide.len();
+        self.wide.push(WideNode::EMPTY);
+        for (k, &b) in kids[..n].iter().enumerate() {
+            let node = &binary[b];
+            let first = if node.is_leaf() { node.first() } else { self.collapse(binary, b) };
+            self.wide[slot].set(k, &Child { bounds: node.bounds(), first, count: node.count() });
+        }
+        slot as u32
     }
 
-    fn put(&mut self, i: usize, n: BvhNode) {
-        if i == 0 {
-            self.root = n;
-        } else {
-            self.pairs[(i - 1) / 2].set((i - 1) % 2, &n);
-        }
+    /// The root, absent for the tree of no primitives.
+    pub(crate) fn root(&self) -> Option<Child> {
+        self.root
+    }
+
+    /// The children of wide node `i`.
+    pub(crate) fn children(&self, i: u32) -> Option<impl Iterator<Item = Child> + '_> {
+        self.wide.get(i as usize).map(WideNode::children)
+    }
+
+    /// Number of wide nodes.
+    pub(crate) fn wide_count(&self) -> usize {
+        self.wide.len()
     }
 
     /// Bytes of node storage.
     fn bytes(&self) -> usize {
-        size_of::<BvhNode>() + self.pairs.len() * size_of::<NodePair>()
+        size_of::<Self>() + self.wide.len() * size_of::<WideNode>()
     }
 }
 
@@ -201,18 +238,21 @@ impl Subtree {
 }
 
 /// Writes `tree` into `out`, its root at node index `root` and its other nodes from `rest` on.
-fn place(tree: Subtree, out: &mut NodeArray, root: usize, rest: usize) {
+fn place(tree: Subtree, out: &mut [BvhNode], root: usize, rest: usize) {
     match tree {
         Subtree::Nodes(v) => {
             // Local index k > 0 goes to rest + k − 1.
             let fix = |n: BvhNode| if n.is_leaf() { n } else { n.with_first(n.first() + rest as u32 - 1) };
-            for (k, &n) in v.iter().enumerate() {
-                out.put(if k == 0 { root } else { rest + k - 1 }, fix(n));
+            if let Some((&first, others)) = v.split_first() {
+                out[root] = fix(first);
+                for (slot, &n) in out[rest..rest + others.len()].iter_mut().zip(others) {
+                    *slot = fix(n);
+                }
             }
         }
         Subtree::Join { root: node, children, .. } => {
             let (left, right) = *children;
-            out.put(root, node.with_first(rest as u32));
+            out[root] = node.with_first(rest as u32);
             let right_rest = rest + 2 + left.len() - 1;
             place(left, out, rest, rest + 2);
             place(right, out, rest + 1, right_rest);
@@ -564,16 +604,11 @@ fn split_sah(
     Some((Range::over(refs, r.start, r.start + mid), Range::over(refs, r.start + mid, r.end)))
 }
 
-/// `[a2, a3, a0, a1]`: the far planes' distances beside the near planes' (see [`NodePair`]).
-#[inline(always)]
-fn swap_halves(v: glam::Vec4) -> glam::Vec4 {
-    glam::Vec4Swizzles::zwxy(v)
-}
-
 impl Bvh {
-    /// The one traversal loop. `ANY` selects the early-exit occlusion query. Both children of a node are tested
-    /// at once (see [`NodePair`]) and visited nearer first; the farther one is pushed with its entry distance
-    /// and skipped on pop if a closer hit was found.
+    /// The one traversal loop. `ANY` selects the early-exit occlusion query. The four children of a wide node
+    /// are tested at once; the hit ones are visited nearest first (the others pushed, farthest deepest, with
+    /// their entry distances, and skipped on pop if a closer hit was found). Shadow rays need any hit, not the
+    /// nearest, and skip the sorting.
     #[inline(always)]
     fn traverse<P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
@@ -583,21 +618,27 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        let root = self.nodes.get(0)?;
-        root.bounds().intersect_ray(ray, t_min, t_max)?;
+        let root = self.nodes.root?;
+        root.bounds.intersect_ray(ray, t_min, t_max)?;
+        let wide = &self.nodes.wide[..];
         let mut best: Option<Hit> = None;
         let mut t_best = t_max;
         // Left uninitialised: zeroing the stack per query cost about 4 % of the render (perf, sphereflake level 5).
-        let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; MAX_DEPTH];
+        // Each level leaves at most WIDTH − 1 entries, and pushes WIDTH before popping one.
+        let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; WIDTH * MAX_DEPTH];
         let mut sp = 0usize;
-        // The node being visited: (pair of its children, 0) if interior, (first primitive, count) if a leaf.
-        let (mut first, mut count) = (root.first(), root.count());
-        if count == 0 {
-            first = (first - 1) / 2;
-        }
-        let (o, inv) = (ray.origin, ray.inv_dir);
-        let (ox, oy, oz) = (glam::Vec4::splat(o.x), glam::Vec4::splat(o.y), glam::Vec4::splat(o.z));
-        let (ix, iy, iz) = (glam::Vec4::splat(inv.x), glam::Vec4::splat(inv.y), glam::Vec4::splat(inv.z));
+        // The node being visited: (wide node, 0) if interior, (first primitive, count) if a leaf.
+        let (mut first, mut count) = (root.first, root.count);
+        // The slab test of `Aabb::intersect_ray` on four boxes. A ray enters each slab at the plane facing it,
+        // chosen once per ray by the direction's sign, so no per-box min/max is needed (Williams et al. 2005).
+        // A zero direction component gives an infinite reciprocal and, on a slab plane, 0 · ∞ = NaN: the
+        // possibly-NaN operand comes first in every `maxps`/`minps`, which then return the other, so that
+        // axis does not constrain the interval (a ray in the plane of a flat box still enters it).
+        let neg = ray.inv_dir.cmplt(Vec3::ZERO);
+        let near = [0, 1, 2].map(|a| if neg.test(a) { a + 3 } else { a });
+        let far = near.map(|p| if p >= 3 { p - 3 } else { p + 3 });
+        let o = ray.origin.to_array().map(glam::Vec4::splat);
+        let inv = ray.inv_dir.to_array().map(glam::Vec4::splat);
         let t_lo = glam::Vec4::splat(t_min);
         let (mut visited, mut tests) = (1u64, 0u64);
         loop {
@@ -616,38 +657,44 @@ impl Bvh {
                     }
                 }
             } else {
-                let p = &self.nodes.pairs[first as usize];
-                visited += 2;
-                // The slab test of `Aabb::intersect_ray` on both boxes: lanes 0 and 1 are the left and right
-                // child. Per axis, the distances to both planes of both boxes, then each box's near and far
-                // distance by swapping halves; operands that can be NaN (0 · ∞ on a slab plane) come first, so
-                // `minps`/`maxps` return the other, exactly as the single-box test does.
-                let (tx, ty, tz) = ((p.x - ox) * ix, (p.y - oy) * iy, (p.z - oz) * iz);
-                let (sx, sy, sz) = (swap_halves(tx), swap_halves(ty), swap_halves(tz));
-                let enter = tz.min(sz).max(ty.min(sy).max(tx.min(sx).max(t_lo)));
-                let exit = tz.max(sz).min(ty.max(sy).min(tx.max(sx).min(glam::Vec4::splat(t_best))));
-                let hit = enter.cmple(exit * (1.0 + 2.0 * f32::EPSILON)).bitmask() & 0b11;
-                let l = &p.links;
-                // Branches rather than a branch-free select: a predicted branch lets the processor fetch the
-                // next pair before this test completes; a select made every step wait for it (8 % slower).
-                if hit == 0b11 {
-                    // Shadow rays need any hit, not the nearest: they take the left child first, which saves
-                    // the hard-to-predict ordering branch.
-                    if ANY || enter.x <= enter.y {
-                        stack[sp].write((l[2], l[3], enter.y));
-                        (first, count) = (l[0], l[1]);
-                    } else {
-                        stack[sp].write((l[0], l[1], enter.x));
-                        (first, count) = (l[2], l[3]);
+                let n = &wide[first as usize];
+                visited += WIDTH as u64;
+                let p = &n.planes;
+                let enter = ((p[near[2]] - o[2]) * inv[2])
+                    .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
+                let exit = ((p[far[2]] - o[2]) * inv[2]).min(
+                    ((p[far[1]] - o[1]) * inv[1]).min(((p[far[0]] - o[0]) * inv[0]).min(glam::Vec4::splat(t_best))),
+                );
+                // Robust BVH traversal (Ize 2013): the exit distance scaled up by 2 ulps.
+                let mut mask = enter.cmple(exit * (1.0 + 2.0 * f32::EPSILON)).bitmask();
+                if mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        (first, count) = (n.first[k], n.count[k]);
+                        continue;
                     }
+                    // Two or more children hit: push them all, nearest last, then pop it.
+                    let d = enter.to_array();
+                    let base = sp;
+                    stack[sp].write((n.first[k], n.count[k], d[k]));
                     sp += 1;
-                    continue;
-                } else if hit == 0b01 {
-                    (first, count) = (l[0], l[1]);
-                    continue;
-                } else if hit == 0b10 {
-                    (first, count) = (l[2], l[3]);
-                    continue;
+                    while mask != 0 {
+                        let k = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let entry = (n.first[k], n.count[k], d[k]);
+                        // Insertion by distance, descending, among this node's entries (at most four).
+                        let mut j = sp;
+                        if !ANY {
+                            // SAFETY: entries base..sp were written above.
+                            while j > base && unsafe { stack[j - 1].assume_init().2 } < entry.2 {
+                                stack[j] = stack[j - 1];
+                                j -= 1;
+                            }
+                        }
+                        stack[j].write(entry);
+                        sp += 1;
+                    }
                 }
             }
             // Pop the next node that can still hold a closer hit.
@@ -658,7 +705,7 @@ impl Bvh {
                     return best;
                 }
                 sp -= 1;
-                // SAFETY: entries below `sp` were written by the push above before `sp` was raised past them.
+                // SAFETY: entries below `sp` were written by the pushes above before `sp` was raised past them.
                 let (f, n, t_enter) = unsafe { stack[sp].assume_init() };
                 if t_enter <= t_best {
                     (first, count) = (f, n);
@@ -670,27 +717,28 @@ impl Bvh {
 
     /// Shape statistics of the tree: nodes, leaves, depth, bytes, references and SAH cost.
     pub(crate) fn tree_stats(&self) -> AccelStats {
-        let mut s = AccelStats { nodes: self.nodes.len() as u64, ..Default::default() };
-        s.bytes = (self.nodes.bytes() + self.prim_ids.len() * 4) as u64;
-        s.primitive_refs = self.prim_ids.len() as u64;
-        let Some(root) = self.nodes.get(0) else {
+        let mut s = AccelStats {
+            bytes: (self.nodes.bytes() + self.prim_ids.len() * 4) as u64,
+            primitive_refs: self.prim_ids.len() as u64,
+            ..Default::default()
+        };
+        let Some(root) = self.nodes.root() else {
             s.sah_cost = Some(0.0);
             return s;
         };
-        let root_area = root.bounds().surface_area().max(f32::MIN_POSITIVE) as f64;
+        let root_area = root.bounds.surface_area().max(f32::MIN_POSITIVE) as f64;
         let mut cost = 0.0f64;
-        let mut stack = vec![(0usize, 0u32)];
-        while let Some((i, d)) = stack.pop() {
-            let Some(n) = self.nodes.get(i) else { continue };
-            let rel = n.bounds().surface_area() as f64 / root_area;
+        let mut stack = vec![(root, 0u32)];
+        while let Some((n, d)) = stack.pop() {
+            s.nodes += 1;
+            let rel = n.bounds.surface_area() as f64 / root_area;
             s.max_depth = s.max_depth.max(d);
-            if n.is_leaf() {
+            if n.count > 0 {
                 s.leaves += 1;
-                cost += rel * self.intersection_cost as f64 * n.count() as f64;
-            } else {
+                cost += rel * self.intersection_cost as f64 * n.count as f64;
+            } else if let Some(children) = self.nodes.children(n.first) {
                 cost += rel * self.traversal_cost as f64;
-                stack.push((n.first() as usize, d + 1));
-                stack.push((n.first() as usize + 1, d + 1));
+                stack.extend(children.map(|c| (c, d + 1)));
             }
         }
         s.sah_cost = Some(cost);
@@ -711,39 +759,50 @@ impl Bvh {
                 return Err(format!("primitive {id} referenced twice"));
             }
         }
-        if n == 0 {
-            return if self.nodes.is_empty() { Ok(()) } else { Err("nodes without primitives".into()) };
-        }
+        let Some(root) = self.nodes.root() else {
+            return if n == 0 { Ok(()) } else { Err(format!("no nodes for {n} primitives")) };
+        };
         let mut reached = 0usize;
-        let mut stack = vec![(0usize, 0usize)];
-        while let Some((i, d)) = stack.pop() {
+        let mut visited_wide = 0usize;
+        let mut stack = vec![(root, 0usize, None::<u32>)];
+        while let Some((node, d, parent)) = stack.pop() {
             if d >= MAX_DEPTH {
-                return Err(format!("node {i} deeper than the traversal stack ({MAX_DEPTH})"));
+                return Err(format!("node deeper than the traversal stack ({MAX_DEPTH})"));
             }
-            let node = self.nodes.get(i).ok_or_else(|| format!("link to missing node {i}"))?;
-            let b = node.bounds();
-            if node.is_leaf() {
-                let (first, count) = (node.first() as usize, node.count() as usize);
-                let ids =
-                    self.prim_ids.get(first..first + count).ok_or_else(|| format!("leaf {i} range out of bounds"))?;
+            if node.count > 0 {
+                let (first, count) = (node.first as usize, node.count as usize);
+                let ids = self
+                    .prim_ids
+                    .get(first..first + count)
+                    .ok_or_else(|| format!("leaf range {first}+{count} out of bounds"))?;
                 for &id in ids {
-                    if !b.contains_box(&prims.bounds(id), 0.0) {
-                        return Err(format!("leaf {i} does not cover primitive {id}"));
+                    if !node.bounds.contains_box(&prims.bounds(id), 0.0) {
+                        return Err(format!("leaf at {first} does not cover primitive {id}"));
                     }
                 }
                 reached += count;
-            } else {
-                for c in [node.first() as usize, node.first() as usize + 1] {
-                    let child = self.nodes.get(c).ok_or_else(|| format!("node {i} links to missing node {c}"))?;
-                    if c <= i {
-                        return Err(format!("node {i} links backwards to {c}"));
-                    }
-                    if !b.contains_box(&child.bounds(), 0.0) {
-                        return Err(format!("child {c} not inside parent {i}"));
-                    }
-                    stack.push((c, d + 1));
-                }
+                continue;
             }
+            let i = node.first;
+            if parent.is_some_and(|p| i <= p) {
+                return Err(format!("wide node {} links backwards to {i}", parent.unwrap_or(0)));
+            }
+            let children = self.nodes.children(i).ok_or_else(|| format!("link to missing wide node {i}"))?;
+            visited_wide += 1;
+            let mut any = false;
+            for child in children {
+                any = true;
+                if !node.bounds.contains_box(&child.bounds, 0.0) {
+                    return Err(format!("a child of wide node {i} is not inside its parent"));
+                }
+                stack.push((child, d + 1, Some(i)));
+            }
+            if !any {
+                return Err(format!("wide node {i} has no children"));
+            }
+        }
+        if visited_wide != self.nodes.wide_count() {
+            return Err(format!("{visited_wide} of {} wide nodes reachable", self.nodes.wide_count()));
         }
         if reached != n {
             return Err(format!("{reached} of {n} primitives reachable"));
