@@ -119,6 +119,16 @@ impl WideNode {
         (self.first[k], self.count[k]) = (child.first, child.count);
     }
 
+    /// The node with its links to wide nodes moved by `base` (for appending it to a larger array).
+    fn offset_links(mut self, base: u32) -> Self {
+        for k in 0..WIDTH {
+            if self.count[k] == 0 {
+                self.first[k] += base;
+            }
+        }
+        self
+    }
+
     /// The used slots, as children.
     fn children(&self) -> impl Iterator<Item = Child> + '_ {
         (0..WIDTH).filter(|&k| self.planes[0][k] <= self.planes[3][k]).map(|k| Child {
@@ -155,38 +165,10 @@ impl NodeArray {
     /// surface area by its two children until it has four, the greedy rule of Embree's BVH4 builders.
     pub(crate) fn from_subtree(tree: Subtree) -> Self {
         let mut binary = vec![BvhNode::default(); tree.len()];
-        place(tree, &mut binary, 0, 1);
-        let mut nodes = NodeArray { root: None, wide: Vec::with_capacity(binary.len() / 3 + 1) };
+        binary[0] = place(tree, &mut binary[1..], 1);
         let root = &binary[0];
-        let first = if root.is_leaf() { root.first() } else { nodes.collapse(&binary, 0) };
-        nodes.root = Some(Child { bounds: root.bounds(), first, count: root.count() });
-        nodes
-    }
-
-    /// Emits the wide node holding the (collapsed) children of binary interior node `i`; returns its index.
-    fn collapse(&mut self, binary: &[BvhNode], i: usize) -> u32 {
-        let first = binary[i].first() as usize;
-        let (mut kids, mut n) = ([first, first + 1, 0, 0], 2);
-        while n < WIDTH {
-            let area = |k: usize| binary[kids[k]].bounds().surface_area();
-            let Some(open) =
-                (0..n).filter(|&k| !binary[kids[k]].is_leaf()).max_by(|&a, &b| area(a).total_cmp(&area(b)))
-            else {
-                break;
-            };
-            let c = binary[kids[open]].first() as usize;
-            (kids[open], kids[n]) = (c, c + 1);
-            n += 1;
-        }
-        kids[..n].sort_by(|&a, &b| binary[a].bounds().surface_area().total_cmp(&binary[b].bounds().surface_area()));
-        let slot = self.wide.len();
-        self.wide.push(WideNode::EMPTY);
-        for (k, &b) in kids[..n].iter().enumerate() {
-            let node = &binary[b];
-            let first = if node.is_leaf() { node.first() } else { self.collapse(binary, b) };
-            self.wide[slot].set(k, &Child { bounds: node.bounds(), first, count: node.count() });
-        }
-        slot as u32
+        let (first, wide) = if root.is_leaf() { (root.first(), Vec::new()) } else { (0, collapse_parallel(&binary, 0, 0)) };
+        NodeArray { root: Some(Child { bounds: root.bounds(), first, count: root.count() }), wide }
     }
 
     /// The root, absent for the tree of no primitives.
@@ -208,6 +190,81 @@ impl NodeArray {
     fn bytes(&self) -> usize {
         size_of::<Self>() + self.wide.len() * size_of::<WideNode>()
     }
+}
+
+/// The binary nodes that become the children of the wide node for binary interior node `i`: its two children,
+/// the interior one of largest surface area replaced by its own two until there are four (or only leaves), in
+/// ascending order of area, so that any-hit queries, which visit the last hit child first, try the largest.
+fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], usize) {
+    let area = |b: usize| binary[b].bounds().surface_area();
+    let first = binary[i].first() as usize;
+    let (mut kids, mut n) = ([first, first + 1, 0, 0], 2);
+    let mut areas = [area(first), area(first + 1), 0.0, 0.0];
+    while n < WIDTH {
+        let open = (0..n).filter(|&k| !binary[kids[k]].is_leaf()).reduce(|a, b| if areas[b] > areas[a] { b } else { a });
+        let Some(open) = open else { break };
+        let c = binary[kids[open]].first() as usize;
+        (kids[open], kids[n]) = (c, c + 1);
+        (areas[open], areas[n]) = (area(c), area(c + 1));
+        n += 1;
+    }
+    // Insertion sort by area.
+    for k in 1..n {
+        let mut j = k;
+        while j > 0 && areas[j - 1] > areas[j] {
+            areas.swap(j - 1, j);
+            kids.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    (kids, n)
+}
+
+/// Appends the wide node for binary interior node `i` and, depth first, those below it; returns its index.
+fn collapse(wide: &mut Vec<WideNode>, binary: &[BvhNode], i: usize) -> u32 {
+    let (kids, n) = wide_children(binary, i);
+    let slot = wide.len();
+    wide.push(WideNode::EMPTY);
+    for (k, &b) in kids[..n].iter().enumerate() {
+        let node = &binary[b];
+        let first = if node.is_leaf() { node.first() } else { collapse(wide, binary, b) };
+        wide[slot].set(k, &Child { bounds: node.bounds(), first, count: node.count() });
+    }
+    slot as u32
+}
+
+/// Levels of the wide tree whose subtrees are collapsed as parallel tasks (up to 4 + 16 tasks).
+const PARALLEL_COLLAPSE_LEVELS: usize = 2;
+
+/// The wide nodes of the subtree under binary interior node `i`, its root first and links relative to it; the
+/// first levels collapse their children's subtrees in parallel and append them in order, so the layout is the
+/// serial one whatever the thread count.
+fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode> {
+    let mut out = Vec::new();
+    if level >= PARALLEL_COLLAPSE_LEVELS {
+        collapse(&mut out, binary, i);
+        return out;
+    }
+    let (kids, n) = wide_children(binary, i);
+    let below: Vec<Option<Vec<WideNode>>> = kids[..n]
+        .par_iter()
+        .map(|&b| (!binary[b].is_leaf()).then(|| collapse_parallel(binary, b, level + 1)))
+        .collect();
+    out.reserve(1 + below.iter().flatten().map(Vec::len).sum::<usize>());
+    out.push(WideNode::EMPTY);
+    for (k, (&b, sub)) in kids.iter().zip(below).enumerate() {
+        let node = &binary[b];
+        let first = match sub {
+            None => node.first(),
+            Some(sub) => {
+                let base = out.len() as u32;
+                out.extend(sub.into_iter().map(|w| w.offset_links(base)));
+                base
+            }
+        };
+        out[0].set(k, &Child { bounds: node.bounds(), first, count: node.count() });
+    }
+    out
 }
 
 /// A subtree as a builder returns it, before layout: nodes built serially (root first, child links relative
@@ -237,25 +294,28 @@ impl Subtree {
     }
 }
 
-/// Writes `tree` into `out`, its root at node index `root` and its other nodes from `rest` on.
-fn place(tree: Subtree, out: &mut [BvhNode], root: usize, rest: usize) {
+/// Writes the nodes of `tree` other than its root into `rest`, whose first slot is node index `base`, and
+/// returns the root (for the caller to store beside its sibling). The two subtrees of a join go to disjoint
+/// ranges and are placed in parallel.
+fn place(tree: Subtree, rest: &mut [BvhNode], base: usize) -> BvhNode {
     match tree {
         Subtree::Nodes(v) => {
-            // Local index k > 0 goes to rest + k − 1.
-            let fix = |n: BvhNode| if n.is_leaf() { n } else { n.with_first(n.first() + rest as u32 - 1) };
-            if let Some((&first, others)) = v.split_first() {
-                out[root] = fix(first);
-                for (slot, &n) in out[rest..rest + others.len()].iter_mut().zip(others) {
-                    *slot = fix(n);
-                }
+            // Local index k > 0 goes to base + k − 1.
+            let fix = |n: BvhNode| if n.is_leaf() { n } else { n.with_first(n.first() + base as u32 - 1) };
+            for (slot, &n) in rest.iter_mut().zip(&v[1..]) {
+                *slot = fix(n);
             }
+            fix(v[0])
         }
-        Subtree::Join { root: node, children, .. } => {
+        Subtree::Join { root, children, .. } => {
             let (left, right) = *children;
-            out[root] = node.with_first(rest as u32);
-            let right_rest = rest + 2 + left.len() - 1;
-            place(left, out, rest, rest + 2);
-            place(right, out, rest + 1, right_rest);
+            let (roots, tail) = rest.split_at_mut(2);
+            let (left_rest, right_rest) = tail.split_at_mut(left.len() - 1);
+            let right_base = base + 2 + left_rest.len();
+            let (l, r) =
+                rayon::join(|| place(left, left_rest, base + 2), || place(right, right_rest, right_base));
+            (roots[0], roots[1]) = (l, r);
+            root.with_first(base as u32)
         }
     }
 }
@@ -278,21 +338,6 @@ struct SahConfig {
     max_leaf: usize,
     traversal_cost: f32,
     intersection_cost: f32,
-}
-
-/// Per-primitive data the builders need: bounds and centroids, computed once, in parallel.
-pub(crate) struct BuildPrims {
-    pub(crate) bounds: Vec<Aabb>,
-    pub(crate) centroids: Vec<Vec3>,
-}
-
-impl BuildPrims {
-    pub(crate) fn new<P: PrimitiveSet + ?Sized>(prims: &P) -> Self {
-        let n = prims.len() as u32;
-        let bounds: Vec<Aabb> = (0..n).into_par_iter().map(|i| prims.bounds(i)).collect();
-        let centroids = (0..n).into_par_iter().map(|i| prims.centroid(i)).collect();
-        Self { bounds, centroids }
-    }
 }
 
 /// SAH cost of visiting an interior node relative to one primitive test. A visit tests two child boxes and

@@ -13,7 +13,7 @@
 //! formulation on sphereflake level 5. Codes are sorted by a parallel radix sort. The LBVH shares the BVH's
 //! node format and traversal exactly: the two differ only in how they are built.
 
-use super::bvh::{BuildPrims, Bvh, BvhNode, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, Subtree};
+use super::bvh::{Bvh, BvhNode, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, Subtree};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray};
 use rayon::prelude::*;
@@ -40,8 +40,7 @@ impl Build for Lbvh {
 
     fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError> {
         let max_leaf: usize = params.get("max_leaf", 4, 1, 64)?;
-        let bp = BuildPrims::new(prims);
-        let n = bp.centroids.len();
+        let n = prims.len();
         // The SAH figure in the statistics uses the BVH's cost constants, so the two trees compare directly.
         let mut bvh = Bvh {
             traversal_cost: DEFAULT_TRAVERSAL_COST,
@@ -56,15 +55,21 @@ impl Build for Lbvh {
         // from the root to their leaf: the Morton order knows nothing of size. They get a subtree of their own
         // beside the rest, joined under the root (in the spirit of two-level BVHs); the rest, Morton-coded over
         // its own centroid bounds, keeps full code resolution.
-        let scene = bp.bounds.par_iter().cloned().reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+        // Bounds and centroids are asked of the primitive set where needed rather than stored (for spheres they
+        // cost less to recompute than to read back from a table).
+        let scene = (0..n as u32)
+            .into_par_iter()
+            .fold(|| Aabb::EMPTY, |b, i| b.union(&prims.bounds(i)))
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
         let limit = LARGE_FRACTION * scene.extent().max_element();
-        let (large, small): (Vec<u32>, Vec<u32>) =
-            (0..n as u32).partition(|&i| bp.bounds[i as usize].extent().max_element() > limit && n > 1);
+        let is_large = |i: &u32| n > 1 && prims.bounds(*i).extent().max_element() > limit;
+        let large: Vec<u32> = (0..n as u32).into_par_iter().filter(is_large).collect();
+        let small: Vec<u32> = (0..n as u32).into_par_iter().filter(|i| !is_large(i)).collect();
         let mut parts = Vec::new();
         for ids in [small, large] {
             if !ids.is_empty() {
                 let base = bvh.prim_ids.len() as u32;
-                let (bounds, nodes, sorted) = karras_tree(&bp, &ids, base, max_leaf, if n > ids.len() { 1 } else { 0 });
+                let (bounds, nodes, sorted) = karras_tree(prims, &ids, base, max_leaf, if n > ids.len() { 1 } else { 0 });
                 bvh.prim_ids.extend(sorted);
                 parts.push((bounds, nodes));
             }
@@ -85,16 +90,22 @@ const LARGE_FRACTION: f32 = 0.25;
 
 /// The tree over primitives `ids`: Morton codes over their own centroid bounds, sorted, the hierarchy emitted
 /// top-down. Returns its bounds, its nodes (leaf ranges offset by `base`) and the ids in leaf order.
-fn karras_tree(bp: &BuildPrims, ids: &[u32], base: u32, max_leaf: usize, depth: usize) -> (Aabb, Subtree, Vec<u32>) {
+fn karras_tree<P: PrimitiveSet + ?Sized>(
+    prims: &P,
+    ids: &[u32],
+    base: u32,
+    max_leaf: usize,
+    depth: usize,
+) -> (Aabb, Subtree, Vec<u32>) {
     let cb = ids
         .par_iter()
-        .fold(|| Aabb::EMPTY, |b, &i| b.grow(bp.centroids[i as usize]))
+        .fold(|| Aabb::EMPTY, |b, &i| b.grow(prims.centroid(i)))
         .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
     let scale = cb.extent().to_array().map(|e| if e > 0.0 { (1u32 << 21) as f32 / e } else { 0.0 });
     let mut keys: Vec<Key> = ids
         .par_iter()
         .map(|&i| {
-            let c = bp.centroids[i as usize];
+            let c = prims.centroid(i);
             let q = |axis: usize| {
                 let v = (c[axis] - cb.min[axis]) * scale[axis];
                 (v.max(0.0) as u64).min((1 << 21) - 1)
@@ -104,7 +115,7 @@ fn karras_tree(bp: &BuildPrims, ids: &[u32], base: u32, max_leaf: usize, depth: 
         .collect();
     radix_sort(&mut keys);
     let (codes, sorted): (Vec<u64>, Vec<u32>) = keys.par_iter().copied().unzip();
-    let ctx = Emit { bp, codes: &codes, ids: &sorted, base, max_leaf };
+    let ctx = Emit { prims, codes: &codes, ids: &sorted, base, max_leaf };
     let (bounds, tree) = ctx.emit(0, sorted.len() - 1, depth);
     (bounds, tree, sorted)
 }
@@ -123,9 +134,9 @@ fn expand_bits(v: u64) -> u64 {
 /// A Morton code and the primitive it belongs to.
 type Key = (u64, u32);
 
-/// Sorts `(code, index)` pairs by code (stable, so equal codes keep index order): one most-significant-digit
-/// pass on the top 11 of the 63 bits scatters into 2,048 buckets, which are then sorted in parallel by
-/// least-significant-digit radix passes over the remaining 52 bits.
+/// Sorts `(code, index)` pairs by code, equal codes by index (the order the keys were made in): one
+/// most-significant-digit pass on the top 11 of the 63 bits scatters into 2,048 buckets, which are then sorted
+/// in parallel, each by recursive MSD passes of 8 bits ([`msd_sort`]).
 fn radix_sort(keys: &mut Vec<Key>) {
     const TOP_SHIFT: u32 = 52;
     const BUCKETS: usize = 1 << 11;
@@ -165,75 +176,77 @@ fn radix_sort(keys: &mut Vec<Key>) {
         buckets.push(b);
         rest = r;
     }
-    buckets.into_par_iter().for_each(|b| lsd_sort(b, TOP_SHIFT));
+    // The first pass's input is free now: it is the scratch space of the bucket sorts.
+    let mut scratch = std::mem::take(keys);
+    let mut parts = Vec::with_capacity(BUCKETS);
+    let mut rest = scratch.as_mut_slice();
+    for b in &buckets {
+        let (part, r) = rest.split_at_mut(b.len());
+        parts.push(part);
+        rest = r;
+    }
+    buckets.into_par_iter().zip(parts).for_each(|(b, s)| msd_sort(b, s, TOP_SHIFT));
     *keys = sorted;
 }
 
-/// Stable LSD radix sort on the low `bits` bits, 13 bits per pass; small buckets use a comparison sort.
-fn lsd_sort(keys: &mut [Key], bits: u32) {
-    if keys.len() < 256 {
+/// Sorts keys that agree above bit `bits` by the bits below, 8 at a time from the top (a stable counting
+/// scatter through `scratch`, then each bucket in turn), finishing buckets of fewer than 64 keys with a
+/// comparison sort. A digit shared by every key costs one counting pass. MSD passes touch each key once per
+/// level that its bucket still needs, where LSD passes over 52 bits took seven per key (a third of the LBVH
+/// build on sphereflake level 5).
+fn msd_sort(keys: &mut [Key], scratch: &mut [Key], bits: u32) {
+    if keys.len() < 64 || bits == 0 {
         keys.sort_unstable();
         return;
     }
-    const DIGIT: u32 = 13;
-    let mut buf = vec![(0u64, 0u32); keys.len()];
-    let mut counts = vec![0usize; 1 << DIGIT];
-    let mut shift = 0;
-    let mut in_keys = true;
-    while shift < bits {
-        let (src, dst): (&[Key], &mut [Key]) = if in_keys { (&*keys, &mut buf[..]) } else { (&buf[..], &mut *keys) };
-        counts.fill(0);
-        let mask = (1u64 << DIGIT) - 1;
-        for k in src {
-            counts[((k.0 >> shift) & mask) as usize] += 1;
-        }
+    let digit = bits.min(8);
+    let shift = bits - digit;
+    let mask = (1u64 << digit) - 1;
+    let mut counts = [0usize; 256];
+    for k in keys.iter() {
+        counts[((k.0 >> shift) & mask) as usize] += 1;
+    }
+    if !counts.contains(&keys.len()) {
+        let mut next = [0usize; 256];
         let mut sum = 0;
-        for c in counts.iter_mut() {
-            let n = *c;
-            *c = sum;
-            sum += n;
+        for (n, &c) in next.iter_mut().zip(&counts) {
+            *n = sum;
+            sum += c;
         }
-        for &k in src {
+        for &k in keys.iter() {
             let d = ((k.0 >> shift) & mask) as usize;
-            dst[counts[d]] = k;
-            counts[d] += 1;
+            scratch[next[d]] = k;
+            next[d] += 1;
         }
-        in_keys = !in_keys;
-        shift += DIGIT;
+        keys.copy_from_slice(scratch);
     }
-    if !in_keys {
-        keys.copy_from_slice(&buf);
+    let mut start = 0;
+    for &c in counts.iter().filter(|&&c| c > 0) {
+        let end = start + c;
+        msd_sort(&mut keys[start..end], &mut scratch[start..end], shift);
+        start = end;
     }
 }
 
-/// Length of the common prefix of keys `i` and `j`. Equal codes compare by index, as if the index were
-/// appended to the code (Karras 2012, section 4).
-#[inline]
-fn delta(codes: &[u64], i: usize, j: usize) -> u32 {
-    let (a, b) = (codes[i], codes[j]);
-    if a == b { 64 + ((i as u64) ^ (j as u64)).leading_zeros() } else { (a ^ b).leading_zeros() }
-}
-
-/// The last key of the left child of the node over keys `[first, last]` (`first < last`): the last key that
-/// shares more than the range's common prefix with the first, found by binary search.
+/// The last key of the left child of the node over keys `[first, last]` (`first < last`). All its codes share
+/// the bits above the highest one in which the first and last differ; the left child holds the keys with that
+/// bit clear, found by binary search. A run of equal codes splits by index the same way, as if the index were
+/// appended to the code.
 fn find_split(codes: &[u64], first: usize, last: usize) -> usize {
-    let common = delta(codes, first, last);
-    let (mut split, mut step) = (first, last - first);
-    loop {
-        step = step.div_ceil(2);
-        let next = split + step;
-        if next < last && delta(codes, first, next) > common {
-            split = next;
-        }
-        if step <= 1 {
-            return split;
-        }
+    let (a, b) = (codes[first], codes[last]);
+    if a != b {
+        let bit = 1u64 << (63 - (a ^ b).leading_zeros());
+        first + codes[first..=last].partition_point(|&c| c & bit == 0) - 1
+    } else {
+        // The first index with the highest differing index bit set.
+        let bit = 1usize << (usize::BITS - 1 - (first ^ last).leading_zeros());
+        (last & !(bit - 1)) - 1
     }
 }
 
 /// Lays the radix tree out as [`BvhNode`]s, computing bounds bottom-up and collapsing small subtrees into leaves.
-struct Emit<'a> {
-    bp: &'a BuildPrims,
+struct Emit<'a, P: ?Sized> {
+    prims: &'a P,
     codes: &'a [u64],
     ids: &'a [u32],
     /// Position of `ids[0]` in the whole primitive-index array.
@@ -241,9 +254,9 @@ struct Emit<'a> {
     max_leaf: usize,
 }
 
-impl Emit<'_> {
+impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
     fn leaf(&self, first: usize, last: usize) -> (Aabb, BvhNode) {
-        let b = self.ids[first..=last].iter().fold(Aabb::EMPTY, |b, &id| b.union(&self.bp.bounds[id as usize]));
+        let b = self.ids[first..=last].iter().fold(Aabb::EMPTY, |b, &id| b.union(&self.prims.bounds(id)));
         (b, BvhNode::leaf_node(&b, self.base + first as u32, (last - first + 1) as u32))
     }
 
@@ -313,5 +326,50 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Lbvh {
 
     fn remap_primitives(&mut self, new_id: &[u32]) {
         Accelerator::<P>::remap_primitives(&mut self.bvh, new_id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reproducible stream of codes with many repeats (a small linear congruential generator).
+    fn codes(n: usize, distinct: u64) -> Vec<u64> {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        (0..n)
+            .map(|_| {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((x >> 1) % distinct).wrapping_mul(0x0123_4567_89ab) & ((1 << 63) - 1)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn radix_sort_orders_by_code_then_index() {
+        for (n, distinct) in [(0, 1), (1, 1), (100, 3), (5000, 50), (70_000, 1 << 40), (70_000, 7)] {
+            let mut keys: Vec<Key> = codes(n, distinct).into_iter().zip(0u32..).collect();
+            let mut expected = keys.clone();
+            expected.sort_unstable();
+            radix_sort(&mut keys);
+            assert_eq!(keys, expected, "n = {n}, distinct = {distinct}");
+        }
+    }
+
+    /// The split of every range is the radix tree's: both sides non-empty, and the augmented keys (code, then
+    /// position) of the left side all have the range's highest differing bit clear, those of the right set.
+    #[test]
+    fn find_split_is_the_highest_differing_bit() {
+        let mut c = codes(3000, 40);
+        c.sort_unstable();
+        let key = |i: usize| (u128::from(c[i]) << 64) | i as u128;
+        for first in (0..c.len()).step_by(37) {
+            for last in (first + 1..c.len()).step_by(53) {
+                let split = find_split(&c, first, last);
+                assert!(first <= split && split < last, "[{first}, {last}] split at {split}");
+                let bit = 1u128 << (127 - (key(first) ^ key(last)).leading_zeros());
+                assert!((first..=split).all(|i| key(i) & bit == 0));
+                assert!((split + 1..=last).all(|i| key(i) & bit != 0));
+            }
+        }
     }
 }
