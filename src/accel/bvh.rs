@@ -78,7 +78,7 @@ impl BvhNode {
 
 /// Width of the traversal tree: the binary tree the builders produce is collapsed so that every node has up to
 /// this many children, tested together with one 4-wide operation per step.
-const WIDTH: usize = 4;
+pub(crate) const WIDTH: usize = 4;
 
 /// The children of one node of the 4-wide tree, transposed so that each coordinate of the four boxes is one
 /// vector: `planes` holds min x, min y, min z, max x, max y, max z, one lane per child. `first[k]` is, for an
@@ -89,7 +89,7 @@ const WIDTH: usize = 4;
 /// Ernst and Greiner 2008, "Multi Bounding Volume Hierarchies"): 128 bytes, two cache lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct WideNode {
+pub(crate) struct WideNode {
     planes: [glam::Vec4; 6],
     first: [u32; WIDTH],
     count: [u32; WIDTH],
@@ -98,7 +98,7 @@ struct WideNode {
 const _: () = assert!(size_of::<WideNode>() == WIDTH * size_of::<BvhNode>());
 
 impl WideNode {
-    const EMPTY: WideNode = WideNode {
+    pub(crate) const EMPTY: WideNode = WideNode {
         planes: [
             glam::Vec4::INFINITY,
             glam::Vec4::INFINITY,
@@ -111,7 +111,8 @@ impl WideNode {
         count: [0; WIDTH],
     };
 
-    fn set(&mut self, k: usize, child: &Child) {
+    /// Stores `child` in slot `k`.
+    pub(crate) fn set(&mut self, k: usize, child: &Child) {
         for axis in 0..3 {
             self.planes[axis][k] = child.bounds.min[axis];
             self.planes[axis + 3][k] = child.bounds.max[axis];
@@ -167,8 +168,14 @@ impl NodeArray {
         let mut binary = vec![BvhNode::default(); tree.len()];
         binary[0] = place(tree, &mut binary[1..], 1);
         let root = &binary[0];
-        let (first, wide) = if root.is_leaf() { (root.first(), Vec::new()) } else { (0, collapse_parallel(&binary, 0, 0)) };
+        let (first, wide) =
+            if root.is_leaf() { (root.first(), Vec::new()) } else { (0, collapse_parallel(&binary, 0, 0)) };
         NodeArray { root: Some(Child { bounds: root.bounds(), first, count: root.count() }), wide }
+    }
+
+    /// The tree with root `root` over `wide` (links relative to its start).
+    pub(crate) fn from_wide(root: Child, wide: Vec<WideNode>) -> Self {
+        NodeArray { root: Some(root), wide }
     }
 
     /// The root, absent for the tree of no primitives.
@@ -201,7 +208,8 @@ fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], usize) {
     let (mut kids, mut n) = ([first, first + 1, 0, 0], 2);
     let mut areas = [area(first), area(first + 1), 0.0, 0.0];
     while n < WIDTH {
-        let open = (0..n).filter(|&k| !binary[kids[k]].is_leaf()).reduce(|a, b| if areas[b] > areas[a] { b } else { a });
+        let open =
+            (0..n).filter(|&k| !binary[kids[k]].is_leaf()).reduce(|a, b| if areas[b] > areas[a] { b } else { a });
         let Some(open) = open else { break };
         let c = binary[kids[open]].first() as usize;
         (kids[open], kids[n]) = (c, c + 1);
@@ -246,25 +254,38 @@ fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode
         return out;
     }
     let (kids, n) = wide_children(binary, i);
-    let below: Vec<Option<Vec<WideNode>>> = kids[..n]
+    let below: Vec<(Child, Option<Vec<WideNode>>)> = kids[..n]
         .par_iter()
-        .map(|&b| (!binary[b].is_leaf()).then(|| collapse_parallel(binary, b, level + 1)))
-        .collect();
-    out.reserve(1 + below.iter().flatten().map(Vec::len).sum::<usize>());
-    out.push(WideNode::EMPTY);
-    for (k, (&b, sub)) in kids.iter().zip(below).enumerate() {
-        let node = &binary[b];
-        let first = match sub {
-            None => node.first(),
-            Some(sub) => {
-                let base = out.len() as u32;
-                out.extend(sub.into_iter().map(|w| w.offset_links(base)));
-                base
+        .map(|&b| {
+            let node = &binary[b];
+            let child = Child { bounds: node.bounds(), first: node.first(), count: node.count() };
+            if node.is_leaf() {
+                (child, None)
+            } else {
+                (Child { first: 0, ..child }, Some(collapse_parallel(binary, b, level + 1)))
             }
-        };
-        out[0].set(k, &Child { bounds: node.bounds(), first, count: node.count() });
+        })
+        .collect();
+    join_wide(below).1
+}
+
+/// The wide tree whose root has `children`, each a leaf (`None`) or a wide subtree given as its nodes with links
+/// relative to their start (the child's `first` being its root's index there, usually 0): the subtrees are
+/// appended after the root, in order, their links moved. Returns the root as a child, and the nodes.
+pub(crate) fn join_wide(children: Vec<(Child, Option<Vec<WideNode>>)>) -> (Child, Vec<WideNode>) {
+    let mut out = Vec::with_capacity(1 + children.iter().filter_map(|c| c.1.as_ref()).map(Vec::len).sum::<usize>());
+    out.push(WideNode::EMPTY);
+    let mut bounds = Aabb::EMPTY;
+    for (k, (mut child, sub)) in children.into_iter().enumerate() {
+        if let Some(sub) = sub {
+            let base = out.len() as u32;
+            child.first += base;
+            out.extend(sub.into_iter().map(|w| w.offset_links(base)));
+        }
+        bounds = bounds.union(&child.bounds);
+        out[0].set(k, &child);
     }
-    out
+    (Child { bounds, first: 0, count: 0 }, out)
 }
 
 /// A subtree as a builder returns it, before layout: nodes built serially (root first, child links relative
@@ -312,8 +333,7 @@ fn place(tree: Subtree, rest: &mut [BvhNode], base: usize) -> BvhNode {
             let (roots, tail) = rest.split_at_mut(2);
             let (left_rest, right_rest) = tail.split_at_mut(left.len() - 1);
             let right_base = base + 2 + left_rest.len();
-            let (l, r) =
-                rayon::join(|| place(left, left_rest, base + 2), || place(right, right_rest, right_base));
+            let (l, r) = rayon::join(|| place(left, left_rest, base + 2), || place(right, right_rest, right_base));
             (roots[0], roots[1]) = (l, r);
             root.with_first(base as u32)
         }

@@ -13,7 +13,7 @@
 //! formulation on sphereflake level 5. Codes are sorted by a parallel radix sort. The LBVH shares the BVH's
 //! node format and traversal exactly: the two differ only in how they are built.
 
-use super::bvh::{Bvh, BvhNode, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, Subtree};
+use super::bvh::{Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, join_wide};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray};
 use rayon::prelude::*;
@@ -69,18 +69,21 @@ impl Build for Lbvh {
         for ids in [small, large] {
             if !ids.is_empty() {
                 let base = bvh.prim_ids.len() as u32;
-                let (bounds, nodes, sorted) = karras_tree(prims, &ids, base, max_leaf, if n > ids.len() { 1 } else { 0 });
+                let (root, wide, sorted) = karras_tree(prims, &ids, base, max_leaf, usize::from(n > ids.len()));
                 bvh.prim_ids.extend(sorted);
-                parts.push((bounds, nodes));
+                parts.push((root, (root.count == 0).then_some(wide)));
             }
         }
-        let tree = match (parts.pop(), parts.pop()) {
-            (Some(large), Some(small)) => {
-                Some(Subtree::join(BvhNode::interior(&small.0.union(&large.0), 0), small.1, large.1))
+        bvh.nodes = match parts.len() {
+            1 => {
+                let (root, wide) = parts.remove(0);
+                NodeArray::from_wide(root, wide.unwrap_or_default())
             }
-            (only, _) => only.map(|p| p.1),
+            _ => {
+                let (root, wide) = join_wide(parts);
+                NodeArray::from_wide(root, wide)
+            }
         };
-        bvh.nodes = tree.map(NodeArray::from_subtree).unwrap_or_default();
         Ok(Self { bvh })
     }
 }
@@ -89,14 +92,14 @@ impl Build for Lbvh {
 const LARGE_FRACTION: f32 = 0.25;
 
 /// The tree over primitives `ids`: Morton codes over their own centroid bounds, sorted, the hierarchy emitted
-/// top-down. Returns its bounds, its nodes (leaf ranges offset by `base`) and the ids in leaf order.
+/// top-down. Returns its root, its wide nodes (leaf ranges offset by `base`) and the ids in leaf order.
 fn karras_tree<P: PrimitiveSet + ?Sized>(
     prims: &P,
     ids: &[u32],
     base: u32,
     max_leaf: usize,
     depth: usize,
-) -> (Aabb, Subtree, Vec<u32>) {
+) -> (Child, Vec<WideNode>, Vec<u32>) {
     let cb = ids
         .par_iter()
         .fold(|| Aabb::EMPTY, |b, &i| b.grow(prims.centroid(i)))
@@ -116,8 +119,9 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
     radix_sort(&mut keys);
     let (codes, sorted): (Vec<u64>, Vec<u32>) = keys.par_iter().copied().unzip();
     let ctx = Emit { prims, codes: &codes, ids: &sorted, base, max_leaf };
-    let (bounds, tree) = ctx.emit(0, sorted.len() - 1, depth);
-    (bounds, tree, sorted)
+    let root = (0, sorted.len() - 1, depth);
+    let (root, wide) = if ctx.is_leaf(root) { (ctx.leaf(root), Vec::new()) } else { ctx.wide_parallel(root) };
+    (root, wide, sorted)
 }
 
 /// Spreads the low 21 bits of `v` to every third bit of a 63-bit word.
@@ -244,7 +248,11 @@ fn find_split(codes: &[u64], first: usize, last: usize) -> usize {
     }
 }
 
-/// Lays the radix tree out as [`BvhNode`]s, computing bounds bottom-up and collapsing small subtrees into leaves.
+/// A range `[first, last]` of sorted keys and its depth in the radix tree.
+type Span = (usize, usize, usize);
+
+/// Emits the radix tree directly as the 4-wide tree the traversal uses, computing bounds bottom-up and
+/// collapsing small subtrees into leaves.
 struct Emit<'a, P: ?Sized> {
     prims: &'a P,
     codes: &'a [u64],
@@ -255,47 +263,71 @@ struct Emit<'a, P: ?Sized> {
 }
 
 impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
-    fn leaf(&self, first: usize, last: usize) -> (Aabb, BvhNode) {
-        let b = self.ids[first..=last].iter().fold(Aabb::EMPTY, |b, &id| b.union(&self.prims.bounds(id)));
-        (b, BvhNode::leaf_node(&b, self.base + first as u32, (last - first + 1) as u32))
-    }
-
-    fn is_leaf(&self, first: usize, last: usize, depth: usize) -> bool {
+    fn is_leaf(&self, (first, last, depth): Span) -> bool {
         last - first < self.max_leaf || depth + 1 >= MAX_DEPTH
     }
 
-    /// The subtree over keys `[first, last]`; parallel above the threshold.
-    fn emit(&self, first: usize, last: usize, depth: usize) -> (Aabb, Subtree) {
-        if last - first >= PARALLEL_THRESHOLD && !self.is_leaf(first, last, depth) {
-            let split = find_split(self.codes, first, last);
-            let ((bl, l), (br, r)) =
-                rayon::join(|| self.emit(first, split, depth + 1), || self.emit(split + 1, last, depth + 1));
-            let b = bl.union(&br);
-            return (b, Subtree::join(BvhNode::interior(&b, 0), l, r));
-        }
-        let mut out = Vec::with_capacity(2 * (last - first + 1).div_ceil(self.max_leaf));
-        out.push(BvhNode::default());
-        let b = self.emit_serial(first, last, depth, &mut out, 0);
-        (b, Subtree::Nodes(out))
+    fn leaf(&self, (first, last, _): Span) -> Child {
+        let bounds = self.ids[first..=last].iter().fold(Aabb::EMPTY, |b, &id| b.union(&self.prims.bounds(id)));
+        Child { bounds, first: self.base + first as u32, count: (last - first + 1) as u32 }
     }
 
-    /// Serial layout into `out`, the node over `[first, last]` going to `slot`, its children to two adjacent
-    /// new slots.
-    fn emit_serial(&self, first: usize, last: usize, depth: usize, out: &mut Vec<BvhNode>, slot: usize) -> Aabb {
-        if self.is_leaf(first, last, depth) {
-            let (b, n) = self.leaf(first, last);
-            out[slot] = n;
-            return b;
+    /// The children of the wide node over interior span `s`: its two radix-tree children, the interior one with
+    /// more keys split again until there are four (the BVH opens the child of largest area; here bounds are not
+    /// known yet, and the key count stands in for it). Emitting wide nodes directly skips the binary tree and
+    /// its collapse, a sixth of the LBVH's build time.
+    fn wide_spans(&self, s: Span) -> ([Span; WIDTH], usize) {
+        let split = |(first, last, depth): Span| {
+            let m = find_split(self.codes, first, last);
+            ((first, m, depth + 1), (m + 1, last, depth + 1))
+        };
+        let (l, r) = split(s);
+        let (mut spans, mut n) = ([l, r, l, l], 2);
+        while n < WIDTH {
+            let open = (0..n).filter(|&k| !self.is_leaf(spans[k])).max_by_key(|&k| spans[k].1 - spans[k].0);
+            let Some(open) = open else { break };
+            (spans[open], spans[n]) = split(spans[open]);
+            n += 1;
         }
-        let split = find_split(self.codes, first, last);
-        let child = out.len();
-        out.push(BvhNode::default());
-        out.push(BvhNode::default());
-        let bl = self.emit_serial(first, split, depth + 1, out, child);
-        let br = self.emit_serial(split + 1, last, depth + 1, out, child + 1);
-        let b = bl.union(&br);
-        out[slot] = BvhNode::interior(&b, child as u32);
-        b
+        (spans, n)
+    }
+
+    /// Appends the wide node over interior span `s` and, depth first, those below it; returns it as a child.
+    fn wide(&self, s: Span, out: &mut Vec<WideNode>) -> Child {
+        let (spans, n) = self.wide_spans(s);
+        let slot = out.len();
+        out.push(WideNode::EMPTY);
+        let mut bounds = Aabb::EMPTY;
+        for (k, &c) in spans[..n].iter().enumerate() {
+            let child = if self.is_leaf(c) { self.leaf(c) } else { self.wide(c, out) };
+            bounds = bounds.union(&child.bounds);
+            out[slot].set(k, &child);
+        }
+        Child { bounds, first: slot as u32, count: 0 }
+    }
+
+    /// The wide subtree over interior span `s`, its root first and links relative to it; spans of more than
+    /// [`PARALLEL_THRESHOLD`] keys emit their children as parallel tasks, appended in order, so the layout is the
+    /// serial one whatever the thread count.
+    fn wide_parallel(&self, s: Span) -> (Child, Vec<WideNode>) {
+        if s.1 - s.0 < PARALLEL_THRESHOLD {
+            let mut out = Vec::new();
+            let root = self.wide(s, &mut out);
+            return (root, out);
+        }
+        let (spans, n) = self.wide_spans(s);
+        let below = spans[..n]
+            .par_iter()
+            .map(|&c| {
+                if self.is_leaf(c) {
+                    (self.leaf(c), None)
+                } else {
+                    let (root, nodes) = self.wide_parallel(c);
+                    (root, Some(nodes))
+                }
+            })
+            .collect();
+        join_wide(below)
     }
 }
 
