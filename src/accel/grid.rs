@@ -30,11 +30,11 @@
 //! from either side. Primitives whose bounds are not finite (or are empty) are kept in a side list that every ray
 //! tests, so the answer stays exact whatever the input.
 //!
-//! **Parameters.** `lambda` (cells per primitive, default 64, measured: see `DEFAULT_LAMBDA`), `max_cells`
-//! (default 2²⁴) and `separate_large` (default 0). The grid's weakness is a small, detailed object in a large
+//! **Parameters.** `lambda` (cells per primitive, default 8, measured: see `DEFAULT_LAMBDA`), `max_cells`
+//! (default 2²⁴) and `separate_large` (default 1). The grid's weakness is a small, detailed object in a large
 //! scene box (the "teapot in a stadium"): the sphereflake's floor makes the flake fill under 1 % of the box.
 //! `separate_large=1` keeps a few primitives spanning half the scene (the floor) out of the cells, in the side
-//! list, and fits the grid to the rest; it is off by default so that `grid` is the textbook structure.
+//! list, and fits the grid to the rest; `separate_large=0` gives the textbook structure over the whole scene.
 
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray, Vec3};
@@ -42,31 +42,21 @@ use glam::Vec3Swizzles;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};
 
-/// Cells per primitive, chosen by measurement on the benchmark scene: the sphereflake at level 5 (66,430
-/// spheres above a 24×24 floor, so the flake fills under 1 % of the grid's box: Haines' "teapot in a
-/// stadium"), `raylab render -D level=5 --width 640 --height 480 --spp 2 --accel grid --accel-param lambda=L`,
-/// 3.14 M rays. Render seconds with one free core (the second was busy during the measurement; best of three),
-/// cells visited and primitive tests per ray:
+/// Cells per primitive, chosen by measurement with the large primitives kept out of the cells (the default).
+/// Render seconds, 640×480, 2 spp, 2 threads (`raylab render SCENE --accel grid --accel-param lambda=L`, one
+/// run each on an otherwise idle machine, 2026-12-13; bvh for comparison):
 ///
-/// | λ   | cells | MiB  | build s | render s | cells/ray | tests/ray |
-/// |-----|-------|------|---------|----------|-----------|-----------|
-/// | 4   | 254 k | 1.4  | 0.019   | 4.26     | 19.8      | 191.9     |
-/// | 8   | 539 k | 2.6  | 0.014   | 3.04     | 25.3      | 119.4     |
-/// | 16  | 1.07 M| 4.8  | 0.019   | 2.36     | 31.7      | 76.5      |
-/// | 32  | 2.16 M| 9.3  | 0.027   | 1.98     | 40.0      | 50.0      |
-/// | 48  | 3.13 M| 13.2 | 0.032   | 1.86     | 45.3      | 39.9      |
-/// | 64  | 4.34 M| 18.1 | 0.045   | 1.84     | 50.5      | 33.0      |
-/// | 96  | 6.38 M| 26.4 | 0.066   | 1.77     | 57.4      | 27.0      |
-/// | 128 | 8.59 M| 35.3 | 0.075   | 1.80     | 63.3      | 22.5      |
+/// | scene                          | λ = 4 | λ = 8 | λ = 16 | λ = 64 | λ = 64, whole scene | bvh   |
+/// |--------------------------------|-------|-------|--------|--------|---------------------|-------|
+/// | sphereflake level 5            | 0.622 | 0.655 | 0.682  | 0.920  | 1.124               | 0.381 |
+/// | bunny, 35,947 spheres          | 0.177 | 0.176 | 0.173  | 0.189  | 0.477               | 0.120 |
+/// | bunny, 69,451 triangles        | 0.257 | 0.248 | 0.210  | 0.241  | 0.778               | 0.124 |
 ///
-/// With both cores free (2 threads): λ = 32 renders in 1.21–1.25 s, 64 in 0.99–1.16 s (2.7–3.2 M rays/s),
-/// 96 in 1.12–1.16 s. The curve is flat from 48 to 128; 64 is its knee, at half the memory of 128. The stadium is why it is far
-/// above the textbook 1–8: on a compact scene (the Stanford bunny as 35,947 spheres of radius 0.001) primary
-/// rays are fastest at λ = 4–8 and 15 % slower at 64, shadow rays flat. With `separate_large=1` the floor
-/// leaves the grid and λ = 2–4 is best (render 1.00–1.05 s on the same core; 1: 1.05, 8: 1.00–1.08; with
-/// both cores, λ = 4: 0.62 s, 5.0 M rays/s).
-const DEFAULT_LAMBDA: f64 = 64.0;
-const DEFAULT_LAMBDA_TEXT: &str = "64";
+/// Fitting the grid to the objects rather than to the floor is worth 1.7–3.2×; with it, the textbook λ of a
+/// few cells per primitive is right again, and 8 is within 6 % of the best on each scene at a ninth of the
+/// cells of 64. (The whole-scene grid needed λ = 64 to reach 1.0–1.1 s on the sphereflake.)
+const DEFAULT_LAMBDA: f64 = 8.0;
+const DEFAULT_LAMBDA_TEXT: &str = "8";
 
 /// Default cap on the cell count: 2²⁴ cells keep the offsets array at 64 MiB.
 const DEFAULT_MAX_CELLS: u64 = 1 << 24;
@@ -144,7 +134,7 @@ impl Build for UniformGrid {
         },
         ParamSpec {
             key: "separate_large",
-            default: "0",
+            default: "1",
             help: "1: keep a few large primitives (spanning half the scene, e.g. a floor) out of the cells, tested by \
                    every ray, and fit the grid to the rest; 0: the grid covers the whole scene",
         },
@@ -153,7 +143,7 @@ impl Build for UniformGrid {
     fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError> {
         let lambda = params.get("lambda", DEFAULT_LAMBDA, 0.01, 1024.0)?;
         let max_cells = params.get("max_cells", DEFAULT_MAX_CELLS, 1, MAX_MAX_CELLS)?;
-        let separate_large = params.get("separate_large", 0u32, 0, 1)? == 1;
+        let separate_large = params.get("separate_large", 1u32, 0, 1)? == 1;
         Ok(Self::build_with(prims, lambda, max_cells, separate_large))
     }
 }

@@ -15,7 +15,7 @@
 
 use super::bvh::{Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, join_wide};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
-use crate::geometry::{Aabb, Ray};
+use crate::geometry::{Aabb, Ray, Vec3};
 use rayon::prelude::*;
 
 /// A BVH built from Morton codes.
@@ -104,20 +104,20 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
         .par_iter()
         .fold(|| Aabb::EMPTY, |b, &i| b.grow(prims.centroid(i)))
         .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
-    let scale = cb.extent().to_array().map(|e| if e > 0.0 { (1u32 << 21) as f32 / e } else { 0.0 });
+    let scale = Vec3::from_array(cb.extent().to_array().map(|e| if e > 0.0 { (1u32 << 21) as f32 / e } else { 0.0 }));
     let mut keys: Vec<Key> = ids
         .par_iter()
         .map(|&i| {
-            let c = prims.centroid(i);
-            let q = |axis: usize| {
-                let v = (c[axis] - cb.min[axis]) * scale[axis];
-                (v.max(0.0) as u64).min((1 << 21) - 1)
-            };
-            ((expand_bits(q(0)) << 2) | (expand_bits(q(1)) << 1) | expand_bits(q(2)), i)
+            // Quantised in the vector and converted through i32 (a float-to-u64 conversion is a branchy
+            // instruction sequence on x86-64, and was a twentieth of the build).
+            let q = ((prims.centroid(i) - cb.min) * scale).clamp(Vec3::ZERO, Vec3::splat(((1 << 21) - 1) as f32));
+            let [x, y, z] = q.to_array().map(|v| v as i32 as u64);
+            ((expand_bits(x) << 2) | (expand_bits(y) << 1) | expand_bits(z), i)
         })
         .collect();
     radix_sort(&mut keys);
-    let (codes, sorted): (Vec<u64>, Vec<u32>) = keys.par_iter().copied().unzip();
+    let codes: Vec<u64> = keys.par_iter().map(|k| k.0).collect();
+    let sorted: Vec<u32> = keys.par_iter().map(|k| k.1).collect();
     let ctx = Emit { prims, codes: &codes, ids: &sorted, base, max_leaf };
     let root = (0, sorted.len() - 1, depth);
     let (root, wide) = if ctx.is_leaf(root) { (ctx.leaf(root), Vec::new()) } else { ctx.wide_parallel(root) };
