@@ -1,16 +1,20 @@
 //! `bvh`: a bounding volume hierarchy built top-down with the binned surface area heuristic.
 //!
 //! Build: Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies" (IEEE RT 2007): primitive
-//! centroids are binned along each axis, the SAH (Goldsmith and Salmon 1987; MacDonald and Booth 1990) is
-//! evaluated at every bin boundary, and a node becomes a leaf when no split is cheaper than intersecting its
-//! primitives. Subtrees above a size threshold are built in parallel (rayon) and joined, so the result is the
-//! same whatever the thread count.
+//! centroids are binned, the SAH (Goldsmith and Salmon 1987; MacDonald and Booth 1990) is evaluated at every
+//! bin boundary, and a node becomes a leaf when no split is cheaper than intersecting its primitives. Subtrees
+//! above a size threshold are built in parallel (rayon) and laid out once, so the result is the same whatever
+//! the thread count. The builder produces a binary tree of 32-byte [`BvhNode`]s, the two children of a node
+//! adjacent; leaves hold a range of one primitive-index array in leaf order, and the scene reorders its
+//! primitives into that order (see [`Accelerator::leaf_order`]).
 //!
-//! Layout: 32-byte nodes in one array, the two children of an interior node adjacent (as tinybvh), leaves
-//! holding a range of one primitive-index array in leaf order; the scene reorders its primitives into that order
-//! (see [`Accelerator::leaf_order`]). Traversal is ordered (nearer child first) with a fixed stack, in one loop
-//! shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
-//! shares this traversal: the two differ only in how they are built.
+//! Traversal: the binary tree is collapsed four wide (`NodeArray`): each node's children, up to four, are
+//! stored together, transposed, still 32 bytes a child, and tested with one 4-wide slab test per step
+//! (Dammertz et al. 2008; Ernst and Greiner 2008, as Embree's BVH4). On sphereflake level 5 (640×480, 2 spp,
+//! 2 threads) that rendered in 0.375–0.378 s against 0.439–0.452 s for the binary tree traversed two boxes at
+//! a time, and 11 instead of 22 levels deep. Hit children are visited nearest first from a fixed stack, in
+//! one loop shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same
+//! [`Bvh`] and so shares this traversal: the two differ only in how they are built.
 
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray, Vec3};
@@ -19,9 +23,9 @@ use rayon::prelude::*;
 /// Deepest tree the traversal stack can hold; builders stop splitting below this depth.
 pub(crate) const MAX_DEPTH: usize = 64;
 
-/// A node: bounds, and either the index of the first of two adjacent children (`count == 0`) or a range of
-/// `count` primitive indices starting at `first` (a leaf). 32 bytes, two to a cache line: each half is one
-/// aligned 16-byte load, the box corner in x, y, z and an index in the fourth lane (as tinybvh's layout).
+/// A node of the binary tree the builders produce: bounds, and either the index of the first of two adjacent
+/// children (`count == 0`) or a range of `count` primitive indices starting at `first` (a leaf). 32 bytes:
+/// the box corner in x, y, z and an index in the fourth lane of each half (as tinybvh's layout).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 pub struct BvhNode {
@@ -291,7 +295,7 @@ pub(crate) fn join_wide(children: Vec<(Child, Option<Vec<WideNode>>)>) -> (Child
 /// A subtree as a builder returns it, before layout: nodes built serially (root first, child links relative
 /// to that root), or two subtrees built in parallel under a root node. [`NodeArray::from_subtree`] lays the
 /// whole tree out once; joining the arrays at every parallel level instead copied the lower levels again at
-/// each (7 % of the LBVH's build on sphereflake level 5).
+/// each.
 #[derive(Debug)]
 pub(crate) enum Subtree {
     /// Serially built nodes.
@@ -360,10 +364,12 @@ struct SahConfig {
     intersection_cost: f32,
 }
 
-/// SAH cost of visiting an interior node relative to one primitive test. A visit tests two child boxes and
-/// touches the stack, about twice the work of a sphere test; measured on sphereflake level 5 (320×240, 2 spp,
-/// one thread, instruction counts by callgrind): 1 gives 1-primitive leaves and 30.1 nodes + 1.4 tests per ray,
-/// 2 gives 2.5-primitive leaves and 26.5 + 2.4 per ray, 8 % fewer instructions per ray.
+/// SAH cost of visiting an interior node of the binary tree relative to one primitive test: a step tests
+/// child boxes and touches the stack, about twice the work of a sphere test. Measured on sphereflake level 5
+/// (320×240, 2 spp, one thread, instruction counts by callgrind) with the binary traversal: 1 gives
+/// 1-primitive leaves and 30.1 nodes + 1.4 tests per ray, 2 gives 2.5-primitive leaves and 26.5 + 2.4 per
+/// ray, 8 % fewer instructions per ray. With the 4-wide traversal, 1, 2, 3 and 4 rendered within 2 % of each
+/// other (640×480, 2 threads), and 2 stays.
 pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 2.0;
 
 /// Parameters: (key, default, help).

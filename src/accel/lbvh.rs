@@ -7,11 +7,16 @@
 //! highest bit in which its first and last codes differ changes, and equal codes are told apart by their index,
 //! as Karras proposes. Karras finds every internal node's range and split independently, which suits a GPU's
 //! thousands of threads; on two cores the same tree is emitted faster top-down, each node's split found by a
-//! binary search in its known range (the `findSplit` of Karras' "Thinking Parallel, Part III", 2012), large
-//! subtrees in parallel. That skips the nodes inside subtrees small enough to become one leaf, and computes
-//! bounds and the [`Bvh`] layout in the same pass: the build took a third of the time of the per-node
-//! formulation on sphereflake level 5. Codes are sorted by a parallel radix sort. The LBVH shares the BVH's
-//! node format and traversal exactly: the two differ only in how they are built.
+//! binary search for that bit in its known range (the `findSplit` of Karras' "Thinking Parallel, Part III",
+//! 2012), large subtrees in parallel. That skips the nodes inside subtrees small enough to become one leaf, and
+//! computes bounds and the layout in the same pass: the nodes are emitted directly in the 4-wide form the
+//! traversal uses (a radix-tree node opened up to four children, see `Emit::wide_spans`). Codes are sorted by a
+//! parallel radix sort. The LBVH shares the BVH's node format and traversal exactly: the two differ only in how
+//! they are built.
+//!
+//! Build times on sphereflake level 5 (66,430 spheres, 2 threads, warm runs) went from 12.5 ms with the
+//! per-node formulation, 13-bit LSD radix passes and a binary layout joined at every parallel level to
+//! 5–8 ms (`raylab bench --no-models --scene sphereflake -D level=5 --accel lbvh`).
 
 use super::bvh::{Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, join_wide};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
