@@ -11,8 +11,8 @@
 //! Traversal: the binary tree is collapsed four wide (`NodeArray`): each node's children, up to four, are
 //! stored together, transposed, still 32 bytes a child, and tested with one 4-wide slab test per step
 //! (Dammertz et al. 2008; Ernst and Greiner 2008, as Embree's BVH4). On sphereflake level 5 (640×480, 2 spp,
-//! 2 threads) that rendered in 0.375–0.378 s against 0.439–0.452 s for the binary tree traversed two boxes at
-//! a time, and 11 instead of 22 levels deep. Hit children are visited nearest first from a fixed stack, in
+//! 2 threads, medians of 9 alternating runs) that rendered in 0.379 s against 0.441 s for the binary tree
+//! traversed two boxes at a time, 11 instead of 22 levels deep. Hit children are visited nearest first from a fixed stack, in
 //! one loop shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same
 //! [`Bvh`] and so shares this traversal: the two differ only in how they are built.
 
