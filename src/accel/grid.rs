@@ -53,8 +53,8 @@ use std::sync::atomic::{AtomicU32, Ordering};
 /// | bunny, 69,451 triangles        | 0.257 | 0.248 | 0.210  | 0.241  | 0.778               | 0.124 |
 ///
 /// Fitting the grid to the objects rather than to the floor is worth 1.7–3.2×; with it, the textbook λ of a
-/// few cells per primitive is right again, and 8 is within 6 % of the best on each scene at a ninth of the
-/// cells of 64. (The whole-scene grid needed λ = 64 to reach 1.0–1.1 s on the sphereflake.)
+/// few cells per primitive is right again: 8 is within 6 % of the best on the sphere scenes and 18 % on the
+/// triangles (where 16 is best), at a ninth of the cells of 64. (The whole-scene grid needed λ = 64 to reach 1.0–1.1 s on the sphereflake.)
 const DEFAULT_LAMBDA: f64 = 8.0;
 const DEFAULT_LAMBDA_TEXT: &str = "8";
 

@@ -16,7 +16,7 @@
 //!
 //! Build times on sphereflake level 5 (66,430 spheres, 2 threads, warm runs) went from 12.5 ms with the
 //! per-node formulation, 13-bit LSD radix passes and a binary layout joined at every parallel level to
-//! 5–8 ms (`raylab bench --no-models --scene sphereflake -D level=5 --accel lbvh`).
+//! a 6.7 ms median, 5–9 ms over runs (`raylab bench --no-models --scene sphereflake -D level=5 --runs 9`).
 
 use super::bvh::{Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, join_wide};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
@@ -200,9 +200,10 @@ fn radix_sort(keys: &mut Vec<Key>) {
 
 /// Sorts keys that agree above bit `bits` by the bits below, 8 at a time from the top (a stable counting
 /// scatter through `scratch`, then each bucket in turn), finishing buckets of fewer than 64 keys with a
-/// comparison sort. A digit shared by every key costs one counting pass. MSD passes touch each key once per
-/// level that its bucket still needs, where LSD passes over 52 bits took seven per key (a third of the LBVH
-/// build on sphereflake level 5).
+/// comparison sort. A digit shared by every key costs one counting pass. Each key is moved once per level its
+/// bucket still needs; the LSD passes this replaces moved every key four times over the remaining 52 bits
+/// (13-bit digits) and spent most of their time clearing and summing 8,192 counters per pass per bucket: 3.4 ms
+/// of a 13 ms build on sphereflake level 5 (timed in place).
 fn msd_sort(keys: &mut [Key], scratch: &mut [Key], bits: u32) {
     if keys.len() < 64 || bits == 0 {
         keys.sort_unstable();
