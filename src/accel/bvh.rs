@@ -78,6 +78,11 @@ impl BvhNode {
     fn is_leaf(&self) -> bool {
         self.count() > 0
     }
+
+    /// This node as a child of the wide tree, linking to `first` (a leaf keeps its own range).
+    fn as_child(&self, first: u32) -> Child {
+        Child { bounds: self.bounds(), first: if self.is_leaf() { self.first() } else { first }, count: self.count() }
+    }
 }
 
 /// Width of the traversal tree: the binary tree the builders produce is collapsed so that every node has up to
@@ -172,9 +177,8 @@ impl NodeArray {
         let mut binary = vec![BvhNode::default(); tree.len()];
         binary[0] = place(tree, &mut binary[1..], 1);
         let root = &binary[0];
-        let (first, wide) =
-            if root.is_leaf() { (root.first(), Vec::new()) } else { (0, collapse_parallel(&binary, 0, 0)) };
-        NodeArray { root: Some(Child { bounds: root.bounds(), first, count: root.count() }), wide }
+        let wide = if root.is_leaf() { Vec::new() } else { collapse_parallel(&binary, 0, 0) };
+        NodeArray { root: Some(root.as_child(0)), wide }
     }
 
     /// The tree with root `root` over `wide` (links relative to its start).
@@ -239,8 +243,8 @@ fn collapse(wide: &mut Vec<WideNode>, binary: &[BvhNode], i: usize) -> u32 {
     wide.push(WideNode::EMPTY);
     for (k, &b) in kids[..n].iter().enumerate() {
         let node = &binary[b];
-        let first = if node.is_leaf() { node.first() } else { collapse(wide, binary, b) };
-        wide[slot].set(k, &Child { bounds: node.bounds(), first, count: node.count() });
+        let first = if node.is_leaf() { 0 } else { collapse(wide, binary, b) };
+        wide[slot].set(k, &node.as_child(first));
     }
     slot as u32
 }
@@ -262,12 +266,7 @@ fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode
         .par_iter()
         .map(|&b| {
             let node = &binary[b];
-            let child = Child { bounds: node.bounds(), first: node.first(), count: node.count() };
-            if node.is_leaf() {
-                (child, None)
-            } else {
-                (Child { first: 0, ..child }, Some(collapse_parallel(binary, b, level + 1)))
-            }
+            (node.as_child(0), (!node.is_leaf()).then(|| collapse_parallel(binary, b, level + 1)))
         })
         .collect();
     join_wide(below).1

@@ -68,8 +68,7 @@ impl Build for Lbvh {
             .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
         let limit = LARGE_FRACTION * scene.extent().max_element();
         let is_large = |i: &u32| n > 1 && prims.bounds(*i).extent().max_element() > limit;
-        let large: Vec<u32> = (0..n as u32).into_par_iter().filter(is_large).collect();
-        let small: Vec<u32> = (0..n as u32).into_par_iter().filter(|i| !is_large(i)).collect();
+        let (large, small): (Vec<u32>, Vec<u32>) = (0..n as u32).into_par_iter().partition(is_large);
         let mut parts = Vec::new();
         for ids in [small, large] {
             if !ids.is_empty() {
