@@ -87,7 +87,11 @@ impl BvhNode {
 
 /// Width of the traversal tree: the binary tree the builders produce is collapsed so that every node has up to
 /// this many children, tested together with one 4-wide operation per step.
-pub(crate) const WIDTH: usize = 4;
+pub(crate) const WIDTH: usize = 8;
+
+/// Lanes of one SSE operation; a wide node's children are tested in `GROUPS` groups of this many.
+const LANES: usize = 4;
+const GROUPS: usize = WIDTH / LANES;
 
 /// The children of one node of the 4-wide tree, transposed so that each coordinate of the four boxes is one
 /// vector: `planes` holds min x, min y, min z, max x, max y, max z, one lane per child. `first[k]` is, for an
@@ -99,7 +103,7 @@ pub(crate) const WIDTH: usize = 4;
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(crate) struct WideNode {
-    planes: [glam::Vec4; 6],
+    planes: [[glam::Vec4; 6]; GROUPS],
     first: [u32; WIDTH],
     count: [u32; WIDTH],
 }
@@ -108,23 +112,24 @@ const _: () = assert!(size_of::<WideNode>() == WIDTH * size_of::<BvhNode>());
 
 impl WideNode {
     pub(crate) const EMPTY: WideNode = WideNode {
-        planes: [
+        planes: [[
             glam::Vec4::INFINITY,
             glam::Vec4::INFINITY,
             glam::Vec4::INFINITY,
             glam::Vec4::NEG_INFINITY,
             glam::Vec4::NEG_INFINITY,
             glam::Vec4::NEG_INFINITY,
-        ],
+        ]; GROUPS],
         first: [0; WIDTH],
         count: [0; WIDTH],
     };
 
     /// Stores `child` in slot `k`.
     pub(crate) fn set(&mut self, k: usize, child: &Child) {
+        let (g, lane) = (k / LANES, k % LANES);
         for axis in 0..3 {
-            self.planes[axis][k] = child.bounds.min[axis];
-            self.planes[axis + 3][k] = child.bounds.max[axis];
+            self.planes[g][axis][lane] = child.bounds.min[axis];
+            self.planes[g][axis + 3][lane] = child.bounds.max[axis];
         }
         (self.first[k], self.count[k]) = (child.first, child.count);
     }
@@ -141,10 +146,11 @@ impl WideNode {
 
     /// The used slots, as children.
     fn children(&self) -> impl Iterator<Item = Child> + '_ {
-        (0..WIDTH).filter(|&k| self.planes[0][k] <= self.planes[3][k]).map(|k| Child {
+        let plane = |k: usize, i: usize| self.planes[k / LANES][i][k % LANES];
+        (0..WIDTH).filter(move |&k| plane(k, 0) <= plane(k, 3)).map(move |k| Child {
             bounds: Aabb {
-                min: Vec3::new(self.planes[0][k], self.planes[1][k], self.planes[2][k]),
-                max: Vec3::new(self.planes[3][k], self.planes[4][k], self.planes[5][k]),
+                min: Vec3::new(plane(k, 0), plane(k, 1), plane(k, 2)),
+                max: Vec3::new(plane(k, 3), plane(k, 4), plane(k, 5)),
             },
             first: self.first[k],
             count: self.count[k],
@@ -213,8 +219,10 @@ impl NodeArray {
 fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], usize) {
     let area = |b: usize| binary[b].bounds().surface_area();
     let first = binary[i].first() as usize;
-    let (mut kids, mut n) = ([first, first + 1, 0, 0], 2);
-    let mut areas = [area(first), area(first + 1), 0.0, 0.0];
+    let (mut kids, mut n) = ([0; WIDTH], 2);
+    let mut areas = [0.0; WIDTH];
+    (kids[0], kids[1]) = (first, first + 1);
+    (areas[0], areas[1]) = (area(first), area(first + 1));
     while n < WIDTH {
         let open =
             (0..n).filter(|&k| !binary[kids[k]].is_leaf()).reduce(|a, b| if areas[b] > areas[a] { b } else { a });
@@ -729,14 +737,18 @@ impl Bvh {
             } else {
                 let n = &wide[first as usize];
                 visited += WIDTH as u64;
-                let p = &n.planes;
-                let enter = ((p[near[2]] - o[2]) * inv[2])
-                    .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
-                let exit = ((p[far[2]] - o[2]) * inv[2]).min(
-                    ((p[far[1]] - o[1]) * inv[1]).min(((p[far[0]] - o[0]) * inv[0]).min(glam::Vec4::splat(t_best))),
-                );
-                // Robust BVH traversal (Ize 2013): the exit distance scaled up by 2 ulps.
-                let mut mask = enter.cmple(exit * (1.0 + 2.0 * f32::EPSILON)).bitmask();
+                let mut mask = 0u32;
+                let mut d = [0f32; WIDTH];
+                for (g, p) in n.planes.iter().enumerate() {
+                    let enter = ((p[near[2]] - o[2]) * inv[2])
+                        .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
+                    let exit = ((p[far[2]] - o[2]) * inv[2]).min(
+                        ((p[far[1]] - o[1]) * inv[1]).min(((p[far[0]] - o[0]) * inv[0]).min(glam::Vec4::splat(t_best))),
+                    );
+                    // Robust BVH traversal (Ize 2013): the exit distance scaled up by 2 ulps.
+                    mask |= enter.cmple(exit * (1.0 + 2.0 * f32::EPSILON)).bitmask() << (g * LANES);
+                    d[g * LANES..][..LANES].copy_from_slice(&enter.to_array());
+                }
                 if mask != 0 {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
@@ -745,7 +757,6 @@ impl Bvh {
                         continue;
                     }
                     // Two or more children hit: push them all, nearest last, then pop it.
-                    let d = enter.to_array();
                     let base = sp;
                     stack[sp].write((n.first[k], n.count[k], d[k]));
                     sp += 1;

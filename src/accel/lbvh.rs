@@ -287,7 +287,8 @@ impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
             ((first, m, depth + 1), (m + 1, last, depth + 1))
         };
         let (l, r) = split(s);
-        let (mut spans, mut n) = ([l, r, l, l], 2);
+        let (mut spans, mut n) = ([l; WIDTH], 2);
+        spans[1] = r;
         while n < WIDTH {
             let open = (0..n).filter(|&k| !self.is_leaf(spans[k])).max_by_key(|&k| spans[k].1 - spans[k].0);
             let Some(open) = open else { break };
