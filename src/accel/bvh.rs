@@ -714,9 +714,15 @@ impl Bvh {
         // axis does not constrain the interval (a ray in the plane of a flat box still enters it).
         let neg = ray.inv_dir.cmplt(Vec3::ZERO);
         let near = [0, 1, 2].map(|a| if neg.test(a) { a + 3 } else { a });
-        let far = near.map(|p| if p >= 3 { p - 3 } else { p + 3 });
+        let far = [0, 1, 2].map(|a| if neg.test(a) { a } else { a + 3 });
         let o = ray.origin.to_array().map(glam::Vec4::splat);
         let inv = ray.inv_dir.to_array().map(glam::Vec4::splat);
+        // Robust BVH traversal (Ize 2013): exit distances are scaled up so that rounding in the slab test never
+        // culls a box the ray touches. The scale is folded into the reciprocals used for the far planes (and
+        // into the best distance), which keeps a multiplication off the path from one node to the next; 4 ulps
+        // cover Ize's 2γ₃ plus the rounding of the scaled reciprocal.
+        const EXIT_SCALE: f32 = 1.0 + 4.0 * f32::EPSILON;
+        let inv_far = (ray.inv_dir * EXIT_SCALE).to_array().map(glam::Vec4::splat);
         let t_lo = glam::Vec4::splat(t_min);
         let (mut visited, mut tests) = (1u64, 0u64);
         loop {
@@ -742,11 +748,11 @@ impl Bvh {
                 for (g, p) in n.planes.iter().enumerate() {
                     let enter = ((p[near[2]] - o[2]) * inv[2])
                         .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
-                    let exit = ((p[far[2]] - o[2]) * inv[2]).min(
-                        ((p[far[1]] - o[1]) * inv[1]).min(((p[far[0]] - o[0]) * inv[0]).min(glam::Vec4::splat(t_best))),
+                    let exit = ((p[far[2]] - o[2]) * inv_far[2]).min(
+                        ((p[far[1]] - o[1]) * inv_far[1])
+                            .min(((p[far[0]] - o[0]) * inv_far[0]).min(glam::Vec4::splat(t_best * EXIT_SCALE))),
                     );
-                    // Robust BVH traversal (Ize 2013): the exit distance scaled up by 2 ulps.
-                    mask |= enter.cmple(exit * (1.0 + 2.0 * f32::EPSILON)).bitmask() << (g * LANES);
+                    mask |= enter.cmple(exit).bitmask() << (g * LANES);
                     d[g * LANES..][..LANES].copy_from_slice(&enter.to_array());
                 }
                 if mask != 0 {

@@ -175,18 +175,26 @@ impl PhongIntegrator {
         for light in &scene.point_lights {
             // Shading uses the surface point; the shadow ray starts from the offset origin.
             let to = light.position - sp.position;
-            let d2 = to.length_squared();
-            let l = to / d2.sqrt();
-            let n_dot_l = n.dot(l);
-            if n_dot_l <= 0.0 || sp.normal.dot(l) <= 0.0 {
+            // Facing tests on the unnormalised direction (same sign), so the square root and division wait
+            // until the light is known to be visible.
+            if n.dot(to) <= 0.0 || sp.normal.dot(to) <= 0.0 {
                 continue;
             }
             c.shadow += 1;
-            let to_light = light.position - origin;
-            let dist = to_light.length();
-            if scene.accel.any_hit(&scene.geometry, &Ray::new(origin, to_light / dist), 0.0, dist, &mut c.traversal) {
+            // The shadow ray runs from the offset origin to the light at t = 1, unnormalised: occlusion needs
+            // no distances, and the ray tests accept any direction length.
+            if scene.accel.any_hit(
+                &scene.geometry,
+                &Ray::new(origin, light.position - origin),
+                0.0,
+                1.0,
+                &mut c.traversal,
+            ) {
                 continue;
             }
+            let d2 = to.length_squared();
+            let l = to / d2.sqrt();
+            let n_dot_l = n.dot(l).max(0.0);
             // The report's eq. 1: irradiance I / (4 π d²).
             sum += light.intensity / (4.0 * PI * d2) * phong(l, n_dot_l);
         }

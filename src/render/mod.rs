@@ -13,5 +13,5 @@ pub use film::{Image, OutputError, OutputFormat, linear_to_srgb8, output_dir, wr
 pub use heatmap::{HeatMap, heatmap, viridis};
 pub use integrator::{Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract};
 pub use renderer::{RenderOptions, RenderOutput, render};
-pub use sampler::{Rng, stratified_offset};
+pub use sampler::{Rng, Strata, stratified_offset};
 pub use stats::{Phases, RenderStats};

@@ -1,6 +1,6 @@
 //! The tile-parallel render driver.
 
-use super::{Camera, Image, Integrator, RayCounters, Rng, stratified_offset};
+use super::{Camera, Image, Integrator, RayCounters, Rng, Strata};
 use crate::geometry::Vec3;
 use crate::scene::RenderScene;
 use crate::settings::Settings;
@@ -28,8 +28,9 @@ impl RenderOptions {
     /// Whether pixel `(x, y)` belongs to the rendered subset: the centre of each `stride × stride` block.
     #[inline]
     pub fn renders_pixel(&self, x: u32, y: u32) -> bool {
-        let s = self.pixel_stride.max(1);
-        x % s == s / 2 && y % s == s / 2
+        let s = self.pixel_stride;
+        // Full renders skip the two divisions.
+        s <= 1 || (x % s == s / 2 && y % s == s / 2)
     }
 
     /// Number of pixels of a `width × height` image that are rendered.
@@ -76,6 +77,8 @@ pub fn render(
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(settings.threads).build()?;
     let inv_spp = 1.0 / spp as f32;
+    let strata = Strata::new(spp);
+    let (inv_w, inv_h) = (1.0 / w as f32, 1.0 / h as f32);
     let counters = pool.install(|| {
         image
             .pixels
@@ -96,8 +99,8 @@ pub fn render(
                             let mut sum = Vec3::ZERO;
                             for s in 0..spp {
                                 let mut rng = Rng::for_sample(pixel, s, seed);
-                                let (ox, oy) = stratified_offset(s, spp, rng.next_f32(), rng.next_f32());
-                                let ray = camera.ray((x as f32 + ox) / w as f32, (y as f32 + oy) / h as f32);
+                                let (ox, oy) = strata.offset(s, rng.next_f32(), rng.next_f32());
+                                let ray = camera.ray((x as f32 + ox) * inv_w, (y as f32 + oy) * inv_h);
                                 c.camera += 1;
                                 sum += integrator.radiance(scene, &ray, &mut rng, &mut c);
                             }

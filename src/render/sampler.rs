@@ -51,8 +51,31 @@ impl Rng {
 /// `ceil(√count)` columns, jittered within its stratum by `(jx, jy)` in `[0, 1)²`.
 #[inline]
 pub fn stratified_offset(index: u32, count: u32, jx: f32, jy: f32) -> (f32, f32) {
-    let cols = (count as f32).sqrt().ceil().max(1.0) as u32;
-    let rows = count.div_ceil(cols);
-    let (cx, cy) = (index % cols, index / cols);
-    ((cx as f32 + jx) / cols as f32, (cy as f32 + jy) / rows as f32)
+    Strata::new(count).offset(index, jx, jy)
+}
+
+/// The stratum grid of [`stratified_offset`] for one sample count, computed once for many samples (the
+/// square root and divisions are a visible part of a camera sample's cost otherwise).
+#[derive(Clone, Copy, Debug)]
+pub struct Strata {
+    cols: u32,
+    inv_cols: f32,
+    inv_rows: f32,
+}
+
+impl Strata {
+    /// The grid for `count` samples.
+    pub fn new(count: u32) -> Self {
+        let cols = (count as f32).sqrt().ceil().max(1.0) as u32;
+        let rows = count.div_ceil(cols).max(1);
+        Strata { cols, inv_cols: 1.0 / cols as f32, inv_rows: 1.0 / rows as f32 }
+    }
+
+    /// Position of sample `index` inside the pixel, jittered within its stratum by `(jx, jy)` in `[0, 1)²`.
+    #[inline]
+    pub fn offset(&self, index: u32, jx: f32, jy: f32) -> (f32, f32) {
+        let cy = index / self.cols;
+        let cx = index - cy * self.cols;
+        ((cx as f32 + jx) * self.inv_cols, (cy as f32 + jy) * self.inv_rows)
+    }
 }
