@@ -68,7 +68,15 @@ impl Build for Lbvh {
             .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
         let limit = LARGE_FRACTION * scene.extent().max_element();
         let is_large = |i: &u32| n > 1 && prims.bounds(*i).extent().max_element() > limit;
-        let (large, small): (Vec<u32>, Vec<u32>) = (0..n as u32).into_par_iter().partition(is_large);
+        // Large primitives are few: gather them in parallel (in index order) and the rest with one serial
+        // sweep; rayon's `partition` into two vectors took 1.1 ms here on the sphereflake, ten times as long.
+        let large: Vec<u32> = (0..n as u32).into_par_iter().filter(is_large).collect();
+        let small: Vec<u32> = if large.is_empty() {
+            (0..n as u32).collect()
+        } else {
+            let mut next_large = large.iter().copied().peekable();
+            (0..n as u32).filter(|&i| next_large.next_if_eq(&i).is_none()).collect()
+        };
         let mut parts = Vec::new();
         for ids in [small, large] {
             if !ids.is_empty() {

@@ -67,21 +67,26 @@ impl Geometry {
     /// Returns `new_id`, where `new_id[old] = new`.
     pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
         use rayon::prelude::*;
-        use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
-        // In parallel: a million primitives take 50 ms serially, most of it waiting on scattered reads.
+        // One serial sweep numbers the primitives (it is a tenth of the work: sequential reads, writes within
+        // a table that stays in cache) and records which old primitive each new slot takes; the copies that
+        // follow are parallel gathers. Partitioning `order` in parallel first took twice as long.
         let ns = self.spheres.len() as u32;
-        let sphere_order: Vec<u32> = order.par_iter().copied().filter(|&old| old < ns).collect();
-        let triangle_order: Vec<u32> = order.par_iter().copied().filter(|&old| old >= ns).collect();
-        let new_id: Vec<AtomicU32> = (0..self.primitive_count()).into_par_iter().map(|_| AtomicU32::new(0)).collect();
-        sphere_order.par_iter().enumerate().for_each(|(k, &old)| new_id[old as usize].store(k as u32, Relaxed));
-        triangle_order.par_iter().enumerate().for_each(|(k, &old)| new_id[old as usize].store(ns + k as u32, Relaxed));
-        let take = |old: &u32| *old as usize;
-        self.spheres = sphere_order.par_iter().map(|o| self.spheres[take(o)]).collect();
-        self.sphere_materials = sphere_order.par_iter().map(|o| self.sphere_materials[take(o)]).collect();
-        self.triangles = triangle_order.par_iter().map(|o| self.triangles[take(o) - ns as usize]).collect();
-        self.triangle_sources =
-            triangle_order.par_iter().map(|o| self.triangle_sources[take(o) - ns as usize]).collect();
-        new_id.into_par_iter().map(AtomicU32::into_inner).collect()
+        let mut new_id = vec![0u32; order.len()];
+        let mut old_of_new = vec![0u32; order.len()];
+        let (mut next_sphere, mut next_triangle) = (0u32, ns);
+        for &old in order {
+            let slot = if old < ns { &mut next_sphere } else { &mut next_triangle };
+            new_id[old as usize] = *slot;
+            old_of_new[*slot as usize] = old;
+            *slot += 1;
+        }
+        let (sphere_olds, triangle_olds) = old_of_new.split_at(ns as usize);
+        let tri = |old: &u32| (*old - ns) as usize;
+        self.spheres = sphere_olds.par_iter().map(|&o| self.spheres[o as usize]).collect();
+        self.sphere_materials = sphere_olds.par_iter().map(|&o| self.sphere_materials[o as usize]).collect();
+        self.triangles = triangle_olds.par_iter().map(|o| self.triangles[tri(o)]).collect();
+        self.triangle_sources = triangle_olds.par_iter().map(|o| self.triangle_sources[tri(o)]).collect();
+        new_id
     }
 
     /// The surface at a hit found by an acceleration structure over this set.

@@ -48,12 +48,18 @@ impl RenderScene {
             .map(|s| (s.sphere, scene.materials[s.material as usize].emission))
             .collect();
         let start = Instant::now();
-        let mut accel = accel::build(accel_name, &g, params)?;
-        // Lay the primitives out in the structure's leaf order (part of the build, and timed with it).
-        if let Some(order) = accel.leaf_order().filter(|o| o.len() == g.primitive_count()) {
-            let new_id = g.reorder(&order);
-            accel.remap_primitives(&new_id);
-        }
+        // The build runs as one task on rayon's pool, so that each of its parallel passes starts from a worker
+        // thread instead of handing a job over from this one and sleeping until it is done (a wake-up per pass,
+        // a visible share of a build that takes milliseconds).
+        let accel = rayon::scope(|_| -> Result<_, AccelError> {
+            let mut accel = accel::build(accel_name, &g, params)?;
+            // Lay the primitives out in the structure's leaf order (part of the build, and timed with it).
+            if let Some(order) = accel.leaf_order().filter(|o| o.len() == g.primitive_count()) {
+                let new_id = g.reorder(&order);
+                accel.remap_primitives(&new_id);
+            }
+            Ok(accel)
+        })?;
         let build_seconds = start.elapsed().as_secs_f64();
         // Debug builds check every structure after every build; release builds rely on the test suite, which
         // validates each registered structure after each of its builds (`tests/accel_agreement.rs`).
