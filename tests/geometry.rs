@@ -127,3 +127,47 @@ fn offset_origin_leaves_the_surface() {
         assert_eq!(s.intersect(&away, 0.0, f32::INFINITY), None, "scale {scale}");
     }
 }
+
+/// The rule behind `SurfacePoint::leaving_ray`: a ray that starts on a sphere hit from outside, or on a
+/// triangle, and moves to the side of the geometric normal never hits that primitive again — so skipping its
+/// test changes nothing. Checked on the surfaces the renderer makes (hits of camera rays, spawn offsets).
+#[test]
+fn a_ray_leaving_a_primitive_outward_never_hits_it_again() {
+    use raylab::accel::{Hit, PrimitiveSet};
+    use raylab::geometry::Mesh;
+    use raylab::scene::Geometry;
+    let mut state = 7u64;
+    let mut rnd = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    };
+    let g = Geometry {
+        spheres: vec![Sphere::new(v(0.3, -0.2, 0.1), 0.7), Sphere::new(v(40.0, 10.0, -5.0), 0.01)],
+        sphere_materials: vec![0, 0],
+        triangles: vec![Triangle::new(v(-3.0, -1.0, -3.0), v(3.0, -1.2, -3.0), v(0.0, -0.9, 4.0))],
+        triangle_sources: vec![(0, 0)],
+        meshes: vec![Mesh::default()],
+        mesh_materials: vec![0],
+    };
+    let mut checked = 0;
+    for _ in 0..20_000 {
+        let prim = (rnd().abs() * 2.999) as u32;
+        let target = PrimitiveSet::bounds(&g, prim).center() + v(rnd(), rnd(), rnd()) * 0.5;
+        let origin = target + v(rnd(), rnd(), rnd()).normalize() * 20.0;
+        let ray = Ray::new(origin, target - origin);
+        let Some((t, u, w)) = g.intersect(prim, &ray, 0.0, f32::INFINITY) else { continue };
+        let sp = g.surface(&ray, &Hit { t, prim, u, v: w });
+        let dir = v(rnd(), rnd(), rnd());
+        let leaving = sp.leaving_ray(sp.spawn_origin(true), dir);
+        if leaving.leaves_prim == prim {
+            checked += 1;
+            let plain = Ray::new(leaving.origin, leaving.dir);
+            assert_eq!(g.intersect(prim, &plain, 0.0, f32::INFINITY), None, "prim {prim}, {plain:?}");
+            assert_eq!(g.intersect(prim, &leaving, 0.0, f32::INFINITY), None);
+        } else {
+            assert_eq!(leaving.leaves_prim, Ray::NO_PRIM);
+            assert!(dir.dot(sp.normal) <= 0.0 || !sp.front_face);
+        }
+    }
+    assert!(checked > 3_000, "only {checked} rays left a primitive");
+}

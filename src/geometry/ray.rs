@@ -15,6 +15,9 @@ pub struct Ray {
     pub(crate) shear: [f32; 3],
     /// Axis permutation for the watertight test: `[kx, ky, kz]`, `kz` the dominant axis.
     pub(crate) axes: [u8; 3],
+    /// A primitive the ray starts on and moves away from, so that it cannot hit it again, or [`Ray::NO_PRIM`];
+    /// primitive sets may skip its test (see [`Ray::leaving`]).
+    pub leaves_prim: u32,
 }
 
 impl Ray {
@@ -43,7 +46,21 @@ impl Ray {
             inv_len2: 1.0 / dir.length_squared(),
             shear: [dir[kx] * sz, dir[ky] * sz, sz],
             axes: [kx as u8, ky as u8, kz as u8],
+            leaves_prim: Self::NO_PRIM,
         }
+    }
+
+    /// [`Ray::leaves_prim`] of a ray that starts on no primitive.
+    pub const NO_PRIM: u32 = u32::MAX;
+
+    /// A ray leaving primitive `prim`, which the caller guarantees it cannot hit again: it starts on a sphere
+    /// or triangle and moves to the outer side of the sphere or off the triangle's plane. Skipping that one
+    /// test is exact, and for shadow rays it is a test saved per ray: the primitive a ray starts on lies in
+    /// the first leaf it enters (the idea of the primitive-ID test of Woo et al. 1996, used beside the origin
+    /// offset rather than instead of it).
+    #[inline]
+    pub fn leaving(origin: Vec3, dir: Vec3, prim: u32) -> Self {
+        Ray { leaves_prim: prim, ..Ray::new(origin, dir) }
     }
 
     /// The point at parameter `t`.

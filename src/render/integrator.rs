@@ -119,7 +119,7 @@ impl PhongIntegrator {
                 color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c);
                 if deeper && reflectance.max_element() > 0.0 {
                     c.reflection += 1;
-                    let r = Ray::new(sp.spawn_origin(true), reflect(d, sp.shading_normal));
+                    let r = sp.leaving_ray(sp.spawn_origin(true), reflect(d, sp.shading_normal));
                     color += reflectance * self.trace(scene, &r, depth + 1, rng, c);
                 }
             }
@@ -130,7 +130,7 @@ impl PhongIntegrator {
                     let fresnel = fresnel_dielectric(-n.dot(d), eta);
                     if fresnel > 0.0 {
                         c.reflection += 1;
-                        let r = Ray::new(sp.spawn_origin(true), reflect(d, n));
+                        let r = sp.leaving_ray(sp.spawn_origin(true), reflect(d, n));
                         color += self.trace(scene, &r, depth + 1, rng, c) * fresnel;
                     }
                     if let Some(t) = refract(d, n, eta).filter(|_| fresnel < 1.0) {
@@ -185,7 +185,7 @@ impl PhongIntegrator {
             // no distances, and the ray tests accept any direction length.
             if scene.accel.any_hit(
                 &scene.geometry,
-                &Ray::new(origin, light.position - origin),
+                &sp.leaving_ray(origin, light.position - origin),
                 0.0,
                 1.0,
                 &mut c.traversal,
@@ -240,7 +240,7 @@ impl PhongIntegrator {
             if n_dot_l <= 0.0 || sp.normal.dot(l) <= 0.0 {
                 continue;
             }
-            let ray = Ray::new(origin, l);
+            let ray = sp.leaving_ray(origin, l);
             let Some(t_light) = sphere.intersect(&ray, 0.0, f32::INFINITY) else {
                 continue;
             };

@@ -37,6 +37,8 @@ pub struct SurfacePoint {
     /// the magnitude of the primitive's coordinates, not of the hit point, so a point near the origin on a
     /// large triangle is as uncertain as the triangle's vertices (pbrt-v3, section 3.9).
     pub position_error: f32,
+    /// The primitive hit.
+    pub primitive: u32,
 }
 
 impl SurfacePoint {
@@ -47,6 +49,16 @@ impl SurfacePoint {
     pub fn spawn_origin(&self, outward: bool) -> Vec3 {
         let n = if outward { self.normal } else { -self.normal };
         offset_ray_origin(self.position + n * self.position_error, n)
+    }
+
+    /// A ray from `origin` (an outward [`SurfacePoint::spawn_origin`]) along `dir` that skips this primitive
+    /// when it cannot hit it again: hit from outside (a sphere is convex, a triangle flat) and leaving to the
+    /// side of the geometric normal. Otherwise (inside a sphere, or a shading normal bending the direction
+    /// below the surface) it is a plain ray.
+    #[inline]
+    pub fn leaving_ray(&self, origin: Vec3, dir: Vec3) -> Ray {
+        let prim = if self.front_face && dir.dot(self.normal) > 0.0 { self.primitive } else { Ray::NO_PRIM };
+        Ray::leaving(origin, dir, prim)
     }
 }
 
@@ -113,7 +125,7 @@ impl Geometry {
         let front_face = outward.dot(ray.dir) < 0.0;
         let normal = if front_face { outward } else { -outward };
         let shading_normal = if shading.dot(normal) < 0.0 { -shading } else { shading };
-        SurfacePoint { position, normal, shading_normal, front_face, material, position_error }
+        SurfacePoint { position, normal, shading_normal, front_face, material, position_error, primitive: hit.prim }
     }
 }
 
@@ -151,6 +163,9 @@ impl PrimitiveSet for Geometry {
 
     #[inline(always)]
     fn intersect(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+        if i == ray.leaves_prim {
+            return None;
+        }
         let ns = self.spheres.len() as u32;
         if i < ns {
             // SAFETY-free fast path: indices come from a structure built over this set, so they are in range;
