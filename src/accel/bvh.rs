@@ -8,12 +8,13 @@
 //! adjacent; leaves hold a range of one primitive-index array in leaf order, and the scene reorders its
 //! primitives into that order (see [`Accelerator::leaf_order`]).
 //!
-//! Traversal: the binary tree is collapsed four wide (`NodeArray`): each node's children, up to four, are
-//! stored together, transposed, still 32 bytes a child, and tested with one 4-wide slab test per step
-//! (Dammertz et al. 2008; Ernst and Greiner 2008, as Embree's BVH4). On sphereflake level 5 (640×480, 2 spp,
-//! 2 threads, medians of 9 alternating runs) that rendered in 0.379 s against 0.441 s for the binary tree
-//! traversed two boxes at a time, 11 instead of 22 levels deep. Hit children are visited nearest first from a fixed stack, in
-//! one loop shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same
+//! Traversal: the binary tree is collapsed eight wide (`NodeArray`): each node's children, up to eight, are
+//! stored together, transposed, still 32 bytes a child, and tested with two 4-wide SSE slab tests per step
+//! (Dammertz et al. 2008; Ernst and Greiner 2008; Embree's BVH8). On sphereflake level 5 (640×480, 2 spp,
+//! medians of 9 alternating runs) four wide rendered in 0.379 s against 0.441 s for the binary tree, 11
+//! instead of 22 levels deep; eight wide then took 0.350 s against 0.377 s on two threads (0.656 s against
+//! 0.726 s on one), 7 levels deep; sixteen wide was no faster than eight. Hit children are visited nearest
+//! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same
 //! [`Bvh`] and so shares this traversal: the two differ only in how they are built.
 
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
@@ -86,20 +87,23 @@ impl BvhNode {
 }
 
 /// Width of the traversal tree: the binary tree the builders produce is collapsed so that every node has up to
-/// this many children, tested together with one 4-wide operation per step.
+/// this many children, tested together in `GROUPS` 4-wide operations per step.
 pub(crate) const WIDTH: usize = 8;
 
-/// Lanes of one SSE operation; a wide node's children are tested in `GROUPS` groups of this many.
+/// Lanes of one SSE operation.
 const LANES: usize = 4;
+/// A wide node's children are tested in this many groups of `LANES`.
 const GROUPS: usize = WIDTH / LANES;
 
-/// The children of one node of the 4-wide tree, transposed so that each coordinate of the four boxes is one
-/// vector: `planes` holds min x, min y, min z, max x, max y, max z, one lane per child. `first[k]` is, for an
+/// The children of one node of the wide tree, transposed so that each coordinate of four boxes is one vector:
+/// `planes[g]` holds min x, min y, min z, max x, max y, max z of children `4g..4g + 4`, one lane per child.
+/// Children fill the slots from the first. `first[k]` is, for an
 /// interior child (`count[k] == 0`), the index of the `WideNode` holding its children, and for a leaf its first
 /// primitive. An unused slot has an inverted box (min +∞, max −∞), which no ray enters. Each child takes 32
 /// bytes (its box and link), as a node of the binary tree does, stored with its siblings as in Embree's BVH4
-/// (Dammertz et al. 2008, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray Tracing of Incoherent Rays";
-/// Ernst and Greiner 2008, "Multi Bounding Volume Hierarchies"): 128 bytes, two cache lines.
+/// and BVH8 (Dammertz et al. 2008, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray Tracing of
+/// Incoherent Rays"; Ernst and Greiner 2008, "Multi Bounding Volume Hierarchies"): 256 bytes, four cache
+/// lines.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(crate) struct WideNode {
@@ -158,7 +162,7 @@ impl WideNode {
     }
 }
 
-/// A node of the 4-wide tree as its parent sees it: bounds, and a wide-node index (`count == 0`) or a leaf's
+/// A node of the wide tree as its parent sees it: bounds, and a wide-node index (`count == 0`) or a leaf's
 /// primitive range.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Child {
@@ -176,9 +180,9 @@ pub(crate) struct NodeArray {
 }
 
 impl NodeArray {
-    /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the 4-wide
+    /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the wide
     /// tree: each wide node takes a binary node's children and keeps replacing the interior child of largest
-    /// surface area by its two children until it has four, the greedy rule of Embree's BVH4 builders.
+    /// surface area by its two children until it has `WIDTH`, the greedy rule of Embree's wide builders.
     pub(crate) fn from_subtree(tree: Subtree) -> Self {
         let mut binary = vec![BvhNode::default(); tree.len()];
         binary[0] = place(tree, &mut binary[1..], 1);
@@ -214,7 +218,7 @@ impl NodeArray {
 }
 
 /// The binary nodes that become the children of the wide node for binary interior node `i`: its two children,
-/// the interior one of largest surface area replaced by its own two until there are four (or only leaves), in
+/// the interior one of largest surface area replaced by its own two until there are `WIDTH` (or only leaves), in
 /// ascending order of area, so that any-hit queries, which visit the last hit child first, try the largest.
 fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], usize) {
     let area = |b: usize| binary[b].bounds().surface_area();
@@ -278,6 +282,33 @@ fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode
         })
         .collect();
     join_wide(below).1
+}
+
+/// Adds `child` (a leaf, or a wide subtree given as its nodes with links relative to their start) as one more
+/// child of the root of the wide tree `root`/`wide`, if that root is a wide node with a free slot; returns
+/// whether it did. Joining two trees this way, instead of under a new root of two children (`join_wide`),
+/// spares every ray a level.
+pub(crate) fn add_root_child(
+    root: &mut Child,
+    wide: &mut Vec<WideNode>,
+    mut child: Child,
+    sub: Option<Vec<WideNode>>,
+) -> bool {
+    if root.count != 0 || wide.is_empty() {
+        return false;
+    }
+    let used = wide[0].children().count();
+    if used == WIDTH {
+        return false;
+    }
+    if let Some(sub) = sub {
+        let base = wide.len() as u32;
+        child.first += base;
+        wide.extend(sub.into_iter().map(|w| w.offset_links(base)));
+    }
+    wide[0].set(used, &child);
+    root.bounds = root.bounds.union(&child.bounds);
+    true
 }
 
 /// The wide tree whose root has `children`, each a leaf (`None`) or a wide subtree given as its nodes with links
@@ -376,7 +407,8 @@ struct SahConfig {
 /// (320×240, 2 spp, one thread, instruction counts by callgrind) with the binary traversal: 1 gives
 /// 1-primitive leaves and 30.1 nodes + 1.4 tests per ray, 2 gives 2.5-primitive leaves and 26.5 + 2.4 per
 /// ray, 8 % fewer instructions per ray. With the 4-wide traversal, 1, 2, 3 and 4 rendered within 2 % of each
-/// other (640×480, 2 threads), and 2 stays.
+/// other (640×480, 2 threads), and with the 8-wide one 1, 2 and 3 within 0.5 % (4 was 4 % slower, one
+/// thread); 2 stays.
 pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 2.0;
 
 /// Parameters: (key, default, help).
@@ -683,8 +715,8 @@ fn split_sah(
 }
 
 impl Bvh {
-    /// The one traversal loop. `ANY` selects the early-exit occlusion query. The four children of a wide node
-    /// are tested at once; the hit ones are visited nearest first (the others pushed, farthest deepest, with
+    /// The one traversal loop. `ANY` selects the early-exit occlusion query. The children of a wide node are
+    /// tested together; the hit ones are visited nearest first (the others pushed, farthest deepest, with
     /// their entry distances, and skipped on pop if a closer hit was found). Shadow rays need any hit, not the
     /// nearest, and skip the sorting.
     #[inline(always)]
@@ -707,7 +739,7 @@ impl Bvh {
         let mut sp = 0usize;
         // The node being visited: (wide node, 0) if interior, (first primitive, count) if a leaf.
         let (mut first, mut count) = (root.first, root.count);
-        // The slab test of `Aabb::intersect_ray` on four boxes. A ray enters each slab at the plane facing it,
+        // The slab test of `Aabb::intersect_ray` on four boxes at a time. A ray enters each slab at the plane facing it,
         // chosen once per ray by the direction's sign, so no per-box min/max is needed (Williams et al. 2005).
         // A zero direction component gives an infinite reciprocal and, on a slab plane, 0 · ∞ = NaN: the
         // possibly-NaN operand comes first in every `maxps`/`minps`, which then return the other, so that
@@ -770,7 +802,7 @@ impl Bvh {
                         let k = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
                         let entry = (n.first[k], n.count[k], d[k]);
-                        // Insertion by distance, descending, among this node's entries (at most four).
+                        // Insertion by distance, descending, among this node's entries (at most `WIDTH`).
                         let mut j = sp;
                         if !ANY {
                             // SAFETY: entries base..sp were written above.

@@ -9,8 +9,8 @@
 //! thousands of threads; on two cores the same tree is emitted faster top-down, each node's split found by a
 //! binary search for that bit in its known range (the `findSplit` of Karras' "Thinking Parallel, Part III",
 //! 2012), large subtrees in parallel. That skips the nodes inside subtrees small enough to become one leaf, and
-//! computes bounds and the layout in the same pass: the nodes are emitted directly in the 4-wide form the
-//! traversal uses (a radix-tree node opened up to four children, see `Emit::wide_spans`). Codes are sorted by a
+//! computes bounds and the layout in the same pass: the nodes are emitted directly in the wide form the
+//! traversal uses (a radix-tree node opened up to `WIDTH` children, see `Emit::wide_spans`). Codes are sorted by a
 //! parallel radix sort. The LBVH shares the BVH's node format and traversal exactly: the two differ only in how
 //! they are built.
 //!
@@ -18,7 +18,9 @@
 //! per-node formulation, 13-bit LSD radix passes and a binary layout joined at every parallel level to
 //! a 6.7 ms median, 5–9 ms over runs (`raylab bench --no-models --scene sphereflake -D level=5 --runs 9`).
 
-use super::bvh::{Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, join_wide};
+use super::bvh::{
+    Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, add_root_child, join_wide,
+};
 use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
 use crate::geometry::{Aabb, Ray, Vec3};
 use rayon::prelude::*;
@@ -92,8 +94,18 @@ impl Build for Lbvh {
                 NodeArray::from_wide(root, wide.unwrap_or_default())
             }
             _ => {
-                let (root, wide) = join_wide(parts);
-                NodeArray::from_wide(root, wide)
+                // The large primitives go into a free slot of the rest's root if there is one (a root of two
+                // children cost every ray a level: 153 M boxes tested on the sphereflake instead of 130 M).
+                let (large_root, large_wide) = parts.pop().expect("two parts");
+                let (mut root, rest) = parts.pop().expect("two parts");
+                let mut wide = rest.unwrap_or_default();
+                if add_root_child(&mut root, &mut wide, large_root, large_wide.clone()) {
+                    NodeArray::from_wide(root, wide)
+                } else {
+                    let parts = vec![(root, (root.count == 0).then_some(wide)), (large_root, large_wide)];
+                    let (root, wide) = join_wide(parts);
+                    NodeArray::from_wide(root, wide)
+                }
             }
         };
         Ok(Self { bvh })
@@ -130,7 +142,8 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
     radix_sort(&mut keys);
     let codes: Vec<u64> = keys.par_iter().map(|k| k.0).collect();
     let sorted: Vec<u32> = keys.par_iter().map(|k| k.1).collect();
-    let ctx = Emit { prims, codes: &codes, ids: &sorted, base, max_leaf };
+    let root_width = if depth > 0 { WIDTH - 1 } else { WIDTH };
+    let ctx = Emit { prims, codes: &codes, ids: &sorted, base, max_leaf, root_width };
     let root = (0, sorted.len() - 1, depth);
     let (root, wide) = if ctx.is_leaf(root) { (ctx.leaf(root), Vec::new()) } else { ctx.wide_parallel(root) };
     (root, wide, sorted)
@@ -264,7 +277,7 @@ fn find_split(codes: &[u64], first: usize, last: usize) -> usize {
 /// A range `[first, last]` of sorted keys and its depth in the radix tree.
 type Span = (usize, usize, usize);
 
-/// Emits the radix tree directly as the 4-wide tree the traversal uses, computing bounds bottom-up and
+/// Emits the radix tree directly as the wide tree the traversal uses, computing bounds bottom-up and
 /// collapsing small subtrees into leaves.
 struct Emit<'a, P: ?Sized> {
     prims: &'a P,
@@ -273,6 +286,8 @@ struct Emit<'a, P: ?Sized> {
     /// Position of `ids[0]` in the whole primitive-index array.
     base: u32,
     max_leaf: usize,
+    /// Children the root may take: one fewer than `WIDTH` when a slot is kept for the large primitives.
+    root_width: usize,
 }
 
 impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
@@ -286,7 +301,7 @@ impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
     }
 
     /// The children of the wide node over interior span `s`: its two radix-tree children, the interior one with
-    /// more keys split again until there are four (the BVH opens the child of largest area; here bounds are not
+    /// more keys split again until there are `WIDTH` (the BVH opens the child of largest area; here bounds are not
     /// known yet, and the key count stands in for it). Emitting wide nodes directly skips the binary tree and
     /// its collapse, a sixth of the LBVH's build time.
     fn wide_spans(&self, s: Span) -> ([Span; WIDTH], usize) {
@@ -297,7 +312,8 @@ impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
         let (l, r) = split(s);
         let (mut spans, mut n) = ([l; WIDTH], 2);
         spans[1] = r;
-        while n < WIDTH {
+        let width = if s.0 == 0 && s.1 == self.codes.len() - 1 { self.root_width } else { WIDTH };
+        while n < width {
             let open = (0..n).filter(|&k| !self.is_leaf(spans[k])).max_by_key(|&k| spans[k].1 - spans[k].0);
             let Some(open) = open else { break };
             (spans[open], spans[n]) = split(spans[open]);

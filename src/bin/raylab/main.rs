@@ -9,6 +9,12 @@ mod render_cmd;
 use clap::Parser;
 use std::process::ExitCode;
 
+/// mimalloc (Leijen, Zorn and de Moura 2019) instead of the system allocator: it keeps freed pages for reuse,
+/// where glibc's returns the large blocks a build allocates to the kernel and faults them back in on the next
+/// build (thousands of page faults per LBVH build of the sphereflake, a visible share of its few milliseconds).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
     let result = match args.command.unwrap_or(cli::Command::Render(Box::default())) {
