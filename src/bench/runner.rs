@@ -8,7 +8,13 @@ use crate::accel::{AccelParams, TraversalCounters};
 use crate::render::{self, PhongIntegrator, RenderOptions};
 use crate::scene::RenderScene;
 use serde::Serialize;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// Time that warm-up builds fill at least (when `--warmup` is not 0), whatever their count.
+const BUILD_WARMUP: Duration = Duration::from_millis(250);
+
+/// Most warm-up builds made to fill [`BUILD_WARMUP`].
+const MAX_BUILD_WARMUPS: usize = 50;
 
 /// Camera samples × primitives that brute force may cost per run before it is measured on a subset of the
 /// pixels: about a billion ray–primitive tests, a few seconds on two cores.
@@ -42,7 +48,8 @@ pub struct BenchConfig {
     pub threads: usize,
     /// Seed of the samples, or the scene's own.
     pub seed: Option<u64>,
-    /// Untimed runs before the timed ones (build and render each).
+    /// Untimed runs before the timed ones (build and render each); when not 0, warm-up builds continue until
+    /// `BUILD_WARMUP` has passed (at most `MAX_BUILD_WARMUPS`).
     pub warmup: usize,
     /// Timed runs (at least one is made); the median is reported with the spread.
     pub runs: usize,
@@ -216,8 +223,15 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
             let copy = scene.clone();
             pool.install(|| RenderScene::build(copy, accel, &AccelParams::default()))
         };
-        for _ in 0..cfg.warmup {
+        // Warm-up builds: `--warmup` of them and, for builds of a few milliseconds, as many more as fill
+        // BUILD_WARMUP. On this machine the first short builds after another structure's renders ran up to
+        // 1.7× slower than the ones after them (an LBVH build of the sphereflake: 8.5, 9.2, 8.2, then 5.4 and
+        // 5.8 ms after two warm-ups; 5.4 to 6.3 ms after six), which is the idle core waking, not the build.
+        let warm_start = Instant::now();
+        let mut warm = 0;
+        while warm < cfg.warmup || (cfg.warmup > 0 && warm < MAX_BUILD_WARMUPS && warm_start.elapsed() < BUILD_WARMUP) {
             build_once()?;
+            warm += 1;
         }
         let mut rs = build_once()?;
         let mut build_runs = vec![rs.accel_stats.build_seconds];

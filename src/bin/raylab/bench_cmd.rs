@@ -75,7 +75,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N")]
     pub runs: Option<usize>,
 
-    /// Untimed warm-up runs before the timed ones [default: 1; --quick: 0].
+    /// Untimed warm-up runs before the timed ones [default: 1; --quick: 0]; builds of a few milliseconds
+    /// repeat until a quarter second has passed (at most 50).
     #[arg(long, value_name = "N")]
     pub warmup: Option<usize>,
 
