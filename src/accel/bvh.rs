@@ -285,21 +285,17 @@ fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode
 }
 
 /// Adds `child` (a leaf, or a wide subtree given as its nodes with links relative to their start) as one more
-/// child of the root of the wide tree `root`/`wide`, if that root is a wide node with a free slot; returns
-/// whether it did. Joining two trees this way, instead of under a new root of two children (`join_wide`),
-/// spares every ray a level.
+/// child of the root of the wide tree `root`/`wide`, if that root is a wide node with a free slot; gives the
+/// child back if it is not. Joining two trees this way, instead of under a new root of two children
+/// (`join_wide`), spares every ray a level.
 pub(crate) fn add_root_child(
     root: &mut Child,
     wide: &mut Vec<WideNode>,
-    mut child: Child,
-    sub: Option<Vec<WideNode>>,
-) -> bool {
-    if root.count != 0 || wide.is_empty() {
-        return false;
-    }
-    let used = wide[0].children().count();
+    (mut child, sub): (Child, Option<Vec<WideNode>>),
+) -> Result<(), (Child, Option<Vec<WideNode>>)> {
+    let used = if root.count == 0 && !wide.is_empty() { wide[0].children().count() } else { WIDTH };
     if used == WIDTH {
-        return false;
+        return Err((child, sub));
     }
     if let Some(sub) = sub {
         let base = wide.len() as u32;
@@ -308,7 +304,7 @@ pub(crate) fn add_root_child(
     }
     wide[0].set(used, &child);
     root.bounds = root.bounds.union(&child.bounds);
-    true
+    Ok(())
 }
 
 /// The wide tree whose root has `children`, each a leaf (`None`) or a wide subtree given as its nodes with links
@@ -739,10 +735,10 @@ impl Bvh {
         let mut sp = 0usize;
         // The node being visited: (wide node, 0) if interior, (first primitive, count) if a leaf.
         let (mut first, mut count) = (root.first, root.count);
-        // The slab test of `Aabb::intersect_ray` on four boxes at a time. A ray enters each slab at the plane facing it,
-        // chosen once per ray by the direction's sign, so no per-box min/max is needed (Williams et al. 2005).
-        // A zero direction component gives an infinite reciprocal and, on a slab plane, 0 · ∞ = NaN: the
-        // possibly-NaN operand comes first in every `maxps`/`minps`, which then return the other, so that
+        // The slab test of `Aabb::intersect_ray` on four boxes at a time. A ray enters each slab at the plane
+        // facing it, chosen once per ray by the direction's sign, so no per-box min/max is needed (Williams et
+        // al. 2005). A zero direction component gives an infinite reciprocal and, on a slab plane, 0 · ∞ = NaN:
+        // the possibly-NaN operand comes first in every `maxps`/`minps`, which then return the other, so that
         // axis does not constrain the interval (a ray in the plane of a flat box still enters it).
         let neg = ray.inv_dir.cmplt(Vec3::ZERO);
         let near = [0, 1, 2].map(|a| if neg.test(a) { a + 3 } else { a });

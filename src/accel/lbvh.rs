@@ -16,7 +16,8 @@
 //!
 //! Build times on sphereflake level 5 (66,430 spheres, 2 threads, warm runs) went from 12.5 ms with the
 //! per-node formulation, 13-bit LSD radix passes and a binary layout joined at every parallel level to
-//! a 6.7 ms median, 5–9 ms over runs (`raylab bench --no-models --scene sphereflake -D level=5 --runs 9`).
+//! a 6.7 ms median, 5–9 ms over runs (`raylab bench --no-models --scene sphereflake -D level=5 --runs 9`); with
+//! the large/small split, the leaf-order reorder and the allocator of the next session, 4.9 ms (BENCHMARKS.md).
 
 use super::bvh::{
     Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, add_root_child, join_wide,
@@ -94,17 +95,18 @@ impl Build for Lbvh {
                 NodeArray::from_wide(root, wide.unwrap_or_default())
             }
             _ => {
-                // The large primitives go into a free slot of the rest's root if there is one (a root of two
-                // children cost every ray a level: 153 M boxes tested on the sphereflake instead of 130 M).
-                let (large_root, large_wide) = parts.pop().expect("two parts");
+                // The large primitives go into the slot the rest's root kept free (`Emit::root_width`): a root
+                // of two children cost every ray a level (on the sphereflake 153.5 M boxes tested instead of
+                // 139.7 M, lbvh's render 0.454 s instead of 0.441 s).
+                let large = parts.pop().expect("two parts");
                 let (mut root, rest) = parts.pop().expect("two parts");
                 let mut wide = rest.unwrap_or_default();
-                if add_root_child(&mut root, &mut wide, large_root, large_wide.clone()) {
-                    NodeArray::from_wide(root, wide)
-                } else {
-                    let parts = vec![(root, (root.count == 0).then_some(wide)), (large_root, large_wide)];
-                    let (root, wide) = join_wide(parts);
-                    NodeArray::from_wide(root, wide)
+                match add_root_child(&mut root, &mut wide, large) {
+                    Ok(()) => NodeArray::from_wide(root, wide),
+                    Err(large) => {
+                        let (root, wide) = join_wide(vec![(root, (root.count == 0).then_some(wide)), large]);
+                        NodeArray::from_wide(root, wide)
+                    }
                 }
             }
         };
