@@ -95,6 +95,9 @@ const LANES: usize = 4;
 /// A wide node's children are tested in this many groups of `LANES`.
 const GROUPS: usize = WIDTH / LANES;
 
+// Whole groups, and one bit per child in the traversal's `u32` hit mask.
+const _: () = assert!(WIDTH % LANES == 0 && WIDTH <= 32);
+
 /// The children of one node of the wide tree, transposed so that each coordinate of four boxes is one vector:
 /// `planes[g]` holds min x, min y, min z, max x, max y, max z of children `4g..4g + 4`, one lane per child.
 /// Children fill the slots from the first. `first[k]` is, for an
@@ -403,8 +406,8 @@ struct SahConfig {
 /// (320×240, 2 spp, one thread, instruction counts by callgrind) with the binary traversal: 1 gives
 /// 1-primitive leaves and 30.1 nodes + 1.4 tests per ray, 2 gives 2.5-primitive leaves and 26.5 + 2.4 per
 /// ray, 8 % fewer instructions per ray. With the 4-wide traversal, 1, 2, 3 and 4 rendered within 2 % of each
-/// other (640×480, 2 threads), and with the 8-wide one 1, 2 and 3 within 0.5 % (4 was 4 % slower, one
-/// thread); 2 stays.
+/// other (640×480, 2 threads), and with the 8-wide one 1, 2, 3 and 4 within 0.5 % in two of three sweeps (one
+/// thread; in the third, 4 was 4 % slower); 2 stays.
 pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 2.0;
 
 /// Parameters: (key, default, help).
