@@ -27,6 +27,7 @@
 
 pub mod accel;
 pub mod bench;
+pub mod bsdf;
 pub mod geometry;
 pub mod render;
 pub mod scene;

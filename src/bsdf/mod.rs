@@ -1,0 +1,171 @@
+//! Scattering functions (BSDFs) in Mitsuba 3's conventions, evaluated at one surface point.
+//!
+//! Everything here works in the local shading frame: `z` is the shading normal, `wi` points from the surface
+//! towards where the light goes (the viewer, for radiance transport) and `wo` towards where it comes from.
+//! As in Mitsuba 3 (`include/mitsuba/render/bsdf.h`), [`Bsdf::eval`] returns the BSDF *times the cosine
+//! foreshortening* `|cos θo|`, [`Bsdf::pdf`] the solid-angle density of `wo` that [`Bsdf::sample`] draws from,
+//! and a sample's `weight` is `eval / pdf` (for delta lobes, the lobe's value divided by the probability of
+//! choosing it). One-sided lobes return zero when `wi.z <= 0`; two-sided surfaces are the caller's business
+//! (the material layer mirrors `wi` and `wo` onto the front side).
+//!
+//! The structs are plain values: textures are evaluated by the material before a `Bsdf` is made, so a `Bsdf`
+//! is built on the stack for each hit. Precomputed tables (plastic's diffuse Fresnel integrals, rough
+//! plastic's transmittance tables) live in the material and are borrowed.
+
+mod diffuse;
+
+pub use diffuse::Diffuse;
+
+use crate::geometry::Vec3;
+use glam::Vec2;
+
+/// The kinds of lobe a BSDF has or a sample was drawn from (Mitsuba's `BSDFFlags`, the lobe types only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Lobes(pub u16);
+
+impl Lobes {
+    /// No lobe.
+    pub const EMPTY: Lobes = Lobes(0);
+    /// Passing straight through (a mask's transparent part): `wo = -wi`, no change of medium.
+    pub const NULL: Lobes = Lobes(1);
+    /// Ideal diffuse reflection.
+    pub const DIFFUSE_REFLECTION: Lobes = Lobes(1 << 1);
+    /// Ideal diffuse transmission.
+    pub const DIFFUSE_TRANSMISSION: Lobes = Lobes(1 << 2);
+    /// Glossy reflection (a 2D set of directions, not diffuse).
+    pub const GLOSSY_REFLECTION: Lobes = Lobes(1 << 3);
+    /// Glossy transmission.
+    pub const GLOSSY_TRANSMISSION: Lobes = Lobes(1 << 4);
+    /// Reflection into a discrete set of directions (a mirror).
+    pub const DELTA_REFLECTION: Lobes = Lobes(1 << 5);
+    /// Transmission into a discrete set of directions (smooth glass).
+    pub const DELTA_TRANSMISSION: Lobes = Lobes(1 << 6);
+    /// Any diffuse lobe.
+    pub const DIFFUSE: Lobes = Lobes(Self::DIFFUSE_REFLECTION.0 | Self::DIFFUSE_TRANSMISSION.0);
+    /// Any glossy lobe.
+    pub const GLOSSY: Lobes = Lobes(Self::GLOSSY_REFLECTION.0 | Self::GLOSSY_TRANSMISSION.0);
+    /// Lobes with a density over directions, which emitter sampling can hit (Mitsuba's `Smooth`).
+    pub const SMOOTH: Lobes = Lobes(Self::DIFFUSE.0 | Self::GLOSSY.0);
+    /// Lobes without a density (Mitsuba's `Delta`, which includes `Null`).
+    pub const DELTA: Lobes = Lobes(Self::NULL.0 | Self::DELTA_REFLECTION.0 | Self::DELTA_TRANSMISSION.0);
+    /// Any transmission, including `Null`.
+    pub const TRANSMISSION: Lobes =
+        Lobes(Self::NULL.0 | Self::DIFFUSE_TRANSMISSION.0 | Self::GLOSSY_TRANSMISSION.0 | Self::DELTA_TRANSMISSION.0);
+
+    /// True when some lobe of `other` is in `self`.
+    #[inline]
+    pub fn intersects(self, other: Lobes) -> bool {
+        self.0 & other.0 != 0
+    }
+
+    /// True when every lobe is a delta lobe (and there is at least one).
+    #[inline]
+    pub fn is_delta_only(self) -> bool {
+        self.0 != 0 && self.0 & !Self::DELTA.0 == 0
+    }
+}
+
+impl std::ops::BitOr for Lobes {
+    type Output = Lobes;
+    fn bitor(self, o: Lobes) -> Lobes {
+        Lobes(self.0 | o.0)
+    }
+}
+
+/// A direction drawn by [`Bsdf::sample`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample {
+    /// The sampled direction, local frame, unit length.
+    pub wo: Vec3,
+    /// Its density: solid angle for smooth lobes; for a delta lobe, the probability of having chosen it.
+    pub pdf: f32,
+    /// Relative index of refraction along the sampled path (1 for reflection; `eta` or `1/eta` for
+    /// refraction), for Russian roulette's radiance scaling.
+    pub eta: f32,
+    /// The lobe the direction came from (one bit).
+    pub lobe: Lobes,
+    /// `eval(wi, wo) / pdf` (with the cosine), or for a delta lobe its throughput divided by its probability.
+    pub weight: Vec3,
+}
+
+/// A BSDF at one surface point, its textures already evaluated.
+#[derive(Clone, Copy, Debug)]
+pub enum Bsdf {
+    /// Lambertian reflection.
+    Diffuse(Diffuse),
+}
+
+impl Bsdf {
+    /// The lobes this BSDF has.
+    #[inline]
+    pub fn lobes(&self) -> Lobes {
+        match self {
+            Bsdf::Diffuse(b) => b.lobes(),
+        }
+    }
+
+    /// BSDF value times `|cos θo|`, for the pair of local directions (zero where the BSDF has no density,
+    /// including every delta lobe).
+    #[inline]
+    pub fn eval(&self, wi: Vec3, wo: Vec3) -> Vec3 {
+        match self {
+            Bsdf::Diffuse(b) => b.eval(wi, wo),
+        }
+    }
+
+    /// Solid-angle density with which [`Bsdf::sample`] returns `wo` given `wi` (zero for delta lobes).
+    #[inline]
+    pub fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
+        match self {
+            Bsdf::Diffuse(b) => b.pdf(wi, wo),
+        }
+    }
+
+    /// [`Bsdf::eval`] and [`Bsdf::pdf`] together (they share most of their work).
+    #[inline]
+    pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
+        match self {
+            Bsdf::Diffuse(b) => b.eval_pdf(wi, wo),
+        }
+    }
+
+    /// Draws an outgoing direction for `wi` from the uniform numbers `u1` (lobe choice) and `u2`
+    /// (direction), or `None` when `wi` is on a side the BSDF does not scatter from (or the sample is lost).
+    #[inline]
+    pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
+        match self {
+            Bsdf::Diffuse(b) => b.sample(wi, u1, u2),
+        }
+    }
+}
+
+/// Cosine-weighted direction on the upper hemisphere from `u` in `[0, 1)²` (Malley's method through the
+/// concentric disk map of Shirley and Chiu 1997, as Mitsuba's `square_to_cosine_hemisphere`).
+#[inline]
+pub fn square_to_cosine_hemisphere(u: Vec2) -> Vec3 {
+    let d = square_to_uniform_disk_concentric(u);
+    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+/// Density of [`square_to_cosine_hemisphere`]: `cos θ / π` above the horizon, else 0.
+#[inline]
+pub fn square_to_cosine_hemisphere_pdf(v: Vec3) -> f32 {
+    if v.z > 0.0 { v.z * std::f32::consts::FRAC_1_PI } else { 0.0 }
+}
+
+/// Shirley and Chiu's (1997) concentric map of the square onto the unit disk.
+#[inline]
+pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
+    let (x, y) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
+    if x == 0.0 && y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, phi) = if x.abs() > y.abs() {
+        (x, std::f32::consts::FRAC_PI_4 * (y / x))
+    } else {
+        (y, std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (x / y))
+    };
+    let (s, c) = phi.sin_cos();
+    Vec2::new(r * c, r * s)
+}
