@@ -44,7 +44,7 @@ struct Rays {
 fn rays(scene: &Scene) -> Rays {
     let rs = RenderScene::build(scene.clone(), "bvh", &AccelParams::default()).expect("bvh builds");
     let cam = Camera::new(&rs.camera, IMAGE.0, IMAGE.1);
-    let light = rs.point_lights.first().map(|l| l.position);
+    let light = rs.phong.point_lights.first().map(|l| l.position);
     let mut out = Rays { camera: Vec::new(), shadow: Vec::new(), diffuse: Vec::new() };
     let mut c = TraversalCounters::default();
     for y in 0..IMAGE.1 {

@@ -16,8 +16,8 @@
 
     <rgb name="raylab_ambient" value="0.05"/>
 
-    <integrator type="path">
-        <integer name="max_depth" value="6"/>
+    <integrator type="phong">
+        <integer name="max_depth" value="5"/>
     </integrator>
 
     <sensor type="perspective">

@@ -18,8 +18,8 @@
     <rgb name="raylab_background" value="0.55, 0.65, 0.8"/>
     <rgb name="raylab_ambient" value="0.06"/>
 
-    <integrator type="path">
-        <integer name="max_depth" value="6"/>
+    <integrator type="phong">
+        <integer name="max_depth" value="5"/>
     </integrator>
 
     <sensor type="perspective">

@@ -29,6 +29,7 @@ pub mod accel;
 pub mod bench;
 pub mod bsdf;
 pub mod geometry;
+pub mod light;
 pub mod render;
 pub mod scene;
 pub mod settings;

@@ -15,6 +15,7 @@ fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
         triangles,
         meshes: vec![Mesh::default()],
         mesh_materials: vec![0],
+        ..Default::default()
     }
 }
 

@@ -148,6 +148,7 @@ fn a_ray_leaving_a_primitive_outward_never_hits_it_again() {
         triangle_sources: vec![(0, 0)],
         meshes: vec![Mesh::default()],
         mesh_materials: vec![0],
+        ..Default::default()
     };
     let mut checked = 0;
     for _ in 0..20_000 {

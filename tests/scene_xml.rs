@@ -6,8 +6,9 @@ mod common;
 use raylab::accel::AccelParams;
 use raylab::geometry::Vec3;
 use raylab::render::{self, Image, PhongIntegrator, RenderOptions};
+use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::xml::{FieldOfView, FovAxis, LoadOptions, LoadedScene, load_scene, load_scene_str};
-use raylab::scene::{Defines, MaterialKind, RenderScene, Scene};
+use raylab::scene::{BsdfDesc, Defines, IntegratorDesc, RenderScene, Scene};
 use std::path::{Path, PathBuf};
 
 fn opts() -> LoadOptions {
@@ -69,7 +70,8 @@ fn mitsuba_cbox_rgb_loads_and_renders() {
     assert_eq!(s.meshes.len(), 8);
     assert_eq!((s.settings.width, s.settings.height, s.settings.samples_per_pixel), (256, 256, 256));
     assert_eq!(s.settings.max_depth, 5, "path max_depth 6 = raylab depth 5");
-    assert_eq!(s.point_lights.len(), 1, "the luminaire's point light");
+    assert_eq!(s.integrator, IntegratorDesc::Path { max_depth: 6, rr_depth: 5, hide_emitters: false });
+    assert_eq!(PhongView::of(s).point_lights.len(), 1, "the luminaire's point light");
     assert!(s.materials.iter().any(|m| m.is_emissive()), "the luminaire is visible as an emitter");
     let img = render_small(l.scene, 48, 48);
     // Camera looks down +z: the red wall (x = 556) is on the left, the green one (x = 0) on the right.
@@ -88,8 +90,9 @@ fn mitsuba_simple_loads_and_renders() {
     let s = &l.scene;
     assert_eq!(s.triangle_count(), 2256);
     assert_eq!((s.settings.width, s.settings.samples_per_pixel), (32, 1), "-D overrides the defaults");
-    assert_eq!(s.point_lights.len(), 2);
-    assert_eq!(s.point_lights[0].intensity, Vec3::splat(400.0), "Mitsuba intensity 100 = raylab 400");
+    let view = PhongView::of(s);
+    assert_eq!(view.point_lights.len(), 2);
+    assert_eq!(view.point_lights[0].intensity, Vec3::splat(400.0), "Mitsuba intensity 100 = Phong 400");
     assert_eq!(s.settings.max_depth, 1, "direct integrator");
     assert!(s.meshes[0].mesh.normals.is_some(), "smooth normals computed as Mitsuba does");
     let img = render_small(l.scene, 32, 32);
@@ -108,7 +111,8 @@ fn report_scene(name: &str, spheres: usize) {
     assert_eq!(s.spheres.len(), spheres, "{name}: one sphere per vertex");
     assert_eq!(s.triangle_count(), 2, "{name}: the floor");
     assert_eq!((s.settings.width, s.settings.height, s.settings.samples_per_pixel), (640, 480, 2));
-    assert_eq!(s.point_lights.len(), 1);
+    assert_eq!(PhongView::of(s).point_lights.len(), 1);
+    assert_eq!(s.integrator, IntegratorDesc::Phong, "{name}: the report's integrator");
     assert!(l.warnings.is_empty(), "{:?}", l.warnings);
     // The camera looks at the model: the model's centre projects near the image centre.
     let c = s.spheres.iter().fold(raylab::geometry::Aabb::EMPTY, |b, o| b.union(&o.sphere.bounds())).center();
@@ -135,8 +139,9 @@ fn cornell_scene_file_matches_the_builtin() {
         assert!(
             (a.sphere.center - e.sphere.center).length() < 1e-5 && (a.sphere.radius - e.sphere.radius).abs() < 1e-6
         );
-        let (ma, me) = (l.scene.materials[a.material as usize], b.materials[e.material as usize]);
-        assert!((ma.emission - me.emission).length() < 1e-2 * me.emission.length().max(1.0), "{ma:?} {me:?}");
+        let (ma, me) = (&l.scene.materials[a.material as usize], &b.materials[e.material as usize]);
+        let (ea, ee) = (ma.emission.unwrap_or(Vec3::ZERO), me.emission.unwrap_or(Vec3::ZERO));
+        assert!((ea - ee).length() < 1e-2 * ee.length().max(1.0), "{ma:?} {me:?}");
     }
     assert!((l.scene.camera.vfov_degrees - b.camera.vfov_degrees).abs() < 1e-4);
     let bigger = load_scene(&path, &with_defines(&["light_radius=0.3"])).unwrap();
@@ -162,16 +167,22 @@ fn shapes_transforms_and_materials() {
     ))
     .unwrap();
     let s = &l.scene;
+    let view = PhongView::of(s);
     let sp = &s.spheres[0].sphere;
     assert!((sp.center - Vec3::new(-0.3, -0.5, 0.2)).length() < 1e-6 && (sp.radius - 0.5).abs() < 1e-6);
+    assert!(matches!(s.materials[s.spheres[0].material as usize].bsdf, BsdfDesc::Conductor { eta: None, k: None, .. }));
     assert!(
-        matches!(s.materials[s.spheres[0].material as usize].kind, MaterialKind::Reflective { reflectance } if reflectance == Vec3::ONE)
+        matches!(view.sphere_materials[s.spheres[0].material as usize].kind, PhongKind::Reflective { reflectance } if reflectance == Vec3::ONE)
     );
     assert!(
-        matches!(s.materials[s.spheres[1].material as usize].kind, MaterialKind::Refractive { ior } if (ior - 1.333).abs() < 1e-4)
+        matches!(s.materials[s.spheres[1].material as usize].bsdf, BsdfDesc::Dielectric { int_ior, ext_ior, .. } if int_ior == 1.333 && ext_ior == 1.0)
+    );
+    assert!(
+        matches!(view.sphere_materials[s.spheres[1].material as usize].kind, PhongKind::Refractive { ior } if (ior - 1.333).abs() < 1e-4)
     );
     let rect = &s.meshes[0];
-    assert_eq!(s.materials[rect.material as usize].color, Vec3::new(0.2, 0.4, 0.6));
+    assert!(matches!(s.materials[rect.material as usize].bsdf, BsdfDesc::TwoSided { .. }));
+    assert_eq!(view.mesh_materials[rect.material as usize].color, Vec3::new(0.2, 0.4, 0.6));
     let b = rect.mesh.bounds();
     // Rotated to face +y, then scaled: x in [-2, 2], y = 0, z in [-3, 3].
     assert!(
@@ -181,10 +192,10 @@ fn shapes_transforms_and_materials() {
     assert!(rect.mesh.triangle(0).normal().y > 0.99);
     assert_eq!(s.meshes[1].mesh.bounds().center(), Vec3::new(5.0, 0.0, 0.0));
     assert!(
-        matches!(s.materials[s.meshes[1].material as usize].kind, MaterialKind::Glossy { shininess, .. } if (shininess - 48.0).abs() < 1e-3)
+        matches!(view.mesh_materials[s.meshes[1].material as usize].kind, PhongKind::Glossy { shininess, .. } if (shininess - 48.0).abs() < 1e-3)
     );
     assert!(
-        matches!(s.materials[s.meshes[2].material as usize].kind, MaterialKind::Glossy { shininess, .. } if shininess == 7.0)
+        matches!(view.mesh_materials[s.meshes[2].material as usize].kind, PhongKind::Glossy { shininess, .. } if shininess == 7.0)
     );
 }
 
@@ -202,17 +213,20 @@ fn lights_and_extras() {
     ))
     .unwrap();
     let s = &l.scene;
-    let e = s.materials[s.spheres[0].material as usize].emission;
+    let view = PhongView::of(s);
+    let e = view.sphere_materials[s.spheres[0].material as usize].emission;
     assert!((e - Vec3::ONE).length() < 1e-5, "sphere emission L/pi: {e}");
-    assert_eq!(s.point_lights.len(), 3, "rectangle emitter, point, directional");
-    // Rectangle of area 4 and radiance 2: raylab intensity 4 L A = 32, just in front of it.
-    assert!((s.point_lights[0].intensity - Vec3::splat(32.0)).length() < 1e-3);
-    assert!(s.point_lights[0].position.z > 0.0);
-    assert_eq!(s.point_lights[1].position, Vec3::new(1.0, 2.0, 3.0));
-    assert_eq!(s.point_lights[1].intensity, Vec3::splat(20.0));
-    assert!(s.point_lights[2].position.y > 100.0, "the sun is far up");
+    assert_eq!(view.point_lights.len(), 3, "rectangle emitter, point, directional");
+    // Rectangle of area 4 and radiance 2: Phong intensity 4 L A = 32, just in front of it.
+    assert!((view.point_lights[0].intensity - Vec3::splat(32.0)).length() < 1e-3);
+    assert!(view.point_lights[0].position.z > 0.0);
+    assert_eq!(view.point_lights[1].position, Vec3::new(1.0, 2.0, 3.0));
+    // A uniform spectrum on an emitter is a flat spectrum's sRGB colour (Mitsuba's RGB variants).
+    let flat = raylab::scene::spectrum::uniform_spectrum(5.0, raylab::scene::spectrum::SpectrumUse::Emission);
+    assert_eq!(view.point_lights[1].intensity, flat * 4.0);
+    assert!(view.point_lights[2].position.y > 100.0, "the sun is far up");
     assert_eq!(s.settings.background, Vec3::splat(0.25));
-    assert_eq!(s.ambient, Vec3::splat(0.1), "raylab_ambient wins over the constant emitter");
+    assert_eq!(view.ambient, Vec3::splat(0.1), "raylab_ambient wins over the constant emitter");
 }
 
 #[test]
@@ -232,6 +246,8 @@ fn sensor_film_sampler_and_integrator() {
     let s = &l.scene;
     assert_eq!((s.settings.width, s.settings.height, s.settings.samples_per_pixel, s.settings.seed), (400, 200, 7, 9));
     assert_eq!((s.settings.max_depth, s.settings.light_samples), (16, 3));
+    assert_eq!(s.integrator, IntegratorDesc::DEFAULT_PATH);
+    assert_eq!((s.camera.near_clip, s.camera.far_clip), (0.1, 1e4));
     assert_eq!(s.camera.position, Vec3::new(0.0, 0.0, 5.0));
     assert!((s.camera.look_at - Vec3::new(0.0, 0.0, 4.0)).length() < 1e-6);
     // 90 degrees across a 2:1 image: tan(v/2) = 1/2.
@@ -274,7 +290,7 @@ fn defaults_includes_paths_and_forward_refs() {
     );
     let l = load_in(d, &main, &opts()).unwrap();
     assert_eq!(l.scene.meshes.len(), 1);
-    assert_eq!(l.scene.materials[l.scene.meshes[0].material as usize].color, Vec3::splat(0.1));
+    assert_eq!(PhongView::of(&l.scene).mesh_materials[l.scene.meshes[0].material as usize].color, Vec3::splat(0.1));
     assert_eq!(l.scene.spheres.len(), 4, "every vertex, referenced or not");
     assert_eq!(l.scene.spheres[0].sphere.radius, 0.5);
     let l = load_in(d, &main, &with_defines(&["r=0.25"])).unwrap();
@@ -352,12 +368,13 @@ fn errors_name_file_line_and_column() {
         ),
         (
             &scene(
-                "<spectrum name=\"x\" value=\"400:0.1, 500:0.2\"/>\n<shape type=\"sphere\"><bsdf type=\"diffuse\"><spectrum name=\"reflectance\" value=\"400:0.1, 500:0.2\"/></bsdf></shape>",
+                "<shape type=\"sphere\">\n<bsdf type=\"diffuse\"><spectrum name=\"reflectance\" value=\"500:0.1, 400:0.2\"/></bsdf></shape>",
             ),
             "test.xml:3:",
-            "sampled by wavelength",
+            "wavelengths must increase",
         ),
-        (&scene("<integrator type=\"aov\"/>"), "test.xml:2:1", "unsupported integrator"),
+        (&scene("<integrator type=\"aov\"/>"), "test.xml:2:1", "needs an 'aovs' string"),
+        (&scene("<integrator type=\"ptracer\"/>"), "test.xml:2:1", "unsupported integrator"),
         (
             &scene("<boolean name=\"raylab_spheres\" value=\"maybe\"/>"),
             "test.xml:2:1",

@@ -3,12 +3,21 @@
 
 use raylab::accel::AccelParams;
 use raylab::geometry::{Mesh, Ray, Sphere, Vec3};
-use raylab::render::{self, Integrator, PhongIntegrator, RayCounters, RenderOptions, Rng, fresnel_dielectric, refract};
-use raylab::scene::{CameraDesc, Material, MeshObject, PointLight, RenderScene, Scene, SphereObject};
+use raylab::render::{
+    self, Integrator, PhongIntegrator, RayCounters, RenderOptions, Sampler, fresnel_dielectric, refract,
+};
+use raylab::scene::{CameraDesc, EmitterDesc, Material, MeshObject, RenderScene, SamplerKind, Scene, SphereObject};
 use std::f32::consts::PI;
 
 fn v(x: f32, y: f32, z: f32) -> Vec3 {
     Vec3::new(x, y, z)
+}
+
+/// The sample stream of pixel 0, sample 0.
+fn sampler() -> Sampler {
+    let mut s = Sampler::new(SamplerKind::Independent, 1, 0);
+    s.start(0, 0);
+    s
 }
 
 const ALBEDO: f32 = 0.6;
@@ -22,7 +31,7 @@ fn floor_scene(light: Vec3) -> RenderScene {
     let s = 1000.0;
     mesh.push_quad(v(-s, 0.0, s), v(s, 0.0, s), v(s, 0.0, -s), v(-s, 0.0, -s));
     scene.meshes.push(MeshObject { mesh, material: m });
-    scene.point_lights.push(PointLight { position: light, intensity: Vec3::splat(INTENSITY) });
+    scene.emitters.push(EmitterDesc::report_point(light, Vec3::splat(INTENSITY)));
     RenderScene::build(scene, "bvh", &AccelParams::default()).unwrap()
 }
 
@@ -30,7 +39,7 @@ fn floor_scene(light: Vec3) -> RenderScene {
 fn radiance_at_origin(scene: &RenderScene) -> f32 {
     let integrator = PhongIntegrator { max_depth: 1, light_samples: 1 };
     let ray = Ray::new(v(0.0, 1.0, 0.0), Vec3::NEG_Y);
-    let l = integrator.radiance(scene, &ray, &mut Rng::for_sample(0, 0, 0), &mut RayCounters::default());
+    let l = integrator.radiance(scene, &ray, f32::INFINITY, &mut sampler(), &mut RayCounters::default());
     l.x
 }
 
@@ -79,12 +88,12 @@ fn shadowed_point_gets_only_ambient() {
     mesh.push_quad(v(-10.0, 0.0, 10.0), v(10.0, 0.0, 10.0), v(10.0, 0.0, -10.0), v(-10.0, 0.0, -10.0));
     scene.meshes.push(MeshObject { mesh, material: m });
     scene.spheres.push(SphereObject { sphere: Sphere::new(v(0.0, 1.0, 0.0), 0.2), material: m });
-    scene.point_lights.push(PointLight { position: v(0.0, 3.0, 0.0), intensity: Vec3::splat(INTENSITY) });
-    scene.ambient = Vec3::splat(0.1);
+    scene.emitters.push(EmitterDesc::report_point(v(0.0, 3.0, 0.0), Vec3::splat(INTENSITY)));
+    scene.phong_ambient = Some(Vec3::splat(0.1));
     let rs = RenderScene::build(scene, "bvh", &AccelParams::default()).unwrap();
     let integrator = PhongIntegrator { max_depth: 1, light_samples: 1 };
     let ray = Ray::new(v(0.5, 0.5, 0.0), v(-0.5, -0.5, 0.0)); // oblique view of the point under the sphere
-    let l = integrator.radiance(&rs, &ray, &mut Rng::for_sample(0, 0, 0), &mut RayCounters::default());
+    let l = integrator.radiance(&rs, &ray, f32::INFINITY, &mut sampler(), &mut RayCounters::default());
     assert!((l.x - 0.1 * ALBEDO).abs() < 1e-6, "{l}");
 }
 
@@ -129,8 +138,8 @@ fn rendered_diffuse_sphere_matches_the_analytic_value() {
     let m = scene.add_material(Material::diffuse(Vec3::splat(ALBEDO)));
     scene.spheres.push(SphereObject { sphere: Sphere::new(Vec3::ZERO, 1.0), material: m });
     let eye = v(0.0, 0.0, 5.0);
-    scene.point_lights.push(PointLight { position: eye, intensity: Vec3::splat(INTENSITY) });
-    scene.camera = CameraDesc { position: eye, look_at: Vec3::ZERO, up: Vec3::Y, vfov_degrees: 20.0 };
+    scene.emitters.push(EmitterDesc::report_point(eye, Vec3::splat(INTENSITY)));
+    scene.camera = CameraDesc::looking_at(eye, Vec3::ZERO, Vec3::Y, 20.0);
     scene.settings.width = 31;
     scene.settings.height = 31;
     scene.settings.samples_per_pixel = 1;

@@ -1012,6 +1012,7 @@ mod tests {
             triangles,
             meshes: vec![Mesh::default()],
             mesh_materials: vec![0],
+            ..Default::default()
         }
     }
 

@@ -214,7 +214,7 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
         } else {
             1
         };
-        let options = RenderOptions { progress: false, pixel_stride: stride };
+        let options = RenderOptions { pixel_stride: stride, ..Default::default() };
         let rendered = options.rendered_pixels(settings.width, settings.height);
         let scale = all_pixels as f64 / rendered.max(1) as f64;
 
@@ -357,7 +357,7 @@ mod tests {
         assert_eq!(none_stride(NonePixels::Budget(1e9), 640, 480, 2, 134_345), 10);
         assert_eq!(none_stride(NonePixels::Stride(1000), 64, 48, 1, 1), 48);
         for (w, h, s) in [(640, 480, 13), (64, 48, 48), (7, 5, 3), (10, 10, 1)] {
-            let o = RenderOptions { progress: false, pixel_stride: s };
+            let o = RenderOptions { pixel_stride: s, ..Default::default() };
             let n = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).filter(|&(x, y)| o.renders_pixel(x, y)).count();
             assert_eq!(n as u64, o.rendered_pixels(w, h), "{w}x{h} stride {s}");
             assert!(n > 0);

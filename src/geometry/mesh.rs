@@ -9,6 +9,8 @@ pub struct Mesh {
     pub normals: Option<Vec<Vec3>>,
     /// Triangles as indices into `positions`.
     pub indices: Vec<[u32; 3]>,
+    /// Optional per-vertex texture coordinates (same length as `positions`).
+    pub uvs: Option<Vec<glam::Vec2>>,
 }
 
 impl Mesh {

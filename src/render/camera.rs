@@ -1,7 +1,7 @@
 use crate::geometry::{Ray, Vec3};
 use crate::scene::CameraDesc;
 
-/// A pinhole perspective camera, ready to generate rays.
+/// A pinhole perspective camera, ready to generate rays (Mitsuba's `perspective` sensor without lens).
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
     origin: Vec3,
@@ -11,6 +11,10 @@ pub struct Camera {
     horizontal: Vec3,
     /// Image-plane vector spanning the full height, pointing down.
     vertical: Vec3,
+    /// Unit view direction.
+    forward: Vec3,
+    near_clip: f32,
+    far_clip: f32,
 }
 
 impl Camera {
@@ -23,6 +27,9 @@ impl Camera {
             right = forward.any_orthonormal_vector();
         }
         let up = right.cross(forward);
+        if desc.mirrored {
+            right = -right;
+        }
         let half_h = (desc.vfov_degrees.to_radians() * 0.5).tan();
         let half_w = half_h * width as f32 / height as f32;
         Self {
@@ -30,6 +37,9 @@ impl Camera {
             corner: forward - right * half_w + up * half_h,
             horizontal: right * (2.0 * half_w),
             vertical: -up * (2.0 * half_h),
+            forward,
+            near_clip: desc.near_clip,
+            far_clip: desc.far_clip,
         }
     }
 
@@ -38,5 +48,18 @@ impl Camera {
     #[inline]
     pub fn ray(&self, s: f32, t: f32) -> Ray {
         Ray::new(self.origin, (self.corner + self.horizontal * s + self.vertical * t).normalize())
+    }
+
+    /// The ray through `(s, t)` clipped to the near and far planes as Mitsuba's perspective sensor does: the
+    /// origin moved forward to the near plane, and the largest `t` at which the far plane is reached.
+    #[inline]
+    pub fn clipped_ray(&self, s: f32, t: f32) -> (Ray, f32) {
+        let ray = self.ray(s, t);
+        if self.near_clip == 0.0 && self.far_clip == f32::INFINITY {
+            return (ray, f32::INFINITY);
+        }
+        let inv_z = 1.0 / ray.dir.dot(self.forward);
+        let (near_t, far_t) = (self.near_clip * inv_z, self.far_clip * inv_z);
+        (Ray::new(ray.origin + ray.dir * near_t, ray.dir), far_t - near_t)
     }
 }

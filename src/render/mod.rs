@@ -2,8 +2,10 @@
 
 mod camera;
 mod film;
+pub mod film_tile;
 mod heatmap;
-mod integrator;
+pub mod integrator;
+pub mod material;
 mod renderer;
 mod sampler;
 mod stats;
@@ -13,5 +15,5 @@ pub use film::{Image, OutputError, OutputFormat, linear_to_srgb8, output_dir, wr
 pub use heatmap::{HeatMap, heatmap, viridis};
 pub use integrator::{Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract};
 pub use renderer::{RenderOptions, RenderOutput, render};
-pub use sampler::{Rng, Strata, stratified_offset};
+pub use sampler::{Rng, Sampler, Strata, permute, stratified_offset};
 pub use stats::{Phases, RenderStats};

@@ -1,27 +1,36 @@
-//! The tile-parallel render driver.
+//! The tile-parallel render driver: bands of rows rendered in parallel, each into its own film tile, the
+//! tiles merged in band order.
 
-use super::{Camera, Image, Integrator, RayCounters, Rng, Strata};
+use super::film_tile::{Film, FilmTile, Filter};
+use super::{Camera, Image, Integrator, RayCounters, Sampler, Strata};
 use crate::geometry::Vec3;
-use crate::scene::RenderScene;
+use crate::scene::{FilterDesc, RenderScene};
 use crate::settings::Settings;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
+use std::time::{Duration, Instant};
 
-/// Rows per work item. Each item is a band of the image written in place; bands are traversed in 16-pixel
-/// wide blocks so neighbouring rays are traced together (coherent memory access in the structure).
+/// Rows per work item. Bands are traversed in 16-pixel wide blocks so neighbouring rays are traced together
+/// (coherent memory access in the structure).
 const BAND_ROWS: usize = 8;
 const BLOCK_COLS: usize = 16;
+/// Bands rendered before their tiles are merged, which bounds the memory tiles take beyond the film.
+const BANDS_PER_BATCH: usize = 64;
+/// Renders shorter than this show no progress bar.
+const PROGRESS_DELAY: Duration = Duration::from_secs(1);
 
 /// How to run a render.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RenderOptions {
-    /// Show a progress bar on stderr.
+    /// Show a progress bar on stderr (once the render has taken [`PROGRESS_DELAY`]).
     pub progress: bool,
     /// Render only every `pixel_stride`-th pixel of every `pixel_stride`-th row (the pixels for which
     /// [`RenderOptions::renders_pixel`] holds), leaving the others black: an evenly spread subset for measuring
     /// slow structures and extrapolating. 0 and 1 render every pixel. The rendered pixels are exactly those of
     /// a full render, since samples depend only on pixel, sample index and seed.
     pub pixel_stride: u32,
+    /// Also accumulate each pixel's second moments, for [`RenderOutput::variance`].
+    pub variance: bool,
 }
 
 impl RenderOptions {
@@ -47,13 +56,20 @@ impl RenderOptions {
 pub struct RenderOutput {
     /// The image, linear RGB.
     pub image: Image,
+    /// The per-sample variance of each pixel (see [`Film::variance`]), when asked for.
+    pub variance: Option<Image>,
     /// Rays traced and the traversal work, over all threads.
     pub counters: RayCounters,
+    /// Samples whose value was not finite (NaN or infinite): counted, and splatted as black so that they
+    /// neither poison the pixel nor silently vanish.
+    pub nonfinite_samples: u64,
+    /// Samples per pixel actually taken (a sampler may round the request up, as Mitsuba's do).
+    pub samples_per_pixel: u32,
 }
 
 /// Renders `scene` with `integrator` on `settings.threads` threads. Every sample's random numbers depend only on
-/// its pixel, its index and the seed, and every pixel is written by exactly one work item, so the image is
-/// byte-identical whatever the thread count.
+/// its pixel, its index and the seed, and the tiles are merged in a fixed order, so the image is byte-identical
+/// whatever the thread count.
 pub fn render(
     scene: &RenderScene,
     settings: &Settings,
@@ -62,61 +78,101 @@ pub fn render(
 ) -> Result<RenderOutput, rayon::ThreadPoolBuildError> {
     let (w, h) = (settings.width as usize, settings.height as usize);
     let camera = Camera::new(&scene.camera, settings.width, settings.height);
-    let spp = settings.samples_per_pixel;
-    let seed = settings.seed;
-    let mut image = Image::new(settings.width, settings.height);
-    let bands = h.div_ceil(BAND_ROWS);
-    let bar = if options.progress {
-        let bar = ProgressBar::new(bands as u64);
-        if let Ok(style) = ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} eta {eta}") {
-            bar.set_style(style);
-        }
-        bar
+    // The report's integrator keeps the report's film and sample pattern: each pixel the mean of its samples
+    // (a box filter), at stratified positions drawn from the sample's random stream (which its area lights then
+    // continue), through an unclipped pinhole.
+    let report = integrator.report_pattern();
+    let filter = Filter::new(if report { FilterDesc::Box } else { scene.filter });
+    let border = filter.border();
+    let spp = if report {
+        settings.samples_per_pixel
     } else {
-        ProgressBar::hidden()
+        Sampler::sample_count(scene.sampler, settings.samples_per_pixel)
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(settings.threads).build()?;
-    let inv_spp = 1.0 / spp as f32;
     let strata = Strata::new(spp);
+    let seed = settings.seed;
+    let bands = h.div_ceil(BAND_ROWS);
+    let bar = progress_bar(options.progress, bands as u64);
+    let start = Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(settings.threads).build()?;
     let (inv_w, inv_h) = (1.0 / w as f32, 1.0 / h as f32);
-    let counters = pool.install(|| {
-        image
-            .pixels
-            .par_chunks_mut(w * BAND_ROWS)
-            .enumerate()
-            .map(|(band, rows)| {
-                let mut c = RayCounters::default();
-                let y0 = band * BAND_ROWS;
-                let band_h = rows.len() / w;
-                for x0 in (0..w).step_by(BLOCK_COLS) {
-                    for dy in 0..band_h {
-                        for x in x0..(x0 + BLOCK_COLS).min(w) {
-                            let y = y0 + dy;
-                            if !options.renders_pixel(x as u32, y as u32) {
-                                continue;
-                            }
-                            let pixel = (y * w + x) as u64;
-                            let mut sum = Vec3::ZERO;
-                            for s in 0..spp {
-                                let mut rng = Rng::for_sample(pixel, s, seed);
-                                let (ox, oy) = strata.offset(s, rng.next_f32(), rng.next_f32());
-                                let ray = camera.ray((x as f32 + ox) * inv_w, (y as f32 + oy) * inv_h);
-                                c.camera += 1;
-                                sum += integrator.radiance(scene, &ray, &mut rng, &mut c);
-                            }
-                            // Box filter: the mean of the pixel's samples.
-                            rows[dy * w + x] = sum * inv_spp;
+    let mut film = Film::new(settings.width, settings.height, options.variance);
+    let mut counters = RayCounters::default();
+    let mut nonfinite = 0u64;
+    let render_band = |band: usize| {
+        let mut c = RayCounters::default();
+        let mut bad = 0u64;
+        let y0 = band * BAND_ROWS;
+        let band_h = BAND_ROWS.min(h - y0);
+        let b = border as i64;
+        let mut tile = FilmTile::new(-b, y0 as i64 - b, w + 2 * border, band_h + 2 * border, options.variance);
+        let mut sampler = Sampler::new(scene.sampler, spp, seed);
+        for x0 in (0..w).step_by(BLOCK_COLS) {
+            for dy in 0..band_h {
+                for x in x0..(x0 + BLOCK_COLS).min(w) {
+                    let y = y0 + dy;
+                    if !options.renders_pixel(x as u32, y as u32) {
+                        continue;
+                    }
+                    let pixel = (y * w + x) as u64;
+                    for s in 0..spp {
+                        sampler.start(pixel, s);
+                        let (ox, oy) = if report {
+                            let rng = sampler.rng();
+                            strata.offset(s, rng.next_f32(), rng.next_f32())
+                        } else {
+                            let u = sampler.next_2d();
+                            (u.x, u.y)
+                        };
+                        let (px, py) = (x as f32 + ox, y as f32 + oy);
+                        let (ray, t_max) = if report {
+                            (camera.ray(px * inv_w, py * inv_h), f32::INFINITY)
+                        } else {
+                            camera.clipped_ray(px * inv_w, py * inv_h)
+                        };
+                        c.camera += 1;
+                        let mut value = integrator.radiance(scene, &ray, t_max, &mut sampler, &mut c);
+                        if !value.is_finite() {
+                            bad += 1;
+                            value = Vec3::ZERO;
                         }
+                        tile.splat(&filter, px, py, value);
                     }
                 }
-                bar.inc(1);
-                c
-            })
-            .reduce(RayCounters::default, |mut a, b| {
-                a += b;
-                a
-            })
+            }
+        }
+        if start.elapsed() >= PROGRESS_DELAY && bar.is_hidden() && options.progress {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+        }
+        bar.inc(1);
+        (tile, c, bad)
+    };
+    pool.install(|| {
+        for batch in (0..bands).collect::<Vec<_>>().chunks(BANDS_PER_BATCH) {
+            let tiles: Vec<_> = batch.par_iter().map(|&band| render_band(band)).collect();
+            for (tile, c, bad) in &tiles {
+                film.merge(tile);
+                counters += *c;
+                nonfinite += bad;
+            }
+        }
     });
     bar.finish_and_clear();
-    Ok(RenderOutput { image, counters })
+    Ok(RenderOutput {
+        image: film.image(),
+        variance: film.variance(),
+        counters,
+        nonfinite_samples: nonfinite,
+        samples_per_pixel: spp,
+    })
+}
+
+/// A bar that stays hidden until the render has run for [`PROGRESS_DELAY`] (then drawn on stderr), or always
+/// hidden when progress is not wanted.
+fn progress_bar(progress: bool, bands: u64) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(bands), ProgressDrawTarget::hidden());
+    if progress && let Ok(style) = ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} eta {eta}") {
+        bar.set_style(style);
+    }
+    bar
 }

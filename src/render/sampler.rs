@@ -79,3 +79,155 @@ impl Strata {
         ((cx as f32 + jx) * self.inv_cols, (cy as f32 + jy) * self.inv_rows)
     }
 }
+
+/// Kensler's hashed permutation ("Correlated Multi-Jittered Sampling", Pixar TM 13-01, 2013): element `i` of
+/// a pseudo-random permutation of `0..n` chosen by `seed`, without storing the permutation (cycle-walking a
+/// bijective hash over the next power of two).
+#[inline]
+pub fn permute(mut i: u32, n: u32, seed: u32) -> u32 {
+    if n <= 1 {
+        return 0;
+    }
+    let mut w = n - 1;
+    w |= w >> 1;
+    w |= w >> 2;
+    w |= w >> 4;
+    w |= w >> 8;
+    w |= w >> 16;
+    let p = seed;
+    loop {
+        i ^= p;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= p >> 16;
+        i ^= (i & w) >> 4;
+        i ^= p >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= p >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | p >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < n {
+            return (i.wrapping_add(p)) % n;
+        }
+    }
+}
+
+use crate::scene::SamplerKind;
+use glam::Vec2;
+
+/// The sample generator of the physically based integrators (Mitsuba's sampler plugins): a sequence of 1D
+/// and 2D samples for one sample of one pixel, each dimension stratified over the pixel's samples as the
+/// kind asks. Its values depend only on (pixel, sample index, seed), so images do not depend on threads.
+#[derive(Clone, Debug)]
+pub struct Sampler {
+    kind: SamplerKind,
+    /// Samples per pixel (a square for `stratified`; see [`Sampler::sample_count`]).
+    count: u32,
+    /// Side of the 2D stratum grid.
+    resolution: u32,
+    seed: u64,
+    rng: Rng,
+    /// Seed of this pixel's permutations.
+    pixel_seed: u32,
+    sample: u32,
+    dimension: u32,
+}
+
+impl Sampler {
+    /// The sample count a `kind` sampler uses for a request of `spp`: Mitsuba's `stratified` and
+    /// `multijitter` round up to a square (a grid of strata per 2D dimension).
+    pub fn sample_count(kind: SamplerKind, spp: u32) -> u32 {
+        match kind {
+            SamplerKind::Independent => spp,
+            SamplerKind::Stratified | SamplerKind::Multijitter => {
+                let r = (spp as f64).sqrt().ceil() as u32;
+                r.max(1) * r.max(1)
+            }
+        }
+    }
+
+    /// A sampler of `kind` for `spp` samples per pixel (rounded as [`Sampler::sample_count`] says).
+    pub fn new(kind: SamplerKind, spp: u32, seed: u64) -> Self {
+        let count = Self::sample_count(kind, spp);
+        let resolution = (count as f64).sqrt().round() as u32;
+        Self { kind, count, resolution, seed, rng: Rng::for_sample(0, 0, seed), pixel_seed: 0, sample: 0, dimension: 0 }
+    }
+
+    /// Starts sample `sample` of pixel `pixel`.
+    #[inline]
+    pub fn start(&mut self, pixel: u64, sample: u32) {
+        self.rng = Rng::for_sample(pixel, sample, self.seed);
+        self.pixel_seed = mix64(pixel ^ self.seed.rotate_left(32) ^ 0x2545_f491_4f6c_dd1d) as u32;
+        self.sample = sample;
+        self.dimension = 0;
+    }
+
+    /// The next uniform number in `[0, 1)`.
+    #[inline]
+    pub fn next_1d(&mut self) -> f32 {
+        match self.kind {
+            SamplerKind::Independent => self.rng.next_f32(),
+            SamplerKind::Stratified | SamplerKind::Multijitter => {
+                let p = permute(self.sample, self.count, self.dimension_seed());
+                let j = self.rng.next_f32();
+                ((p as f32 + j) / self.count as f32).min(ONE_MINUS_EPSILON)
+            }
+        }
+    }
+
+    /// The next uniform point in `[0, 1)²`.
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        match self.kind {
+            SamplerKind::Independent => Vec2::new(self.rng.next_f32(), self.rng.next_f32()),
+            SamplerKind::Stratified => {
+                let p = permute(self.sample, self.count, self.dimension_seed());
+                let (y, x) = (p / self.resolution, p % self.resolution);
+                let (jx, jy) = (self.rng.next_f32(), self.rng.next_f32());
+                let inv = 1.0 / self.resolution as f32;
+                Vec2::new(
+                    ((x as f32 + jx) * inv).min(ONE_MINUS_EPSILON),
+                    ((y as f32 + jy) * inv).min(ONE_MINUS_EPSILON),
+                )
+            }
+            SamplerKind::Multijitter => {
+                // Kensler's correlated multi-jittering: the sample's cell in an m × n grid, then its position
+                // within the cell on the finer grid, both shuffled by hashed permutations.
+                let seed = self.dimension_seed();
+                let (m, n) = (self.resolution, self.resolution);
+                let s = permute(self.sample, self.count, seed.wrapping_mul(0x51633e2d));
+                let (sx, sy) = (s % m, s / m);
+                let px = permute(sx, m, seed.wrapping_mul(0x68bc21eb));
+                let py = permute(sy, n, seed.wrapping_mul(0x02e5be93));
+                let (jx, jy) = (self.rng.next_f32(), self.rng.next_f32());
+                let x = (sx as f32 + (py as f32 + jx) / n as f32) / m as f32;
+                let y = (sy as f32 + (px as f32 + jy) / m as f32) / n as f32;
+                Vec2::new(x.min(ONE_MINUS_EPSILON), y.min(ONE_MINUS_EPSILON))
+            }
+        }
+    }
+
+    #[inline]
+    fn dimension_seed(&mut self) -> u32 {
+        let d = self.dimension;
+        self.dimension += 1;
+        self.pixel_seed.wrapping_add(d.wrapping_mul(0x9e37_79b9))
+    }
+
+    /// The plain random stream of this sample (for the report's integrator, whose pattern is its own).
+    #[inline]
+    pub fn rng(&mut self) -> &mut Rng {
+        &mut self.rng
+    }
+}
+
+/// The largest float below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;

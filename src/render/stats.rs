@@ -28,8 +28,23 @@ pub struct RayTotals {
     pub reflection: u64,
     /// Refraction rays.
     pub refraction: u64,
+    /// Rays continuing paths in BSDF-sampled directions.
+    pub bsdf: u64,
     /// All rays.
     pub total: u64,
+}
+
+/// Rays per second of the render phase, by kind.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct RayRates {
+    /// Camera rays per second.
+    pub camera: f64,
+    /// Shadow rays per second.
+    pub shadow: f64,
+    /// Reflection and refraction rays (the report's integrator) per second.
+    pub specular: f64,
+    /// BSDF-sampled rays per second.
+    pub bsdf: f64,
 }
 
 /// The acceleration structure's statistics with the traversal work of this render.
@@ -69,12 +84,18 @@ pub struct RenderStats {
     pub spp: u32,
     /// Worker threads used.
     pub threads: usize,
+    /// The integrator.
+    pub integrator: String,
+    /// Samples whose value was NaN or infinite (counted as black).
+    pub nonfinite_samples: u64,
     /// Seconds per phase.
     pub phases: Phases,
     /// Rays by kind.
     pub rays: RayTotals,
     /// Rays per second of render phase.
     pub rays_per_second: f64,
+    /// Rays per second of render phase, by kind.
+    pub rays_per_second_by_kind: RayRates,
     /// Primitive intersection tests.
     pub intersection_tests: u64,
     /// The structure's statistics.
@@ -89,6 +110,7 @@ impl RenderStats {
             shadow: c.shadow,
             reflection: c.reflection,
             refraction: c.refraction,
+            bsdf: c.bsdf,
             total: c.total(),
         };
         let TraversalCounters { nodes_visited, intersection_tests } = c.traversal;
@@ -100,7 +122,14 @@ impl RenderStats {
         self.accel_stats.intersection_tests = intersection_tests;
         self.accel_stats.nodes_visited_per_ray = per_ray(nodes_visited);
         self.accel_stats.intersection_tests_per_ray = per_ray(intersection_tests);
-        self.rays_per_second = if self.phases.render > 0.0 { c.total() as f64 / self.phases.render } else { 0.0 };
+        let rate = |n: u64| if self.phases.render > 0.0 { n as f64 / self.phases.render } else { 0.0 };
+        self.rays_per_second = rate(c.total());
+        self.rays_per_second_by_kind = RayRates {
+            camera: rate(c.camera),
+            shadow: rate(c.shadow),
+            specular: rate(c.reflection + c.refraction),
+            bsdf: rate(c.bsdf),
+        };
     }
 
     /// A short human-readable summary.
@@ -109,9 +138,9 @@ impl RenderStats {
         let a = &self.accel_stats;
         let mut s = format!(
             "scene      {} ({} primitives: {} spheres, {} triangles)\n\
-             image      {}x{}, {} spp, {} threads\n\
+             image      {}x{}, {} spp, {} threads, integrator {}\n\
              phases     scene {:.3} s, build {:.3} s, render {:.3} s, write {:.3} s\n\
-             rays       {} total: {} camera, {} shadow, {} reflection, {} refraction ({:.2} M rays/s)\n\
+             rays       {} total: {} camera, {} shadow, {} reflection, {} refraction, {} bsdf ({:.2} M rays/s)\n\
              accel      {}: {} nodes, {} leaves, depth {}, {:.1} KiB, {:.1} prims/leaf",
             self.scene,
             self.primitives,
@@ -121,6 +150,7 @@ impl RenderStats {
             self.height,
             self.spp,
             self.threads,
+            self.integrator,
             p.scene,
             p.build,
             p.render,
@@ -130,6 +160,7 @@ impl RenderStats {
             self.rays.shadow,
             self.rays.reflection,
             self.rays.refraction,
+            self.rays.bsdf,
             self.rays_per_second / 1e6,
             self.accel,
             a.build.nodes,

@@ -1,5 +1,6 @@
 use crate::accel::{Hit, PrimitiveSet};
 use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3, offset_ray_origin};
+use glam::Vec2;
 
 /// The primitives of a scene in the flat form the acceleration structures index: spheres first (indices
 /// `0..spheres.len()`), then triangles. Triangles are stored with their vertices copied out of the meshes, so
@@ -18,6 +19,60 @@ pub struct Geometry {
     pub meshes: Vec<Mesh>,
     /// Material of each mesh.
     pub mesh_materials: Vec<u32>,
+    /// The light each sphere is (an emitting sphere), or [`crate::light::NO_LIGHT`]; empty when no sphere
+    /// emits.
+    pub sphere_lights: Vec<u32>,
+    /// The light each mesh is, or [`crate::light::NO_LIGHT`].
+    pub mesh_lights: Vec<u32>,
+}
+
+/// What the physically based integrators need to know about a hit, in Mitsuba's terms: the geometric normal
+/// as the shape defines it (outward for spheres, by the winding for triangles), the shading normal, texture
+/// coordinates and a tangent, reconstructed once for the winning primitive.
+#[derive(Clone, Copy, Debug)]
+pub struct Interaction {
+    /// Hit position.
+    pub p: Vec3,
+    /// Geometric normal, unit length, not turned towards the ray.
+    pub ng: Vec3,
+    /// Shading normal, unit length (the geometric one where the mesh has no normals).
+    pub ns: Vec3,
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// Derivative of the position along `u` (a tangent, for anisotropic BSDFs); zero when unknown.
+    pub dpdu: Vec3,
+    /// Material index.
+    pub material: u32,
+    /// The light this surface is, or [`crate::light::NO_LIGHT`].
+    pub light: u32,
+    /// The primitive hit.
+    pub primitive: u32,
+    /// True for a sphere (convex: a ray leaving it outward cannot hit it again).
+    pub sphere: bool,
+    /// Bound on the absolute error of `p` in each coordinate (see [`SurfacePoint::position_error`]).
+    pub position_error: f32,
+}
+
+impl Interaction {
+    /// The origin for a ray leaving the surface in direction `dir`: moved off the surface to the side `dir`
+    /// goes to, by the position error and then the ulp offset of Wächter and Binder (Ray Tracing Gems, ch. 6).
+    #[inline]
+    pub fn spawn_origin(&self, dir: Vec3) -> Vec3 {
+        let n = if dir.dot(self.ng) >= 0.0 { self.ng } else { -self.ng };
+        offset_ray_origin(self.p + n * self.position_error, n)
+    }
+
+    /// A ray leaving the surface along `dir` (from [`Interaction::spawn_origin`]), marked as leaving its
+    /// primitive when it cannot hit it again (a triangle, or a sphere left outward).
+    #[inline]
+    pub fn spawn_ray(&self, dir: Vec3) -> Ray {
+        let origin = self.spawn_origin(dir);
+        if !self.sphere || dir.dot(self.ng) > 0.0 {
+            Ray::leaving(origin, dir, self.primitive)
+        } else {
+            Ray::new(origin, dir)
+        }
+    }
 }
 
 /// What shading needs to know about a hit, reconstructed once for the winning primitive.
@@ -96,9 +151,75 @@ impl Geometry {
         let tri = |old: &u32| (*old - ns) as usize;
         self.spheres = sphere_olds.par_iter().map(|&o| self.spheres[o as usize]).collect();
         self.sphere_materials = sphere_olds.par_iter().map(|&o| self.sphere_materials[o as usize]).collect();
+        if !self.sphere_lights.is_empty() {
+            self.sphere_lights = sphere_olds.par_iter().map(|&o| self.sphere_lights[o as usize]).collect();
+        }
         self.triangles = triangle_olds.par_iter().map(|o| self.triangles[tri(o)]).collect();
         self.triangle_sources = triangle_olds.par_iter().map(|o| self.triangle_sources[tri(o)]).collect();
         new_id
+    }
+
+    /// The surface at a hit, for the physically based integrators (see [`Interaction`]).
+    pub fn interaction(&self, ray: &Ray, hit: &Hit) -> Interaction {
+        let ns_count = self.spheres.len() as u32;
+        const ERR: f32 = 8.0 * f32::EPSILON;
+        if hit.prim < ns_count {
+            let i = hit.prim as usize;
+            let s = &self.spheres[i];
+            let n = (ray.at(hit.t) - s.center).normalize_or(Vec3::Z);
+            // Mitsuba's sphere parameterisation: u along the azimuth, v from the +z pole.
+            let phi = n.y.atan2(n.x);
+            let u =
+                if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi } * (0.5 * std::f32::consts::FRAC_1_PI);
+            let v = n.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI;
+            return Interaction {
+                p: s.center + n * s.radius,
+                ng: n,
+                ns: n,
+                uv: Vec2::new(u, v),
+                dpdu: Vec3::new(-n.y, n.x, 0.0),
+                material: self.sphere_materials[i],
+                light: self.sphere_lights.get(i).copied().unwrap_or(crate::light::NO_LIGHT),
+                primitive: hit.prim,
+                sphere: true,
+                position_error: ERR * (s.center.abs().max_element() + s.radius),
+            };
+        }
+        let i = (hit.prim - ns_count) as usize;
+        let tri = &self.triangles[i];
+        let (mesh_index, face) = self.triangle_sources[i];
+        let mesh = &self.meshes[mesh_index as usize];
+        let (b1, b2) = (hit.u, hit.v);
+        let b0 = 1.0 - b1 - b2;
+        let p = tri.v[0] * b0 + tri.v[1] * b1 + tri.v[2] * b2;
+        let ng = tri.normal();
+        let ns = mesh.shading_normal(face as usize, b1, b2).unwrap_or(ng);
+        let (e1, e2) = (tri.v[1] - tri.v[0], tri.v[2] - tri.v[0]);
+        let (uv, dpdu) = match &mesh.uvs {
+            Some(uvs) => {
+                let [a, b, c] = mesh.indices[face as usize];
+                let (ta, tb, tc) = (uvs[a as usize], uvs[b as usize], uvs[c as usize]);
+                let uv = ta * b0 + tb * b1 + tc * b2;
+                // dp/du from the triangle's uv parameterisation (pbrt-v4, Triangle::InteractionFromIntersection).
+                let (d1, d2) = (tb - ta, tc - ta);
+                let det = d1.x * d2.y - d1.y * d2.x;
+                let dpdu = if det.abs() > 1e-20 { (e1 * d2.y - e2 * d1.y) / det } else { Vec3::ZERO };
+                (uv, if dpdu.is_finite() { dpdu } else { Vec3::ZERO })
+            }
+            None => (Vec2::new(b1, b2), Vec3::ZERO),
+        };
+        Interaction {
+            p,
+            ng,
+            ns,
+            uv,
+            dpdu,
+            material: self.mesh_materials[mesh_index as usize],
+            light: self.mesh_lights.get(mesh_index as usize).copied().unwrap_or(crate::light::NO_LIGHT),
+            primitive: hit.prim,
+            sphere: false,
+            position_error: ERR * tri.v[0].abs().max(tri.v[1].abs()).max(tri.v[2].abs()).max_element(),
+        }
     }
 
     /// The surface at a hit found by an acceleration structure over this set.

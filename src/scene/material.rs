@@ -1,70 +1,298 @@
+//! Surfaces in Mitsuba 3's terms: a BSDF description per plugin (parameter names, defaults and units of
+//! Mitsuba's plugin docs) and the area emission a shape may carry. Nothing here shades: the path tracer
+//! prepares these for evaluation (`render::material`), and the report's Phong integrator reads them through
+//! a lossy view (`scene::phong`).
+
 use crate::geometry::Vec3;
 
-/// The report's four materials.
+/// A colour-valued parameter: a constant (linear RGB) or a texture of the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum MaterialKind {
-    /// Lambertian: `ρ (n·l)`.
-    Diffuse,
-    /// Phong: diffuse plus a specular lobe `k_s (n·l) (r·v)^m`.
-    Glossy {
-        /// Specular coefficient `k_s`.
-        specular: f32,
-        /// Phong exponent `m`.
-        shininess: f32,
-    },
-    /// Mirror: the surface colour shades diffusely (use black for a pure mirror) and `reflectance` times the
-    /// reflected radiance is added.
-    Reflective {
-        /// Mirror reflectance per channel.
-        reflectance: Vec3,
-    },
-    /// Dielectric (glass): Fresnel-weighted reflection and refraction, total internal reflection past the
-    /// critical angle; the surface colour tints the transmitted light.
-    Refractive {
-        /// Index of refraction of the inside relative to the outside.
-        ior: f32,
-    },
+pub enum SpectrumParam {
+    /// The same value everywhere.
+    Constant(Vec3),
+    /// Index into [`crate::scene::Scene::textures`].
+    Texture(u32),
 }
 
-/// A material: kind, surface colour and emission.
+/// A scalar parameter: a constant or a texture (its one-channel value).
 #[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FloatParam {
+    /// The same value everywhere.
+    Constant(f32),
+    /// Index into [`crate::scene::Scene::textures`].
+    Texture(u32),
+}
+
+impl SpectrumParam {
+    /// The constant value, or `fallback` for a texture (what views without textures use: its mean).
+    pub fn constant_or(&self, fallback: Vec3) -> Vec3 {
+        match self {
+            SpectrumParam::Constant(c) => *c,
+            SpectrumParam::Texture(_) => fallback,
+        }
+    }
+}
+
+impl From<Vec3> for SpectrumParam {
+    fn from(c: Vec3) -> Self {
+        SpectrumParam::Constant(c)
+    }
+}
+
+impl From<f32> for FloatParam {
+    fn from(x: f32) -> Self {
+        FloatParam::Constant(x)
+    }
+}
+
+/// Microfacet normal distributions (Walter et al. 2007).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MicrofacetKind {
+    /// Beckmann's distribution.
+    Beckmann,
+    /// Trowbridge–Reitz, "GGX" (Mitsuba's default).
+    Ggx,
+}
+
+/// What the report's Phong integrator should use for a lobe it can only approximate: the scene file's
+/// `raylab_specular` (`k_s`) and `raylab_shininess` (exponent), when given.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhongHint {
+    /// Phong specular coefficient `k_s`.
+    pub specular: Option<f32>,
+    /// Phong exponent.
+    pub shininess: Option<f32>,
+}
+
+/// A BSDF as a Mitsuba 3 scene file describes it. Indices of refraction are stored as given (interior and
+/// exterior), roughness as Mitsuba's α (`alpha_u` along the shading frame's first tangent).
+#[derive(Clone, Debug, PartialEq)]
+pub enum BsdfDesc {
+    /// `diffuse`: Lambertian, `reflectance` (default 0.5).
+    Diffuse {
+        /// Albedo.
+        reflectance: SpectrumParam,
+    },
+    /// `conductor`: a smooth metal, Fresnel of the complex index `eta + i k`; `eta = k = None` is Mitsuba's
+    /// `material = "none"` (a perfect mirror).
+    Conductor {
+        /// Real part of the index, or `None` for a perfect mirror.
+        eta: Option<SpectrumParam>,
+        /// Imaginary part (absorption).
+        k: Option<SpectrumParam>,
+        /// Scale on the reflectance (default 1; not physical).
+        specular_reflectance: SpectrumParam,
+    },
+    /// `roughconductor`: a microfacet metal.
+    RoughConductor {
+        /// GGX or Beckmann.
+        distribution: MicrofacetKind,
+        /// Roughness along the first tangent.
+        alpha_u: FloatParam,
+        /// Roughness along the second tangent.
+        alpha_v: FloatParam,
+        /// Real part of the index (`None`: perfect reflector).
+        eta: Option<SpectrumParam>,
+        /// Imaginary part.
+        k: Option<SpectrumParam>,
+        /// Scale on the reflectance.
+        specular_reflectance: SpectrumParam,
+        /// Sample the distribution of visible normals (Heitz 2018).
+        sample_visible: bool,
+        /// For the Phong view.
+        phong: PhongHint,
+    },
+    /// `dielectric`: smooth glass.
+    Dielectric {
+        /// Interior index of refraction.
+        int_ior: f32,
+        /// Exterior index.
+        ext_ior: f32,
+        /// Scale on reflection.
+        specular_reflectance: SpectrumParam,
+        /// Scale on transmission (the report's glass tint).
+        specular_transmittance: SpectrumParam,
+    },
+    /// `thindielectric`: a thin slab (window pane), transmission undeflected.
+    ThinDielectric {
+        /// Interior index.
+        int_ior: f32,
+        /// Exterior index.
+        ext_ior: f32,
+        /// Scale on reflection.
+        specular_reflectance: SpectrumParam,
+        /// Scale on transmission.
+        specular_transmittance: SpectrumParam,
+    },
+    /// `roughdielectric`: microfacet glass (Walter et al. 2007).
+    RoughDielectric {
+        /// GGX or Beckmann.
+        distribution: MicrofacetKind,
+        /// Roughness along the first tangent.
+        alpha_u: FloatParam,
+        /// Roughness along the second tangent.
+        alpha_v: FloatParam,
+        /// Interior index.
+        int_ior: f32,
+        /// Exterior index.
+        ext_ior: f32,
+        /// Scale on reflection.
+        specular_reflectance: SpectrumParam,
+        /// Scale on transmission.
+        specular_transmittance: SpectrumParam,
+        /// Sample visible normals.
+        sample_visible: bool,
+    },
+    /// `plastic` (smooth coating over a diffuse base) and `roughplastic` (`alpha: Some`, a microfacet coating).
+    Plastic {
+        /// `None` for the smooth `plastic`; for `roughplastic` its distribution and α (isotropic).
+        rough: Option<(MicrofacetKind, f32)>,
+        /// Base albedo (default 0.5).
+        diffuse_reflectance: SpectrumParam,
+        /// Scale on the coating's reflection (default 1).
+        specular_reflectance: SpectrumParam,
+        /// Interior index (default polypropylene, 1.49).
+        int_ior: f32,
+        /// Exterior index (default air).
+        ext_ior: f32,
+        /// Mitsuba's `nonlinear`: account for the colour shift of internal scattering.
+        nonlinear: bool,
+        /// Sample visible normals (rough only).
+        sample_visible: bool,
+        /// For the Phong view.
+        phong: PhongHint,
+    },
+    /// `twosided`: `front` on the front side and `back` (mirrored) on the back.
+    TwoSided {
+        /// BSDF of the front side.
+        front: Box<BsdfDesc>,
+        /// BSDF of the back side (the same as `front` when one is given).
+        back: Box<BsdfDesc>,
+    },
+    /// `mask`: `bsdf` with probability `opacity`, else the ray passes straight through.
+    Mask {
+        /// Opacity in [0, 1] (default 0.5).
+        opacity: FloatParam,
+        /// The opaque part.
+        bsdf: Box<BsdfDesc>,
+    },
+    /// `blendbsdf`: `(1 − weight) · first + weight · second`.
+    Blend {
+        /// Blend weight in [0, 1] (default 0.5).
+        weight: FloatParam,
+        /// Chosen with probability `1 − weight`.
+        first: Box<BsdfDesc>,
+        /// Chosen with probability `weight`.
+        second: Box<BsdfDesc>,
+    },
+    /// `null`: an invisible surface (only its emission, if any, is seen).
+    Null,
+}
+
+impl BsdfDesc {
+    /// The Mitsuba plugin name.
+    pub fn plugin_name(&self) -> &'static str {
+        match self {
+            BsdfDesc::Diffuse { .. } => "diffuse",
+            BsdfDesc::Conductor { .. } => "conductor",
+            BsdfDesc::RoughConductor { .. } => "roughconductor",
+            BsdfDesc::Dielectric { .. } => "dielectric",
+            BsdfDesc::ThinDielectric { .. } => "thindielectric",
+            BsdfDesc::RoughDielectric { .. } => "roughdielectric",
+            BsdfDesc::Plastic { rough: None, .. } => "plastic",
+            BsdfDesc::Plastic { rough: Some(_), .. } => "roughplastic",
+            BsdfDesc::TwoSided { .. } => "twosided",
+            BsdfDesc::Mask { .. } => "mask",
+            BsdfDesc::Blend { .. } => "blendbsdf",
+            BsdfDesc::Null => "null",
+        }
+    }
+
+    /// Mitsuba's default BSDF: diffuse, reflectance 0.5.
+    pub fn default_diffuse() -> Self {
+        BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() }
+    }
+}
+
+/// What a shape's surface is: its BSDF and, for an area light, the radiance it emits.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Material {
-    /// What kind of surface.
-    pub kind: MaterialKind,
-    /// Surface colour: the diffuse albedo `ρ` (transmission tint for refractive surfaces).
-    pub color: Vec3,
-    /// Emitted radiance; a sphere with non-zero emission is an area light.
-    pub emission: Vec3,
+    /// How the surface scatters light.
+    pub bsdf: BsdfDesc,
+    /// Emitted radiance (W m⁻² sr⁻¹, Mitsuba's `area` emitter's `radiance`), on the front side; `None` for
+    /// a surface that does not emit.
+    pub emission: Option<Vec3>,
 }
 
 impl Material {
-    /// A diffuse material.
+    /// A Lambertian surface of albedo `color`.
     pub fn diffuse(color: Vec3) -> Self {
-        Self { kind: MaterialKind::Diffuse, color, emission: Vec3::ZERO }
+        Self { bsdf: BsdfDesc::Diffuse { reflectance: color.into() }, emission: None }
     }
 
-    /// A glossy (Phong) material.
+    /// The report's glossy surface: Mitsuba's `roughplastic` with diffuse albedo `color`, whose Phong view is
+    /// exactly `k_s = specular`, exponent `shininess` (the coating's α is Phong's width, Walter et al. 2007's
+    /// `α = sqrt(2 / (m + 2))`, for the physically based integrators).
     pub fn glossy(color: Vec3, specular: f32, shininess: f32) -> Self {
-        Self { kind: MaterialKind::Glossy { specular, shininess }, color, emission: Vec3::ZERO }
+        let alpha = (2.0 / (shininess.max(0.0) + 2.0)).sqrt();
+        Self {
+            bsdf: BsdfDesc::Plastic {
+                rough: Some((MicrofacetKind::Beckmann, alpha)),
+                diffuse_reflectance: color.into(),
+                specular_reflectance: Vec3::ONE.into(),
+                int_ior: 1.49,
+                ext_ior: 1.000277,
+                nonlinear: false,
+                sample_visible: true,
+                phong: PhongHint { specular: Some(specular), shininess: Some(shininess) },
+            },
+            emission: None,
+        }
     }
 
-    /// A mirror with a diffuse part of colour `color`.
+    /// The report's mirror with a diffuse part: a perfect mirror of reflectance `reflectance` (a `conductor`
+    /// with `material = "none"`), blended with a Lambertian surface of albedo `color` when `color` is not
+    /// black (Mitsuba's `blendbsdf`, weight the mirror's share).
     pub fn reflective(color: Vec3, reflectance: Vec3) -> Self {
-        Self { kind: MaterialKind::Reflective { reflectance }, color, emission: Vec3::ZERO }
+        let mirror = BsdfDesc::Conductor { eta: None, k: None, specular_reflectance: reflectance.into() };
+        let bsdf = if color == Vec3::ZERO {
+            mirror
+        } else {
+            // Weight 1/2: the Phong view's diffuse colour is (1 − w) ρ = color exactly for ρ = 2 color, and its
+            // mirror w · 2 reflectance = reflectance.
+            BsdfDesc::Blend {
+                weight: 0.5.into(),
+                first: Box::new(BsdfDesc::Diffuse { reflectance: (color * 2.0).into() }),
+                second: Box::new(BsdfDesc::Conductor {
+                    eta: None,
+                    k: None,
+                    specular_reflectance: (reflectance * 2.0).into(),
+                }),
+            }
+        };
+        Self { bsdf, emission: None }
     }
 
-    /// Glass of index `ior`, tinted by `color`.
+    /// Smooth glass of relative index `ior` (in a vacuum), its transmission tinted by `color`.
     pub fn refractive(color: Vec3, ior: f32) -> Self {
-        Self { kind: MaterialKind::Refractive { ior }, color, emission: Vec3::ZERO }
+        Self {
+            bsdf: BsdfDesc::Dielectric {
+                int_ior: ior,
+                ext_ior: 1.0,
+                specular_reflectance: Vec3::ONE.into(),
+                specular_transmittance: color.into(),
+            },
+            emission: None,
+        }
     }
 
-    /// An emitter (diffuse, black, emitting `emission`).
-    pub fn emissive(emission: Vec3) -> Self {
-        Self { kind: MaterialKind::Diffuse, color: Vec3::ZERO, emission }
+    /// A black surface emitting radiance `radiance` (Mitsuba units): an area light.
+    pub fn emissive(radiance: Vec3) -> Self {
+        Self { bsdf: BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() }, emission: Some(radiance) }
     }
 
-    /// True when the material emits light.
+    /// True when the surface emits light.
     pub fn is_emissive(&self) -> bool {
-        self.emission.max_element() > 0.0
+        self.emission.is_some_and(|e| e.max_element() > 0.0)
     }
 }

@@ -3,45 +3,33 @@
 
 pub mod builtin;
 mod defines;
+mod emitter;
 pub mod error;
 mod geometry_set;
+mod integrator;
 mod material;
 pub mod mesh_io;
 pub mod models;
+pub mod phong;
 mod render_scene;
+mod sensor;
+pub mod spectrum;
+mod texture;
 pub mod vertex_spheres;
 pub mod xml;
 
 pub use defines::{DefineError, Defines};
+pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
-pub use geometry_set::{Geometry, SurfacePoint};
-pub use material::{Material, MaterialKind};
+pub use geometry_set::{Geometry, Interaction, SurfacePoint};
+pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
+pub use material::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
 pub use render_scene::RenderScene;
+pub use sensor::{CameraDesc, FilterDesc, SamplerKind};
+pub use texture::TextureDesc;
 
 use crate::geometry::{Aabb, Mesh, Sphere, Vec3};
 use crate::settings::Settings;
-
-/// A pinhole perspective camera.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CameraDesc {
-    /// Eye position.
-    pub position: Vec3,
-    /// Point looked at.
-    pub look_at: Vec3,
-    /// Up direction (need not be perpendicular to the view direction).
-    pub up: Vec3,
-    /// Vertical field of view in degrees.
-    pub vfov_degrees: f32,
-}
-
-/// A point light of intensity `I`: irradiance at distance `d` is `I / (4 π d²)` (the report's eq. 1).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointLight {
-    /// Position.
-    pub position: Vec3,
-    /// Intensity `I` per RGB channel (radiant power).
-    pub intensity: Vec3,
-}
 
 /// A sphere in a scene, with its material.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,7 +49,9 @@ pub struct MeshObject {
     pub material: u32,
 }
 
-/// An editable scene: shapes, materials, lights, camera and the settings the scene suggests.
+/// An editable scene, described in Mitsuba 3's terms and units: shapes with their materials (BSDF and area
+/// emission), the other emitters, textures, the sensor, film and sampler, the integrator, and the settings the
+/// scene suggests. The report's Phong terms are a view of it ([`phong::PhongView`]).
 #[derive(Clone, Debug)]
 pub struct Scene {
     /// Display name.
@@ -70,35 +60,44 @@ pub struct Scene {
     pub settings: Settings,
     /// Camera.
     pub camera: CameraDesc,
+    /// The film's reconstruction filter.
+    pub filter: FilterDesc,
+    /// The sample generator of the physically based integrators.
+    pub sampler: SamplerKind,
+    /// The integrator the scene asks for.
+    pub integrator: IntegratorDesc,
     /// Materials, referenced by index.
     pub materials: Vec<Material>,
     /// Spheres. Those whose material emits are area lights.
     pub spheres: Vec<SphereObject>,
-    /// Triangle meshes.
+    /// Triangle meshes. Those whose material emits are area lights.
     pub meshes: Vec<MeshObject>,
-    /// Point lights.
-    pub point_lights: Vec<PointLight>,
-    /// Ambient light colour `I_a` of the Phong model (the report's eq. 6).
-    pub ambient: Vec3,
+    /// Emitters that are not shapes.
+    pub emitters: Vec<EmitterDesc>,
+    /// Textures, referenced by index.
+    pub textures: Vec<TextureDesc>,
+    /// Ambient light `I_a` of the report's Phong model (its eq. 6), when the scene sets it; otherwise the
+    /// Phong view uses the constant emitters' radiance.
+    pub phong_ambient: Option<Vec3>,
 }
 
 impl Scene {
-    /// An empty scene with default settings and a camera at `z = 5` looking at the origin.
+    /// An empty scene with default settings, the `phong` integrator, a box-filtered film and a camera at
+    /// `z = 5` looking at the origin.
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_string(),
             settings: Settings::default(),
-            camera: CameraDesc {
-                position: Vec3::new(0.0, 0.0, 5.0),
-                look_at: Vec3::ZERO,
-                up: Vec3::Y,
-                vfov_degrees: 40.0,
-            },
+            camera: CameraDesc::looking_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, 40.0),
+            filter: FilterDesc::Box,
+            sampler: SamplerKind::Independent,
+            integrator: IntegratorDesc::Phong,
             materials: Vec::new(),
             spheres: Vec::new(),
             meshes: Vec::new(),
-            point_lights: Vec::new(),
-            ambient: Vec3::ZERO,
+            emitters: Vec::new(),
+            textures: Vec::new(),
+            phong_ambient: None,
         }
     }
 

@@ -1,9 +1,12 @@
-use super::{CameraDesc, Geometry, Material, PointLight, Scene};
+use super::phong::PhongView;
+use super::{CameraDesc, EmitterDesc, FilterDesc, Geometry, IntegratorDesc, Material, SamplerKind, Scene, TextureDesc};
 use crate::accel::{self, AccelError, AccelParams, AccelStats, Accelerator};
-use crate::geometry::{Sphere, Vec3};
+use crate::geometry::Vec3;
+use crate::light::{LightSet, NO_LIGHT};
+use crate::render::material::PreparedBsdf;
 use std::time::Instant;
 
-/// A scene ready to render: flat geometry, the built acceleration structure, lights and materials.
+/// A scene ready to render: flat geometry, the built acceleration structure, and what the integrators read.
 pub struct RenderScene {
     /// The primitives.
     pub geometry: Geometry,
@@ -11,26 +14,41 @@ pub struct RenderScene {
     pub accel: Box<dyn Accelerator<Geometry>>,
     /// Statistics of the structure, with its build time.
     pub accel_stats: AccelStats,
-    /// Materials.
+    /// The materials, in Mitsuba's terms.
     pub materials: Vec<Material>,
-    /// Point lights.
-    pub point_lights: Vec<PointLight>,
-    /// Emissive spheres, sampled as area lights: (sphere, emitted radiance).
-    pub area_lights: Vec<(Sphere, Vec3)>,
-    /// Ambient light.
-    pub ambient: Vec3,
-    /// Background colour.
+    /// The emitters that are not shapes.
+    pub emitters: Vec<EmitterDesc>,
+    /// The textures.
+    pub textures: Vec<TextureDesc>,
+    /// The lights, for the physically based integrators.
+    pub lights: LightSet,
+    /// Each material's BSDF, prepared for evaluation.
+    pub bsdfs: Vec<PreparedBsdf>,
+    /// The report's view of the scene, for the `phong` integrator.
+    pub phong: PhongView,
+    /// Background colour of the `phong` integrator (the report's `Settings::background`).
     pub background: Vec3,
     /// Camera.
     pub camera: CameraDesc,
+    /// The film's reconstruction filter.
+    pub filter: FilterDesc,
+    /// The sample generator of the physically based integrators.
+    pub sampler: SamplerKind,
+    /// The integrator the scene asked for.
+    pub integrator: IntegratorDesc,
 }
 
 impl RenderScene {
     /// Flattens `scene` and builds the acceleration structure `accel_name` over it.
     pub fn build(scene: Scene, accel_name: &str, params: &AccelParams) -> Result<Self, AccelError> {
+        let phong = PhongView::of(&scene);
+        let (lights, sphere_lights, mesh_lights) = LightSet::new(&scene);
+        let bsdfs = scene.materials.iter().map(|m| PreparedBsdf::new(&m.bsdf)).collect();
         let mut g = Geometry {
             spheres: scene.spheres.iter().map(|s| s.sphere).collect(),
             sphere_materials: scene.spheres.iter().map(|s| s.material).collect(),
+            sphere_lights: if sphere_lights.iter().any(|&l| l != NO_LIGHT) { sphere_lights } else { Vec::new() },
+            mesh_lights,
             ..Default::default()
         };
         for (mi, m) in scene.meshes.into_iter().enumerate() {
@@ -41,12 +59,6 @@ impl RenderScene {
             g.meshes.push(m.mesh);
             g.mesh_materials.push(m.material);
         }
-        let area_lights = scene
-            .spheres
-            .iter()
-            .filter(|s| scene.materials[s.material as usize].is_emissive())
-            .map(|s| (s.sphere, scene.materials[s.material as usize].emission))
-            .collect();
         let start = Instant::now();
         // The build runs as one task on rayon's pool, so that each of its parallel passes starts from a worker
         // thread instead of handing a job over from this one and sleeping until it is done (a wake-up per pass,
@@ -73,11 +85,16 @@ impl RenderScene {
             accel,
             accel_stats,
             materials: scene.materials,
-            point_lights: scene.point_lights,
-            area_lights,
-            ambient: scene.ambient,
+            emitters: scene.emitters,
+            textures: scene.textures,
+            lights,
+            bsdfs,
+            phong,
             background: scene.settings.background,
             camera: scene.camera,
+            filter: scene.filter,
+            sampler: scene.sampler,
+            integrator: scene.integrator,
         })
     }
 }

@@ -24,6 +24,8 @@ pub enum Command {
     Scenes,
     /// List the acceleration structures and their --accel-param parameters.
     Accels,
+    /// List the integrators and their parameters.
+    Integrators,
     /// Measure every acceleration structure on the report's models, a scaling study or a built-in scene.
     Bench(Box<crate::bench_cmd::BenchArgs>),
     /// Fetch or list the report's models (bunny, armadillo, igea).
@@ -107,15 +109,22 @@ pub struct RenderArgs {
     #[arg(long, value_name = "N")]
     pub spp: Option<u32>,
 
-    /// Maximum ray depth: 1 = camera rays only; each reflection or refraction adds one [default: 5].
-    #[arg(long, value_name = "D")]
-    pub max_depth: Option<u32>,
+    /// Integrator (see `raylab integrators`): phong, path, direct, depth or normals [scene default: the scene
+    /// file's <integrator>; built-in scenes and scenes/*.xml: phong].
+    #[arg(long, value_name = "NAME")]
+    pub integrator: Option<String>,
 
-    /// Shadow rays per spherical area light at each shading point, for soft shadows [default: 16].
+    /// Maximum depth in the integrator's terms. phong: 1 = camera rays only, each reflection or refraction
+    /// adds one [default: 5]; path: Mitsuba's max_depth, path vertices, -1 = unbounded [default: -1].
+    #[arg(long, value_name = "D")]
+    pub max_depth: Option<i64>,
+
+    /// Shadow rays per spherical area light at each shading point, for soft shadows (phong) [default: 16].
     #[arg(long, value_name = "N")]
     pub light_samples: Option<u32>,
 
-    /// Background colour as linear `R,G,B` [scene default].
+    /// Background colour as linear `R,G,B`, for phong (the physically based integrators see the scene's
+    /// emitters) [scene default].
     #[arg(long, value_name = "R,G,B")]
     pub background: Option<String>,
 
@@ -135,10 +144,15 @@ pub struct RenderArgs {
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
 
-    /// Output image; the extension picks the format: .png or .ppm (binary P6).
-    /// [default: render.png]
+    /// Output image; the extension picks the format: .png or .ppm (binary P6, both 8-bit sRGB), .exr
+    /// (32-bit float linear RGB) or .pfm (float, linear). [default: render.png]
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
+
+    /// Also write each pixel's per-sample variance (second moment minus squared mean of the samples' XYZ
+    /// values, back in RGB: the form of Mitsuba's reference variance images) to FILE (.exr or .pfm).
+    #[arg(long, value_name = "FILE")]
+    pub variance: Option<PathBuf>,
 
     /// Print nothing but errors (no progress bar, no summary).
     #[arg(long, short = 'q')]
@@ -169,6 +183,16 @@ pub fn print_scenes() {
         println!("{}{default}: {}", s.name, s.summary);
         for (name, value, help) in s.params {
             println!("    -D {name}={value}    {help}");
+        }
+    }
+}
+
+/// Prints the integrators.
+pub fn print_integrators() {
+    for i in raylab::scene::INTEGRATORS {
+        println!("{}: {}", i.name, i.summary);
+        for (name, value, help) in i.params {
+            println!("    {name}={value}    {help}");
         }
     }
 }

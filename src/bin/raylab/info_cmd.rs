@@ -4,8 +4,9 @@ use crate::cli::InfoArgs;
 use crate::render_cmd::{CmdError, load_scene_file};
 use raylab::geometry::Aabb;
 use raylab::scene::mesh_io::{MeshFormat, load_mesh};
+use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::vertex_spheres::auto_radius;
-use raylab::scene::{MaterialKind, Scene};
+use raylab::scene::{EmitterDesc, Scene};
 use std::io::Write;
 use std::time::Instant;
 
@@ -89,7 +90,14 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         st.accel,
         st.seed
     );
-    out!(o, "  background {}, ambient {}", v3(st.background), v3(s.ambient));
+    let view = PhongView::of(s);
+    out!(
+        o,
+        "  integrator: {}; phong background {}, ambient {}",
+        s.integrator.name(),
+        v3(st.background),
+        v3(view.ambient)
+    );
     let c = &s.camera;
     out!(
         o,
@@ -101,17 +109,36 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
     );
     out!(o, "  materials: {}", s.materials.len());
     for (i, m) in s.materials.iter().enumerate() {
-        let kind = match m.kind {
-            MaterialKind::Diffuse => "diffuse".to_string(),
-            MaterialKind::Glossy { specular, shininess } => format!("glossy k_s {specular} exponent {shininess}"),
-            MaterialKind::Reflective { reflectance } => format!("mirror reflectance {}", v3(reflectance)),
-            MaterialKind::Refractive { ior } => format!("glass ior {ior}"),
+        let p = &view.mesh_materials[i];
+        let kind = match p.kind {
+            PhongKind::Diffuse => "diffuse".to_string(),
+            PhongKind::Glossy { specular, shininess } => format!("glossy k_s {specular} exponent {shininess}"),
+            PhongKind::Reflective { reflectance } => format!("mirror reflectance {}", v3(reflectance)),
+            PhongKind::Refractive { ior } => format!("glass ior {ior}"),
         };
-        let emit = if m.is_emissive() { format!(", emission {}", v3(m.emission)) } else { String::new() };
-        out!(o, "    {i}: {kind}, colour {}{emit}", v3(m.color));
+        let emit = match m.emission {
+            Some(e) if m.is_emissive() => format!(", emits radiance {}", v3(e)),
+            _ => String::new(),
+        };
+        out!(o, "    {i}: {}{emit} (phong: {kind}, colour {})", m.bsdf.plugin_name(), v3(p.color));
     }
-    out!(o, "  point lights: {}", s.point_lights.len());
-    for l in &s.point_lights {
-        out!(o, "    at {} intensity {}", v3(l.position), v3(l.intensity));
+    out!(o, "  emitters: {}", s.emitters.len());
+    for e in &s.emitters {
+        match e {
+            EmitterDesc::Point { position, intensity } => {
+                out!(o, "    point at {} intensity {}", v3(*position), v3(*intensity))
+            }
+            EmitterDesc::Spot { intensity, cutoff_angle, .. } => {
+                out!(o, "    spot intensity {} cutoff {cutoff_angle} deg", v3(*intensity))
+            }
+            EmitterDesc::Directional { direction, irradiance } => {
+                out!(o, "    directional towards {} irradiance {}", v3(*direction), v3(*irradiance))
+            }
+            EmitterDesc::Constant { radiance } => out!(o, "    constant radiance {}", v3(*radiance)),
+            EmitterDesc::Envmap { scale, .. } => out!(o, "    envmap scale {scale}"),
+        }
+    }
+    for w in &view.warnings {
+        out!(o, "  phong view: {w}");
     }
 }

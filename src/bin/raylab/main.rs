@@ -28,6 +28,10 @@ fn main() -> ExitCode {
             cli::print_accels();
             Ok(())
         }
+        cli::Command::Integrators => {
+            cli::print_integrators();
+            Ok(())
+        }
         cli::Command::Bench(b) => bench_cmd::run(&b),
         cli::Command::Models(m) => models_cmd::run(&m),
         cli::Command::Info(i) => info_cmd::run(&i),

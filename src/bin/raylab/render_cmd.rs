@@ -3,9 +3,9 @@
 use crate::cli::RenderArgs;
 use raylab::accel::{self, AccelParams};
 use raylab::geometry::Vec3;
-use raylab::render::{self, OutputFormat, PhongIntegrator, RayCounters, RenderOptions, RenderStats};
+use raylab::render::{self, OutputFormat, RayCounters, RenderOptions, RenderStats, Sampler};
 use raylab::scene::xml::{LoadOptions, LoadedScene, load_scene};
-use raylab::scene::{Defines, RenderScene, builtin, models};
+use raylab::scene::{Defines, INTEGRATORS, IntegratorDesc, RenderScene, Scene, builtin, models};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -141,6 +141,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             builtin::build(scene_name, &defines).map_err(usage)?
         }
     };
+    choose_integrator(&mut scene, args)?;
     let s = &mut scene.settings;
     if let Some(v) = args.width {
         s.width = v;
@@ -151,13 +152,17 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     if let Some(v) = args.spp {
         s.samples_per_pixel = v;
     }
-    if let Some(v) = args.max_depth {
-        s.max_depth = v;
-    }
     if let Some(v) = args.light_samples {
         s.light_samples = v;
     }
     if let Some(v) = &args.background {
+        if scene.integrator.is_physically_based() {
+            return Err(usage(format!(
+                "--background applies to the phong integrator; with '{}' the background is the scene's \
+                 environment emitters (add a constant or envmap emitter)",
+                scene.integrator.name()
+            )));
+        }
         s.background = parse_rgb(v)?;
     }
     if let Some(v) = &args.accel {
@@ -205,8 +210,22 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     stats.phases.build = rs.accel_stats.build_seconds;
     stats.accel_stats.build = rs.accel_stats.clone();
 
-    let integrator = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
-    let options = RenderOptions { progress: !args.quiet && std::io::stderr().is_terminal(), ..Default::default() };
+    let integrator = render::integrator::create(&rs.integrator, &settings);
+    if !integrator.report_pattern() {
+        let n = Sampler::sample_count(rs.sampler, settings.samples_per_pixel);
+        if n != settings.samples_per_pixel && !args.quiet {
+            eprintln!(
+                "raylab: warning: the {:?} sampler takes a square number of samples: {} spp become {n}",
+                rs.sampler, settings.samples_per_pixel
+            );
+        }
+    }
+    stats.integrator = rs.integrator.name().to_string();
+    let options = RenderOptions {
+        progress: !args.quiet && std::io::stderr().is_terminal(),
+        variance: args.variance.is_some(),
+        ..Default::default()
+    };
     let t_render = Instant::now();
     let mut heat_note = None;
     if args.heatmap {
@@ -227,11 +246,23 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             map.max_cost()
         ));
     } else {
-        let out = render::render(&rs, &settings, &integrator, options).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        let out = render::render(&rs, &settings, integrator.as_ref(), options)
+            .map_err(|e| CmdError::Runtime(e.to_string()))?;
         stats.phases.render = t_render.elapsed().as_secs_f64();
+        stats.spp = out.samples_per_pixel;
+        stats.nonfinite_samples = out.nonfinite_samples;
+        if out.nonfinite_samples > 0 && !args.quiet {
+            eprintln!(
+                "raylab: warning: {} samples were not finite (NaN or infinite) and count as black",
+                out.nonfinite_samples
+            );
+        }
 
         let t_write = Instant::now();
         render::write_image(&output, &out.image).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        if let (Some(path), Some(var)) = (&args.variance, &out.variance) {
+            render::write_image(path, var).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        }
         stats.phases.write = t_write.elapsed().as_secs_f64();
         stats.set_counters(&out.counters);
     }
@@ -246,6 +277,46 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         println!("{}", stats.summary());
         if let Some(note) = heat_note {
             println!("{note}");
+        }
+    }
+    Ok(())
+}
+
+/// Applies `--integrator` and `--max-depth` to the scene. An integrator named on the command line keeps the
+/// scene file's parameters when the file chose the same one, and takes Mitsuba's defaults otherwise.
+fn choose_integrator(scene: &mut Scene, args: &RenderArgs) -> Result<(), CmdError> {
+    if let Some(name) = &args.integrator {
+        let current = scene.integrator;
+        scene.integrator = match name.as_str() {
+            n if n == current.name() => current,
+            "phong" => IntegratorDesc::Phong,
+            "path" => IntegratorDesc::DEFAULT_PATH,
+            "direct" => IntegratorDesc::DEFAULT_DIRECT,
+            "depth" => IntegratorDesc::Depth,
+            "normals" => IntegratorDesc::Normals,
+            _ => {
+                let valid: Vec<&str> = INTEGRATORS.iter().map(|i| i.name).collect();
+                return Err(usage(format!("unknown integrator '{name}' (valid: {})", valid.join(", "))));
+            }
+        };
+    }
+    if let Some(d) = args.max_depth {
+        match &mut scene.integrator {
+            IntegratorDesc::Path { max_depth, .. } => {
+                if !(-1..=i64::from(i32::MAX)).contains(&d) {
+                    return Err(usage(format!("--max-depth {d}: path takes -1 (unbounded) or a depth of at least 0")));
+                }
+                *max_depth = d as i32;
+            }
+            IntegratorDesc::Phong => {
+                if !(1..=1000).contains(&d) {
+                    return Err(usage(format!("--max-depth {d}: phong takes a depth between 1 and 1000")));
+                }
+                scene.settings.max_depth = d as u32;
+            }
+            other => {
+                return Err(usage(format!("--max-depth does not apply to the '{}' integrator", other.name())));
+            }
         }
     }
     Ok(())

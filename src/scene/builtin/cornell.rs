@@ -16,9 +16,8 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let ior: f32 = defines.get("ior", 1.5, 1.0, 3.0)?;
     let mut scene = Scene::new("cornell");
     scene.settings.background = Vec3::ZERO;
-    scene.camera =
-        CameraDesc { position: Vec3::new(0.0, 0.0, 3.9), look_at: Vec3::ZERO, up: Vec3::Y, vfov_degrees: 37.0 };
-    scene.ambient = Vec3::splat(0.05);
+    scene.camera = CameraDesc::looking_at(Vec3::new(0.0, 0.0, 3.9), Vec3::ZERO, Vec3::Y, 37.0);
+    scene.phong_ambient = Some(Vec3::splat(0.05));
 
     let white = scene.add_material(Material::diffuse(Vec3::splat(0.73)));
     let red = scene.add_material(Material::diffuse(Vec3::new(0.63, 0.065, 0.05)));
@@ -26,8 +25,8 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let mirror = scene.add_material(Material::reflective(Vec3::ZERO, Vec3::splat(0.95)));
     let glass = scene.add_material(Material::refractive(Vec3::ONE, ior));
     // Radiance chosen so the floor under the light receives an irradiance of about 1.5.
-    let emission = Vec3::new(1.0, 0.85, 0.6) * (1.5 * 1.8 * 1.8 / (std::f32::consts::PI * light_radius * light_radius));
-    let lamp = scene.add_material(Material::emissive(emission));
+    let radiance = Vec3::new(1.0, 0.85, 0.6) * (1.5 * 1.8 * 1.8 / (light_radius * light_radius));
+    let lamp = scene.add_material(Material::emissive(radiance));
 
     let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
     let mut whites = Mesh::default();

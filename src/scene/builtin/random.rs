@@ -3,7 +3,7 @@
 
 use crate::geometry::{Sphere, Vec3};
 use crate::render::Rng;
-use crate::scene::{CameraDesc, DefineError, Defines, Material, PointLight, Scene, SphereObject};
+use crate::scene::{CameraDesc, DefineError, Defines, EmitterDesc, Material, Scene, SphereObject};
 
 /// Parameters: (name, default, help).
 pub const PARAMS: &[(&str, &str, &str)] =
@@ -16,11 +16,10 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let seed: u64 = defines.get("seed", 1, 0, u64::MAX)?;
     let mut scene = Scene::new(&format!("random ({count} spheres)"));
     scene.settings.background = Vec3::new(0.1, 0.1, 0.15);
-    scene.camera =
-        CameraDesc { position: Vec3::new(0.0, 0.5, 3.6), look_at: Vec3::ZERO, up: Vec3::Y, vfov_degrees: 40.0 };
-    scene.ambient = Vec3::splat(0.08);
+    scene.camera = CameraDesc::looking_at(Vec3::new(0.0, 0.5, 3.6), Vec3::ZERO, Vec3::Y, 40.0);
+    scene.phong_ambient = Some(Vec3::splat(0.08));
     let intensity = Vec3::splat(4.0 * std::f32::consts::PI * 12.0);
-    scene.point_lights.push(PointLight { position: Vec3::new(3.0, 4.0, 5.0), intensity });
+    scene.emitters.push(EmitterDesc::report_point(Vec3::new(3.0, 4.0, 5.0), intensity));
     let material = scene.add_material(Material::glossy(Vec3::new(0.7, 0.5, 0.3), 0.3, 30.0));
     // Total volume ≈ 0.8 (a tenth of the cube): r = (0.8 / (count · 4π/3))^(1/3) on average.
     let mean_r = (0.8 / (count as f32 * 4.0 / 3.0 * std::f32::consts::PI)).cbrt();

@@ -3,7 +3,7 @@
 //! Level L holds Σ_{i=0..L} 9^i spheres: level 4 = 7,381, level 5 = 66,430, level 6 = 597,871.
 
 use crate::geometry::{Mesh, Sphere, Vec3};
-use crate::scene::{CameraDesc, DefineError, Defines, Material, MeshObject, PointLight, Scene, SphereObject};
+use crate::scene::{CameraDesc, DefineError, Defines, EmitterDesc, Material, MeshObject, Scene, SphereObject};
 use glam::{Mat3A, Quat};
 
 /// Parameters: (name, default, help).
@@ -15,15 +15,17 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let mut scene = Scene::new(&format!("sphereflake (level {level})"));
     // SPD's "UNC sky blue" background, viewpoint and 45° field of view.
     scene.settings.background = Vec3::new(0.078, 0.361, 0.753);
-    scene.camera =
-        CameraDesc { position: Vec3::new(2.1, 1.3, 1.7), look_at: Vec3::ZERO, up: Vec3::Z, vfov_degrees: 45.0 };
+    scene.camera = CameraDesc::looking_at(Vec3::new(2.1, 1.3, 1.7), Vec3::ZERO, Vec3::Z, 45.0);
     // SPD lights have unit intensity scaled by 1/√3; our lights follow I/(4πd²), so the intensity is chosen to
     // give about that irradiance at the flake (the lights are 5.4 to 5.9 units away).
     let intensity = Vec3::splat(4.0 * std::f32::consts::PI * 30.0 / 3f32.sqrt());
     for p in [Vec3::new(4.0, 3.0, 2.0), Vec3::new(1.0, -4.0, 4.0), Vec3::new(-3.0, 1.0, 5.0)] {
-        scene.point_lights.push(PointLight { position: p, intensity });
+        scene.emitters.push(EmitterDesc::report_point(p, intensity));
     }
-    scene.ambient = Vec3::splat(0.1);
+    // The sky: the background colour of the Phong image, and for the physically based integrators an
+    // environment of that radiance.
+    scene.emitters.push(EmitterDesc::Constant { radiance: scene.settings.background });
+    scene.phong_ambient = Some(Vec3::splat(0.1));
 
     // Floor: beige, diffuse 0.8, a 24×24 square at z = −0.5.
     let floor = scene.add_material(Material::diffuse(Vec3::new(1.0, 0.75, 0.33) * 0.8));

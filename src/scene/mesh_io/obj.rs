@@ -155,6 +155,6 @@ fn assemble(
     if positions.len() > u32::MAX as usize {
         return Err(LoadError::file(path, "too many vertices"));
     }
-    let mesh = Mesh { positions, normals: with_normals.then_some(out_normals), indices };
+    let mesh = Mesh { positions, normals: with_normals.then_some(out_normals), indices, uvs: None };
     Ok(LoadedMesh { mesh, file_vertices, format: "OBJ" })
 }

@@ -248,7 +248,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
     for (k, s) in strips.iter().enumerate() {
         decode_strip(&s.0, &mut indices, |i| check(i, "tristrips", k))?;
     }
-    let mesh = Mesh { positions, normals: has_normals.then_some(normals), indices };
+    let mesh = Mesh { positions, normals: has_normals.then_some(normals), indices, uvs: None };
     Ok(LoadedMesh { mesh, file_vertices: n, format })
 }
 

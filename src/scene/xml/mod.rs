@@ -85,10 +85,13 @@
 //! - `constant` radiance L → background L and ambient light L (the radiance of an unoccluded diffuse surface
 //!   under a uniform sky, ρ L).
 
+mod bsdfs;
 pub mod build;
+mod emitters;
 pub mod parse;
 pub mod props;
 pub mod resolve;
+mod shapes;
 
 use crate::scene::{Defines, LoadError, Scene};
 use std::path::{Path, PathBuf};

@@ -96,6 +96,24 @@ impl<'r> Props<'r> {
         Some(self.r.node(self.props[i].1))
     }
 
+    /// The element of property `name`, marked used (for value kinds parsed elsewhere).
+    pub fn take_node(&mut self, name: &str) -> Option<&'r Node> {
+        self.take(name)
+    }
+
+    /// The nested object (or `<ref>`) with attribute `name="..."`, marked used: a texture given for a
+    /// parameter.
+    pub fn object_named(&mut self, name: &str) -> Option<Obj> {
+        let i = self.objects.iter().position(|o| self.r.node(o.at).attr("name") == Some(name))?;
+        self.obj_used[i] = true;
+        Some(self.objects[i])
+    }
+
+    /// The resolved tree these properties belong to.
+    pub fn resolved(&self) -> &'r Resolved {
+        self.r
+    }
+
     /// True when a property `name` is given (does not mark it used).
     pub fn has(&self, name: &str) -> bool {
         self.props.iter().any(|(p, _)| p == name)

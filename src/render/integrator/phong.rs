@@ -3,52 +3,12 @@
 //! `k_s (n·l) (r·v)^m` scaled by the light's irradiance — shadow rays, and recursive mirror reflection and
 //! Fresnel-weighted refraction up to the maximum depth (the report's eqs. 6–9).
 
-use crate::accel::TraversalCounters;
+use super::{Integrator, RayCounters};
 use crate::geometry::{Ray, Sphere, Vec3};
-use crate::render::Rng;
-use crate::scene::{MaterialKind, RenderScene, SurfacePoint};
-use serde::Serialize;
+use crate::render::{Rng, Sampler};
+use crate::scene::phong::{PhongKind, PhongMaterial};
+use crate::scene::{RenderScene, SurfacePoint};
 use std::f32::consts::PI;
-
-/// Rays by kind, plus the traversal work they caused; one per thread, merged at the end.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
-pub struct RayCounters {
-    /// Primary rays from the camera.
-    pub camera: u64,
-    /// Shadow (occlusion) rays.
-    pub shadow: u64,
-    /// Mirror and Fresnel reflection rays.
-    pub reflection: u64,
-    /// Refraction rays.
-    pub refraction: u64,
-    /// Traversal work of all of them.
-    #[serde(skip)]
-    pub traversal: TraversalCounters,
-}
-
-impl RayCounters {
-    /// All rays together.
-    pub fn total(&self) -> u64 {
-        self.camera + self.shadow + self.reflection + self.refraction
-    }
-}
-
-impl std::ops::AddAssign for RayCounters {
-    fn add_assign(&mut self, o: Self) {
-        self.camera += o.camera;
-        self.shadow += o.shadow;
-        self.reflection += o.reflection;
-        self.refraction += o.refraction;
-        self.traversal += o.traversal;
-    }
-}
-
-/// Computes the radiance arriving along a camera ray. The extension point for later integrators (a path
-/// tracer): one call per camera sample.
-pub trait Integrator: Sync {
-    /// Radiance (linear RGB) along `ray`.
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, rng: &mut Rng, counters: &mut RayCounters) -> Vec3;
-}
 
 /// The report's integrator: Phong shading with shadows, reflection and refraction.
 #[derive(Clone, Copy, Debug)]
@@ -94,28 +54,43 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
 }
 
 impl Integrator for PhongIntegrator {
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, rng: &mut Rng, c: &mut RayCounters) -> Vec3 {
-        self.trace(scene, ray, 1, rng, c)
+    fn radiance(&self, scene: &RenderScene, ray: &Ray, _t_max: f32, s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+        self.trace(scene, ray, 1, s.rng(), c)
+    }
+
+    fn report_pattern(&self) -> bool {
+        true
     }
 }
 
 impl PhongIntegrator {
+    /// The Phong material of a hit: the scene material as seen on a sphere (emission L/π) or a triangle.
+    #[inline]
+    fn material(&self, scene: &RenderScene, sp: &SurfacePoint) -> PhongMaterial {
+        let view = &scene.phong;
+        if (sp.primitive as usize) < scene.geometry.spheres.len() {
+            view.sphere_materials[sp.material as usize]
+        } else {
+            view.mesh_materials[sp.material as usize]
+        }
+    }
+
     fn trace(&self, scene: &RenderScene, ray: &Ray, depth: u32, rng: &mut Rng, c: &mut RayCounters) -> Vec3 {
         let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal) else {
             return scene.background;
         };
         let sp = scene.geometry.surface(ray, &hit);
-        let m = scene.materials[sp.material as usize];
+        let m = self.material(scene, &sp);
         let d = ray.dir.normalize();
         let v = -d;
         let deeper = depth < self.max_depth;
         let mut color = m.emission;
         match m.kind {
-            MaterialKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c),
-            MaterialKind::Glossy { specular, shininess } => {
+            PhongKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c),
+            PhongKind::Glossy { specular, shininess } => {
                 color += self.direct(scene, &sp, v, m.color, specular, shininess, rng, c)
             }
-            MaterialKind::Reflective { reflectance } => {
+            PhongKind::Reflective { reflectance } => {
                 color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c);
                 if deeper && reflectance.max_element() > 0.0 {
                     c.reflection += 1;
@@ -123,7 +98,7 @@ impl PhongIntegrator {
                     color += reflectance * self.trace(scene, &r, depth + 1, rng, c);
                 }
             }
-            MaterialKind::Refractive { ior } => {
+            PhongKind::Refractive { ior } => {
                 if deeper {
                     let n = sp.shading_normal;
                     let eta = if sp.front_face { 1.0 / ior } else { ior };
@@ -157,7 +132,7 @@ impl PhongIntegrator {
         rng: &mut Rng,
         c: &mut RayCounters,
     ) -> Vec3 {
-        let mut sum = scene.ambient * albedo;
+        let mut sum = scene.phong.ambient * albedo;
         if albedo.max_element() <= 0.0 && specular <= 0.0 {
             return sum;
         }
@@ -172,7 +147,7 @@ impl PhongIntegrator {
             }
             f
         };
-        for light in &scene.point_lights {
+        for light in &scene.phong.point_lights {
             // Shading uses the surface point; the shadow ray starts from the offset origin.
             let to = light.position - sp.position;
             // Facing tests on the unnormalised direction (same sign), so the square root and division wait
@@ -198,7 +173,7 @@ impl PhongIntegrator {
             // The report's eq. 1: irradiance I / (4 π d²).
             sum += light.intensity / (4.0 * PI * d2) * phong(l, n_dot_l);
         }
-        for (sphere, emission) in &scene.area_lights {
+        for (sphere, emission) in &scene.phong.area_lights {
             sum += *emission * self.area_light(scene, sphere, sp, origin, &phong, rng, c);
         }
         sum

@@ -1,0 +1,221 @@
+//! Accumulating samples into pixels: reconstruction filters and film tiles (pbr's `Film` and Mitsuba's
+//! `ImageBlock`). A tile holds, per pixel, the filter-weighted sum of sample values, the sum of weights and,
+//! when asked, the weighted sums of the samples' CIE XYZ values and of their squares (Mitsuba's `moment`
+//! integrator), so that a render can also give each pixel's per-sample variance. Tiles are merged in a fixed
+//! order, so the image does not depend on the thread count.
+
+use super::Image;
+use crate::geometry::Vec3;
+use crate::scene::FilterDesc;
+
+/// A separable reconstruction filter, `w(dx, dy) = f(dx) f(dy)` for offsets in pixels from a pixel's centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Filter {
+    desc: FilterDesc,
+    radius: f32,
+    /// Gaussian: `−1 / (2σ²)` and the value at the radius, subtracted so the filter reaches zero there.
+    alpha: f32,
+    bias: f32,
+}
+
+impl Filter {
+    /// The filter a scene describes.
+    pub fn new(desc: FilterDesc) -> Self {
+        match desc {
+            FilterDesc::Box => Self { desc, radius: 0.5, alpha: 0.0, bias: 0.0 },
+            FilterDesc::Tent { radius } => Self { desc, radius, alpha: 0.0, bias: 0.0 },
+            FilterDesc::Gaussian { stddev } => {
+                let radius = 4.0 * stddev;
+                let alpha = -1.0 / (2.0 * stddev * stddev);
+                Self { desc, radius, alpha, bias: (alpha * radius * radius).exp() }
+            }
+        }
+    }
+
+    /// Radius in pixels.
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// True for the box filter: a sample counts for exactly the pixel it lies in.
+    pub fn is_box(&self) -> bool {
+        matches!(self.desc, FilterDesc::Box)
+    }
+
+    /// How many pixels beyond its own a sample can reach.
+    pub fn border(&self) -> usize {
+        if self.is_box() { 0 } else { (self.radius - 0.5).max(0.0).ceil() as usize }
+    }
+
+    /// The filter's value at offset `x` (pixels).
+    #[inline]
+    pub fn eval(&self, x: f32) -> f32 {
+        match self.desc {
+            FilterDesc::Box => {
+                if x.abs() <= 0.5 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            FilterDesc::Tent { radius } => (1.0 - (x / radius).abs()).max(0.0),
+            FilterDesc::Gaussian { .. } => ((self.alpha * x * x).exp() - self.bias).max(0.0),
+        }
+    }
+}
+
+/// Linear sRGB (Rec. 709 primaries, D65) to CIE XYZ, the matrix Mitsuba's `srgb_to_xyz` uses.
+#[inline]
+pub fn srgb_to_xyz(c: Vec3) -> Vec3 {
+    Vec3::new(
+        0.412453 * c.x + 0.357580 * c.y + 0.180423 * c.z,
+        0.212671 * c.x + 0.715160 * c.y + 0.072169 * c.z,
+        0.019334 * c.x + 0.119193 * c.y + 0.950227 * c.z,
+    )
+}
+
+/// CIE XYZ to linear sRGB, the inverse of [`srgb_to_xyz`] (Mitsuba's `xyz_to_srgb`).
+#[inline]
+pub fn xyz_to_srgb(c: Vec3) -> Vec3 {
+    Vec3::new(
+        3.240479 * c.x - 1.53715 * c.y - 0.498535 * c.z,
+        -0.969256 * c.x + 1.875991 * c.y + 0.041556 * c.z,
+        0.055648 * c.x - 0.204043 * c.y + 1.057311 * c.z,
+    )
+}
+
+/// A rectangle of accumulated pixels: rows `y0 ..` and columns `x0 ..` of the image, possibly reaching beyond
+/// it by the filter's border (those pixels are dropped when merged).
+#[derive(Clone, Debug)]
+pub struct FilmTile {
+    x0: i64,
+    y0: i64,
+    width: usize,
+    height: usize,
+    sum: Vec<Vec3>,
+    weight: Vec<f32>,
+    /// Weighted sums of XYZ and of XYZ², when moments are kept.
+    moments: Option<(Vec<Vec3>, Vec<Vec3>)>,
+}
+
+impl FilmTile {
+    /// An empty tile of `width × height` pixels whose top-left pixel is `(x0, y0)`.
+    pub fn new(x0: i64, y0: i64, width: usize, height: usize, moments: bool) -> Self {
+        let n = width * height;
+        Self {
+            x0,
+            y0,
+            width,
+            height,
+            sum: vec![Vec3::ZERO; n],
+            weight: vec![0.0; n],
+            moments: moments.then(|| (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n])),
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, i: usize, value: Vec3, w: f32) {
+        self.sum[i] += value * w;
+        self.weight[i] += w;
+        if let Some((m1, m2)) = &mut self.moments {
+            let xyz = srgb_to_xyz(value);
+            m1[i] += xyz * w;
+            m2[i] += xyz * xyz * w;
+        }
+    }
+
+    /// Adds a sample of `value` at image position `(px, py)` (pixel `(i, j)` spans `[i, i + 1) × [j, j + 1)`),
+    /// spread over the pixels the filter reaches.
+    #[inline]
+    pub fn splat(&mut self, filter: &Filter, px: f32, py: f32, value: Vec3) {
+        if filter.is_box() {
+            let (x, y) = (px.floor() as i64 - self.x0, py.floor() as i64 - self.y0);
+            if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
+                self.add(y as usize * self.width + x as usize, value, 1.0);
+            }
+            return;
+        }
+        // Pixel centres at integer + 1/2, as Mitsuba's image block.
+        let (cx, cy) = (px - 0.5, py - 0.5);
+        let r = filter.radius();
+        let (xa, xb) = ((cx - r).ceil() as i64, (cx + r).floor() as i64);
+        let (ya, yb) = ((cy - r).ceil() as i64, (cy + r).floor() as i64);
+        for y in ya.max(self.y0)..=yb.min(self.y0 + self.height as i64 - 1) {
+            let wy = filter.eval(y as f32 - cy);
+            if wy == 0.0 {
+                continue;
+            }
+            for x in xa.max(self.x0)..=xb.min(self.x0 + self.width as i64 - 1) {
+                let w = wy * filter.eval(x as f32 - cx);
+                if w != 0.0 {
+                    let i = (y - self.y0) as usize * self.width + (x - self.x0) as usize;
+                    self.add(i, value, w);
+                }
+            }
+        }
+    }
+}
+
+/// The whole film: tiles merged into per-pixel sums, then developed into an image (and a variance image).
+#[derive(Clone, Debug)]
+pub struct Film {
+    tile: FilmTile,
+}
+
+impl Film {
+    /// An empty film of `width × height` pixels.
+    pub fn new(width: u32, height: u32, moments: bool) -> Self {
+        Self { tile: FilmTile::new(0, 0, width as usize, height as usize, moments) }
+    }
+
+    /// Adds a tile's pixels that lie on the film.
+    pub fn merge(&mut self, t: &FilmTile) {
+        let f = &mut self.tile;
+        for ty in 0..t.height {
+            let y = t.y0 + ty as i64;
+            if y < 0 || y >= f.height as i64 {
+                continue;
+            }
+            for tx in 0..t.width {
+                let x = t.x0 + tx as i64;
+                if x < 0 || x >= f.width as i64 {
+                    continue;
+                }
+                let (i, j) = (y as usize * f.width + x as usize, ty * t.width + tx);
+                f.sum[i] += t.sum[j];
+                f.weight[i] += t.weight[j];
+                if let (Some((m1, m2)), Some((n1, n2))) = (&mut f.moments, &t.moments) {
+                    m1[i] += n1[j];
+                    m2[i] += n2[j];
+                }
+            }
+        }
+    }
+
+    /// The image: each pixel's weighted mean (black where no sample reached).
+    pub fn image(&self) -> Image {
+        let f = &self.tile;
+        let pixels =
+            f.sum.iter().zip(&f.weight).map(|(s, &w)| if w > 0.0 { *s * (1.0 / w) } else { Vec3::ZERO }).collect();
+        Image { width: f.width as u32, height: f.height as u32, pixels }
+    }
+
+    /// The per-sample variance of each pixel, `E[x²] − E[x]²` of the samples' XYZ values converted back to
+    /// RGB by the linear matrix (the form of Mitsuba's reference variance images, which its render test
+    /// converts to XYZ again); `None` unless moments were kept.
+    pub fn variance(&self) -> Option<Image> {
+        let f = &self.tile;
+        let (m1, m2) = f.moments.as_ref()?;
+        let pixels = (0..m1.len())
+            .map(|i| {
+                let w = f.weight[i];
+                if w <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                let mean = m1[i] / w;
+                xyz_to_srgb(m2[i] / w - mean * mean)
+            })
+            .collect();
+        Some(Image { width: f.width as u32, height: f.height as u32, pixels })
+    }
+}

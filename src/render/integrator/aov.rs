@@ -1,0 +1,35 @@
+//! Debugging views of the first hit (Mitsuba's `depth` and `aov` integrators): its distance, or its shading
+//! normal as a colour.
+
+use super::{Integrator, RayCounters};
+use crate::geometry::{Ray, Vec3};
+use crate::render::Sampler;
+use crate::scene::RenderScene;
+
+/// Which quantity to show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Aov {
+    /// Distance along the camera ray to the first hit (0 for a miss), in every channel.
+    Depth,
+    /// The shading normal `n` at the first hit as `(n + 1) / 2` (black for a miss).
+    Normals,
+}
+
+/// The AOV integrator.
+#[derive(Clone, Copy, Debug)]
+pub struct AovIntegrator {
+    /// What it shows.
+    pub aov: Aov,
+}
+
+impl Integrator for AovIntegrator {
+    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, _s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+        let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, t_max, &mut c.traversal) else {
+            return Vec3::ZERO;
+        };
+        match self.aov {
+            Aov::Depth => Vec3::splat(hit.t * ray.dir.length()),
+            Aov::Normals => (scene.geometry.interaction(ray, &hit).ns + Vec3::ONE) * 0.5,
+        }
+    }
+}

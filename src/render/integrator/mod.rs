@@ -1,0 +1,87 @@
+//! Integrators: what radiance arrives along a camera ray. The report's Whitted/Phong tracer ([`phong`]), and
+//! the physically based ones in Mitsuba's terms.
+
+mod aov;
+mod direct;
+mod path;
+mod phong;
+pub mod shading;
+
+pub use aov::{Aov, AovIntegrator};
+pub use direct::DirectIntegrator;
+pub use path::PathIntegrator;
+pub use phong::{PhongIntegrator, fresnel_dielectric, reflect, refract};
+
+use super::Sampler;
+use crate::accel::TraversalCounters;
+use crate::geometry::{Ray, Vec3};
+use crate::scene::{IntegratorDesc, RenderScene};
+use crate::settings::Settings;
+use serde::Serialize;
+
+/// Rays by kind, plus the traversal work they caused; one per thread, merged at the end.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct RayCounters {
+    /// Primary rays from the camera.
+    pub camera: u64,
+    /// Shadow (occlusion) rays.
+    pub shadow: u64,
+    /// Mirror and Fresnel reflection rays.
+    pub reflection: u64,
+    /// Refraction rays.
+    pub refraction: u64,
+    /// Rays continuing a path in a direction its BSDF sampled.
+    pub bsdf: u64,
+    /// Traversal work of all of them.
+    #[serde(skip)]
+    pub traversal: TraversalCounters,
+}
+
+impl RayCounters {
+    /// All rays together.
+    pub fn total(&self) -> u64 {
+        self.camera + self.shadow + self.reflection + self.refraction + self.bsdf
+    }
+}
+
+impl std::ops::AddAssign for RayCounters {
+    fn add_assign(&mut self, o: Self) {
+        self.camera += o.camera;
+        self.shadow += o.shadow;
+        self.reflection += o.reflection;
+        self.refraction += o.refraction;
+        self.bsdf += o.bsdf;
+        self.traversal += o.traversal;
+    }
+}
+
+/// Computes the radiance arriving along a camera ray: one call per camera sample, the extension point of the
+/// renderer (one dynamic call per sample; everything inside is monomorphic).
+pub trait Integrator: Sync {
+    /// Radiance (linear RGB) arriving along `ray` from distances up to `t_max` (the far clip), drawing its
+    /// random numbers from `sampler`.
+    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, sampler: &mut Sampler, c: &mut RayCounters) -> Vec3;
+
+    /// True for the report's integrator, which keeps the report's stratified pixel pattern and random stream
+    /// (so its images do not change).
+    fn report_pattern(&self) -> bool {
+        false
+    }
+}
+
+/// The integrator `desc` describes; the report's `phong` takes its depth and light samples from `settings`.
+pub fn create(desc: &IntegratorDesc, settings: &Settings) -> Box<dyn Integrator> {
+    match *desc {
+        IntegratorDesc::Phong => {
+            Box::new(PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples })
+        }
+        IntegratorDesc::Path { max_depth, rr_depth, hide_emitters } => {
+            Box::new(PathIntegrator::new(max_depth, rr_depth, hide_emitters))
+        }
+        IntegratorDesc::Direct { emitter_samples, bsdf_samples, hide_emitters } => {
+            Box::new(DirectIntegrator { emitter_samples, bsdf_samples, hide_emitters })
+        }
+        IntegratorDesc::Depth => Box::new(AovIntegrator { aov: Aov::Depth }),
+        IntegratorDesc::Normals => Box::new(AovIntegrator { aov: Aov::Normals }),
+    }
+}

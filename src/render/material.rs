@@ -1,0 +1,231 @@
+//! The material layer between a scene's BSDF descriptions and the local-frame BSDFs of [`crate::bsdf`]:
+//! precomputation once per material, texture lookups per hit, and the composite plugins (`twosided`, `mask`,
+//! `blendbsdf`, `null`) in Mitsuba 3's semantics.
+
+use crate::bsdf::{Bsdf, BsdfSample, Diffuse, Lobes};
+use crate::geometry::Vec3;
+use crate::scene::{BsdfDesc, FloatParam, SpectrumParam, TextureDesc};
+use glam::Vec2;
+
+/// A BSDF ready to be evaluated at any surface point: the description plus what it precomputes.
+#[derive(Clone, Debug)]
+pub enum PreparedBsdf {
+    /// A BSDF of [`crate::bsdf`].
+    Leaf(Leaf),
+    /// `twosided`: front BSDF for `wi.z > 0`, back BSDF (mirrored) for `wi.z < 0`.
+    TwoSided {
+        /// Front side.
+        front: Box<PreparedBsdf>,
+        /// Back side; `None` when it is the front one.
+        back: Option<Box<PreparedBsdf>>,
+    },
+    /// `mask`: the nested BSDF with probability `opacity`, else straight through.
+    Mask {
+        /// Opacity.
+        opacity: FloatParam,
+        /// The opaque part.
+        inner: Box<PreparedBsdf>,
+    },
+    /// `blendbsdf`: `(1 − w) first + w second`.
+    Blend {
+        /// Weight of `second`.
+        weight: FloatParam,
+        /// First BSDF.
+        first: Box<PreparedBsdf>,
+        /// Second BSDF.
+        second: Box<PreparedBsdf>,
+    },
+    /// `null`: invisible; rays pass straight through.
+    Null,
+}
+
+/// A leaf BSDF's description, with its precomputed tables.
+#[derive(Clone, Debug)]
+pub struct Leaf {
+    desc: BsdfDesc,
+}
+
+#[inline]
+fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[TextureDesc]) -> Vec3 {
+    match p {
+        SpectrumParam::Constant(c) => *c,
+        SpectrumParam::Texture(t) => textures.get(*t as usize).map_or(Vec3::ZERO, |t| t.eval_rgb(uv)),
+    }
+}
+
+#[inline]
+fn scalar(p: &FloatParam, uv: Vec2, textures: &[TextureDesc]) -> f32 {
+    match p {
+        FloatParam::Constant(c) => *c,
+        FloatParam::Texture(t) => textures.get(*t as usize).map_or(0.0, |t| t.eval_mono(uv)),
+    }
+}
+
+impl Leaf {
+    /// The local-frame BSDF at texture coordinates `uv`.
+    #[inline]
+    fn at(&self, uv: Vec2, textures: &[TextureDesc]) -> Bsdf {
+        match &self.desc {
+            BsdfDesc::Diffuse { reflectance } => {
+                Bsdf::Diffuse(Diffuse { reflectance: spectrum(reflectance, uv, textures) })
+            }
+            _ => Bsdf::Diffuse(Diffuse { reflectance: Vec3::ZERO }),
+        }
+    }
+}
+
+impl PreparedBsdf {
+    /// Prepares a description (precomputing its tables).
+    pub fn new(desc: &BsdfDesc) -> Self {
+        match desc {
+            BsdfDesc::TwoSided { front, back } => PreparedBsdf::TwoSided {
+                front: Box::new(Self::new(front)),
+                back: (back != front).then(|| Box::new(Self::new(back))),
+            },
+            BsdfDesc::Mask { opacity, bsdf } => {
+                PreparedBsdf::Mask { opacity: *opacity, inner: Box::new(Self::new(bsdf)) }
+            }
+            BsdfDesc::Blend { weight, first, second } => PreparedBsdf::Blend {
+                weight: *weight,
+                first: Box::new(Self::new(first)),
+                second: Box::new(Self::new(second)),
+            },
+            BsdfDesc::Null => PreparedBsdf::Null,
+            leaf => PreparedBsdf::Leaf(Leaf { desc: leaf.clone() }),
+        }
+    }
+
+    /// The BSDF at one surface point (texture coordinates `uv`).
+    #[inline]
+    pub fn at<'a>(&'a self, uv: Vec2, textures: &'a [TextureDesc]) -> SurfaceBsdf<'a> {
+        SurfaceBsdf { prepared: self, uv, textures }
+    }
+}
+
+/// A prepared BSDF at one surface point, evaluated in the local shading frame (`z` the shading normal).
+#[derive(Clone, Copy)]
+pub struct SurfaceBsdf<'a> {
+    prepared: &'a PreparedBsdf,
+    uv: Vec2,
+    textures: &'a [TextureDesc],
+}
+
+#[inline]
+fn flip_z(v: Vec3) -> Vec3 {
+    Vec3::new(v.x, v.y, -v.z)
+}
+
+impl<'a> SurfaceBsdf<'a> {
+    fn child(&self, p: &'a PreparedBsdf) -> SurfaceBsdf<'a> {
+        SurfaceBsdf { prepared: p, ..*self }
+    }
+
+    /// The lobes it has.
+    pub fn lobes(&self) -> Lobes {
+        match self.prepared {
+            PreparedBsdf::Leaf(l) => l.at(self.uv, self.textures).lobes(),
+            PreparedBsdf::TwoSided { front, back } => {
+                let f = self.child(front).lobes();
+                back.as_ref().map_or(f, |b| f | self.child(b).lobes())
+            }
+            PreparedBsdf::Mask { inner, .. } => self.child(inner).lobes() | Lobes::NULL,
+            PreparedBsdf::Blend { first, second, .. } => self.child(first).lobes() | self.child(second).lobes(),
+            PreparedBsdf::Null => Lobes::NULL,
+        }
+    }
+
+    /// BSDF times `|cos θo|` (see [`Bsdf::eval`]).
+    pub fn eval(&self, wi: Vec3, wo: Vec3) -> Vec3 {
+        self.eval_pdf(wi, wo).0
+    }
+
+    /// Value (times the cosine) and density of `wo`.
+    pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
+        match self.prepared {
+            PreparedBsdf::Leaf(l) => l.at(self.uv, self.textures).eval_pdf(wi, wo),
+            PreparedBsdf::TwoSided { front, back } => match back {
+                // One BSDF on both sides: mirror the pair onto the front side.
+                None => {
+                    let wo = if wi.z < 0.0 { flip_z(wo) } else { wo };
+                    self.child(front).eval_pdf(Vec3::new(wi.x, wi.y, wi.z.abs()), wo)
+                }
+                Some(b) if wi.z < 0.0 => self.child(b).eval_pdf(flip_z(wi), flip_z(wo)),
+                Some(_) if wi.z > 0.0 => self.child(front).eval_pdf(wi, wo),
+                Some(_) => (Vec3::ZERO, 0.0),
+            },
+            PreparedBsdf::Mask { opacity, inner } => {
+                let o = scalar(opacity, self.uv, self.textures).clamp(0.0, 1.0);
+                let (v, p) = self.child(inner).eval_pdf(wi, wo);
+                (v * o, p * o)
+            }
+            PreparedBsdf::Blend { weight, first, second } => {
+                let w = scalar(weight, self.uv, self.textures).clamp(0.0, 1.0);
+                let (v0, p0) = self.child(first).eval_pdf(wi, wo);
+                let (v1, p1) = self.child(second).eval_pdf(wi, wo);
+                (v0 * (1.0 - w) + v1 * w, p0 * (1.0 - w) + p1 * w)
+            }
+            PreparedBsdf::Null => (Vec3::ZERO, 0.0),
+        }
+    }
+
+    /// Draws `wo` for `wi` from `u1` (lobe choice) and `u2` (direction).
+    pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
+        match self.prepared {
+            PreparedBsdf::Leaf(l) => l.at(self.uv, self.textures).sample(wi, u1, u2),
+            PreparedBsdf::TwoSided { front, back } => match back {
+                None => {
+                    let mut s = self.child(front).sample(Vec3::new(wi.x, wi.y, wi.z.abs()), u1, u2)?;
+                    if wi.z < 0.0 {
+                        s.wo = flip_z(s.wo);
+                    }
+                    Some(s)
+                }
+                Some(b) if wi.z < 0.0 => {
+                    let mut s = self.child(b).sample(flip_z(wi), u1, u2)?;
+                    s.wo = flip_z(s.wo);
+                    Some(s)
+                }
+                Some(_) if wi.z > 0.0 => self.child(front).sample(wi, u1, u2),
+                Some(_) => None,
+            },
+            PreparedBsdf::Mask { opacity, inner } => {
+                let o = scalar(opacity, self.uv, self.textures).clamp(0.0, 1.0);
+                if u1 < o {
+                    let mut s = self.child(inner).sample(wi, u1 / o, u2)?;
+                    s.pdf *= o;
+                    Some(s)
+                } else {
+                    Some(BsdfSample { wo: -wi, pdf: 1.0 - o, eta: 1.0, lobe: Lobes::NULL, weight: Vec3::ONE })
+                }
+            }
+            PreparedBsdf::Blend { weight, first, second } => {
+                let w = scalar(weight, self.uv, self.textures).clamp(0.0, 1.0);
+                let (chosen, other, pc, u1) =
+                    if u1 > w { (first, second, 1.0 - w, (u1 - w) / (1.0 - w)) } else { (second, first, w, u1 / w) };
+                let mut s = self.child(chosen).sample(wi, u1.min(ONE_MINUS_EPSILON), u2)?;
+                if s.lobe.intersects(Lobes::DELTA) {
+                    // A delta lobe has no density to mix with the other's: its weight is its value over its
+                    // probability, the choice's probability included.
+                    s.pdf *= pc;
+                    return Some(s);
+                }
+                // One-sample combination of both lobes' densities (as Mitsuba's blendbsdf).
+                let (vo, po) = self.child(other).eval_pdf(wi, s.wo);
+                let value = s.weight * s.pdf * pc + vo * (1.0 - pc);
+                let pdf = s.pdf * pc + po * (1.0 - pc);
+                if pdf.is_nan() || pdf <= 0.0 {
+                    return None;
+                }
+                s.weight = value / pdf;
+                s.pdf = pdf;
+                Some(s)
+            }
+            PreparedBsdf::Null => {
+                Some(BsdfSample { wo: -wi, pdf: 1.0, eta: 1.0, lobe: Lobes::NULL, weight: Vec3::ONE })
+            }
+        }
+    }
+}
+
+/// The largest float below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;

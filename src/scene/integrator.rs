@@ -1,0 +1,103 @@
+//! Which integrator renders a scene, with its parameters (Mitsuba's `<integrator>` plugins, and the
+//! report's `phong`).
+
+/// An integrator and its parameters, as a scene file or the command line chooses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum IntegratorDesc {
+    /// The report's Whitted/Phong ray tracer; its depth and light samples are [`crate::Settings::max_depth`]
+    /// and [`crate::Settings::light_samples`].
+    Phong,
+    /// `path`: unidirectional path tracing with next-event estimation and MIS.
+    Path {
+        /// Longest path, in vertices after the camera (−1: unbounded; 1: only emitters seen directly).
+        max_depth: i32,
+        /// Depth from which Russian roulette may end paths (default 5).
+        rr_depth: u32,
+        /// Do not show emitters seen directly by the camera.
+        hide_emitters: bool,
+    },
+    /// `direct`: direct illumination only, by emitter and BSDF sampling combined with MIS.
+    Direct {
+        /// Emitter samples per shading point (default 1).
+        emitter_samples: u32,
+        /// BSDF samples per shading point (default 1).
+        bsdf_samples: u32,
+        /// Do not show emitters seen directly by the camera.
+        hide_emitters: bool,
+    },
+    /// `depth`: distance to the first hit along each camera ray (0 for a miss).
+    Depth,
+    /// Shading normals at the first hit, as colours `(n + 1) / 2` (black for a miss).
+    Normals,
+}
+
+impl IntegratorDesc {
+    /// The registry name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            IntegratorDesc::Phong => "phong",
+            IntegratorDesc::Path { .. } => "path",
+            IntegratorDesc::Direct { .. } => "direct",
+            IntegratorDesc::Depth => "depth",
+            IntegratorDesc::Normals => "normals",
+        }
+    }
+
+    /// True for the integrators that compute radiance in Mitsuba's physical units.
+    pub fn is_physically_based(&self) -> bool {
+        matches!(self, IntegratorDesc::Path { .. } | IntegratorDesc::Direct { .. })
+    }
+
+    /// Mitsuba's `path` with its defaults.
+    pub const DEFAULT_PATH: IntegratorDesc = IntegratorDesc::Path { max_depth: -1, rr_depth: 5, hide_emitters: false };
+
+    /// Mitsuba's `direct` with its defaults.
+    pub const DEFAULT_DIRECT: IntegratorDesc =
+        IntegratorDesc::Direct { emitter_samples: 1, bsdf_samples: 1, hide_emitters: false };
+}
+
+/// A registered integrator: name, summary and parameters (for `raylab integrators`).
+pub struct IntegratorInfo {
+    /// Name for `--integrator` and `<integrator type=...>`.
+    pub name: &'static str,
+    /// One line.
+    pub summary: &'static str,
+    /// Parameters as (name, default, help).
+    pub params: &'static [(&'static str, &'static str, &'static str)],
+}
+
+/// The integrators, in the order `raylab integrators` lists them.
+pub const INTEGRATORS: &[IntegratorInfo] = &[
+    IntegratorInfo {
+        name: "phong",
+        summary: "the report's Whitted ray tracer with Phong shading (default for built-in scenes)",
+        params: &[
+            ("max_depth", "5", "recursion depth: 1 = camera rays only, each mirror or glass bounce adds one"),
+            ("light_samples", "16", "shadow rays per spherical area light (soft shadows)"),
+        ],
+    },
+    IntegratorInfo {
+        name: "path",
+        summary: "path tracing with next-event estimation, MIS (power heuristic) and Russian roulette (Mitsuba's)",
+        params: &[
+            ("max_depth", "-1", "longest path in vertices (-1 unbounded, 1 only emitters seen directly)"),
+            ("rr_depth", "5", "depth from which Russian roulette may end a path"),
+            ("hide_emitters", "false", "hide emitters seen directly from the camera"),
+        ],
+    },
+    IntegratorInfo {
+        name: "direct",
+        summary: "direct illumination by emitter and BSDF sampling with MIS (Mitsuba's)",
+        params: &[
+            ("emitter_samples", "1", "emitter samples per shading point"),
+            ("bsdf_samples", "1", "BSDF samples per shading point"),
+            ("hide_emitters", "false", "hide emitters seen directly from the camera"),
+        ],
+    },
+    IntegratorInfo { name: "depth", summary: "distance to the first hit (an AOV, for debugging)", params: &[] },
+    IntegratorInfo {
+        name: "normals",
+        summary: "shading normal at the first hit as (n + 1) / 2 (an AOV, for debugging)",
+        params: &[],
+    },
+];

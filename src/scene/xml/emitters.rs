@@ -1,0 +1,88 @@
+//! Stage 3, emitters that are not shapes: `point`, `spot`, `directional`, `constant` and `envmap`.
+
+use super::build::Builder;
+use super::props::{Obj, Props};
+use crate::geometry::Vec3;
+use crate::scene::EmitterDesc;
+use crate::scene::error::LoadError;
+use crate::scene::spectrum::{SpectrumUse, uniform_spectrum};
+use glam::{Mat4, Vec3 as V3};
+
+impl Builder<'_> {
+    /// A colour of an emitter (default: a flat spectrum of 1, as Mitsuba).
+    fn emitted(&mut self, p: &mut Props, name: &str) -> Result<Vec3, LoadError> {
+        Ok(match self.spectrum(p, name, SpectrumUse::Emission)? {
+            Some(c) => c.constant_or(Vec3::ONE),
+            None => uniform_spectrum(1.0, SpectrumUse::Emission),
+        })
+    }
+
+    /// A scene-level emitter.
+    pub(super) fn emitter(&mut self, o: Obj) -> Result<(), LoadError> {
+        let ty = self.node_type(o.node)?;
+        let node = self.r.node(o.node);
+        if ty == "area" {
+            if !self.referenced.contains(&o.node) {
+                let e = node.error("an area emitter must be inside a shape (or referenced from one)");
+                self.unsupported(e)?;
+            }
+            return Ok(());
+        }
+        let mut p = Props::new(self.r, o.node)?;
+        let desc = match ty {
+            "point" => {
+                let to_world = p.transform("to_world")?;
+                let position = p.vec3("position", "point")?;
+                let position = match (to_world, position) {
+                    (Some(_), Some(_)) => return Err(node.error("give either position or to_world, not both")),
+                    (Some(m), None) => m.transform_point3(V3::ZERO).into(),
+                    (None, p) => p.unwrap_or(Vec3::ZERO),
+                };
+                let intensity = self.emitted(&mut p, "intensity")?;
+                EmitterDesc::Point { position, intensity }
+            }
+            "spot" => {
+                let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                let intensity = self.emitted(&mut p, "intensity")?;
+                let cutoff_angle = p.float("cutoff_angle")?.unwrap_or(20.0);
+                let beam_width = p.float("beam_width")?.unwrap_or(cutoff_angle * 3.0 / 4.0);
+                if !(cutoff_angle > 0.0 && cutoff_angle <= 180.0) {
+                    return Err(node.error(format!("cutoff_angle {cutoff_angle} must be in (0, 180] degrees")));
+                }
+                if !(beam_width > 0.0 && beam_width <= cutoff_angle) {
+                    return Err(node.error(format!("beam_width {beam_width} must be in (0, cutoff_angle]")));
+                }
+                let texture = match p.object_named("texture") {
+                    Some(t) => self.texture(t, "texture")?,
+                    None => None,
+                };
+                EmitterDesc::Spot { to_world, intensity, cutoff_angle, beam_width, texture }
+            }
+            "directional" => {
+                let to_world = p.transform("to_world")?;
+                let dir = p.vec3("direction", "vector")?;
+                let dir = match (to_world, dir) {
+                    (Some(_), Some(_)) => return Err(node.error("give either direction or to_world, not both")),
+                    (Some(m), None) => m.transform_vector3(V3::Z).into(),
+                    (None, d) => d.unwrap_or(Vec3::Z),
+                };
+                let Some(direction) = dir.try_normalize() else {
+                    return Err(node.error("the direction must not be zero"));
+                };
+                let irradiance = self.emitted(&mut p, "irradiance")?;
+                EmitterDesc::Directional { direction, irradiance }
+            }
+            "constant" => EmitterDesc::Constant { radiance: self.emitted(&mut p, "radiance")? },
+            _ => {
+                drop(p);
+                let e = node.error(format!(
+                    "unsupported emitter type '{ty}' (supported: area, point, spot, directional, constant, envmap)"
+                ));
+                return self.unsupported(e);
+            }
+        };
+        self.finish(&p)?;
+        self.scene.emitters.push(desc);
+        Ok(())
+    }
+}

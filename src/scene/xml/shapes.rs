@@ -1,0 +1,259 @@
+//! Stage 3, shapes: `sphere`, `obj`, `ply`, `rectangle` and `cube`, each with its BSDF and area emitter.
+
+use super::build::Builder;
+use super::props::{Obj, Props};
+use crate::geometry::{Mesh, Sphere, Vec3};
+use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
+use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh};
+use crate::scene::spectrum::SpectrumUse;
+use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
+use crate::scene::{MeshObject, SphereObject};
+use glam::{Mat3, Mat4, Vec3 as V3};
+
+impl Builder<'_> {
+    pub(super) fn shape(&mut self, o: Obj) -> Result<(), LoadError> {
+        let ty = self.node_type(o.node)?;
+        let node = self.r.node(o.node);
+        if !matches!(ty, "sphere" | "obj" | "ply" | "rectangle" | "cube") {
+            return self.unsupported(
+                node.error(format!("unsupported shape type '{ty}' (supported: sphere, obj, ply, rectangle, cube)")),
+            );
+        }
+        let mut p = Props::new(self.r, o.node)?;
+        let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        if to_world.determinant().abs() < 1e-30 {
+            return Err(node.error("the shape's to_world is not invertible"));
+        }
+        let bsdfs = p.objects("bsdf");
+        let bsdf = self.at_most_one(bsdfs, "bsdf on a shape")?.map(|b| b.node);
+        let emitters = p.objects("emitter");
+        let emitter = self.at_most_one(emitters, "emitter on a shape")?;
+        let radiance = match emitter {
+            None => None,
+            Some(e) => self.area_emitter(e)?,
+        };
+        let flip = p.bool("flip_normals")?.unwrap_or(false);
+
+        if ty == "sphere" {
+            let center = p.vec3("center", "point")?.unwrap_or(Vec3::ZERO);
+            let radius = p.float("radius")?.unwrap_or(1.0);
+            self.finish(&p)?;
+            if radius <= 0.0 {
+                return Err(node.error("sphere radius must be positive"));
+            }
+            if flip {
+                self.unsupported(node.error("flip_normals on a sphere is not supported (its normals face out)"))?;
+            }
+            let lin = Mat3::from_mat4(to_world);
+            let scales = [lin.x_axis.length(), lin.y_axis.length(), lin.z_axis.length()];
+            let (lo, hi) = scales.iter().fold((f32::INFINITY, 0f32), |(a, b), &s| (a.min(s), b.max(s)));
+            if hi - lo > 1e-3 * hi {
+                let e = node.error("a sphere's to_world must scale uniformly (lenient: using the mean scale)");
+                self.unsupported(e)?;
+            }
+            let scale = (scales[0] + scales[1] + scales[2]) / 3.0;
+            let c = to_world.transform_point3(center.into());
+            let material = self.material(bsdf, radiance)?;
+            let sphere = Sphere::new(c.into(), radius * scale);
+            if !sphere.center.is_finite() || !sphere.radius.is_finite() {
+                return Err(node.error("the sphere is not finite"));
+            }
+            self.scene.spheres.push(SphereObject { sphere, material });
+            return Ok(());
+        }
+
+        let (mut mesh, file_vertices, as_spheres, radius) = match ty {
+            "rectangle" => (rectangle(), 4, false, None),
+            "cube" => (cube(), 8, false, None),
+            _ => {
+                let Some((filename, fnode)) = p.string("filename")? else {
+                    return Err(node.error(format!("a '{ty}' shape needs a filename")));
+                };
+                let face_normals = p.bool("face_normals")?.unwrap_or(false);
+                p.bool("flip_tex_coords")?;
+                let as_spheres = p.bool("raylab_spheres")?.unwrap_or(false);
+                let radius = p.float("raylab_radius")?;
+                if radius.is_some() && !as_spheres {
+                    return Err(node.error("raylab_radius needs raylab_spheres=true"));
+                }
+                if radius.is_some_and(|r| r <= 0.0) {
+                    return Err(node.error("raylab_radius must be positive"));
+                }
+                let format = if ty == "obj" { MeshFormat::Obj } else { MeshFormat::Ply };
+                let loaded = match self.load_mesh_file(o.node, fnode, &filename, format) {
+                    Ok(m) => m,
+                    Err(e) if self.lenient => {
+                        self.warnings.push(e);
+                        self.finish(&p)?;
+                        return Ok(());
+                    }
+                    Err(e) => return Err(e),
+                };
+                let mut mesh = loaded.mesh;
+                if face_normals {
+                    mesh.normals = None;
+                } else if mesh.normals.is_none() && !as_spheres && !mesh.indices.is_empty() {
+                    mesh.normals = Some(smooth_normals(&mesh));
+                }
+                (mesh, loaded.file_vertices, as_spheres, radius)
+            }
+        };
+        self.finish(&p)?;
+        transform_mesh(&mut mesh, to_world, flip);
+        if !mesh.positions.iter().all(|v| v.is_finite()) {
+            return Err(node.error("the shape's to_world moves vertices out of floating-point range"));
+        }
+
+        if as_spheres {
+            if radiance.is_some() {
+                let e = node.error("an area emitter on a mesh loaded as spheres is not supported");
+                self.unsupported(e)?;
+            }
+            let points = &mesh.positions[..file_vertices];
+            let radius = match radius {
+                // In the file's units, scaled like the vertices.
+                Some(r) => r * Mat3::from_mat4(to_world).determinant().abs().cbrt(),
+                None => match auto_radius(&mesh, points) {
+                    Some(rule) => rule.radius(),
+                    None => return Err(node.error("cannot choose a sphere radius: give raylab_radius")),
+                },
+            };
+            if !(radius > 0.0 && radius.is_finite()) {
+                return Err(node.error(format!("the sphere radius {radius} is not a positive finite number")));
+            }
+            let material = self.material(bsdf, None)?;
+            let spheres = vertex_spheres(points, radius);
+            self.scene.spheres.extend(spheres.into_iter().map(|sphere| SphereObject { sphere, material }));
+            return Ok(());
+        }
+        if mesh.indices.is_empty() {
+            return Err(node.error("the mesh has no faces (a point cloud): load it with raylab_spheres=true"));
+        }
+        let material = self.material(bsdf, radiance)?;
+        self.scene.meshes.push(MeshObject { mesh, material });
+        Ok(())
+    }
+
+    fn load_mesh_file(
+        &mut self,
+        shape: usize,
+        fnode: &super::resolve::Node,
+        filename: &str,
+        format: MeshFormat,
+    ) -> Result<LoadedMesh, LoadError> {
+        let Some(path) = self.r.find_file(shape, filename) else {
+            let folders: Vec<String> = self.r.search_folders(shape).iter().map(|d| d.display().to_string()).collect();
+            return Err(LoadError {
+                location: Some(fnode.attr_location("value")),
+                message: format!(
+                    "mesh file '{filename}' not found (searched: {}); for the report's models run \
+                     `raylab models fetch` or pass --models DIR",
+                    folders.join(", ")
+                ),
+            });
+        };
+        if let Some(m) = self.meshes.get(&path) {
+            return Ok(m.clone());
+        }
+        // The shape's type picks the reader, as in Mitsuba, whatever the extension.
+        let bytes = read_file_limited(&path, MESH_FILE_LIMIT)?;
+        let m = parse_mesh(&bytes, format, &path)?;
+        self.files.push(path.clone());
+        self.meshes.insert(path, m.clone());
+        Ok(m)
+    }
+
+    /// The radiance of an `area` emitter attached to a shape.
+    fn area_emitter(&mut self, o: Obj) -> Result<Option<Vec3>, LoadError> {
+        let ty = self.node_type(o.node)?;
+        if ty != "area" {
+            let e = self.r.node(o.at).error(format!("an emitter inside a shape must be 'area', found '{ty}'"));
+            self.unsupported(e)?;
+            return Ok(None);
+        }
+        let mut p = Props::new(self.r, o.node)?;
+        let l = self.spectrum(&mut p, "radiance", SpectrumUse::Emission)?;
+        if p.has("to_world") {
+            return Err(self.r.node(o.node).error("an area emitter takes its shape's transform, not a to_world"));
+        }
+        self.finish(&p)?;
+        let l = match l {
+            None => crate::scene::spectrum::uniform_spectrum(1.0, SpectrumUse::Emission),
+            Some(c) => c.constant_or(Vec3::ONE),
+        };
+        Ok(Some(l))
+    }
+}
+
+/// Mitsuba's rectangle: [−1, 1]² in the z = 0 plane, facing +z.
+fn rectangle() -> Mesh {
+    let mut m = Mesh::default();
+    let v = |x, y| Vec3::new(x, y, 0.0);
+    m.push_quad(v(-1.0, -1.0), v(1.0, -1.0), v(1.0, 1.0), v(-1.0, 1.0));
+    m
+}
+
+/// Mitsuba's cube: [−1, 1]³, faces pointing outwards.
+fn cube() -> Mesh {
+    let positions = (0..8)
+        .map(|i| {
+            let c = |bit: i32| if i & bit != 0 { 1.0 } else { -1.0 };
+            Vec3::new(c(1), c(2), c(4))
+        })
+        .collect();
+    let mut m = Mesh { positions, ..Default::default() };
+    // Each face as a counter-clockwise quad seen from outside.
+    for q in [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]] {
+        m.indices.push([q[0], q[1], q[2]]);
+        m.indices.push([q[0], q[2], q[3]]);
+    }
+    m
+}
+
+/// Area-weighted vertex normals (what Mitsuba computes for a mesh file without normals).
+fn smooth_normals(mesh: &Mesh) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; mesh.positions.len()];
+    for &[a, b, c] in &mesh.indices {
+        let (pa, pb, pc) = (mesh.positions[a as usize], mesh.positions[b as usize], mesh.positions[c as usize]);
+        let f = (pb - pa).cross(pc - pa);
+        for i in [a, b, c] {
+            n[i as usize] += f;
+        }
+    }
+    n.into_iter().map(|v| v.normalize_or_zero()).collect()
+}
+
+/// Applies `m` to positions and (by the inverse transpose) normals; a mirroring transform or `flip` reverses
+/// the winding so the geometric normal keeps facing the same side as the shading normals.
+fn transform_mesh(mesh: &mut Mesh, m: Mat4, flip: bool) {
+    for p in &mut mesh.positions {
+        *p = m.transform_point3(V3::from(*p)).into();
+    }
+    let normal_m = Mat3::from_mat4(m).inverse().transpose();
+    if let Some(ns) = &mut mesh.normals {
+        for n in ns.iter_mut() {
+            let t: Vec3 = (normal_m * V3::from(*n)).normalize_or_zero().into();
+            *n = if flip { -t } else { t };
+        }
+    }
+    if (Mat3::from_mat4(m).determinant() < 0.0) != flip {
+        for t in &mut mesh.indices {
+            t.swap(1, 2);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cube_faces_point_outwards() {
+        let m = cube();
+        for i in 0..m.indices.len() {
+            let t = m.triangle(i);
+            let c = (t.v[0] + t.v[1] + t.v[2]) / 3.0;
+            assert!(t.normal().dot(c) > 0.0, "triangle {i}");
+        }
+    }
+}
