@@ -50,6 +50,12 @@ impl Diffuse {
         }
         let wo = square_to_cosine_hemisphere(u2);
         let pdf = square_to_cosine_hemisphere_pdf(wo);
-        (pdf > 0.0).then_some(BsdfSample { wo, pdf, eta: 1.0, lobe: Lobes::DIFFUSE_REFLECTION, weight: self.reflectance })
+        (pdf > 0.0).then_some(BsdfSample {
+            wo,
+            pdf,
+            eta: 1.0,
+            lobe: Lobes::DIFFUSE_REFLECTION,
+            weight: self.reflectance,
+        })
     }
 }

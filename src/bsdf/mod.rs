@@ -12,9 +12,29 @@
 //! is built on the stack for each hit. Precomputed tables (plastic's diffuse Fresnel integrals, rough
 //! plastic's transmittance tables) live in the material and are borrowed.
 
+mod conductor;
+mod conductor_ior;
+mod dielectric;
 mod diffuse;
+pub mod fresnel;
+pub mod microfacet;
+mod plastic;
+mod roughconductor;
+mod roughdielectric;
+mod roughplastic;
+mod thindielectric;
 
+pub use conductor::Conductor;
+pub use conductor_ior::{conductor_ior, conductor_names};
+pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
+pub use fresnel::{DEFAULT_GLASS_ETA, DEFAULT_PLASTIC_ETA, dielectric_ior};
+pub use microfacet::{Microfacet, MicrofacetType};
+pub use plastic::{Plastic, PlasticParams, specular_sampling_weight};
+pub use roughconductor::RoughConductor;
+pub use roughdielectric::RoughDielectric;
+pub use roughplastic::{RoughPlastic, RoughPlasticParams, TRANSMITTANCE_RES};
+pub use thindielectric::ThinDielectric;
 
 use crate::geometry::Vec3;
 use glam::Vec2;
@@ -88,53 +108,84 @@ pub struct BsdfSample {
     pub weight: Vec3,
 }
 
-/// A BSDF at one surface point, its textures already evaluated.
+/// A BSDF at one surface point, its textures already evaluated. The plastics borrow their material's
+/// precomputed tables for `'a`.
 #[derive(Clone, Copy, Debug)]
-pub enum Bsdf {
+pub enum Bsdf<'a> {
     /// Lambertian reflection.
     Diffuse(Diffuse),
+    /// A smooth metal.
+    Conductor(Conductor),
+    /// A rough metal.
+    RoughConductor(RoughConductor),
+    /// A smooth dielectric interface.
+    Dielectric(Dielectric),
+    /// A thin dielectric slab.
+    ThinDielectric(ThinDielectric),
+    /// A rough dielectric interface.
+    RoughDielectric(RoughDielectric),
+    /// A smooth coating over a diffuse base.
+    Plastic(Plastic<'a>),
+    /// A rough coating over a diffuse base.
+    RoughPlastic(RoughPlastic<'a>),
 }
 
-impl Bsdf {
+/// Calls `$call` on whichever BSDF `$self` holds.
+macro_rules! dispatch {
+    ($self:expr, $b:ident => $call:expr) => {
+        match $self {
+            Bsdf::Diffuse($b) => $call,
+            Bsdf::Conductor($b) => $call,
+            Bsdf::RoughConductor($b) => $call,
+            Bsdf::Dielectric($b) => $call,
+            Bsdf::ThinDielectric($b) => $call,
+            Bsdf::RoughDielectric($b) => $call,
+            Bsdf::Plastic($b) => $call,
+            Bsdf::RoughPlastic($b) => $call,
+        }
+    };
+}
+
+impl Bsdf<'_> {
     /// The lobes this BSDF has.
     #[inline]
     pub fn lobes(&self) -> Lobes {
-        match self {
-            Bsdf::Diffuse(b) => b.lobes(),
-        }
+        dispatch!(self, b => b.lobes())
     }
 
     /// BSDF value times `|cos θo|`, for the pair of local directions (zero where the BSDF has no density,
     /// including every delta lobe).
     #[inline]
     pub fn eval(&self, wi: Vec3, wo: Vec3) -> Vec3 {
-        match self {
-            Bsdf::Diffuse(b) => b.eval(wi, wo),
-        }
+        dispatch!(self, b => b.eval(wi, wo))
     }
 
     /// Solid-angle density with which [`Bsdf::sample`] returns `wo` given `wi` (zero for delta lobes).
     #[inline]
     pub fn pdf(&self, wi: Vec3, wo: Vec3) -> f32 {
-        match self {
-            Bsdf::Diffuse(b) => b.pdf(wi, wo),
-        }
+        dispatch!(self, b => b.pdf(wi, wo))
     }
 
     /// [`Bsdf::eval`] and [`Bsdf::pdf`] together (they share most of their work).
     #[inline]
     pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
-        match self {
-            Bsdf::Diffuse(b) => b.eval_pdf(wi, wo),
-        }
+        dispatch!(self, b => b.eval_pdf(wi, wo))
     }
 
     /// Draws an outgoing direction for `wi` from the uniform numbers `u1` (lobe choice) and `u2`
     /// (direction), or `None` when `wi` is on a side the BSDF does not scatter from (or the sample is lost).
     #[inline]
     pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
+        dispatch!(self, b => b.sample(wi, u1, u2))
+    }
+
+    /// The fraction of light that passes straight through (`wo = -wi`) along the `Null` lobe, which only
+    /// the thin dielectric has (Mitsuba's `eval_null_transmission`); zero for the others.
+    #[inline]
+    pub fn eval_null_transmission(&self, wi: Vec3) -> Vec3 {
         match self {
-            Bsdf::Diffuse(b) => b.sample(wi, u1, u2),
+            Bsdf::ThinDielectric(b) => b.eval_null_transmission(wi),
+            _ => Vec3::ZERO,
         }
     }
 }
