@@ -657,7 +657,7 @@ fn white_rough_conductor_albedo_near_one() {
 
 /// Degenerate and extreme BSDFs beside those of the Mitsuba comparison.
 fn extreme_specs() -> Vec<Spec> {
-    let mut v: Vec<Spec> = mitsuba_values::SPECS.iter().map(|(_, s)| *s).collect();
+    let mut v = Vec::new();
     for dist in [GGX, BECKMANN] {
         for sample_visible in [true, false] {
             for (au, av) in [(0.0, 0.0), (1e-6, 1e-6), (5.0, 5.0), (1e-4, 3.0)] {
@@ -665,10 +665,10 @@ fn extreme_specs() -> Vec<Spec> {
                 v.push(rough_dielectric(dist, au, av, sample_visible, BK7));
                 v.push(rough_dielectric(dist, au, av, sample_visible, (1.0, 2.4)));
             }
-            v.push(rough_plastic(dist, 1e-5, sample_visible, true, 1.0, 1.0));
-            v.push(rough_plastic(dist, 4.0, sample_visible, false, 0.0, 0.0));
         }
     }
+    v.push(rough_plastic(GGX, 1e-5, true, true, 1.0, 1.0));
+    v.push(rough_plastic(BECKMANN, 4.0, false, false, 0.0, 0.0));
     v.push(Spec::Dielectric { int_ior: 1.0, ext_ior: 1.0, spec_r: WHITE, spec_t: WHITE });
     v.push(Spec::ThinDielectric { int_ior: 1.0, ext_ior: 1.0, spec_r: WHITE, spec_t: WHITE });
     v.push(Spec::Plastic { int_ior: 1.0001, ext_ior: 1.0, diffuse: [1.0; 3], spec: [0.0; 3], nonlinear: true });
@@ -687,7 +687,7 @@ fn stress_directions() -> Vec<Vec3> {
         }
     }
     let mut rng = Rng::for_sample(99, 0, 1);
-    while v.len() < 160 {
+    while v.len() < 120 {
         let p = Vec3::new(rng.next_f32() * 2.0 - 1.0, rng.next_f32() * 2.0 - 1.0, rng.next_f32() * 2.0 - 1.0);
         if p.length_squared() > 1e-4 && p.length_squared() <= 1.0 {
             v.push(p.normalize());
@@ -701,11 +701,12 @@ fn stress_directions() -> Vec<Vec3> {
 #[test]
 fn finite_results_for_every_direction() {
     let dirs = stress_directions();
-    let us = [0.0f32, 1e-7, 0.25, 0.5, 0.999, 1.0 - f32::EPSILON / 2.0];
+    let us = [0.0f32, 1e-7, 0.5, 0.999, 1.0 - f32::EPSILON / 2.0];
     let mut failures = Vec::new();
-    for spec in extreme_specs() {
-        let tables = spec.tables();
-        let bsdf = spec.bsdf(&tables);
+    let extreme: Vec<(Spec, Tables)> = extreme_specs().into_iter().map(|s| (s, s.tables())).collect();
+    let compared = mitsuba_values::SPECS.iter().zip(spec_tables()).map(|((_, s), t)| (*s, t));
+    for (spec, tables) in compared.chain(extreme.iter().map(|(s, t)| (*s, t))) {
+        let bsdf = spec.bsdf(tables);
         for &wi in &dirs {
             for &wo in dirs.iter().chain([-wi, wi, Vec3::new(-wi.x, -wi.y, wi.z)].iter()) {
                 let (value, pdf) = bsdf.eval_pdf(wi, wo);

@@ -10,7 +10,11 @@
 //!
 //! `alpha_u` is the roughness along the local `x` axis, `alpha_v` along `y`; both are clamped below at
 //! `1e-4`, as Mitsuba does. The Beckmann Smith term uses Mitsuba's rational approximation (under 0.35%
-//! relative error), not the exact `erf` expression, so that values agree with Mitsuba's.
+//! relative error), not the exact `erf` expression, so that values agree with Mitsuba's. A consequence,
+//! shared with Mitsuba: the visible-normal density `D G1(wi) |wi·m| / cos θi` reported for Beckmann is the
+//! density of the exact visible-normal sampler only up to the factor `G1_exact(wi) / G1_approx(wi)`, so
+//! it integrates to within 0.35% of 1 (1 at normal incidence, the largest difference at grazing). Keeping
+//! Mitsuba's approximation keeps estimates equal in expectation to Mitsuba's; GGX has no such difference.
 
 use super::fresnel::{fresnel_dielectric, reflect_about, refract_about};
 use crate::geometry::Vec3;

@@ -11,6 +11,20 @@
 //! The structs are plain values: textures are evaluated by the material before a `Bsdf` is made, so a `Bsdf`
 //! is built on the stack for each hit. Precomputed tables (plastic's diffuse Fresnel integrals, rough
 //! plastic's transmittance tables) live in the material and are borrowed.
+//!
+//! | Mitsuba plugin | struct | made once per material |
+//! |---|---|---|
+//! | `diffuse` | [`Diffuse`] | — |
+//! | `conductor` | [`Conductor`] | `eta`, `k` from [`conductor_ior`] for a named `material` |
+//! | `roughconductor` | [`RoughConductor`] | as `conductor` |
+//! | `dielectric` | [`Dielectric`] | `eta = int_ior / ext_ior` ([`dielectric_ior`] for names) |
+//! | `thindielectric` | [`ThinDielectric`] | as `dielectric` |
+//! | `roughdielectric` | [`RoughDielectric`] | as `dielectric` |
+//! | `plastic` | [`Plastic`] | [`PlasticParams`] (borrowed) |
+//! | `roughplastic` | [`RoughPlastic`] | [`RoughPlasticParams`] (borrowed; its tables take milliseconds) |
+//!
+//! Radiance transport only: refraction scales radiance by `1/η²` as Mitsuba's `TransportMode::Radiance`.
+//! Where these differ from Mitsuba 3 the file of the BSDF says so and why.
 
 mod conductor;
 mod conductor_ior;
