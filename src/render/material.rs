@@ -2,9 +2,12 @@
 //! precomputation once per material, texture lookups per hit, and the composite plugins (`twosided`, `mask`,
 //! `blendbsdf`, `null`) in Mitsuba 3's semantics.
 
-use crate::bsdf::{Bsdf, BsdfSample, Diffuse, Lobes};
+use crate::bsdf::{
+    Bsdf, BsdfSample, Conductor, Dielectric, Diffuse, Lobes, MicrofacetType, Plastic, PlasticParams, RoughConductor,
+    RoughDielectric, RoughPlastic, RoughPlasticParams, ThinDielectric,
+};
 use crate::geometry::Vec3;
-use crate::scene::{BsdfDesc, FloatParam, SpectrumParam, TextureDesc};
+use crate::scene::{BsdfDesc, FloatParam, MicrofacetKind, SpectrumParam, TextureDesc};
 use glam::Vec2;
 
 /// A BSDF ready to be evaluated at any surface point: the description plus what it precomputes.
@@ -43,6 +46,27 @@ pub enum PreparedBsdf {
 #[derive(Clone, Debug)]
 pub struct Leaf {
     desc: BsdfDesc,
+    /// The coating of a smooth `plastic`.
+    plastic: Option<PlasticParams>,
+    /// The coating and tables of a `roughplastic`.
+    rough_plastic: Option<Box<RoughPlasticParams>>,
+}
+
+fn microfacet(k: MicrofacetKind) -> MicrofacetType {
+    match k {
+        MicrofacetKind::Beckmann => MicrofacetType::Beckmann,
+        MicrofacetKind::Ggx => MicrofacetType::Ggx,
+    }
+}
+
+/// Mean over the channels (and texels) of a parameter: what Mitsuba's `Texture::mean` gives, for the
+/// plastics' lobe-sampling weights.
+fn param_mean(p: &SpectrumParam, textures: &[TextureDesc]) -> f32 {
+    let c = match p {
+        SpectrumParam::Constant(c) => *c,
+        SpectrumParam::Texture(t) => textures.get(*t as usize).map_or(Vec3::ZERO, |t| t.mean()),
+    };
+    (c.x + c.y + c.z) / 3.0
 }
 
 #[inline]
@@ -62,36 +86,130 @@ fn scalar(p: &FloatParam, uv: Vec2, textures: &[TextureDesc]) -> f32 {
 }
 
 impl Leaf {
+    fn new(desc: &BsdfDesc, textures: &[TextureDesc]) -> Self {
+        let (mut plastic, mut rough_plastic) = (None, None);
+        if let BsdfDesc::Plastic {
+            rough,
+            diffuse_reflectance,
+            specular_reflectance,
+            int_ior,
+            ext_ior,
+            nonlinear,
+            sample_visible,
+            ..
+        } = desc
+        {
+            let eta = int_ior / ext_ior;
+            let (dm, sm) = (param_mean(diffuse_reflectance, textures), param_mean(specular_reflectance, textures));
+            match rough {
+                None => plastic = Some(PlasticParams::new(eta, *nonlinear).with_texture_means(dm, sm)),
+                Some((kind, alpha)) => {
+                    rough_plastic = Some(Box::new(
+                        RoughPlasticParams::new(microfacet(*kind), *alpha, eta, *sample_visible, *nonlinear)
+                            .with_texture_means(dm, sm),
+                    ))
+                }
+            }
+        }
+        Leaf { desc: desc.clone(), plastic, rough_plastic }
+    }
+
     /// The local-frame BSDF at texture coordinates `uv`.
     #[inline]
-    fn at(&self, uv: Vec2, textures: &[TextureDesc]) -> Bsdf {
+    fn at(&self, uv: Vec2, textures: &[TextureDesc]) -> Bsdf<'_> {
+        let sp = |p: &SpectrumParam| spectrum(p, uv, textures);
+        let index = |eta: &Option<SpectrumParam>, k: &Option<SpectrumParam>| match (eta, k) {
+            // Mitsuba's material "none": eta 0, k 1, reflectance 1 at every angle.
+            (None, None) => (Vec3::ZERO, Vec3::ONE),
+            (e, k) => (e.as_ref().map_or(Vec3::ZERO, sp), k.as_ref().map_or(Vec3::ONE, sp)),
+        };
         match &self.desc {
-            BsdfDesc::Diffuse { reflectance } => {
-                Bsdf::Diffuse(Diffuse { reflectance: spectrum(reflectance, uv, textures) })
+            BsdfDesc::Diffuse { reflectance } => Bsdf::Diffuse(Diffuse { reflectance: sp(reflectance) }),
+            BsdfDesc::Conductor { eta, k, specular_reflectance } => {
+                let (eta, k) = index(eta, k);
+                Bsdf::Conductor(Conductor { eta, k, specular_reflectance: sp(specular_reflectance) })
             }
+            BsdfDesc::RoughConductor {
+                distribution,
+                alpha_u,
+                alpha_v,
+                eta,
+                k,
+                specular_reflectance,
+                sample_visible,
+                ..
+            } => {
+                let (eta, k) = index(eta, k);
+                Bsdf::RoughConductor(RoughConductor {
+                    distribution: microfacet(*distribution),
+                    alpha_u: scalar(alpha_u, uv, textures),
+                    alpha_v: scalar(alpha_v, uv, textures),
+                    sample_visible: *sample_visible,
+                    eta,
+                    k,
+                    specular_reflectance: sp(specular_reflectance),
+                })
+            }
+            BsdfDesc::Dielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance } => {
+                Bsdf::Dielectric(Dielectric {
+                    eta: int_ior / ext_ior,
+                    specular_reflectance: sp(specular_reflectance),
+                    specular_transmittance: sp(specular_transmittance),
+                })
+            }
+            BsdfDesc::ThinDielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance } => {
+                Bsdf::ThinDielectric(ThinDielectric {
+                    eta: int_ior / ext_ior,
+                    specular_reflectance: sp(specular_reflectance),
+                    specular_transmittance: sp(specular_transmittance),
+                })
+            }
+            BsdfDesc::RoughDielectric {
+                distribution,
+                alpha_u,
+                alpha_v,
+                int_ior,
+                ext_ior,
+                specular_reflectance,
+                specular_transmittance,
+                sample_visible,
+            } => Bsdf::RoughDielectric(RoughDielectric {
+                distribution: microfacet(*distribution),
+                alpha_u: scalar(alpha_u, uv, textures),
+                alpha_v: scalar(alpha_v, uv, textures),
+                sample_visible: *sample_visible,
+                eta: int_ior / ext_ior,
+                specular_reflectance: sp(specular_reflectance),
+                specular_transmittance: sp(specular_transmittance),
+            }),
+            BsdfDesc::Plastic { diffuse_reflectance, specular_reflectance, .. } => {
+                let (d, s) = (sp(diffuse_reflectance), sp(specular_reflectance));
+                match (&self.plastic, &self.rough_plastic) {
+                    (Some(p), _) => Bsdf::Plastic(Plastic::new(p, d, s)),
+                    (None, Some(p)) => Bsdf::RoughPlastic(RoughPlastic::new(p, d, s)),
+                    (None, None) => Bsdf::Diffuse(Diffuse { reflectance: d }),
+                }
+            }
+            // Composites are never leaves (see PreparedBsdf::new).
             _ => Bsdf::Diffuse(Diffuse { reflectance: Vec3::ZERO }),
         }
     }
 }
 
 impl PreparedBsdf {
-    /// Prepares a description (precomputing its tables).
-    pub fn new(desc: &BsdfDesc) -> Self {
+    /// Prepares a description (precomputing its tables; `textures` for the means some of them need).
+    pub fn new(desc: &BsdfDesc, textures: &[TextureDesc]) -> Self {
+        let prep = |d: &BsdfDesc| Box::new(Self::new(d, textures));
         match desc {
-            BsdfDesc::TwoSided { front, back } => PreparedBsdf::TwoSided {
-                front: Box::new(Self::new(front)),
-                back: (back != front).then(|| Box::new(Self::new(back))),
-            },
-            BsdfDesc::Mask { opacity, bsdf } => {
-                PreparedBsdf::Mask { opacity: *opacity, inner: Box::new(Self::new(bsdf)) }
+            BsdfDesc::TwoSided { front, back } => {
+                PreparedBsdf::TwoSided { front: prep(front), back: (back != front).then(|| prep(back)) }
             }
-            BsdfDesc::Blend { weight, first, second } => PreparedBsdf::Blend {
-                weight: *weight,
-                first: Box::new(Self::new(first)),
-                second: Box::new(Self::new(second)),
-            },
+            BsdfDesc::Mask { opacity, bsdf } => PreparedBsdf::Mask { opacity: *opacity, inner: prep(bsdf) },
+            BsdfDesc::Blend { weight, first, second } => {
+                PreparedBsdf::Blend { weight: *weight, first: prep(first), second: prep(second) }
+            }
             BsdfDesc::Null => PreparedBsdf::Null,
-            leaf => PreparedBsdf::Leaf(Leaf { desc: leaf.clone() }),
+            leaf => PreparedBsdf::Leaf(Leaf::new(leaf, textures)),
         }
     }
 

@@ -43,7 +43,7 @@ impl RenderScene {
     pub fn build(scene: Scene, accel_name: &str, params: &AccelParams) -> Result<Self, AccelError> {
         let phong = PhongView::of(&scene);
         let (lights, sphere_lights, mesh_lights) = LightSet::new(&scene);
-        let bsdfs = scene.materials.iter().map(|m| PreparedBsdf::new(&m.bsdf)).collect();
+        let bsdfs = scene.materials.iter().map(|m| PreparedBsdf::new(&m.bsdf, &scene.textures)).collect();
         let mut g = Geometry {
             spheres: scene.spheres.iter().map(|s| s.sphere).collect(),
             sphere_materials: scene.spheres.iter().map(|s| s.material).collect(),
