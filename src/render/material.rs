@@ -213,19 +213,30 @@ impl PreparedBsdf {
         }
     }
 
-    /// The BSDF at one surface point (texture coordinates `uv`).
+    /// The BSDF at one surface point (texture coordinates `uv`); a leaf's textures are looked up once here.
     #[inline]
     pub fn at<'a>(&'a self, uv: Vec2, textures: &'a [TextureDesc]) -> SurfaceBsdf<'a> {
-        SurfaceBsdf { prepared: self, uv, textures }
+        match self {
+            PreparedBsdf::Leaf(l) => SurfaceBsdf::Leaf(l.at(uv, textures)),
+            _ => SurfaceBsdf::Composite { prepared: self, uv, textures },
+        }
     }
 }
 
 /// A prepared BSDF at one surface point, evaluated in the local shading frame (`z` the shading normal).
 #[derive(Clone, Copy)]
-pub struct SurfaceBsdf<'a> {
-    prepared: &'a PreparedBsdf,
-    uv: Vec2,
-    textures: &'a [TextureDesc],
+pub enum SurfaceBsdf<'a> {
+    /// A leaf, its parameters evaluated.
+    Leaf(Bsdf<'a>),
+    /// A composite, whose children are evaluated as needed.
+    Composite {
+        /// The composite.
+        prepared: &'a PreparedBsdf,
+        /// Texture coordinates of the point.
+        uv: Vec2,
+        /// The scene's textures.
+        textures: &'a [TextureDesc],
+    },
 }
 
 #[inline]
@@ -234,20 +245,25 @@ fn flip_z(v: Vec3) -> Vec3 {
 }
 
 impl<'a> SurfaceBsdf<'a> {
-    fn child(&self, p: &'a PreparedBsdf) -> SurfaceBsdf<'a> {
-        SurfaceBsdf { prepared: p, ..*self }
+    fn child(uv: Vec2, textures: &'a [TextureDesc], p: &'a PreparedBsdf) -> SurfaceBsdf<'a> {
+        p.at(uv, textures)
     }
 
     /// The lobes it has.
     pub fn lobes(&self) -> Lobes {
-        match self.prepared {
-            PreparedBsdf::Leaf(l) => l.at(self.uv, self.textures).lobes(),
+        let (prepared, uv, textures) = match *self {
+            SurfaceBsdf::Leaf(b) => return b.lobes(),
+            SurfaceBsdf::Composite { prepared, uv, textures } => (prepared, uv, textures),
+        };
+        let child = |p| Self::child(uv, textures, p).lobes();
+        match prepared {
+            PreparedBsdf::Leaf(l) => l.at(uv, textures).lobes(),
             PreparedBsdf::TwoSided { front, back } => {
-                let f = self.child(front).lobes();
-                back.as_ref().map_or(f, |b| f | self.child(b).lobes())
+                let f = child(front);
+                back.as_ref().map_or(f, |b| f | child(b))
             }
-            PreparedBsdf::Mask { inner, .. } => self.child(inner).lobes() | Lobes::NULL,
-            PreparedBsdf::Blend { first, second, .. } => self.child(first).lobes() | self.child(second).lobes(),
+            PreparedBsdf::Mask { inner, .. } => child(inner) | Lobes::NULL,
+            PreparedBsdf::Blend { first, second, .. } => child(first) | child(second),
             PreparedBsdf::Null => Lobes::NULL,
         }
     }
@@ -258,28 +274,34 @@ impl<'a> SurfaceBsdf<'a> {
     }
 
     /// Value (times the cosine) and density of `wo`.
+    #[inline]
     pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
-        match self.prepared {
-            PreparedBsdf::Leaf(l) => l.at(self.uv, self.textures).eval_pdf(wi, wo),
+        let (prepared, uv, textures) = match *self {
+            SurfaceBsdf::Leaf(b) => return b.eval_pdf(wi, wo),
+            SurfaceBsdf::Composite { prepared, uv, textures } => (prepared, uv, textures),
+        };
+        let child = |p| Self::child(uv, textures, p);
+        match prepared {
+            PreparedBsdf::Leaf(l) => l.at(uv, textures).eval_pdf(wi, wo),
             PreparedBsdf::TwoSided { front, back } => match back {
                 // One BSDF on both sides: mirror the pair onto the front side.
                 None => {
                     let wo = if wi.z < 0.0 { flip_z(wo) } else { wo };
-                    self.child(front).eval_pdf(Vec3::new(wi.x, wi.y, wi.z.abs()), wo)
+                    child(front).eval_pdf(Vec3::new(wi.x, wi.y, wi.z.abs()), wo)
                 }
-                Some(b) if wi.z < 0.0 => self.child(b).eval_pdf(flip_z(wi), flip_z(wo)),
-                Some(_) if wi.z > 0.0 => self.child(front).eval_pdf(wi, wo),
+                Some(b) if wi.z < 0.0 => child(b).eval_pdf(flip_z(wi), flip_z(wo)),
+                Some(_) if wi.z > 0.0 => child(front).eval_pdf(wi, wo),
                 Some(_) => (Vec3::ZERO, 0.0),
             },
             PreparedBsdf::Mask { opacity, inner } => {
-                let o = scalar(opacity, self.uv, self.textures).clamp(0.0, 1.0);
-                let (v, p) = self.child(inner).eval_pdf(wi, wo);
+                let o = scalar(opacity, uv, textures).clamp(0.0, 1.0);
+                let (v, p) = child(inner).eval_pdf(wi, wo);
                 (v * o, p * o)
             }
             PreparedBsdf::Blend { weight, first, second } => {
-                let w = scalar(weight, self.uv, self.textures).clamp(0.0, 1.0);
-                let (v0, p0) = self.child(first).eval_pdf(wi, wo);
-                let (v1, p1) = self.child(second).eval_pdf(wi, wo);
+                let w = scalar(weight, uv, textures).clamp(0.0, 1.0);
+                let (v0, p0) = child(first).eval_pdf(wi, wo);
+                let (v1, p1) = child(second).eval_pdf(wi, wo);
                 (v0 * (1.0 - w) + v1 * w, p0 * (1.0 - w) + p1 * w)
             }
             PreparedBsdf::Null => (Vec3::ZERO, 0.0),
@@ -287,29 +309,35 @@ impl<'a> SurfaceBsdf<'a> {
     }
 
     /// Draws `wo` for `wi` from `u1` (lobe choice) and `u2` (direction).
+    #[inline]
     pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
-        match self.prepared {
-            PreparedBsdf::Leaf(l) => l.at(self.uv, self.textures).sample(wi, u1, u2),
+        let (prepared, uv, textures) = match *self {
+            SurfaceBsdf::Leaf(b) => return b.sample(wi, u1, u2),
+            SurfaceBsdf::Composite { prepared, uv, textures } => (prepared, uv, textures),
+        };
+        let child = |p| Self::child(uv, textures, p);
+        match prepared {
+            PreparedBsdf::Leaf(l) => l.at(uv, textures).sample(wi, u1, u2),
             PreparedBsdf::TwoSided { front, back } => match back {
                 None => {
-                    let mut s = self.child(front).sample(Vec3::new(wi.x, wi.y, wi.z.abs()), u1, u2)?;
+                    let mut s = child(front).sample(Vec3::new(wi.x, wi.y, wi.z.abs()), u1, u2)?;
                     if wi.z < 0.0 {
                         s.wo = flip_z(s.wo);
                     }
                     Some(s)
                 }
                 Some(b) if wi.z < 0.0 => {
-                    let mut s = self.child(b).sample(flip_z(wi), u1, u2)?;
+                    let mut s = child(b).sample(flip_z(wi), u1, u2)?;
                     s.wo = flip_z(s.wo);
                     Some(s)
                 }
-                Some(_) if wi.z > 0.0 => self.child(front).sample(wi, u1, u2),
+                Some(_) if wi.z > 0.0 => child(front).sample(wi, u1, u2),
                 Some(_) => None,
             },
             PreparedBsdf::Mask { opacity, inner } => {
-                let o = scalar(opacity, self.uv, self.textures).clamp(0.0, 1.0);
+                let o = scalar(opacity, uv, textures).clamp(0.0, 1.0);
                 if u1 < o {
-                    let mut s = self.child(inner).sample(wi, u1 / o, u2)?;
+                    let mut s = child(inner).sample(wi, u1 / o, u2)?;
                     s.pdf *= o;
                     Some(s)
                 } else {
@@ -317,10 +345,10 @@ impl<'a> SurfaceBsdf<'a> {
                 }
             }
             PreparedBsdf::Blend { weight, first, second } => {
-                let w = scalar(weight, self.uv, self.textures).clamp(0.0, 1.0);
+                let w = scalar(weight, uv, textures).clamp(0.0, 1.0);
                 let (chosen, other, pc, u1) =
                     if u1 > w { (first, second, 1.0 - w, (u1 - w) / (1.0 - w)) } else { (second, first, w, u1 / w) };
-                let mut s = self.child(chosen).sample(wi, u1.min(ONE_MINUS_EPSILON), u2)?;
+                let mut s = child(chosen).sample(wi, u1.min(ONE_MINUS_EPSILON), u2)?;
                 if s.lobe.intersects(Lobes::DELTA) {
                     // A delta lobe has no density to mix with the other's: its weight is its value over its
                     // probability, the choice's probability included.
@@ -328,7 +356,7 @@ impl<'a> SurfaceBsdf<'a> {
                     return Some(s);
                 }
                 // One-sample combination of both lobes' densities (as Mitsuba's blendbsdf).
-                let (vo, po) = self.child(other).eval_pdf(wi, s.wo);
+                let (vo, po) = child(other).eval_pdf(wi, s.wo);
                 let value = s.weight * s.pdf * pc + vo * (1.0 - pc);
                 let pdf = s.pdf * pc + po * (1.0 - pc);
                 if pdf.is_nan() || pdf <= 0.0 {

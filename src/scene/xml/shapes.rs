@@ -70,7 +70,8 @@ impl Builder<'_> {
                     return Err(node.error(format!("a '{ty}' shape needs a filename")));
                 };
                 let face_normals = p.bool("face_normals")?.unwrap_or(false);
-                p.bool("flip_tex_coords")?;
+                // Mitsuba flips v for OBJ files by default (their v runs up the image), not for PLY.
+                let flip_tex_coords = p.bool("flip_tex_coords")?.unwrap_or(ty == "obj");
                 let as_spheres = p.bool("raylab_spheres")?.unwrap_or(false);
                 let radius = p.float("raylab_radius")?;
                 if radius.is_some() && !as_spheres {
@@ -90,6 +91,11 @@ impl Builder<'_> {
                     Err(e) => return Err(e),
                 };
                 let mut mesh = loaded.mesh;
+                if flip_tex_coords && let Some(uvs) = &mut mesh.uvs {
+                    for uv in uvs.iter_mut() {
+                        uv.y = 1.0 - uv.y;
+                    }
+                }
                 if face_normals {
                     mesh.normals = None;
                 } else if mesh.normals.is_none() && !as_spheres && !mesh.indices.is_empty() {
@@ -210,17 +216,22 @@ fn cube() -> Mesh {
     m
 }
 
-/// Area-weighted vertex normals (what Mitsuba computes for a mesh file without normals).
+/// Vertex normals for a mesh file without them, as Mitsuba computes them: each face's unit normal added to
+/// its corners weighted by the corner's interior angle (Thürmer and Wüthrich, "Computing Vertex Normals from
+/// Polygonal Facets", JGT 1998).
 fn smooth_normals(mesh: &Mesh) -> Vec<Vec3> {
     let mut n = vec![Vec3::ZERO; mesh.positions.len()];
     for &[a, b, c] in &mesh.indices {
-        let (pa, pb, pc) = (mesh.positions[a as usize], mesh.positions[b as usize], mesh.positions[c as usize]);
-        let f = (pb - pa).cross(pc - pa);
-        for i in [a, b, c] {
-            n[i as usize] += f;
+        let p = [a, b, c].map(|i| mesh.positions[i as usize]);
+        let Some(face) = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize() else { continue };
+        for (k, &i) in [a, b, c].iter().enumerate() {
+            let e1 = (p[(k + 1) % 3] - p[k]).normalize_or_zero();
+            let e2 = (p[(k + 2) % 3] - p[k]).normalize_or_zero();
+            let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
+            n[i as usize] += face * angle;
         }
     }
-    n.into_iter().map(|v| v.normalize_or_zero()).collect()
+    n.into_iter().map(|v| v.try_normalize().unwrap_or(Vec3::X)).collect()
 }
 
 /// Applies `m` to positions and (by the inverse transpose) normals; a mirroring transform or `flip` reverses
