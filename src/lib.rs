@@ -29,8 +29,10 @@ pub mod accel;
 pub mod bench;
 pub mod bsdf;
 pub mod geometry;
+pub mod image;
 pub mod render;
 pub mod scene;
 pub mod settings;
+pub mod texture;
 
 pub use settings::Settings;

@@ -31,6 +31,8 @@ pub enum Command {
     Models(ModelsCommand),
     /// Print what a scene file (.xml) or mesh (.obj, .ply) holds: counts, bounds, materials, lights.
     Info(InfoArgs),
+    /// Compare an image with a reference: Mitsuba's z-test with --variance, else the relative MSE.
+    Compare(crate::compare_cmd::CompareArgs),
 }
 
 /// `raylab models ...`.

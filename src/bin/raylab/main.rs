@@ -2,6 +2,7 @@
 
 mod bench_cmd;
 mod cli;
+mod compare_cmd;
 mod info_cmd;
 mod models_cmd;
 mod render_cmd;
@@ -31,6 +32,7 @@ fn main() -> ExitCode {
         cli::Command::Bench(b) => bench_cmd::run(&b),
         cli::Command::Models(m) => models_cmd::run(&m),
         cli::Command::Info(i) => info_cmd::run(&i),
+        cli::Command::Compare(c) => return compare_cmd::run(&c),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,110 @@
+//! Textures as Mitsuba 3 defines them: [`bitmap`] (an image looked up in uv space), [`checkerboard`] and
+//! constant values, evaluated as linear RGB ([`Texture::eval_rgb`], Mitsuba's `eval` in its RGB variants) or as
+//! one channel ([`Texture::eval_mono`], Mitsuba's `eval_1`, which a `mask` BSDF's opacity or a roughness reads).
+//!
+//! # uv conventions (what a shape or mesh loader must follow)
+//! - A bitmap maps `u` to columns and `v` to rows **counted from the first row stored in the file**, which is
+//!   the top of the image as viewed: `(0, 0)` is the top-left corner, `v = 1` the bottom edge. The bitmap
+//!   itself never flips `v`. Texel `(i, j)` has its centre at `((i + 0.5) / W, (j + 0.5) / H)`.
+//! - Mitsuba's OBJ loader flips `v` while parsing (`flip_tex_coords`, default **true**: `v ← 1 − v` for every
+//!   `vt`), so that the OBJ convention (`v = 0` at the bottom of the image) lands on the bottom row. Its PLY
+//!   loader has the same option with default **false**. A mesh loader must apply the flip to match Mitsuba.
+//! - Mitsuba's sphere has `uv = (φ / 2π, θ / π)` in object space; its rectangle `uv = ((x + 1) / 2, (y + 1) / 2)`.
+//! - `to_uv` (a 3×3 affine matrix, see [`to_uv_from_4x4`]) is applied to the surface's uv before the lookup.
+//!
+//! # One channel
+//! For a one-channel (grey) bitmap `eval_mono` is its value and `eval_rgb` the value in all three channels; for
+//! an RGB bitmap `eval_mono` is the luminance of the interpolated colour, `0.212671 r + 0.715160 g + 0.072169 b`.
+//! A constant RGB colour's `eval_mono` is the plain mean `(r + g + b) / 3` (Mitsuba's `srgb` spectrum), a
+//! constant float's its value (`uniform`).
+
+pub mod bitmap;
+pub mod checkerboard;
+
+pub use bitmap::{BitmapCache, BitmapData, BitmapParams, BitmapTexture, FilterType, StorageFormat, WrapMode};
+pub use checkerboard::Checkerboard;
+
+use crate::geometry::Vec3;
+use glam::{Mat3, Mat4, Vec2};
+
+/// A texture: a value that varies (or not) over a surface's uv coordinates. Cheap to clone (bitmap data is
+/// shared); evaluation allocates nothing.
+#[derive(Clone, Debug)]
+pub enum Texture {
+    /// A constant colour (Mitsuba's `srgb` / `<rgb>` value in RGB variants).
+    Rgb(Vec3),
+    /// A constant number (Mitsuba's `uniform` / `<float>` value).
+    Uniform(f32),
+    /// An image.
+    Bitmap(BitmapTexture),
+    /// Two alternating textures.
+    Checkerboard(Box<Checkerboard>),
+}
+
+impl Texture {
+    /// The linear RGB value at `uv`.
+    #[inline]
+    pub fn eval_rgb(&self, uv: Vec2) -> Vec3 {
+        match self {
+            Self::Rgb(c) => *c,
+            Self::Uniform(v) => Vec3::splat(*v),
+            Self::Bitmap(b) => b.eval_rgb(uv),
+            Self::Checkerboard(c) => c.eval_rgb(uv),
+        }
+    }
+
+    /// One channel at `uv`, as Mitsuba's `eval_1`.
+    #[inline]
+    pub fn eval_mono(&self, uv: Vec2) -> f32 {
+        match self {
+            Self::Rgb(c) => rgb_mean(*c),
+            Self::Uniform(v) => *v,
+            Self::Bitmap(b) => b.eval_mono(uv),
+            Self::Checkerboard(c) => c.eval_mono(uv),
+        }
+    }
+
+    /// The texture's mean over the unit uv square, as Mitsuba's `mean()`: luminance for RGB bitmaps, the
+    /// channel mean for constant colours.
+    pub fn mean(&self) -> f32 {
+        match self {
+            Self::Rgb(c) => rgb_mean(*c),
+            Self::Uniform(v) => *v,
+            Self::Bitmap(b) => b.mean(),
+            Self::Checkerboard(c) => c.mean(),
+        }
+    }
+
+    /// Whether the value depends on uv.
+    pub fn is_spatially_varying(&self) -> bool {
+        matches!(self, Self::Bitmap(_) | Self::Checkerboard(_))
+    }
+}
+
+#[inline]
+fn rgb_mean(c: Vec3) -> f32 {
+    (c.x + c.y + c.z) / 3.0
+}
+
+/// Luminance of linear sRGB / Rec. 709 primaries, with Mitsuba's coefficients, summed left to right.
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    c.x * 0.212671 + c.y * 0.715160 + c.z * 0.072169
+}
+
+/// Mitsuba's reduction of a 4×4 `to_uv` transform to the 3×3 affine uv transform: the upper-left 2×2 block and
+/// the translation column's first two entries; the z row and column are dropped.
+pub fn to_uv_from_4x4(m: Mat4) -> Mat3 {
+    Mat3::from_cols(
+        glam::Vec3::new(m.x_axis.x, m.x_axis.y, 0.0),
+        glam::Vec3::new(m.y_axis.x, m.y_axis.y, 0.0),
+        glam::Vec3::new(m.w_axis.x, m.w_axis.y, 1.0),
+    )
+}
+
+/// Applies an affine uv transform: `(M · (u, v, 1)).xy`.
+#[inline]
+pub fn apply_to_uv(m: &Mat3, uv: Vec2) -> Vec2 {
+    let p = *m * glam::Vec3::new(uv.x, uv.y, 1.0);
+    Vec2::new(p.x, p.y)
+}
