@@ -251,7 +251,7 @@ impl ReadImage {
 }
 
 /// The inverse of the sRGB transfer function (IEC 61966-2-1), in double precision and rounded once to
-/// `f32`: within an ulp of Dr.Jit's rational approximation that Mitsuba's textures use.
+/// `f32` (Mitsuba's textures use Dr.Jit's rational fit of it, which is within about 2·10⁻⁶ relative).
 #[inline]
 pub fn srgb_to_linear(x: f32) -> f32 {
     let x = f64::from(x);

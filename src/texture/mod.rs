@@ -105,6 +105,8 @@ pub fn to_uv_from_4x4(m: Mat4) -> Mat3 {
 /// Applies an affine uv transform: `(M · (u, v, 1)).xy`.
 #[inline]
 pub fn apply_to_uv(m: &Mat3, uv: Vec2) -> Vec2 {
-    let p = *m * glam::Vec3::new(uv.x, uv.y, 1.0);
-    Vec2::new(p.x, p.y)
+    // Mitsuba's order: the translation, then each column fused in.
+    let x = m.y_axis.x.mul_add(uv.y, m.x_axis.x.mul_add(uv.x, m.z_axis.x));
+    let y = m.y_axis.y.mul_add(uv.y, m.x_axis.y.mul_add(uv.x, m.z_axis.y));
+    Vec2::new(x, y)
 }

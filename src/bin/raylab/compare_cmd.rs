@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 /// Options of `raylab compare`.
 #[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
 pub struct CompareArgs {
     /// The image under test (.exr, .pfm, .hdr, .png, ...; linear, 8-bit formats decoded from sRGB).
     pub image: PathBuf,
