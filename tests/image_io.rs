@@ -210,6 +210,13 @@ fn ldr_formats_and_hdr() {
         "{:?}",
         r.image.pixels[5]
     );
+    // Mitsuba writes the signature `#?RGBE`.
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(bytes.starts_with(b"#?RADIANCE\n"));
+    let mitsuba_style = [&b"#?RGBE\n"[..], &bytes[11..]].concat();
+    let p2 = dir.path().join("mitsuba.hdr");
+    std::fs::write(&p2, mitsuba_style).unwrap();
+    assert_eq!(read_image(&p2).unwrap().image, r.image);
 }
 
 /// Mitsuba's reference images: 32-bit float RGB, PIZ; every one reads with sane values, and one matches the
@@ -289,6 +296,22 @@ fn png_claiming(width: u32, height: u32) -> Vec<u8> {
     png
 }
 
+/// A 24-bit BMP header (BITMAPINFOHEADER) with no pixel data.
+fn bmp_claiming(width: i32, height: i32) -> Vec<u8> {
+    let mut b = b"BM".to_vec();
+    b.extend_from_slice(&(54u32 + 16).to_le_bytes());
+    b.extend_from_slice(&[0; 4]);
+    b.extend_from_slice(&54u32.to_le_bytes());
+    b.extend_from_slice(&40u32.to_le_bytes());
+    b.extend_from_slice(&width.to_le_bytes());
+    b.extend_from_slice(&height.to_le_bytes());
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&24u16.to_le_bytes());
+    b.extend_from_slice(&[0; 24]);
+    b.extend_from_slice(&[0; 16]);
+    b
+}
+
 /// Replaces the EXR header's data and display windows (box2i: min x, min y, max x, max y).
 fn exr_claiming(valid: &[u8], max_x: i32, max_y: i32) -> Vec<u8> {
     let mut bytes = valid.to_vec();
@@ -324,6 +347,8 @@ fn hostile_inputs_give_errors() {
         ("huge.pfm", b"PF\n40000 25000\n-1\n".to_vec()),
         ("huge.png", png_claiming(40_000, 25_000)),
         ("huge2.pfm", b"Pf\n18446744073709551615 18446744073709551615\n-1\n".to_vec()),
+        ("huge.hdr", b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 25000 +X 40000\n\x02\x02".to_vec()),
+        ("huge.bmp", bmp_claiming(40_000, 25_000)),
     ] {
         let e = msg(&put(name, &bytes));
         assert!(matches!(e, ImageError::TooLarge { .. }), "{name}: {e}");

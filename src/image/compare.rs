@@ -4,7 +4,10 @@
 //! The z-test, step by step as Mitsuba does it, in the same single-precision arithmetic (its arrays are
 //! `float32` and NumPy keeps them so):
 //! 1. image, reference and variance are converted from linear RGB to XYZ with the matrix of Mitsuba's
-//!    `Bitmap::convert` ([`rgb_to_xyz`]); the variance goes through the same matrix, as in Mitsuba;
+//!    `Bitmap::convert` ([`rgb_to_xyz`]); the variance goes through the same matrix, as in Mitsuba. (Mitsuba
+//!    computed its reference variance in XYZ and stored it converted to RGB, whose matrix has negative entries:
+//!    the `*_var.exr` files hold negative RGB values, and only back in XYZ is the variance non-negative, up to
+//!    round-off of the second moment minus the squared mean, which the floor below absorbs.)
 //! 2. per pixel and XYZ channel, `z = |img − ref| · sqrt(spp / max(var, 1e-4))`;
 //! 3. `p = 2 · (1 − Φ(z))` with `Φ(z) = (1 − erf(−z / √2)) / 2` ([`p_value`]);
 //! 4. with the Šidák correction for one test per pixel, `α = 1 − (1 − 0.01)^(1 / pixels)`; a channel passes when

@@ -1,11 +1,12 @@
-//! PNG, JPEG, BMP and TGA (8 or 16 bits a sample, sRGB-encoded) and Radiance HDR (linear) through the `image`
-//! crate. The decoder's header is read first and its size checked before any pixel is decoded.
+//! PNG, JPEG, BMP and TGA (8 or 16 bits a sample, sRGB-encoded) and Radiance HDR (linear; signature `#?RADIANCE`
+//! or Mitsuba's `#?RGBE`, decoded as `m · 2^(e − 136)` like Mitsuba) through the `image` crate. The decoder's header is read first and its size checked before any pixel is decoded.
 
 use super::{ChannelLayout, Encoding, FileFormat, ImageError, ReadImage, ReadLimits, SampleFormat};
 use crate::geometry::Vec3;
 use crate::render::Image;
-use ::image::{DynamicImage, ImageDecoder as _, ImageFormat};
-use std::io::BufReader;
+use ::image::codecs::hdr::HdrDecoder;
+use ::image::{DynamicImage, ImageDecoder, ImageFormat};
+use std::io::{BufRead as _, BufReader, Read as _};
 use std::path::Path;
 
 /// Bytes a pixel may take in the decoder's own buffer (RGBA, 32-bit float), for its allocation limit.
@@ -37,24 +38,43 @@ fn image_error(path: &Path, format: FileFormat, e: ::image::ImageError) -> Image
 }
 
 pub(super) fn read(path: &Path, format: FileFormat, limits: &ReadLimits) -> Result<ReadImage, ImageError> {
-    let file = std::fs::File::open(path).map_err(|source| ImageError::Io { path: path.to_path_buf(), source })?;
-    let mut reader = ::image::ImageReader::new(BufReader::new(file));
+    let io = |source| ImageError::Io { path: path.to_path_buf(), source };
+    let mut file = BufReader::new(std::fs::File::open(path).map_err(io)?);
+    let mut lim = ::image::Limits::no_limits();
+    lim.max_alloc = Some(limits.max_pixels.saturating_mul(DECODER_BYTES_PER_PIXEL).saturating_add(1 << 20));
+    let err = |e| image_error(path, format, e);
+    if format == FileFormat::Hdr {
+        // Mitsuba writes the signature `#?RGBE`, which the decoder does not accept; both name the same format.
+        let mut first = Vec::new();
+        file.by_ref().take(64).read_until(b'\n', &mut first).map_err(io)?;
+        let head: Vec<u8> = if first.starts_with(b"#?RGBE") { b"#?RADIANCE\n".to_vec() } else { first };
+        let reader = BufReader::new(std::io::Cursor::new(head).chain(file));
+        let mut decoder = HdrDecoder::new(reader).map_err(err)?;
+        decoder.set_limits(lim).map_err(err)?;
+        return decode(decoder, path, format, limits);
+    }
+    let mut reader = ::image::ImageReader::new(file);
     reader.set_format(match format {
         FileFormat::Png => ImageFormat::Png,
         FileFormat::Jpeg => ImageFormat::Jpeg,
         FileFormat::Bmp => ImageFormat::Bmp,
         FileFormat::Tga => ImageFormat::Tga,
-        FileFormat::Hdr => ImageFormat::Hdr,
-        FileFormat::Exr | FileFormat::Pfm => unreachable!("read by their own modules"),
+        FileFormat::Hdr | FileFormat::Exr | FileFormat::Pfm => unreachable!("read elsewhere"),
     });
-    let mut lim = ::image::Limits::no_limits();
-    lim.max_alloc = Some(limits.max_pixels.saturating_mul(DECODER_BYTES_PER_PIXEL).saturating_add(1 << 20));
     reader.limits(lim);
-    let err = |e| image_error(path, format, e);
-    let decoder = reader.into_decoder().map_err(err)?;
+    decode(reader.into_decoder().map_err(err)?, path, format, limits)
+}
+
+/// Checks the size the decoder read from the header, then decodes.
+fn decode(
+    decoder: impl ImageDecoder,
+    path: &Path,
+    format: FileFormat,
+    limits: &ReadLimits,
+) -> Result<ReadImage, ImageError> {
     let (w, h) = decoder.dimensions();
     limits.check(path, u64::from(w), u64::from(h), format)?;
-    let decoded = DynamicImage::from_decoder(decoder).map_err(err)?;
+    let decoded = DynamicImage::from_decoder(decoder).map_err(|e| image_error(path, format, e))?;
     convert(decoded, format).ok_or_else(|| ImageError::Unsupported {
         path: path.to_path_buf(),
         format,
