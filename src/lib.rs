@@ -29,9 +29,11 @@ pub mod accel;
 pub mod bench;
 pub mod bsdf;
 pub mod geometry;
+pub mod image;
 pub mod light;
 pub mod render;
 pub mod scene;
 pub mod settings;
+pub mod texture;
 
 pub use settings::Settings;

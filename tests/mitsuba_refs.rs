@@ -1,0 +1,106 @@
+//! Mitsuba 3's own render regression test on its scenes: each scene whose features raylab covers is rendered
+//! at Mitsuba's sample budget (2,000,000 samples over the image) and compared with Mitsuba's reference image
+//! and per-sample variance by its z-test (`raylab::image::compare`), as `src/render/tests/test_renders.py` does.
+//! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, against a reference rendered with Mitsuba
+//! 3.9.1 (`tests/references/README.md` gives the command).
+
+mod common;
+
+use raylab::accel::AccelParams;
+use raylab::image::compare::{mitsuba_spp, z_test};
+use raylab::image::read_linear_image;
+use raylab::render::{self, RenderOptions};
+use raylab::scene::xml::{LoadOptions, load_scene};
+use raylab::scene::{Defines, RenderScene};
+use std::path::{Path, PathBuf};
+
+/// The scenes of `mitsuba-data/tests/scenes/` raylab covers, with their reference's base name.
+const COVERED: &[(&str, &str)] = &[
+    ("bsdf_spheres/test_pointlight_path.xml", "bsdf_spheres/refs/test_pointlight"),
+    ("bsdf_spheres/test_arealight_path.xml", "bsdf_spheres/refs/test_arealight"),
+    ("bsdf_spheres/test_constant_path.xml", "bsdf_spheres/refs/test_constant"),
+    ("bsdf_spheres/test_envmap_path.xml", "bsdf_spheres/refs/test_envmap"),
+    ("bsdf_spheres/test_roughdielectric_path.xml", "bsdf_spheres/refs/test_roughdielectric"),
+    ("bsdf_spheres/test_roughplastic_linear_path.xml", "bsdf_spheres/refs/test_roughplastic_linear"),
+    ("bsdf_spheres/test_roughplastic_nonlinear_path.xml", "bsdf_spheres/refs/test_roughplastic_nonlinear"),
+    ("bsdf_spheres/test_textured_diffuse_path.xml", "bsdf_spheres/refs/test_textured_diffuse"),
+    ("spot_light/test_spot_direct.xml", "spot_light/refs/test_spot"),
+];
+
+/// The scenes that need features of later work, and which.
+pub const NOT_YET_COVERED: &[(&str, &str)] = &[
+    ("bsdf_spheres/test_bumpmap_path.xml", "the bumpmap BSDF"),
+    ("bsdf_spheres/test_normalmap_path.xml", "the normalmap BSDF"),
+    ("bsdf_spheres/test_normalmap_roughconductor_path.xml", "the normalmap BSDF"),
+    ("bsdf_spheres/test_normalmap_identity_roughconductor_path.xml", "the normalmap BSDF"),
+    ("bsdf_spheres/test_textured_roughconductor_path.xml", "textured roughness"),
+    ("bsdf_spheres/test_texturedprincipled1_path.xml", "the principled BSDF"),
+    ("bsdf_spheres/test_texturedprincipled2_path.xml", "the principled BSDF"),
+    ("bsdf_spheres/test_texturedprincipledthin_path.xml", "the principledthin BSDF"),
+    ("orthographic_sensor/test_orthographic_path.xml", "the orthographic sensor"),
+];
+
+/// Renders `scene` with `spp` samples per pixel (its `$spp`) and returns the z-test's verdict as a message.
+fn render_and_compare(scene: &Path, reference: &Path, spp: Option<u32>, size: Option<u32>) -> Result<String, String> {
+    let mut defines = Vec::new();
+    if let Some(s) = size {
+        defines.push(format!("res={s}"));
+    }
+    let probe = {
+        let o = LoadOptions { defines: Defines::parse(&defines).map_err(|e| e.to_string())?, ..Default::default() };
+        load_scene(scene, &o).map_err(|e| e.to_string())?.scene
+    };
+    let pixels = u64::from(probe.settings.width) * u64::from(probe.settings.height);
+    let spp = spp.unwrap_or_else(|| mitsuba_spp(pixels));
+    defines.push(format!("spp={spp}"));
+    let o = LoadOptions { defines: Defines::parse(&defines).map_err(|e| e.to_string())?, ..Default::default() };
+    let loaded = load_scene(scene, &o).map_err(|e| e.to_string())?;
+    let settings = loaded.scene.settings.clone();
+    let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).map_err(|e| e.to_string())?;
+    let integrator = render::integrator::create(&rs.integrator, &settings);
+    let out = render::render(&rs, &settings, integrator.as_ref(), RenderOptions::default()).map_err(|e| e.to_string())?;
+    let with = |suffix: &str| PathBuf::from(format!("{}{suffix}", reference.display()));
+    let reference = read_linear_image(&with(".exr")).map_err(|e| e.to_string())?;
+    let variance = read_linear_image(&with("_var.exr")).map_err(|e| e.to_string())?;
+    let z = z_test(&out.image, &reference, &variance, out.samples_per_pixel).map_err(|e| e.to_string())?;
+    let msg = format!(
+        "{}: {:.1} of {} pixels pass (need {:.1}), worst z {:.2} at {:?}, {} spp",
+        scene.display(),
+        z.pixels_passing(),
+        z.pixels(),
+        z.pixels_required(),
+        z.worst_z,
+        z.worst_pixel,
+        out.samples_per_pixel
+    );
+    if z.passed { Ok(msg) } else { Err(msg) }
+}
+
+#[test]
+fn mitsuba_test_scenes_pass_its_z_test() {
+    let Some(dir) = common::data_dir() else { return };
+    let tests = dir.join("scenes/mitsuba-data/tests/scenes");
+    let mut failures = Vec::new();
+    for (scene, reference) in COVERED {
+        let refname = format!("{reference}_ref_rgb");
+        match render_and_compare(&tests.join(scene), &tests.join(refname), None, None) {
+            Ok(m) => println!("{m}"),
+            Err(m) => failures.push(m),
+        }
+    }
+    for (scene, why) in NOT_YET_COVERED {
+        println!("not yet covered: {scene} (needs {why})");
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn cbox_passes_the_z_test_against_mitsuba() {
+    let Some(scene) = common::data_file("scenes/mitsuba-data/scenes/cbox/cbox-rgb.xml") else { return };
+    let reference = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references/cbox_rgb_64");
+    let msg = render_and_compare(&scene, &PathBuf::from(format!("{}_ref", reference.display())), None, Some(64));
+    match msg {
+        Ok(m) => println!("{m}"),
+        Err(m) => panic!("{m}"),
+    }
+}
