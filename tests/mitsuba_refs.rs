@@ -24,6 +24,7 @@ const COVERED: &[(&str, &str)] = &[
     ("bsdf_spheres/test_roughplastic_linear_path.xml", "bsdf_spheres/refs/test_roughplastic_linear"),
     ("bsdf_spheres/test_roughplastic_nonlinear_path.xml", "bsdf_spheres/refs/test_roughplastic_nonlinear"),
     ("bsdf_spheres/test_textured_diffuse_path.xml", "bsdf_spheres/refs/test_textured_diffuse"),
+    ("bsdf_spheres/test_textured_roughconductor_path.xml", "bsdf_spheres/refs/test_textured_roughconductor"),
     ("spot_light/test_spot_direct.xml", "spot_light/refs/test_spot"),
 ];
 
@@ -33,7 +34,6 @@ pub const NOT_YET_COVERED: &[(&str, &str)] = &[
     ("bsdf_spheres/test_normalmap_path.xml", "the normalmap BSDF"),
     ("bsdf_spheres/test_normalmap_roughconductor_path.xml", "the normalmap BSDF"),
     ("bsdf_spheres/test_normalmap_identity_roughconductor_path.xml", "the normalmap BSDF"),
-    ("bsdf_spheres/test_textured_roughconductor_path.xml", "textured roughness"),
     ("bsdf_spheres/test_texturedprincipled1_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipled2_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipledthin_path.xml", "the principledthin BSDF"),
@@ -58,7 +58,8 @@ fn render_and_compare(scene: &Path, reference: &Path, spp: Option<u32>, size: Op
     let settings = loaded.scene.settings.clone();
     let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).map_err(|e| e.to_string())?;
     let integrator = render::integrator::create(&rs.integrator, &settings);
-    let out = render::render(&rs, &settings, integrator.as_ref(), RenderOptions::default()).map_err(|e| e.to_string())?;
+    let out =
+        render::render(&rs, &settings, integrator.as_ref(), RenderOptions::default()).map_err(|e| e.to_string())?;
     let with = |suffix: &str| PathBuf::from(format!("{}{suffix}", reference.display()));
     let reference = read_linear_image(&with(".exr")).map_err(|e| e.to_string())?;
     let variance = read_linear_image(&with("_var.exr")).map_err(|e| e.to_string())?;

@@ -332,7 +332,7 @@ fn errors_name_file_line_and_column() {
                 "<shape type=\"sphere\"><bsdf type=\"diffuse\">\n <texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>",
             ),
             "test.xml:3:2",
-            "only constant colours",
+            "a bitmap texture needs a filename",
         ),
         (
             &scene("<shape type=\"sphere\"><float name=\"radius\" value=\"$nope\"/></shape>"),
@@ -403,7 +403,7 @@ fn lenient_warns_and_renders_what_it_can() {
         r#"<shape type="torus"/>
     <shape type="sphere"><float name="bogus" value="1"/>
       <bsdf type="principled"/></shape>
-    <emitter type="envmap"/>
+    <emitter type="projector"/>
     <shape type="obj"><string name="filename" value="missing.obj"/></shape>"#,
     );
     let strict = load(&text).unwrap_err();

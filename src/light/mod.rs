@@ -1,7 +1,12 @@
 //! Light sources prepared for sampling, in Mitsuba 3's terms: point, spot, directional, constant and
 //! environment emitters, and area emitters on spheres (sampled by solid angle) and triangle meshes (sampled by
-//! area with a per-mesh distribution). A light is chosen in proportion to its power (pbrt-v4's
-//! `PowerLightSampler`); Mitsuba chooses uniformly, which changes the noise, not the expected image.
+//! area with a per-mesh distribution).
+//!
+//! Choosing a light: the lights with a position are chosen among themselves in proportion to their power
+//! (pbrt-v4's `PowerLightSampler`); the lights without one (constant, envmap, directional), whose "power" over
+//! a scene-sized sphere says nothing about what they give one point, each take the share one more light would
+//! have, `1 / (infinite + 1)`, as pbrt-v4's `BVHLightSampler` treats them. Mitsuba chooses uniformly; either
+//! changes the noise, not the expected image.
 
 pub mod distribution;
 mod envmap;
@@ -10,7 +15,7 @@ pub use distribution::{Discrete, PiecewiseConstant2D};
 pub use envmap::EnvMap;
 
 use crate::geometry::{Triangle, Vec3};
-use crate::scene::{EmitterDesc, Scene, TextureDesc};
+use crate::scene::{EmitterDesc, Scene, Texture};
 use glam::{Mat3, Vec2};
 use std::f32::consts::{FRAC_1_PI, PI};
 
@@ -234,18 +239,41 @@ impl LightSet {
                     Light::Constant { radiance: *radiance }
                 }
                 EmitterDesc::Envmap { texture, scale, to_world } => {
-                    let Some((w, h, texels)) = scene.textures.get(*texture as usize).and_then(|t| t.texels()) else {
-                        continue;
-                    };
+                    let Some(Texture::Bitmap(b)) = scene.textures.get(*texture as usize) else { continue };
+                    let d = b.data();
+                    let (w, h) = (d.width(), d.height());
+                    let texels = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| d.texel(x, y)).collect();
                     environment.push(lights.len() as u32);
                     Light::Envmap(Box::new(EnvMap::new(w, h, texels, *scale, *to_world)))
                 }
             };
             lights.push(light);
         }
-        let powers: Vec<f32> = lights.iter().map(|l| l.power(radius)).collect();
-        let choice = Discrete::new(&powers);
+        let choice = Self::choice(&lights, radius);
         (Self { lights, choice, environment }, sphere_lights, mesh_lights)
+    }
+
+    /// The distribution that chooses a light (see the module documentation).
+    fn choice(lights: &[Light], radius: f32) -> Discrete {
+        let infinite = |l: &Light| matches!(l, Light::Constant { .. } | Light::Envmap(_) | Light::Directional { .. });
+        let n_inf = lights.iter().filter(|l| infinite(l)).count();
+        let finite_power: f64 = lights.iter().filter(|l| !infinite(l)).map(|l| f64::from(l.power(radius))).sum();
+        let n_finite = lights.len() - n_inf;
+        let groups = n_inf + usize::from(n_finite > 0);
+        let share = 1.0 / groups.max(1) as f64;
+        let weights: Vec<f32> = lights
+            .iter()
+            .map(|l| {
+                if infinite(l) {
+                    share as f32
+                } else if finite_power > 0.0 {
+                    (share * f64::from(l.power(radius)) / finite_power) as f32
+                } else {
+                    (share / n_finite as f64) as f32
+                }
+            })
+            .collect();
+        Discrete::new(&weights)
     }
 
     /// True when there are no lights.
@@ -256,7 +284,7 @@ impl LightSet {
     /// Draws a light and a direction towards it from shading point `p`, using `u.x` for the light's choice
     /// (reused, rescaled, for its direction) and `u` for the direction.
     #[inline]
-    pub fn sample(&self, p: Vec3, u: Vec2, textures: &[TextureDesc]) -> Option<LightSample> {
+    pub fn sample(&self, p: Vec3, u: Vec2, textures: &[Texture]) -> Option<LightSample> {
         if self.lights.is_empty() {
             return None;
         }
@@ -318,7 +346,7 @@ impl Light {
 
     /// A direction from `p` towards this light; `weight` is the arriving radiance over the density.
     #[inline]
-    fn sample(&self, p: Vec3, u: Vec2, textures: &[TextureDesc]) -> Option<LightSample> {
+    fn sample(&self, p: Vec3, u: Vec2, textures: &[Texture]) -> Option<LightSample> {
         match self {
             Light::Point { position, intensity } => {
                 let d = *position - p;

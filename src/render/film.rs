@@ -22,13 +22,17 @@ pub enum OutputFormat {
     Png,
     /// Binary PPM (P6), 8-bit sRGB: the report's format.
     Ppm,
+    /// OpenEXR, 32-bit float linear RGB.
+    Exr,
+    /// Portable float map, 32-bit float linear RGB.
+    Pfm,
 }
 
 /// Why an image could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    /// Extension not `.png` or `.ppm`.
-    #[error("unknown output format for '{0}': use a .png or .ppm file name")]
+    /// Extension not `.png`, `.ppm`, `.exr` or `.pfm`.
+    #[error("unknown output format for '{0}': use a .png, .ppm, .exr or .pfm file name")]
     UnknownExtension(PathBuf),
     /// The folder to write into does not exist.
     #[error("output folder '{0}' does not exist")]
@@ -41,6 +45,17 @@ pub enum OutputError {
         /// Cause.
         source: std::io::Error,
     },
+    /// An 8-bit image asked for in a float format (or the reverse).
+    #[error("cannot write {what} as '{path}': use a .png or .ppm file name")]
+    Float {
+        /// The file.
+        path: PathBuf,
+        /// What was to be written.
+        what: &'static str,
+    },
+    /// A float image could not be written.
+    #[error(transparent)]
+    FloatImage(#[from] crate::image::ImageError),
     /// Encoder error.
     #[error("cannot encode '{path}': {source}")]
     Encode {
@@ -59,6 +74,8 @@ impl OutputFormat {
         let format = match ext.as_deref() {
             Some("png") => Self::Png,
             Some("ppm") => Self::Ppm,
+            Some("exr") => Self::Exr,
+            Some("pfm") => Self::Pfm,
             _ => return Err(OutputError::UnknownExtension(path.to_path_buf())),
         };
         let dir = output_dir(path);
@@ -112,6 +129,9 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()
     let mut bytes = Vec::with_capacity(rgb.len() + 64);
     let color = image::ExtendedColorType::Rgb8;
     match format {
+        OutputFormat::Exr | OutputFormat::Pfm => {
+            return Err(OutputError::Float { path: path.to_path_buf(), what: "an 8-bit image" });
+        }
         OutputFormat::Png => image::codecs::png::PngEncoder::new(&mut bytes).write_image(rgb, width, height, color),
         OutputFormat::Ppm => PnmEncoder::new(&mut bytes)
             .with_subtype(PnmSubtype::Pixmap(SampleEncoding::Binary))
@@ -137,7 +157,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Writes an image to `path` (format by extension), atomically.
+/// Writes an image to `path`, atomically: 8-bit sRGB for `.png` and `.ppm`, 32-bit float linear RGB for `.exr`
+/// and `.pfm`.
 pub fn write_image(path: &Path, image: &Image) -> Result<(), OutputError> {
-    write_rgb8(path, image.width, image.height, &image.to_srgb8())
+    match OutputFormat::for_path(path)? {
+        OutputFormat::Exr | OutputFormat::Pfm => Ok(crate::image::write_float_image(path, image)?),
+        OutputFormat::Png | OutputFormat::Ppm => write_rgb8(path, image.width, image.height, &image.to_srgb8()),
+    }
 }

@@ -7,7 +7,7 @@ use crate::bsdf::{
     RoughDielectric, RoughPlastic, RoughPlasticParams, ThinDielectric,
 };
 use crate::geometry::Vec3;
-use crate::scene::{BsdfDesc, FloatParam, MicrofacetKind, SpectrumParam, TextureDesc};
+use crate::scene::{BsdfDesc, FloatParam, MicrofacetKind, SpectrumParam, Texture};
 use glam::Vec2;
 
 /// A BSDF ready to be evaluated at any surface point: the description plus what it precomputes.
@@ -61,16 +61,15 @@ fn microfacet(k: MicrofacetKind) -> MicrofacetType {
 
 /// Mean over the channels (and texels) of a parameter: what Mitsuba's `Texture::mean` gives, for the
 /// plastics' lobe-sampling weights.
-fn param_mean(p: &SpectrumParam, textures: &[TextureDesc]) -> f32 {
-    let c = match p {
-        SpectrumParam::Constant(c) => *c,
-        SpectrumParam::Texture(t) => textures.get(*t as usize).map_or(Vec3::ZERO, |t| t.mean()),
-    };
-    (c.x + c.y + c.z) / 3.0
+fn param_mean(p: &SpectrumParam, textures: &[Texture]) -> f32 {
+    match p {
+        SpectrumParam::Constant(c) => (c.x + c.y + c.z) / 3.0,
+        SpectrumParam::Texture(t) => textures.get(*t as usize).map_or(0.0, |t| t.mean()),
+    }
 }
 
 #[inline]
-fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[TextureDesc]) -> Vec3 {
+fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[Texture]) -> Vec3 {
     match p {
         SpectrumParam::Constant(c) => *c,
         SpectrumParam::Texture(t) => textures.get(*t as usize).map_or(Vec3::ZERO, |t| t.eval_rgb(uv)),
@@ -78,7 +77,7 @@ fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[TextureDesc]) -> Vec3 {
 }
 
 #[inline]
-fn scalar(p: &FloatParam, uv: Vec2, textures: &[TextureDesc]) -> f32 {
+fn scalar(p: &FloatParam, uv: Vec2, textures: &[Texture]) -> f32 {
     match p {
         FloatParam::Constant(c) => *c,
         FloatParam::Texture(t) => textures.get(*t as usize).map_or(0.0, |t| t.eval_mono(uv)),
@@ -86,7 +85,7 @@ fn scalar(p: &FloatParam, uv: Vec2, textures: &[TextureDesc]) -> f32 {
 }
 
 impl Leaf {
-    fn new(desc: &BsdfDesc, textures: &[TextureDesc]) -> Self {
+    fn new(desc: &BsdfDesc, textures: &[Texture]) -> Self {
         let (mut plastic, mut rough_plastic) = (None, None);
         if let BsdfDesc::Plastic {
             rough,
@@ -116,7 +115,7 @@ impl Leaf {
 
     /// The local-frame BSDF at texture coordinates `uv`.
     #[inline]
-    fn at(&self, uv: Vec2, textures: &[TextureDesc]) -> Bsdf<'_> {
+    fn at(&self, uv: Vec2, textures: &[Texture]) -> Bsdf<'_> {
         let sp = |p: &SpectrumParam| spectrum(p, uv, textures);
         let index = |eta: &Option<SpectrumParam>, k: &Option<SpectrumParam>| match (eta, k) {
             // Mitsuba's material "none": eta 0, k 1, reflectance 1 at every angle.
@@ -198,7 +197,7 @@ impl Leaf {
 
 impl PreparedBsdf {
     /// Prepares a description (precomputing its tables; `textures` for the means some of them need).
-    pub fn new(desc: &BsdfDesc, textures: &[TextureDesc]) -> Self {
+    pub fn new(desc: &BsdfDesc, textures: &[Texture]) -> Self {
         let prep = |d: &BsdfDesc| Box::new(Self::new(d, textures));
         match desc {
             BsdfDesc::TwoSided { front, back } => {
@@ -215,7 +214,7 @@ impl PreparedBsdf {
 
     /// The BSDF at one surface point (texture coordinates `uv`); a leaf's textures are looked up once here.
     #[inline]
-    pub fn at<'a>(&'a self, uv: Vec2, textures: &'a [TextureDesc]) -> SurfaceBsdf<'a> {
+    pub fn at<'a>(&'a self, uv: Vec2, textures: &'a [Texture]) -> SurfaceBsdf<'a> {
         match self {
             PreparedBsdf::Leaf(l) => SurfaceBsdf::Leaf(l.at(uv, textures)),
             _ => SurfaceBsdf::Composite { prepared: self, uv, textures },
@@ -235,7 +234,7 @@ pub enum SurfaceBsdf<'a> {
         /// Texture coordinates of the point.
         uv: Vec2,
         /// The scene's textures.
-        textures: &'a [TextureDesc],
+        textures: &'a [Texture],
     },
 }
 
@@ -245,7 +244,7 @@ fn flip_z(v: Vec3) -> Vec3 {
 }
 
 impl<'a> SurfaceBsdf<'a> {
-    fn child(uv: Vec2, textures: &'a [TextureDesc], p: &'a PreparedBsdf) -> SurfaceBsdf<'a> {
+    fn child(uv: Vec2, textures: &'a [Texture], p: &'a PreparedBsdf) -> SurfaceBsdf<'a> {
         p.at(uv, textures)
     }
 

@@ -14,10 +14,10 @@ pub mod phong;
 mod render_scene;
 mod sensor;
 pub mod spectrum;
-mod texture;
 pub mod vertex_spheres;
 pub mod xml;
 
+pub use crate::texture::Texture;
 pub use defines::{DefineError, Defines};
 pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
@@ -26,7 +26,6 @@ pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
 pub use render_scene::RenderScene;
 pub use sensor::{CameraDesc, FilterDesc, SamplerKind};
-pub use texture::TextureDesc;
 
 use crate::geometry::{Aabb, Mesh, Sphere, Vec3};
 use crate::settings::Settings;
@@ -75,7 +74,7 @@ pub struct Scene {
     /// Emitters that are not shapes.
     pub emitters: Vec<EmitterDesc>,
     /// Textures, referenced by index.
-    pub textures: Vec<TextureDesc>,
+    pub textures: Vec<Texture>,
     /// Ambient light `I_a` of the report's Phong model (its eq. 6), when the scene sets it; otherwise the
     /// Phong view uses the constant emitters' radiance.
     pub phong_ambient: Option<Vec3>,

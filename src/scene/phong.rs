@@ -116,7 +116,7 @@ impl PhongView {
     /// The view of `scene`.
     pub fn of(scene: &Scene) -> Self {
         let mut v = PhongView::default();
-        let texture_mean = |i: u32| scene.textures.get(i as usize).map_or(Vec3::splat(0.5), |t| t.mean());
+        let texture_mean = |i: u32| scene.textures.get(i as usize).map_or(Vec3::splat(0.5), |t| Vec3::splat(t.mean()));
         for m in &scene.materials {
             let mut pm = bsdf_view(&m.bsdf, &texture_mean);
             let l = m.emission.unwrap_or(Vec3::ZERO);

@@ -1,5 +1,5 @@
 use super::phong::PhongView;
-use super::{CameraDesc, EmitterDesc, FilterDesc, Geometry, IntegratorDesc, Material, SamplerKind, Scene, TextureDesc};
+use super::{CameraDesc, EmitterDesc, FilterDesc, Geometry, IntegratorDesc, Material, SamplerKind, Scene, Texture};
 use crate::accel::{self, AccelError, AccelParams, AccelStats, Accelerator};
 use crate::geometry::Vec3;
 use crate::light::{LightSet, NO_LIGHT};
@@ -19,7 +19,7 @@ pub struct RenderScene {
     /// The emitters that are not shapes.
     pub emitters: Vec<EmitterDesc>,
     /// The textures.
-    pub textures: Vec<TextureDesc>,
+    pub textures: Vec<Texture>,
     /// The lights, for the physically based integrators.
     pub lights: LightSet,
     /// Each material's BSDF, prepared for evaluation.

@@ -118,7 +118,21 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         )));
     }
     let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
-    OutputFormat::for_path(&output).map_err(usage)?;
+    let format = OutputFormat::for_path(&output).map_err(usage)?;
+    if args.heatmap && matches!(format, OutputFormat::Exr | OutputFormat::Pfm) {
+        return Err(usage(format!(
+            "a heat map is an 8-bit image: give a .png or .ppm output, not '{}'",
+            output.display()
+        )));
+    }
+    if let Some(v) = &args.variance {
+        if !matches!(OutputFormat::for_path(v).map_err(usage)?, OutputFormat::Exr | OutputFormat::Pfm) {
+            return Err(usage(format!("--variance '{}': the variance is written as .exr or .pfm", v.display())));
+        }
+        if args.heatmap {
+            return Err(usage("--variance does not apply to --heatmap"));
+        }
+    }
     if let Some(p) = &args.stats_json {
         let dir = render::output_dir(p);
         if !dir.is_dir() {

@@ -112,6 +112,9 @@ fn resolve_index(tok: &[u8], count: usize, what: &str) -> Result<u32, String> {
 }
 
 fn parse_corner(tok: &[u8], n_pos: usize, n_tex: usize, n_norm: usize) -> Result<Corner, String> {
+    if tok.iter().filter(|&&b| b == b'/').count() > 2 {
+        return Err(format!("bad face corner '{}'", lossy(tok)));
+    }
     let mut parts = tok.split(|&b| b == b'/');
     let p = resolve_index(parts.next().unwrap_or_default(), n_pos, "vertex")?;
     let t = match parts.next() {

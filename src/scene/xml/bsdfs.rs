@@ -37,9 +37,9 @@ pub const IOR_TABLE: &[(&str, f32)] = &[
 /// Nesting depth of composite BSDFs (twosided, mask, blendbsdf) beyond which a file is refused.
 const MAX_NESTING: u32 = 16;
 
-/// The (η, k) of one of Mitsuba's named conductors, in RGB.
-fn conductor_named(_name: &str) -> Option<(Vec3, Vec3)> {
-    None
+/// The (η, k) of one of Mitsuba's named conductors, in RGB ("none" is handled by the caller).
+fn conductor_named(name: &str) -> Option<(Vec3, Vec3)> {
+    crate::bsdf::conductor_ior(name)
 }
 
 impl Builder<'_> {
@@ -78,8 +78,8 @@ impl Builder<'_> {
             Some((m, n)) => match conductor_named(&m) {
                 Some((e, k)) => Ok((Some(e.into()), Some(k.into()))),
                 None => {
-                    self.unsupported(n.error(format!("unknown conductor material '{m}' (lenient: a perfect mirror)")))?;
-                    Ok((None, None))
+                    let names = crate::bsdf::conductor_names().collect::<Vec<_>>().join(", ");
+                    Err(n.error(format!("unknown conductor material '{m}' (valid: none, {names})")))
                 }
             },
             // Mitsuba's default, material "none": eta 0 and k 1, a perfect mirror.

@@ -13,6 +13,7 @@ use crate::scene::spectrum::{SpectrumUse, spectrum_list_to_srgb, uniform_spectru
 use crate::scene::{
     BsdfDesc, CameraDesc, EmitterDesc, FilterDesc, FloatParam, IntegratorDesc, SamplerKind, Scene, SpectrumParam,
 };
+use crate::texture::BitmapCache;
 use glam::{Mat4, Vec3 as V3};
 use std::collections::{HashMap, HashSet};
 use std::path::PathBuf;
@@ -35,6 +36,8 @@ pub(super) fn build(r: &Resolved, name: &str, lenient: bool) -> Result<LoadedSce
         materials: HashMap::new(),
         bsdfs: HashMap::new(),
         meshes: HashMap::new(),
+        textures: HashMap::new(),
+        bitmaps: BitmapCache::new(),
         referenced,
         fov: None,
         film: DEFAULT_FILM,
@@ -55,6 +58,10 @@ pub(super) struct Builder<'r> {
     /// Bsdf node to its description, so a bsdf used twice is read once.
     pub(super) bsdfs: HashMap<usize, BsdfDesc>,
     pub(super) meshes: HashMap<PathBuf, LoadedMesh>,
+    /// Texture node to its index in the scene's textures.
+    pub(super) textures: HashMap<usize, u32>,
+    /// Image files read, shared between the textures that use them.
+    pub(super) bitmaps: BitmapCache,
     pub(super) referenced: HashSet<usize>,
     fov: Option<FieldOfView>,
     film: (u32, u32),
@@ -179,10 +186,11 @@ impl<'r> Builder<'r> {
         };
         let bad = |n: &super::resolve::Node, v: &str, what: &str| n.error(format!("bad {} value '{v}': {what}", n.tag));
         let c = match n.tag.as_str() {
+            // A plain number is a grey value for emitters too (Mitsuba's `srgb` of (v, v, v)); only a
+            // `<spectrum>` of one value is a flat spectrum.
             "float" | "integer" => {
                 let v = value(n)?;
-                let x = super::props::parse_f32(&v).ok_or_else(|| bad(n, &v, "not a finite number"))?;
-                uniform_spectrum(x, usage)
+                Vec3::splat(super::props::parse_f32(&v).ok_or_else(|| bad(n, &v, "not a finite number"))?)
             }
             "rgb" => {
                 let v = value(n)?;
@@ -246,18 +254,6 @@ impl<'r> Builder<'r> {
             return self.texture(o, name).map(|t| t.map(FloatParam::Texture));
         }
         Ok(p.float(name)?.map(FloatParam::Constant))
-    }
-
-    /// A texture object used for parameter `name`: its index in the scene's textures.
-    pub(super) fn texture(&mut self, o: Obj, name: &str) -> Result<Option<u32>, LoadError> {
-        let n = self.r.node(o.node);
-        let ty = n.attr("type").unwrap_or("?");
-        let e = self
-            .r
-            .node(o.at)
-            .error(format!("'{name}' is given by a <{} type=\"{ty}\">; only constant colours are supported", n.tag));
-        self.unsupported(e)?;
-        Ok(None)
     }
 
     // ----- integrator ---------------------------------------------------------------------------------------

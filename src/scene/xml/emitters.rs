@@ -3,17 +3,18 @@
 use super::build::Builder;
 use super::props::{Obj, Props};
 use crate::geometry::Vec3;
-use crate::scene::EmitterDesc;
 use crate::scene::error::LoadError;
-use crate::scene::spectrum::{SpectrumUse, uniform_spectrum};
+use crate::scene::spectrum::SpectrumUse;
+use crate::scene::{EmitterDesc, Texture};
+use crate::texture::{BitmapParams, StorageFormat};
 use glam::{Mat4, Vec3 as V3};
 
 impl Builder<'_> {
-    /// A colour of an emitter (default: a flat spectrum of 1, as Mitsuba).
+    /// A colour of an emitter (default 1 in every channel, as Mitsuba's RGB variants).
     fn emitted(&mut self, p: &mut Props, name: &str) -> Result<Vec3, LoadError> {
         Ok(match self.spectrum(p, name, SpectrumUse::Emission)? {
             Some(c) => c.constant_or(Vec3::ONE),
-            None => uniform_spectrum(1.0, SpectrumUse::Emission),
+            None => Vec3::ONE,
         })
     }
 
@@ -73,6 +74,31 @@ impl Builder<'_> {
                 EmitterDesc::Directional { direction, irradiance }
             }
             "constant" => EmitterDesc::Constant { radiance: self.emitted(&mut p, "radiance")? },
+            "envmap" => {
+                let Some((filename, fnode)) = p.string("filename")? else {
+                    return Err(node.error("an envmap needs a filename"));
+                };
+                let Some(path) = self.r.find_file(o.node, &filename) else {
+                    let folders: Vec<String> =
+                        self.r.search_folders(o.node).iter().map(|d| d.display().to_string()).collect();
+                    return Err(LoadError {
+                        location: Some(fnode.attr_location("value")),
+                        message: format!("envmap file '{filename}' not found (searched: {})", folders.join(", ")),
+                    });
+                };
+                let scale = p.float("scale")?.unwrap_or(1.0);
+                if scale < 0.0 {
+                    return Err(node.error(format!("envmap scale {scale} must not be negative")));
+                }
+                let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                // Mitsuba converts the image to linear single-precision RGB (8-bit files decoded from sRGB).
+                let mut params = BitmapParams::new(path);
+                params.format = StorageFormat::Variant;
+                let t = self.bitmaps.texture(&params).map_err(|e| fnode.error(e.to_string()))?;
+                let texture = self.scene.textures.len() as u32;
+                self.scene.textures.push(Texture::Bitmap(t));
+                EmitterDesc::Envmap { texture, scale, to_world }
+            }
             _ => {
                 drop(p);
                 let e = node.error(format!(

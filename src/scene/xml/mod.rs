@@ -92,6 +92,7 @@ pub mod parse;
 pub mod props;
 pub mod resolve;
 mod shapes;
+mod textures;
 
 use crate::scene::{Defines, LoadError, Scene};
 use std::path::{Path, PathBuf};

@@ -184,7 +184,7 @@ impl Builder<'_> {
         }
         self.finish(&p)?;
         let l = match l {
-            None => crate::scene::spectrum::uniform_spectrum(1.0, SpectrumUse::Emission),
+            None => Vec3::ONE,
             Some(c) => c.constant_or(Vec3::ONE),
         };
         Ok(Some(l))

@@ -1,0 +1,100 @@
+//! Stage 3, textures: `bitmap` and `checkerboard` (Mitsuba 3's plugins; their parameters are documented in
+//! [`crate::texture`]).
+
+use super::build::Builder;
+use super::props::{Obj, Props};
+use crate::scene::SpectrumParam;
+use crate::scene::Texture;
+use crate::scene::error::LoadError;
+use crate::scene::spectrum::SpectrumUse;
+use crate::texture::{BitmapParams, Checkerboard, FilterType, StorageFormat, WrapMode, to_uv_from_4x4};
+use glam::Mat4;
+
+/// Nesting depth of textures inside textures (a checkerboard of checkerboards) beyond which a file is refused.
+const MAX_TEXTURE_NESTING: u32 = 8;
+
+impl Builder<'_> {
+    /// A texture object given for parameter `name`: its index in the scene's textures (each texture node is
+    /// read once, each image file once).
+    pub(super) fn texture(&mut self, o: Obj, name: &str) -> Result<Option<u32>, LoadError> {
+        self.texture_at_depth(o, name, 0)
+    }
+
+    fn texture_at_depth(&mut self, o: Obj, name: &str, depth: u32) -> Result<Option<u32>, LoadError> {
+        if let Some(&i) = self.textures.get(&o.node) {
+            return Ok(Some(i));
+        }
+        let node = self.r.node(o.node);
+        if node.tag != "texture" {
+            return Err(self.r.node(o.at).error(format!("'{name}' must be a texture, found <{}>", node.tag)));
+        }
+        if depth > MAX_TEXTURE_NESTING {
+            return Err(node.error(format!("textures nested more than {MAX_TEXTURE_NESTING} deep")));
+        }
+        let ty = self.node_type(o.node)?;
+        let mut p = Props::new(self.r, o.node)?;
+        let to_uv = p.transform("to_uv")?.unwrap_or(Mat4::IDENTITY);
+        let texture = match ty {
+            "bitmap" => {
+                let Some((filename, fnode)) = p.string("filename")? else {
+                    return Err(node.error("a bitmap texture needs a filename"));
+                };
+                let Some(path) = self.r.find_file(o.node, &filename) else {
+                    let folders: Vec<String> =
+                        self.r.search_folders(o.node).iter().map(|d| d.display().to_string()).collect();
+                    return Err(LoadError {
+                        location: Some(fnode.attr_location("value")),
+                        message: format!("texture file '{filename}' not found (searched: {})", folders.join(", ")),
+                    });
+                };
+                let mut params = BitmapParams::new(path);
+                if let Some((v, n)) = p.string("filter_type")? {
+                    params.filter_type = FilterType::from_name(&v)
+                        .ok_or_else(|| n.error(format!("bad filter_type '{v}' (bilinear or nearest)")))?;
+                }
+                if let Some((v, n)) = p.string("wrap_mode")? {
+                    params.wrap_mode = WrapMode::from_name(&v)
+                        .ok_or_else(|| n.error(format!("bad wrap_mode '{v}' (repeat, mirror or clamp)")))?;
+                }
+                if let Some((v, n)) = p.string("format")? {
+                    params.format = StorageFormat::from_name(&v)
+                        .ok_or_else(|| n.error(format!("bad format '{v}' (auto, variant, float16 or uint8)")))?;
+                }
+                params.raw = p.bool("raw")?.unwrap_or(false);
+                params.to_uv = to_uv_from_4x4(to_uv);
+                let t = self.bitmaps.texture(&params).map_err(|e| fnode.error(e.to_string()))?;
+                Texture::Bitmap(t)
+            }
+            "checkerboard" => {
+                let color = |b: &mut Self, p: &mut Props, which: &str, default: f32| -> Result<Texture, LoadError> {
+                    if let Some(t) = p.object_named(which) {
+                        return Ok(match b.texture_at_depth(t, which, depth + 1)? {
+                            Some(i) => b.scene.textures[i as usize].clone(),
+                            None => Texture::Uniform(default),
+                        });
+                    }
+                    Ok(match b.spectrum(p, which, SpectrumUse::Reflectance)? {
+                        Some(SpectrumParam::Constant(c)) => Texture::Rgb(c),
+                        Some(SpectrumParam::Texture(i)) => b.scene.textures[i as usize].clone(),
+                        None => Texture::Uniform(default),
+                    })
+                };
+                let color0 = color(self, &mut p, "color0", 0.4)?;
+                let color1 = color(self, &mut p, "color1", 0.2)?;
+                Texture::Checkerboard(Box::new(Checkerboard { color0, color1, to_uv: to_uv_from_4x4(to_uv) }))
+            }
+            _ => {
+                let e = node.error(format!(
+                    "unsupported texture type '{ty}' (supported: bitmap, checkerboard; lenient: the parameter's default)"
+                ));
+                self.unsupported(e)?;
+                return Ok(None);
+            }
+        };
+        self.finish(&p)?;
+        let i = self.scene.textures.len() as u32;
+        self.scene.textures.push(texture);
+        self.textures.insert(o.node, i);
+        Ok(Some(i))
+    }
+}
