@@ -32,5 +32,6 @@ pub mod geometry;
 pub mod render;
 pub mod scene;
 pub mod settings;
+pub mod text;
 
 pub use settings::Settings;

@@ -74,10 +74,12 @@ impl LoadError {
 }
 
 impl fmt::Display for LoadError {
+    /// `file:line:column: message` on one line, with quoted input capped (see [`crate::text::one_line`]).
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let message = crate::text::one_line(&self.message);
         match &self.location {
-            Some(l) => write!(f, "{l}: {}", self.message),
-            None => write!(f, "{}", self.message),
+            Some(l) => write!(f, "{}: {message}", crate::text::shorten(&l.to_string())),
+            None => write!(f, "{message}"),
         }
     }
 }
