@@ -19,6 +19,11 @@
 //! - `id="X"` on any object and `<ref id="X"/>` (optionally `name="..."`) to use it elsewhere; forward
 //!   references are allowed.
 //!
+//! Limits (each an error naming it, see [`resolve`] and [`parse`]): elements nested [`parse::MAX_DEPTH`] deep,
+//! [`parse::MAX_XML_NODES`] nodes per file, includes [`resolve::MAX_INCLUDE_DEPTH`] deep and
+//! [`resolve::MAX_INCLUDES`] in all, substituted values and the nodes of the whole scene bounded; references
+//! must not form cycles, through elements of any kind.
+//!
 //! # Values
 //!
 //! `<float>`, `<integer>`, `<boolean>` (true/false), `<string>`, `<rgb value="r, g, b">` (or one value for all
@@ -166,17 +171,27 @@ pub struct LoadedScene {
 
 /// Loads the scene file at `path`.
 pub fn load_scene(path: &Path, options: &LoadOptions) -> Result<LoadedScene, LoadError> {
+    load_scene_with_files(path, options).map(|(loaded, _)| loaded)
+}
+
+/// Loads the scene file at `path`, and says which files were read: the scene file, the files it includes and
+/// the mesh files (so outputs can be checked not to overwrite any of them).
+pub fn load_scene_with_files(path: &Path, options: &LoadOptions) -> Result<(LoadedScene, Vec<PathBuf>), LoadError> {
     let root = parse::parse_file(path)?;
-    let resolved = resolve::resolve(&root, path, &options.defines, &options.extra_folders, options.lenient)?;
+    let resolved = resolve::resolve(root, path, &options.defines, &options.extra_folders, options.lenient)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
-    build::build(&resolved, &name, options.lenient)
+    let loaded = build::build(&resolved, &name, options.lenient)?;
+    let mut files = vec![path.to_path_buf()];
+    files.extend(resolved.files.iter().cloned());
+    files.extend(loaded.files.iter().cloned());
+    Ok((loaded, files))
 }
 
 /// Loads scene text as if read from `path` (used by tests and the fuzzer; includes and meshes are still looked
 /// for relative to `path`).
 pub fn load_scene_str(text: &str, path: &Path, options: &LoadOptions) -> Result<LoadedScene, LoadError> {
     let root = parse::parse_str(text, path)?;
-    let resolved = resolve::resolve(&root, path, &options.defines, &options.extra_folders, options.lenient)?;
+    let resolved = resolve::resolve(root, path, &options.defines, &options.extra_folders, options.lenient)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
     build::build(&resolved, &name, options.lenient)
 }

@@ -5,7 +5,9 @@
 use super::resolve::{Node, Resolved};
 use crate::geometry::Vec3;
 use crate::scene::error::LoadError;
+use crate::text::quote;
 use glam::{Mat4, Vec3 as V3, Vec4};
+use std::collections::HashMap;
 
 /// Tags of property elements.
 pub const PROPERTY_TAGS: &[&str] =
@@ -60,6 +62,8 @@ impl<'r> Props<'r> {
     /// Collects the children of node `owner`. Duplicate property names and properties without a name are errors.
     pub fn new(r: &'r Resolved, owner: usize) -> Result<Self, LoadError> {
         let mut props: Vec<(String, usize)> = Vec::new();
+        // Names seen so far, so that finding a repeated one stays O(1) on an element with many properties.
+        let mut seen: HashMap<&str, usize> = HashMap::new();
         let mut objects = Vec::new();
         for &c in &r.node(owner).children {
             let n = r.node(c);
@@ -67,10 +71,11 @@ impl<'r> Props<'r> {
                 let Some(name) = n.attr("name") else {
                     return Err(n.error(format!("<{}> needs a name attribute", n.tag)));
                 };
-                if let Some((_, prev)) = props.iter().find(|(p, _)| p == name) {
-                    let at = r.node(*prev).location.clone();
-                    return Err(n.error(format!("property '{name}' is given twice (first at {at})")));
+                if let Some(&prev) = seen.get(name) {
+                    let at = r.node(prev).location.clone();
+                    return Err(n.error(format!("property {} is given twice (first at {at})", quote(name))));
                 }
+                seen.insert(name, c);
                 props.push((name.to_string(), c));
             } else if n.tag == "ref" {
                 objects.push(Obj { node: n.target.unwrap_or(c), at: c });
@@ -122,7 +127,7 @@ impl<'r> Props<'r> {
             return Err(Self::wrong_type(n, name, "a <float>"));
         }
         let v = Self::value(n)?;
-        parse_f32(v).map(Some).ok_or_else(|| n.error(format!("'{v}' is not a finite number")))
+        parse_f32(v).map(Some).ok_or_else(|| n.error(format!("{} is not a finite number", quote(v))))
     }
 
     /// An `integer`.
@@ -132,7 +137,7 @@ impl<'r> Props<'r> {
             return Err(Self::wrong_type(n, name, "an <integer>"));
         }
         let v = Self::value(n)?;
-        v.trim().parse().map(Some).map_err(|_| n.error(format!("'{v}' is not an integer")))
+        v.trim().parse().map(Some).map_err(|_| n.error(format!("{} is not an integer", quote(v))))
     }
 
     /// A `boolean`.
@@ -145,7 +150,7 @@ impl<'r> Props<'r> {
         match v.trim().to_ascii_lowercase().as_str() {
             "true" => Ok(Some(true)),
             "false" => Ok(Some(false)),
-            _ => Err(n.error(format!("'{v}' is not a boolean (true or false)"))),
+            _ => Err(n.error(format!("{} is not a boolean (true or false)", quote(v)))),
         }
     }
 
@@ -179,7 +184,7 @@ impl<'r> Props<'r> {
         match n.tag.as_str() {
             "float" | "integer" => {
                 let v = Self::value(n)?;
-                let x = parse_f32(v).ok_or_else(|| n.error(format!("'{v}' is not a finite number")))?;
+                let x = parse_f32(v).ok_or_else(|| n.error(format!("{} is not a finite number", quote(v))))?;
                 Ok(Some(Vec3::splat(x)))
             }
             "rgb" => {
@@ -188,7 +193,7 @@ impl<'r> Props<'r> {
                 match xs[..] {
                     [Some(x)] => Ok(Some(Vec3::splat(x))),
                     [Some(r), Some(g), Some(b)] => Ok(Some(Vec3::new(r, g, b))),
-                    _ => Err(n.error(format!("bad rgb value '{v}': expected one or three finite numbers"))),
+                    _ => Err(n.error(format!("bad rgb value {}: expected one or three finite numbers", quote(v)))),
                 }
             }
             "spectrum" => {
@@ -211,7 +216,10 @@ impl<'r> Props<'r> {
                         )))?;
                         Ok(Some(Vec3::splat(vals.iter().sum::<f32>() / vals.len() as f32)))
                     }
-                    _ => Err(n.error(format!("bad spectrum value '{v}'"))),
+                    _ => Err(n.error(format!(
+                        "bad spectrum value {}: expected a number (or wavelength:value pairs)",
+                        quote(v)
+                    ))),
                 }
             }
             _ => Err(Self::wrong_type(n, name, "a colour (<rgb>, <spectrum> or <float>)")),
@@ -259,7 +267,7 @@ impl<'r> Props<'r> {
         for (i, (name, n)) in self.props.iter().enumerate() {
             if !self.used[i] {
                 let n = self.r.node(*n);
-                out.push(n.error(format!("unsupported or unused property '{name}' (<{}>) in {what}", n.tag)));
+                out.push(n.error(format!("unsupported or unused property {} (<{}>) in {what}", quote(name), n.tag)));
             }
         }
         for (i, o) in self.objects.iter().enumerate() {
@@ -283,13 +291,13 @@ pub fn xyz(n: &Node, default: f32) -> Result<Vec3, LoadError> {
         let xs: Vec<Option<f32>> = numbers(v).map(parse_f32).collect();
         return match xs[..] {
             [Some(x), Some(y), Some(z)] => Ok(Vec3::new(x, y, z)),
-            _ => Err(n.error(format!("bad value '{v}': expected three finite numbers"))),
+            _ => Err(n.error(format!("bad value {}: expected three finite numbers", quote(v)))),
         };
     }
     let mut out = [default; 3];
     for (k, c) in ["x", "y", "z"].iter().enumerate() {
         if let Some(v) = n.attr(c) {
-            out[k] = parse_f32(v).ok_or_else(|| n.error(format!("bad {c} '{v}': expected a finite number")))?;
+            out[k] = parse_f32(v).ok_or_else(|| n.error(format!("bad {c} {}: expected a finite number", quote(v))))?;
         }
     }
     Ok(Vec3::from_array(out))
@@ -300,7 +308,7 @@ fn three(n: &Node, attr: &str) -> Result<Option<V3>, LoadError> {
     let xs: Vec<Option<f32>> = numbers(v).map(parse_f32).collect();
     match xs[..] {
         [Some(x), Some(y), Some(z)] => Ok(Some(V3::new(x, y, z))),
-        _ => Err(n.error(format!("bad {attr} '{v}': expected three finite numbers"))),
+        _ => Err(n.error(format!("bad {attr} {}: expected three finite numbers", quote(v)))),
     }
 }
 
@@ -333,7 +341,8 @@ pub fn transform(r: &Resolved, t: &Node) -> Result<Mat4, LoadError> {
             }
             "rotate" => {
                 let Some(angle) = n.attr("angle") else { return Err(n.error("<rotate> needs an angle")) };
-                let angle = parse_f32(angle).ok_or_else(|| n.error(format!("bad angle '{angle}'")))?;
+                let angle = parse_f32(angle)
+                    .ok_or_else(|| n.error(format!("bad angle {}: expected degrees, a finite number", quote(angle))))?;
                 let axis: V3 = xyz(n, 0.0)?.into();
                 let Some(axis) = axis.try_normalize() else {
                     return Err(n.error("<rotate> needs a non-zero axis (x, y, z)"));

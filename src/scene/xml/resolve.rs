@@ -4,15 +4,45 @@
 //! for files named later), and `id`/`<ref>` (checked to point at a declared object; forward references are
 //! allowed, as in Mitsuba's cbox-rgb.xml). The result is an arena of nodes with final attribute values, each
 //! ref linked to its target, ready for building.
+//!
+//! A scene file is untrusted input, so everything that could make it grow is bounded, each bound an error
+//! that names it: substituted values ([`MAX_VALUE_BYTES`] each, [`MAX_EXPANDED_BYTES`] in all, so `<default>`s
+//! doubling one another cannot explode), includes ([`MAX_INCLUDE_DEPTH`] deep, [`MAX_INCLUDES`] in all,
+//! [`SCENE_FILE_LIMIT`] bytes read in all, so files including each other several times cannot fan out),
+//! `<path>` folders ([`MAX_PATHS`]) and nodes ([`MAX_NODES`]). References must not form a cycle, through any
+//! kind of element, and the tree they unfold to is bounded in depth ([`MAX_DEPTH`]) and size
+//! ([`MAX_UNFOLDED`]), so the builder, which follows them recursively, always ends.
 
-use super::parse::{Attr, Element, parse_file};
+use super::parse::{Attr, Element, MAX_DEPTH, parse_str};
 use crate::scene::Defines;
-use crate::scene::error::{LoadError, Location, Position};
+use crate::scene::error::{LoadError, Location, Position, SCENE_FILE_LIMIT, line_col, read_file_limited};
+use crate::text::quote;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 /// Deepest chain of includes accepted.
 pub const MAX_INCLUDE_DEPTH: usize = 16;
+
+/// Most `<include>`s resolved for one scene, counting a file included twice twice.
+pub const MAX_INCLUDES: usize = 1024;
+
+/// Longest attribute or `<default>` value after `$name` substitution: 1 MiB.
+pub const MAX_VALUE_BYTES: usize = 1 << 20;
+
+/// Most bytes produced by `$name` substitution over the whole scene: 64 MiB.
+pub const MAX_EXPANDED_BYTES: usize = 64 << 20;
+
+/// Most `<path>` folders in one scene.
+pub const MAX_PATHS: usize = 64;
+
+/// Most resolved nodes (elements, includes spliced in).
+pub const MAX_NODES: usize = 1 << 20;
+
+/// Most warnings kept under `--lenient`; the rest are counted in one last warning.
+pub const MAX_WARNINGS: usize = 1000;
+
+/// Most elements the tree unfolds to when every `<ref>` is replaced by what it refers to.
+pub const MAX_UNFOLDED: u64 = 1 << 24;
 
 /// A resolved element.
 #[derive(Clone, Debug)]
@@ -64,6 +94,8 @@ pub struct Resolved {
     pub search: Vec<Vec<PathBuf>>,
     /// Problems that `--lenient` turned into warnings.
     pub warnings: Vec<LoadError>,
+    /// The included scene files read, in order (the main file is the caller's).
+    pub files: Vec<PathBuf>,
 }
 
 impl Resolved {
@@ -123,14 +155,24 @@ struct Resolver<'a> {
     paths: Vec<PathBuf>,
     /// Search list for (file folder, current paths), memoised.
     search_ids: HashMap<Vec<PathBuf>, usize>,
+    /// The search list last used for the files of each folder, and the number of `<path>`s it was made with.
+    search_of_dir: HashMap<PathBuf, (usize, usize)>,
     /// Folders searched after the scene's own (`--models`, the fetch cache).
     extra: Vec<PathBuf>,
+    /// `<include>`s resolved so far.
+    includes: usize,
+    /// Bytes of included files read so far.
+    included_bytes: u64,
+    /// Bytes produced by substitution so far.
+    expanded: usize,
+    /// Warnings past [`MAX_WARNINGS`], counted only.
+    dropped_warnings: usize,
 }
 
 /// Resolves the parsed main scene file `root` (read from `path`) with the command-line definitions `defines`
 /// and any extra folders to search last (`--models`, the fetch cache).
 pub fn resolve(
-    root: &Element,
+    root: Element,
     path: &Path,
     defines: &Defines,
     extra_folders: &[PathBuf],
@@ -142,22 +184,37 @@ pub fn resolve(
         used_params: HashSet::new(),
         cli: defines,
         lenient,
-        out: Resolved { nodes: Vec::new(), root: 0, ids: HashMap::new(), search: Vec::new(), warnings: Vec::new() },
+        out: Resolved {
+            nodes: Vec::new(),
+            root: 0,
+            ids: HashMap::new(),
+            search: Vec::new(),
+            warnings: Vec::new(),
+            files: Vec::new(),
+        },
         include_stack: vec![canonical(path)],
         main_dir,
         paths: Vec::new(),
         search_ids: HashMap::new(),
+        search_of_dir: HashMap::new(),
         extra: extra_folders.to_vec(),
+        includes: 0,
+        included_bytes: 0,
+        expanded: 0,
+        dropped_warnings: 0,
     };
     if root.tag != "scene" {
-        return Err(err(root, format!("the root element must be <scene>, found <{}>", root.tag)));
+        return Err(err(&root, format!("the root element must be <scene>, found <{}>", root.tag)));
     }
-    check_version(root)?;
-    let root_idx = r.push_node(root, &root.attrs, None);
+    check_version(&root)?;
+    let mut root = root;
+    let attrs = std::mem::take(&mut root.attrs);
+    let root_idx = r.push_node(&mut root, attrs)?;
     let children = r.children_of_scene(root, path)?;
     r.out.nodes[root_idx].children = children;
     r.out.root = root_idx;
     r.link_refs()?;
+    check_reference_graph(&r.out)?;
     for (name, _) in r.cli.iter() {
         if !r.used_params.contains(name) {
             let e = LoadError::general(format!(
@@ -165,6 +222,10 @@ pub fn resolve(
             ));
             r.unsupported(e)?;
         }
+    }
+    if r.dropped_warnings > 0 {
+        let n = r.dropped_warnings;
+        r.out.warnings.push(LoadError::file(path, format!("{n} more warnings like the ones above (not shown)")));
     }
     Ok(r.out)
 }
@@ -192,20 +253,104 @@ fn check_version(e: &Element) -> Result<(), LoadError> {
         Some(0 | 1) => Err(attr_err(
             e,
             v,
-            format!("scene version {} uses Mitsuba 0.x names; only versions 2.x and 3.x are supported", v.value),
+            format!(
+                "scene version {} uses Mitsuba 0.x names; only versions 2.x and 3.x are supported",
+                quote(&v.value)
+            ),
         )),
-        _ => Err(attr_err(e, v, format!("unsupported scene version '{}' (expected 2.x or 3.x)", v.value))),
+        _ => Err(attr_err(e, v, format!("unsupported scene version {} (expected 2.x or 3.x)", quote(&v.value)))),
     }
+}
+
+/// Checks that following children and references from any node never leads back to it (a cycle would make
+/// the builder recurse without end), and that the tree it unfolds to stays within [`MAX_DEPTH`] levels and
+/// [`MAX_UNFOLDED`] elements. One iterative depth-first pass, so a hostile graph cannot overflow the stack here
+/// either.
+fn check_reference_graph(r: &Resolved) -> Result<(), LoadError> {
+    let n = r.nodes.len();
+    let successors = |v: usize| -> &[usize] {
+        let node = &r.nodes[v];
+        if node.tag == "ref" { node.target.as_slice() } else { &node.children }
+    };
+    // 0: not visited; 1: on the current path; 2: done.
+    let mut state = vec![0u8; n];
+    let mut height = vec![0u32; n];
+    let mut size = vec![0u64; n];
+    let mut path: Vec<(usize, usize)> = Vec::new();
+    for start in 0..n {
+        if state[start] != 0 {
+            continue;
+        }
+        state[start] = 1;
+        path.push((start, 0));
+        while let Some(top) = path.last_mut() {
+            let (v, k) = *top;
+            if let Some(&w) = successors(v).get(k) {
+                top.1 += 1;
+                match state[w] {
+                    0 => {
+                        state[w] = 1;
+                        path.push((w, 0));
+                    }
+                    1 => return Err(cycle_error(r, &path, w)),
+                    _ => {}
+                }
+                continue;
+            }
+            let kids = successors(v);
+            height[v] = 1 + kids.iter().map(|&w| height[w]).max().unwrap_or(0);
+            size[v] = kids.iter().fold(1u64, |acc, &w| acc.saturating_add(size[w]));
+            let node = &r.nodes[v];
+            if height[v] as usize > MAX_DEPTH + 1 {
+                return Err(
+                    node.error(format!("objects nest more than {MAX_DEPTH} levels deep once references are followed"))
+                );
+            }
+            if size[v] > MAX_UNFOLDED {
+                return Err(node.error(format!(
+                    "references unfold this element into more than {MAX_UNFOLDED} elements (objects referring \
+                     to objects that refer to others several times each)"
+                )));
+            }
+            state[v] = 2;
+            path.pop();
+        }
+    }
+    Ok(())
+}
+
+/// The error for a cycle: the path from `w` to the top of `path` leads back to `w`.
+fn cycle_error(r: &Resolved, path: &[(usize, usize)], w: usize) -> LoadError {
+    let from = path.iter().position(|&(v, _)| v == w).unwrap_or(0);
+    let cycle: Vec<usize> = path[from..].iter().map(|&(v, _)| v).collect();
+    // The references along the cycle, by the ids they name.
+    let ids: Vec<String> =
+        cycle.iter().filter(|&&v| r.nodes[v].tag == "ref").filter_map(|&v| r.nodes[v].attr("id")).map(quote).collect();
+    let last_ref = cycle.iter().rev().find(|&&v| r.nodes[v].tag == "ref").copied().unwrap_or(w);
+    let target = &r.nodes[w];
+    let what = match target.attr("id") {
+        Some(id) => format!("<{} id={}> ({})", target.tag, quote(id), target.location),
+        None => format!("<{}> ({})", target.tag, target.location),
+    };
+    let through = if ids.len() > 1 { format!(" through the ids {}", ids.join(" → ")) } else { String::new() };
+    r.nodes[last_ref].error(format!(
+        "reference cycle: this <ref> leads back to {what}, which contains it{through}; an object cannot contain \
+         itself"
+    ))
 }
 
 impl Resolver<'_> {
     fn unsupported(&mut self, e: LoadError) -> Result<(), LoadError> {
-        if self.lenient {
-            self.out.warnings.push(e);
-            Ok(())
-        } else {
-            Err(e)
+        if !self.lenient {
+            return Err(e);
         }
+        // A file of a million unknown elements should not make a million warnings.
+        if self.out.warnings.len() < MAX_WARNINGS {
+            self.out.warnings.push(e);
+        } else {
+            self.dropped_warnings += 1;
+        }
+        Ok(())
     }
 
     /// Replaces each `$name` in `s` by its parameter value.
@@ -222,17 +367,34 @@ impl Resolver<'_> {
             let len = after.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(after.len());
             let name = &after[..len];
             if name.is_empty() {
-                return Err(attr_err(e, a, format!("'$' not followed by a parameter name in '{s}'")));
+                return Err(attr_err(e, a, format!("'$' not followed by a parameter name in {}", quote(s))));
             }
             let Some(v) = self.params.get(name) else {
+                let name = crate::text::shorten(name);
                 return Err(attr_err(
                     e,
                     a,
                     format!(
-                        "undefined parameter ${name} (declare <default name=\"{name}\" value=\"...\"/> or pass -D {name}=...)"
+                        "undefined parameter ${name} (declare <default name=\"{name}\" value=\"...\"/> or pass -D \
+                         {name}=...)"
                     ),
                 ));
             };
+            if out.len() + v.len() > MAX_VALUE_BYTES {
+                return Err(attr_err(
+                    e,
+                    a,
+                    format!("the value grows past {MAX_VALUE_BYTES} bytes once its parameters are substituted"),
+                ));
+            }
+            self.expanded += v.len();
+            if self.expanded > MAX_EXPANDED_BYTES {
+                return Err(attr_err(
+                    e,
+                    a,
+                    format!("parameter substitution produces more than {MAX_EXPANDED_BYTES} bytes over the scene"),
+                ));
+            }
             self.used_params.insert(name.to_string());
             out.push_str(v);
             rest = &after[len..];
@@ -241,151 +403,206 @@ impl Resolver<'_> {
         Ok(out)
     }
 
+    /// The search list for files named in a file of folder `file_dir`.
     fn search_list(&mut self, file_dir: &Path) -> usize {
+        // The list changes only with a new `<path>`; remembering it per folder keeps this O(1) per node.
+        if let Some(&(version, i)) = self.search_of_dir.get(file_dir)
+            && version == self.paths.len()
+        {
+            return i;
+        }
         let mut list: Vec<PathBuf> = self.paths.clone();
         for d in [file_dir.to_path_buf(), self.main_dir.clone()].into_iter().chain(self.extra.iter().cloned()) {
             if !list.contains(&d) {
                 list.push(d);
             }
         }
-        if let Some(&i) = self.search_ids.get(&list) {
-            return i;
-        }
-        self.out.search.push(list.clone());
-        let i = self.out.search.len() - 1;
-        self.search_ids.insert(list, i);
+        let i = match self.search_ids.get(&list) {
+            Some(&i) => i,
+            None => {
+                self.out.search.push(list.clone());
+                let i = self.out.search.len() - 1;
+                self.search_ids.insert(list, i);
+                i
+            }
+        };
+        self.search_of_dir.insert(file_dir.to_path_buf(), (self.paths.len(), i));
         i
     }
 
-    fn push_node(&mut self, e: &Element, attrs: &[Attr], search: Option<usize>) -> usize {
-        let search = search.unwrap_or_else(|| {
-            let dir = e.file.parent().map(Path::to_path_buf).unwrap_or_default();
-            self.search_list(&dir)
-        });
+    /// Adds the node of element `e` (whose tag and attributes are taken, to be moved rather than copied).
+    fn push_node(&mut self, e: &mut Element, attrs: Vec<Attr>) -> Result<usize, LoadError> {
+        if self.out.nodes.len() >= MAX_NODES {
+            return Err(err(e, format!("the scene has more than {MAX_NODES} elements (includes counted in)")));
+        }
+        let dir = e.file.parent().unwrap_or(Path::new(""));
+        let search = self.search_list(dir);
         self.out.nodes.push(Node {
-            tag: e.tag.clone(),
-            attrs: attrs.to_vec(),
+            tag: std::mem::take(&mut e.tag),
+            attrs,
             children: Vec::new(),
             location: e.location(),
             search,
             target: None,
         });
-        self.out.nodes.len() - 1
+        Ok(self.out.nodes.len() - 1)
     }
 
     /// The children of a `<scene>` element (the main one or an included one), with defaults, paths and
     /// includes handled.
-    fn children_of_scene(&mut self, scene: &Element, file: &Path) -> Result<Vec<usize>, LoadError> {
+    fn children_of_scene(&mut self, scene: Element, file: &Path) -> Result<Vec<usize>, LoadError> {
         let file_dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut out = Vec::new();
-        for c in &scene.children {
+        for c in scene.children {
+            if !matches!(c.tag.as_str(), "default" | "path" | "include") {
+                out.push(self.element(c)?);
+                continue;
+            }
+            let c = &c;
             match c.tag.as_str() {
-                "default" => {
-                    self.check_attrs(c)?;
-                    let (Some(name), Some(value)) = (c.attr("name"), c.attr("value")) else {
-                        return Err(err(c, "<default> needs name and value"));
-                    };
-                    let value_str = self.substitute(c, value)?;
-                    let n = name.value.trim();
-                    if n.is_empty() || !n.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_') {
-                        return Err(attr_err(c, name, format!("bad parameter name '{}'", name.value)));
-                    }
-                    if self.cli.get_str(n).is_some() {
-                        self.used_params.insert(n.to_string());
-                    }
-                    self.params.entry(n.to_string()).or_insert(value_str);
-                }
+                "default" => self.default(c)?,
                 "path" => {
                     self.check_attrs(c)?;
                     let Some(v) = c.attr("value") else { return Err(err(c, "<path> needs a value")) };
+                    if self.paths.len() >= MAX_PATHS {
+                        return Err(attr_err(c, v, format!("more than {MAX_PATHS} <path> folders")));
+                    }
                     let v = self.substitute(c, v)?;
                     let dir = file_dir.join(v);
                     if !dir.is_dir() {
-                        let e = err(c, format!("<path> folder '{}' does not exist", dir.display()));
+                        let e = err(c, format!("<path> folder {} does not exist", quote(&dir.to_string_lossy())));
                         self.unsupported(e)?;
                     }
                     self.paths.insert(0, dir);
                 }
-                "include" => {
-                    self.check_attrs(c)?;
-                    let Some(a) = c.attr("filename") else { return Err(err(c, "<include> needs a filename")) };
-                    let name = self.substitute(c, a)?;
-                    let search = self.search_list(&file_dir);
-                    let found = {
-                        let p = Path::new(&name);
-                        if p.is_absolute() {
-                            p.is_file().then(|| p.to_path_buf())
-                        } else {
-                            self.out.search[search].iter().map(|d| d.join(p)).find(|c| c.is_file())
-                        }
-                    };
-                    let Some(inc_path) = found else {
-                        return Err(attr_err(c, a, format!("included file '{name}' not found")));
-                    };
-                    let canon = canonical(&inc_path);
-                    if self.include_stack.contains(&canon) {
-                        return Err(attr_err(c, a, format!("'{name}' includes itself (directly or indirectly)")));
-                    }
-                    if self.include_stack.len() >= MAX_INCLUDE_DEPTH {
-                        return Err(attr_err(c, a, format!("includes are nested more than {MAX_INCLUDE_DEPTH} deep")));
-                    }
-                    let inc = parse_file(&inc_path)?;
-                    if inc.tag != "scene" {
-                        return Err(err(&inc, format!("an included file's root must be <scene>, found <{}>", inc.tag)));
-                    }
-                    check_version(&inc)?;
-                    self.include_stack.push(canon);
-                    let kids = self.children_of_scene(&inc, &inc_path)?;
-                    self.include_stack.pop();
-                    out.extend(kids);
-                }
-                _ => out.push(self.element(c)?),
+                _ => out.extend(self.include(c, &file_dir)?),
             }
         }
         Ok(out)
     }
 
+    fn default(&mut self, c: &Element) -> Result<(), LoadError> {
+        self.check_attrs(c)?;
+        let (Some(name), Some(value)) = (c.attr("name"), c.attr("value")) else {
+            return Err(err(c, "<default> needs name and value"));
+        };
+        let value_str = self.substitute(c, value)?;
+        let n = name.value.trim();
+        if n.is_empty() || !n.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_') {
+            return Err(attr_err(
+                c,
+                name,
+                format!("bad parameter name {} (letters, digits and '_' only)", quote(&name.value)),
+            ));
+        }
+        if self.cli.get_str(n).is_some() {
+            self.used_params.insert(n.to_string());
+        }
+        self.params.entry(n.to_string()).or_insert(value_str);
+        Ok(())
+    }
+
+    /// The nodes of an included file, spliced in place of `<include>` `c` (in a file of folder `file_dir`).
+    fn include(&mut self, c: &Element, file_dir: &Path) -> Result<Vec<usize>, LoadError> {
+        self.check_attrs(c)?;
+        let Some(a) = c.attr("filename") else { return Err(err(c, "<include> needs a filename")) };
+        let name = self.substitute(c, a)?;
+        let search = self.search_list(file_dir);
+        let found = {
+            let p = Path::new(&name);
+            if p.is_absolute() {
+                p.is_file().then(|| p.to_path_buf())
+            } else {
+                self.out.search[search].iter().map(|d| d.join(p)).find(|c| c.is_file())
+            }
+        };
+        let Some(inc_path) = found else {
+            return Err(attr_err(c, a, format!("included file {} not found", quote(&name))));
+        };
+        let canon = canonical(&inc_path);
+        if self.include_stack.contains(&canon) {
+            return Err(attr_err(c, a, format!("{} includes itself (directly or indirectly)", quote(&name))));
+        }
+        if self.include_stack.len() >= MAX_INCLUDE_DEPTH {
+            return Err(attr_err(c, a, format!("includes are nested more than {MAX_INCLUDE_DEPTH} deep")));
+        }
+        self.includes += 1;
+        if self.includes > MAX_INCLUDES {
+            return Err(attr_err(c, a, format!("more than {MAX_INCLUDES} includes in the scene (counting repeats)")));
+        }
+        let bytes = read_file_limited(&inc_path, SCENE_FILE_LIMIT)?;
+        self.included_bytes += bytes.len() as u64;
+        if self.included_bytes > SCENE_FILE_LIMIT {
+            return Err(attr_err(
+                c,
+                a,
+                format!("the included files together are over the limit of {SCENE_FILE_LIMIT} bytes (repeats counted)"),
+            ));
+        }
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            let (l, col) = line_col(&bytes, e.valid_up_to());
+            LoadError::at(&inc_path, Position::LineCol(l, col), "the file is not valid UTF-8 text")
+        })?;
+        let inc = parse_str(text, &inc_path)?;
+        if inc.tag != "scene" {
+            return Err(err(&inc, format!("an included file's root must be <scene>, found <{}>", inc.tag)));
+        }
+        check_version(&inc)?;
+        self.out.files.push(inc_path.clone());
+        self.include_stack.push(canon);
+        let kids = self.children_of_scene(inc, &inc_path)?;
+        self.include_stack.pop();
+        Ok(kids)
+    }
+
     fn check_attrs(&mut self, e: &Element) -> Result<bool, LoadError> {
         let Some(allowed) = allowed_attrs(&e.tag) else {
-            let msg = format!("unsupported element <{}>", e.tag);
+            let msg = format!("unsupported element <{}>", crate::text::shorten(&e.tag));
             self.unsupported(err(e, msg))?;
             return Ok(false);
         };
         for a in &e.attrs {
             if !allowed.contains(&a.name.as_str()) {
-                let msg = format!("unexpected attribute '{}' on <{}>", a.name, e.tag);
+                let msg =
+                    format!("unexpected attribute {} on <{}> (valid: {})", quote(&a.name), e.tag, allowed.join(", "));
                 return Err(attr_err(e, a, msg));
             }
         }
         Ok(true)
     }
 
-    /// Any element below the scene level.
-    fn element(&mut self, e: &Element) -> Result<usize, LoadError> {
+    /// Any element below the scene level, taken apart as it is resolved (so its strings move into the
+    /// resolved node instead of being copied, and the parsed tree is freed as the resolved one grows).
+    fn element(&mut self, mut e: Element) -> Result<usize, LoadError> {
         if matches!(e.tag.as_str(), "default" | "path" | "include" | "scene") {
-            return Err(err(e, format!("<{}> is only allowed directly inside <scene>", e.tag)));
+            return Err(err(&e, format!("<{}> is only allowed directly inside <scene>", e.tag)));
         }
-        let known = self.check_attrs(e)?;
-        let mut attrs = Vec::with_capacity(e.attrs.len());
-        for a in &e.attrs {
-            attrs.push(Attr { value: self.substitute(e, a)?, ..a.clone() });
+        let known = self.check_attrs(&e)?;
+        let mut attrs = std::mem::take(&mut e.attrs);
+        for a in &mut attrs {
+            if a.value.contains('$') {
+                a.value = self.substitute(&e, a)?;
+            }
         }
-        let idx = self.push_node(e, &attrs, None);
+        let is_ref = e.tag == "ref";
+        let idx = self.push_node(&mut e, attrs)?;
         if !known {
             // Lenient: keep the node (the builder skips it) without looking inside.
             return Ok(idx);
         }
         if let Some(id) = self.out.nodes[idx].attr("id").map(str::to_string)
-            && e.tag != "ref"
+            && !is_ref
         {
             if let Some(&prev) = self.out.ids.get(&id) {
                 let at = self.out.nodes[prev].location.clone();
-                return Err(err(e, format!("duplicate id '{id}' (first declared at {at})")));
+                return Err(self.out.nodes[idx].error(format!("duplicate id {} (first declared at {at})", quote(&id))));
             }
             self.out.ids.insert(id, idx);
         }
-        let mut kids = Vec::with_capacity(e.children.len());
-        for c in &e.children {
+        let children = std::mem::take(&mut e.children);
+        drop(e);
+        let mut kids = Vec::with_capacity(children.len());
+        for c in children {
             kids.push(self.element(c)?);
         }
         self.out.nodes[idx].children = kids;
@@ -402,7 +619,7 @@ impl Resolver<'_> {
             let Some(&t) = self.out.ids.get(id) else {
                 return Err(LoadError {
                     location: Some(n.attr_location("id")),
-                    message: format!("reference to unknown id '{id}'"),
+                    message: format!("reference to unknown id {}", quote(id)),
                 });
             };
             if !n.children.is_empty() {
