@@ -6,14 +6,19 @@
 //!   half an edge would just touch along an average edge and leave gaps at the triangles' centres and along
 //!   longer edges; a factor of 0.7 closes those on the three models without turning fine detail into blobs;
 //! - a point cloud (no triangles): [`POINT_RADIUS_FACTOR`] × the mean distance from a point to its nearest
-//!   neighbour, found with a uniform grid (exact nearest neighbours, over at most [`NN_SAMPLE`] points spread
-//!   evenly through the file). On a triangulated surface the nearest neighbour is closer than the average
-//!   edge, hence the larger factor.
+//!   neighbour, over at most [`NN_SAMPLE`] points spread evenly through the file. On a triangulated surface the
+//!   nearest neighbour is closer than the average edge, hence the larger factor.
+//!
+//! The nearest neighbours are found in a k-d tree (Friedman, Bentley and Finkel 1977) over the distinct
+//! points: O(n log n) to sort out duplicates and build, whatever the points, so a cloud of a million copies of
+//! one point, or a tight cluster beside a far outlier (which made a uniform grid put every point in one cell),
+//! costs no more than a spread-out one. Each query is exact unless it has examined [`NN_MAX_LEAVES`] leaves,
+//! which only contrived inputs reach; it then keeps the nearest point found so far, so the work is bounded for
+//! every input.
 //!
 //! Both are computed on the vertices as placed in the scene (after `to_world`), so they follow any scaling.
 
 use crate::geometry::{Aabb, Mesh, Sphere, Vec3};
-use std::collections::HashMap;
 
 /// Radius of a mesh's vertex spheres relative to its mean edge length.
 pub const MESH_RADIUS_FACTOR: f32 = 0.7;
@@ -70,66 +75,121 @@ pub fn mean_edge_length(mesh: &Mesh) -> Option<f32> {
     (count > 0 && mean > 0.0 && mean.is_finite()).then_some(mean)
 }
 
+/// Most k-d tree leaves one nearest-neighbour query examines.
+pub const NN_MAX_LEAVES: usize = 256;
+
+/// Points per k-d tree leaf.
+const LEAF: usize = 8;
+
+/// A k-d tree node: a leaf over `pts[start..end]`, or a split at `value` along `axis` (points of the left child
+/// have coordinate ≤ value, of the right child ≥ value).
+enum KdNode {
+    Leaf { start: u32, end: u32 },
+    Split { axis: u8, value: f32, left: u32, right: u32 },
+}
+
+fn build_kd(pts: &mut [Vec3], start: usize, nodes: &mut Vec<KdNode>) -> u32 {
+    let idx = nodes.len();
+    nodes.push(KdNode::Leaf { start: start as u32, end: (start + pts.len()) as u32 });
+    if pts.len() <= LEAF {
+        return idx as u32;
+    }
+    let b = pts.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p));
+    let e = b.extent();
+    let axis = if e.x >= e.y && e.x >= e.z {
+        0
+    } else if e.y >= e.z {
+        1
+    } else {
+        2
+    };
+    let mid = pts.len() / 2;
+    pts.select_nth_unstable_by(mid, |a, b| a[axis].total_cmp(&b[axis]));
+    let value = pts[mid][axis];
+    let (lo, hi) = pts.split_at_mut(mid);
+    let left = build_kd(lo, start, nodes);
+    let right = build_kd(hi, start + mid, nodes);
+    nodes[idx] = KdNode::Split { axis: axis as u8, value, left, right };
+    idx as u32
+}
+
+/// Distance from `q` to the nearest point of the tree other than `q` itself, and the points examined.
+fn nearest_other(pts: &[Vec3], nodes: &[KdNode], q: Vec3, stack: &mut Vec<(u32, f32)>) -> (f32, u64) {
+    let mut best = f32::INFINITY;
+    let (mut leaves, mut work) = (0usize, 0u64);
+    stack.clear();
+    stack.push((0, 0.0));
+    while let Some((i, plane)) = stack.pop() {
+        if plane >= best {
+            continue;
+        }
+        match nodes[i as usize] {
+            KdNode::Leaf { start, end } => {
+                for &p in &pts[start as usize..end as usize] {
+                    let d = p.distance(q);
+                    if d > 0.0 && d < best {
+                        best = d;
+                    }
+                }
+                work += u64::from(end - start);
+                leaves += 1;
+                if leaves >= NN_MAX_LEAVES && best.is_finite() {
+                    break;
+                }
+            }
+            KdNode::Split { axis, value, left, right } => {
+                let diff = q[axis as usize] - value;
+                let (near, far) = if diff < 0.0 { (left, right) } else { (right, left) };
+                // The far side is at least |diff| away; pushed first, so the near side is searched first.
+                stack.push((far, diff.abs()));
+                stack.push((near, plane));
+            }
+        }
+    }
+    (best, work)
+}
+
 /// Mean distance from a point to its nearest other point (points at the same place are not neighbours), over
 /// at most [`NN_SAMPLE`] evenly spread points, or `None` when there are fewer than two distinct points.
 pub fn mean_nearest_neighbour(points: &[Vec3]) -> Option<f32> {
-    let bounds = points.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p));
-    if points.len() < 2 || bounds.is_empty() {
-        return None;
+    nearest_neighbour_search(points).0
+}
+
+/// The points examined by [`mean_nearest_neighbour`] on `points` beyond sorting and building (the cost of its
+/// queries), so tests can check that the search stays fast on any input without timing it.
+pub fn nearest_neighbour_work(points: &[Vec3]) -> u64 {
+    nearest_neighbour_search(points).1
+}
+
+fn nearest_neighbour_search(points: &[Vec3]) -> (Option<f32>, u64) {
+    if points.len() < 2 || !points.iter().all(|p| p.is_finite()) {
+        return (None, 0);
     }
-    let e = bounds.extent();
-    let longest = e.max_element();
-    if !(longest > 0.0 && longest.is_finite()) {
-        return None;
+    // The distinct points (-0 and +0 are one place), sorted so duplicates are neighbours.
+    let key = |p: &Vec3| [p.x, p.y, p.z].map(|c| if c == 0.0 { 0.0f32 } else { c });
+    let mut distinct: Vec<Vec3> = points.to_vec();
+    distinct.sort_unstable_by(|a, b| {
+        let (a, b) = (key(a), key(b));
+        a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])).then(a[2].total_cmp(&b[2]))
+    });
+    distinct.dedup_by(|a, b| key(a) == key(b));
+    if distinct.len() < 2 {
+        return (None, 0);
     }
-    // Cell size: the spacing the points would have if spread evenly over the box's non-flat dimensions.
-    let dims: Vec<f32> = [e.x, e.y, e.z].into_iter().filter(|&d| d > longest * 1e-6).collect();
-    let measure: f64 = dims.iter().map(|&d| f64::from(d)).product();
-    let h = ((measure / points.len() as f64).powf(1.0 / dims.len() as f64) as f32).max(longest * 1e-6);
-    let cell = |p: Vec3| {
-        let q = ((p - bounds.min) / h).floor();
-        (q.x as i32, q.y as i32, q.z as i32)
-    };
-    let mut grid: HashMap<(i32, i32, i32), Vec<u32>> = HashMap::new();
-    for (i, &p) in points.iter().enumerate() {
-        grid.entry(cell(p)).or_default().push(i as u32);
-    }
-    let max_ring = ((longest / h).ceil() as i32).clamp(1, 64);
+    let mut nodes = Vec::with_capacity(2 * distinct.len() / LEAF + 1);
+    build_kd(&mut distinct, 0, &mut nodes);
     let step = points.len().div_ceil(NN_SAMPLE).max(1);
-    let (mut sum, mut count) = (0f64, 0u64);
+    let (mut sum, mut count, mut work) = (0f64, 0u64, 0u64);
+    let mut stack = Vec::new();
     for i in (0..points.len()).step_by(step) {
-        let p = points[i];
-        let (cx, cy, cz) = cell(p);
-        let mut best = f32::INFINITY;
-        for ring in 0..=max_ring {
-            // Visit the shell of cells at Chebyshev distance `ring`.
-            for dx in -ring..=ring {
-                for dy in -ring..=ring {
-                    for dz in -ring..=ring {
-                        if dx.abs().max(dy.abs()).max(dz.abs()) != ring {
-                            continue;
-                        }
-                        let Some(list) = grid.get(&(cx + dx, cy + dy, cz + dz)) else { continue };
-                        for &j in list {
-                            let d = points[j as usize].distance(p);
-                            if d > 0.0 && d < best {
-                                best = d;
-                            }
-                        }
-                    }
-                }
-            }
-            // Every point not yet visited is at least `ring * h` away.
-            if best <= ring as f32 * h {
-                break;
-            }
-        }
+        let (best, w) = nearest_other(&distinct, &nodes, points[i], &mut stack);
+        work += w;
         if best.is_finite() {
             sum += f64::from(best);
             count += 1;
         }
     }
-    (count > 0).then(|| (sum / count as f64) as f32)
+    ((count > 0).then(|| (sum / count as f64) as f32), work)
 }
 
 /// The automatic radius rule for the vertices `points` of `mesh` (see the module documentation), or `None`
@@ -165,6 +225,24 @@ mod tests {
         let d = mean_nearest_neighbour(&pts).unwrap();
         let expect = (0.01 + 0.01 + (100.0 - 0.01)) / 3.0;
         assert!((d - expect).abs() < 1e-3, "{d} vs {expect}");
+    }
+
+    #[test]
+    fn duplicates_and_clusters_stay_exact_and_cheap() {
+        // Every point twice, and a tight cluster far from a grid: the answer is the brute-force one.
+        let mut pts: Vec<Vec3> = (0..30).map(|i| Vec3::new(i as f32, (i * 7 % 11) as f32, 0.0)).collect();
+        pts.extend(pts.clone());
+        pts.extend((0..50).map(|i| Vec3::new(1e6, 1e6 + i as f32 * 1e-3, 0.0)));
+        let brute = pts
+            .iter()
+            .map(|&p| pts.iter().map(|&q| q.distance(p)).filter(|&d| d > 0.0).fold(f32::INFINITY, f32::min))
+            .map(f64::from)
+            .sum::<f64>()
+            / pts.len() as f64;
+        let d = mean_nearest_neighbour(&pts).unwrap();
+        assert!((f64::from(d) - brute).abs() < 1e-4 * brute, "{d} vs {brute}");
+        let same = vec![Vec3::ONE; 100_000];
+        assert_eq!(nearest_neighbour_search(&same), (None, 0));
     }
 
     #[test]
