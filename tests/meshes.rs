@@ -221,12 +221,12 @@ fn ply_errors() {
     }
     let nan = base.replace("1 0 0\n", "1 nan 0\n") + "3 0 1 2\n";
     let e = parse_ply(nan.as_bytes(), p).unwrap_err().to_string();
-    assert!(e.contains("cannot read element 'vertex'") && e.starts_with("t.ply:11: "), "{e}");
+    assert!(e.contains("vertex entry 1: a coordinate is not finite") && e.starts_with("t.ply:11: "), "{e}");
     let mut bin = ply_bytes("binary_little_endian");
     let first_y = bin.windows(11).position(|w| w == b"end_header\n").unwrap() + 11 + 4;
     bin[first_y..first_y + 4].copy_from_slice(&f32::NAN.to_le_bytes());
     let e = parse_ply(&bin, p).unwrap_err().to_string();
-    assert!(e.contains("vertex 0 has a coordinate that is not finite") && e.contains("byte offset"), "{e}");
+    assert!(e.contains("vertex entry 0: a coordinate is not finite") && e.contains("byte offset"), "{e}");
     for bad in ["ply\nformat weird 1.0\nend_header\n", "not a ply\n", "ply\nformat ascii 1.0\nend_header\n", ""] {
         assert!(parse_ply(bad.as_bytes(), p).is_err(), "{bad:?}");
     }

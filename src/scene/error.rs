@@ -93,14 +93,26 @@ pub fn line_col(text: &[u8], offset: usize) -> (u32, u32) {
     (line.min(u32::MAX as usize) as u32, col.min(u32::MAX as usize) as u32)
 }
 
-/// Reads a whole file, refusing anything larger than `limit` bytes (no loader needs more, and a special file
-/// such as a device could otherwise be read without end).
+/// Reads a whole regular file, refusing anything larger than `limit` bytes and anything that is not a regular
+/// file: a device such as `/dev/zero` would be read without end, and opening a named pipe would wait for a
+/// writer forever.
 pub fn read_file_limited(path: &Path, limit: u64) -> Result<Vec<u8>, LoadError> {
     use std::io::Read;
-    let f = std::fs::File::open(path).map_err(|e| LoadError::file(path, format!("cannot open: {e}")))?;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        // Opening a pipe without O_NONBLOCK waits for a writer; the type is checked right after.
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let f = options.open(path).map_err(|e| LoadError::file(path, format!("cannot open: {e}")))?;
     let meta = f.metadata().map_err(|e| LoadError::file(path, format!("cannot read: {e}")))?;
     if meta.is_dir() {
         return Err(LoadError::file(path, "is a folder, not a file"));
+    }
+    if !meta.is_file() {
+        return Err(LoadError::file(path, "is not a regular file (a device, pipe or socket); only files are read"));
     }
     if meta.len() > limit {
         return Err(LoadError::file(path, format!("is {} bytes, over the limit of {limit} bytes", meta.len())));

@@ -3,7 +3,8 @@
 //! Both readers keep every vertex of the file, in file order, as the first [`LoadedMesh::file_vertices`]
 //! positions (the report renders each of them as a sphere, referenced by a face or not), check every index and
 //! coordinate, and report errors with the file and the line or byte offset. Neither panics on any input, and
-//! neither allocates more than a small multiple of the file's size.
+//! neither allocates more than [`decoded_limit`] of the file's size: with the file's own bytes, memory stays
+//! under four times the file's size plus [`DECODE_SLACK`].
 
 mod obj;
 mod ply;
@@ -52,6 +53,34 @@ impl MeshFormat {
             _ => None,
         }
     }
+}
+
+/// Bytes of decoded mesh (positions, normals, triangles) allowed per byte of file, beyond [`DECODE_SLACK`].
+/// Real files decode to less than their size or a little more (a binary triangle of 13 bytes becomes 12, an
+/// ASCII vertex of 20 bytes 16); only contrived ones exceed it, such as polygons of hundreds of one-byte
+/// indices, each index a 12-byte triangle.
+pub const DECODE_RATIO: u64 = 3;
+
+/// Decoded bytes always allowed, whatever the file's size: 64 MiB.
+pub const DECODE_SLACK: u64 = 64 << 20;
+
+/// Most bytes a mesh file of `file_len` bytes may decode to: [`DECODE_RATIO`] × its size + [`DECODE_SLACK`].
+pub fn decoded_limit(file_len: usize) -> u64 {
+    (file_len as u64).saturating_mul(DECODE_RATIO).saturating_add(DECODE_SLACK)
+}
+
+/// Refuses a mesh that would decode to more than [`decoded_limit`] (checked before allocating it).
+fn check_decoded_size(path: &Path, file_len: usize, decoded: u64) -> Result<(), LoadError> {
+    let limit = decoded_limit(file_len);
+    if decoded > limit {
+        return Err(LoadError::file(
+            path,
+            format!(
+                "would decode to {decoded} bytes of vertices and triangles, over the limit of {limit} bytes                  ({DECODE_RATIO} times the file's size plus {DECODE_SLACK}): faces with very many corners, or                  values stored in fewer bytes than they decode to"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Parses mesh data of a known format; `path` is only used in messages.

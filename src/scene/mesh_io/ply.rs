@@ -1,27 +1,36 @@
-//! Stanford PLY through ply-rs-bw: ASCII, binary little-endian and binary big-endian.
+//! Stanford PLY: ASCII, binary little-endian and binary big-endian. The header and binary entries are read by
+//! ply-rs-bw; ASCII lines are read here, to check that each holds exactly the values the header declares and
+//! to report a bad value by line without echoing the line.
 //!
 //! Elements read: `vertex` (`x`, `y`, `z` of any scalar type; `nx`, `ny`, `nz` when all three are present),
 //! `face` (list `vertex_indices` or `vertex_index`, polygons of any size fan-triangulated) and `tristrips` (list
 //! `vertex_indices`, strips separated by −1, as in igea.ply). Other elements and properties (colours, texture
 //! coordinates, edges, ...) are read past and ignored. A file with only a `vertex` element is a point cloud.
 //!
-//! Before anything is allocated, the element counts the header claims are checked against the bytes that
-//! follow it (every element needs at least one byte per scalar in binary, two in ASCII), so a 1 KB file
-//! claiming 10^12 vertices is refused at once; ply-rs-bw then grows its buffers only as data is actually read.
+//! Memory is bounded by the file's size: the element counts the header claims are checked against the bytes
+//! that follow it before anything is allocated (every entry needs at least one byte per scalar in binary, two
+//! in ASCII), so a 1 KB file claiming 10^12 vertices is refused at once; entries are decoded one at a time
+//! straight into the mesh's arrays, never into a list per entry; a first pass over the faces counts the
+//! triangles so every array is allocated once at its exact size; and a mesh that would decode to more than
+//! [`super::decoded_limit`] of the file's size (polygons of hundreds of one-byte indices, each giving a
+//! 12-byte triangle) is refused before it is allocated.
 
-use super::LoadedMesh;
+use super::{LoadedMesh, check_decoded_size};
 use crate::geometry::{Mesh, Vec3};
 use crate::scene::error::{LoadError, Position, line_col};
+use crate::text::{plural, quote_bytes};
 use ply_rs_bw::parser::Parser;
 use ply_rs_bw::ply::{ElementDef, Encoding, Header, Property, PropertyAccess, PropertyType, ScalarType};
 use std::path::Path;
 
-/// A vertex as read: position and optional normal (bit i of `has` set when component i was present).
-#[derive(Clone, Copy, Debug, Default)]
-struct Vertex {
+/// What is kept of one entry: a vertex's position and normal (bit i of `has` set when component i was
+/// present), or a face's or strip's index list.
+#[derive(Clone, Debug, Default)]
+struct Entry {
     p: [f64; 3],
     n: [f64; 3],
     has: u8,
+    list: Vec<i64>,
 }
 
 fn scalar(p: &Property) -> Option<f64> {
@@ -38,11 +47,8 @@ fn scalar(p: &Property) -> Option<f64> {
     })
 }
 
-impl PropertyAccess for Vertex {
-    fn new() -> Self {
-        Self::default()
-    }
-    fn set_property(&mut self, name: &str, property: Property) {
+impl Entry {
+    fn set_scalar(&mut self, name: &str, v: f64) {
         let (slot, bit) = match name {
             "x" => (&mut self.p[0], 0),
             "y" => (&mut self.p[1], 1),
@@ -52,26 +58,27 @@ impl PropertyAccess for Vertex {
             "nz" => (&mut self.n[2], 5),
             _ => return,
         };
-        if let Some(v) = scalar(&property) {
-            *slot = v;
-            self.has |= 1 << bit;
-        }
+        *slot = v;
+        self.has |= 1 << bit;
     }
 }
 
-/// The index list of a `face` or `tristrips` element.
-#[derive(Clone, Debug, Default)]
-struct IndexList(Vec<i64>);
+fn is_index_list(name: &str) -> bool {
+    name == "vertex_indices" || name == "vertex_index"
+}
 
-impl PropertyAccess for IndexList {
+impl PropertyAccess for Entry {
     fn new() -> Self {
         Self::default()
     }
     fn set_property(&mut self, name: &str, property: Property) {
-        if name != "vertex_indices" && name != "vertex_index" {
+        if let Some(v) = scalar(&property) {
+            return self.set_scalar(name, v);
+        }
+        if !is_index_list(name) {
             return;
         }
-        self.0 = match property {
+        self.list = match property {
             Property::ListChar(v) => v.into_iter().map(i64::from).collect(),
             Property::ListUChar(v) => v.into_iter().map(i64::from).collect(),
             Property::ListShort(v) => v.into_iter().map(i64::from).collect(),
@@ -83,41 +90,246 @@ impl PropertyAccess for IndexList {
     }
 }
 
-/// An element that is read past.
-#[derive(Clone, Copy, Debug)]
-struct Skip;
+fn size_of(t: &ScalarType) -> u64 {
+    match t {
+        ScalarType::Char | ScalarType::UChar => 1,
+        ScalarType::Short | ScalarType::UShort => 2,
+        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+        ScalarType::Double => 8,
+    }
+}
 
-impl PropertyAccess for Skip {
-    fn new() -> Self {
-        Skip
+fn type_name(t: &ScalarType) -> &'static str {
+    match t {
+        ScalarType::Char => "char",
+        ScalarType::UChar => "uchar",
+        ScalarType::Short => "short",
+        ScalarType::UShort => "ushort",
+        ScalarType::Int => "int",
+        ScalarType::UInt => "uint",
+        ScalarType::Float => "float",
+        ScalarType::Double => "double",
     }
 }
 
 /// Smallest number of bytes one entry of `e` can take.
 fn min_entry_bytes(e: &ElementDef, encoding: Encoding) -> u64 {
-    let size = |t: &ScalarType| match t {
-        ScalarType::Char | ScalarType::UChar => 1,
-        ScalarType::Short | ScalarType::UShort => 2,
-        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
-        ScalarType::Double => 8,
-    };
     e.properties
         .values()
         .map(|p| match (&p.data_type, encoding) {
             // In ASCII every value is at least one digit and one separator.
             (_, Encoding::Ascii) => 2,
-            (PropertyType::Scalar(t), _) => size(t),
-            (PropertyType::List(count, _), _) => size(count),
+            (PropertyType::Scalar(t), _) => size_of(t),
+            (PropertyType::List(count, _), _) => size_of(count),
         })
         .sum()
+}
+
+/// The kinds of element read.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Vertex,
+    Face,
+    Strips,
+    Other,
+}
+
+fn kind_of(e: &ElementDef) -> Kind {
+    match e.name.as_str() {
+        "vertex" => Kind::Vertex,
+        "face" => Kind::Face,
+        "tristrips" => Kind::Strips,
+        _ => Kind::Other,
+    }
+}
+
+/// Where the reader is in the data: a byte offset and, for ASCII, the line.
+#[derive(Clone, Copy)]
+struct Cursor {
+    offset: usize,
+    line: u32,
+}
+
+/// Reads the entries of one element one at a time.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    path: &'a Path,
+    encoding: Encoding,
+    at: Cursor,
+}
+
+impl Reader<'_> {
+    /// An error about entry `k` of `e`, which starts at `at`.
+    fn error(&self, at: Cursor, e: &ElementDef, k: usize, what: impl std::fmt::Display) -> LoadError {
+        let position = match self.encoding {
+            Encoding::Ascii => Position::Line(at.line),
+            _ => Position::Byte(at.offset as u64),
+        };
+        LoadError::at(self.path, position, format!("{} entry {k}: {what}", e.name))
+    }
+
+    /// Reads entry `k` of `e` into `out`; returns where the entry started.
+    fn next(&mut self, e: &ElementDef, k: usize, out: &mut Entry) -> Result<Cursor, LoadError> {
+        let start = self.at;
+        match self.encoding {
+            Encoding::Ascii => {
+                let rest = &self.bytes[start.offset..];
+                let Some(len) = rest.iter().position(|&b| b == b'\n').or((!rest.is_empty()).then_some(rest.len()))
+                else {
+                    return Err(self.error(start, e, k, "the file ends here"));
+                };
+                let line = &rest[..len];
+                let line = line.strip_suffix(b"\r").unwrap_or(line);
+                self.at =
+                    Cursor { offset: start.offset + (len + 1).min(rest.len()), line: start.line.saturating_add(1) };
+                *out = Entry::default();
+                read_ascii_entry(line, e, out).map_err(|m| self.error(start, e, k, m))?;
+            }
+            encoding => {
+                let mut rest = &self.bytes[start.offset..];
+                let before = rest.len();
+                let parser = Parser::<Entry>::new();
+                let entry = match encoding {
+                    Encoding::BinaryBigEndian => parser.read_big_endian_element(&mut rest, e),
+                    _ => parser.read_little_endian_element(&mut rest, e),
+                };
+                *out = entry.map_err(|err| {
+                    let what = if err.kind() == std::io::ErrorKind::UnexpectedEof {
+                        "the file ends inside this entry".to_string()
+                    } else {
+                        crate::text::one_line(&err.to_string()).into_owned()
+                    };
+                    self.error(start, e, k, what)
+                })?;
+                self.at = Cursor { offset: start.offset + (before - rest.len()), line: start.line };
+            }
+        }
+        Ok(start)
+    }
+}
+
+/// Parses one ASCII value of type `t`; integers must fit their type, as a binary file's would.
+fn ascii_value(tok: &[u8], t: &ScalarType) -> Result<f64, String> {
+    let s = std::str::from_utf8(tok).map_err(|_| format!("{} is not a number", quote_bytes(tok)))?;
+    let (lo, hi): (f64, f64) = match t {
+        ScalarType::Float | ScalarType::Double => {
+            return s.parse::<f64>().map_err(|_| format!("{} is not a number", quote_bytes(tok)));
+        }
+        ScalarType::Char => (i8::MIN.into(), i8::MAX.into()),
+        ScalarType::UChar => (0.0, u8::MAX.into()),
+        ScalarType::Short => (i16::MIN.into(), i16::MAX.into()),
+        ScalarType::UShort => (0.0, u16::MAX.into()),
+        ScalarType::Int => (i32::MIN.into(), i32::MAX.into()),
+        ScalarType::UInt => (0.0, u32::MAX.into()),
+    };
+    let v: i64 = s.parse().map_err(|_| format!("{} is not an integer", quote_bytes(tok)))?;
+    let v = v as f64;
+    if v < lo || v > hi {
+        return Err(format!("{} is out of range for type {} ({lo} to {hi})", quote_bytes(tok), type_name(t)));
+    }
+    Ok(v)
+}
+
+/// Reads one ASCII line holding exactly the values `e` declares.
+fn read_ascii_entry(line: &[u8], e: &ElementDef, out: &mut Entry) -> Result<(), String> {
+    let mut tokens = line.split(|b| b.is_ascii_whitespace()).filter(|t| !t.is_empty());
+    let declared = e.properties.len();
+    for (i, (name, p)) in e.properties.iter().enumerate() {
+        let mut next = |what: &str| {
+            tokens.next().ok_or_else(|| {
+                format!(
+                    "the line ends before {what} (property {} of {declared}: {})",
+                    i + 1,
+                    crate::text::shorten(name)
+                )
+            })
+        };
+        match &p.data_type {
+            PropertyType::Scalar(t) => {
+                let v = ascii_value(next("a value")?, t)?;
+                out.set_scalar(name, v);
+            }
+            PropertyType::List(count_type, item_type) => {
+                let count = ascii_value(next("a list length")?, count_type)?;
+                if count < 0.0 {
+                    return Err(format!("list length {count} is negative"));
+                }
+                let keep = is_index_list(name);
+                if keep {
+                    out.list.clear();
+                }
+                for _ in 0..count as u64 {
+                    let v = ascii_value(next("the list's values")?, item_type)?;
+                    if keep {
+                        if v.fract() != 0.0 {
+                            return Err(format!("vertex index {v} is not an integer"));
+                        }
+                        out.list.push(v as i64);
+                    }
+                }
+            }
+        }
+    }
+    let extra = tokens.count();
+    if extra > 0 {
+        return Err(format!(
+            "{} after the {} the header declares",
+            plural(extra as u64, "extra value", "extra values"),
+            plural(declared as u64, "property", "properties")
+        ));
+    }
+    Ok(())
+}
+
+/// The triangles of a face (a fan) or of a strip list, each checked against the `n` vertices; `emit` gets each
+/// triangle. Strips are separated by −1; in each, triangle `j` is `(v_j, v_j+1, v_j+2)` with the first two
+/// swapped on odd `j` so all keep the strip's orientation, and degenerate ones (two equal indices), which
+/// strips use to turn corners, are dropped.
+fn triangles(kind: Kind, list: &[i64], n: usize, mut emit: impl FnMut([u32; 3])) -> Result<(), String> {
+    let check = |i: i64| -> Result<u32, String> {
+        if i < 0 || i as u64 >= n as u64 {
+            return Err(format!(
+                "vertex index {i} is out of range (there {})",
+                if n == 1 { "is 1 vertex".to_string() } else { format!("are {n} vertices") }
+            ));
+        }
+        Ok(i as u32)
+    };
+    if kind == Kind::Face {
+        if list.len() < 3 {
+            return Err(format!("a face needs at least 3 vertices, found {}", list.len()));
+        }
+        let a = check(list[0])?;
+        let mut b = check(list[1])?;
+        for &c in &list[2..] {
+            let c = check(c)?;
+            emit([a, b, c]);
+            b = c;
+        }
+        return Ok(());
+    }
+    for strip in list.split(|&i| i == -1) {
+        // A strip of one or two vertices is legal and makes no triangle, but its indices must still be valid.
+        for &i in strip {
+            check(i)?;
+        }
+        for (j, w) in strip.windows(3).enumerate() {
+            let (a, b, c) = (w[0] as u32, w[1] as u32, w[2] as u32);
+            if a == b || b == c || a == c {
+                continue;
+            }
+            emit(if j % 2 == 0 { [a, b, c] } else { [b, a, c] });
+        }
+    }
+    Ok(())
 }
 
 /// Parses a PLY file.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
     let mut rest: &[u8] = bytes;
-    let header: Header = Parser::<Skip>::new()
+    let header: Header = Parser::<Entry>::new()
         .read_header(&mut rest)
-        .map_err(|e| LoadError::file(path, format!("bad PLY header: {}", one_line(&e.to_string()))))?;
+        .map_err(|e| LoadError::file(path, format!("bad PLY header: {}", ply_message(&e.to_string()))))?;
     let header_len = bytes.len() - rest.len();
     let encoding = header.encoding;
     let format = match encoding {
@@ -125,10 +337,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         Encoding::BinaryLittleEndian => "PLY (binary little-endian)",
         Encoding::BinaryBigEndian => "PLY (binary big-endian)",
     };
-    let header_err = |msg: String| {
-        let (line, _) = line_col(bytes, header_len);
-        LoadError::at(path, Position::Line(line.saturating_sub(1).max(1)), msg)
-    };
+    let header_line = line_col(bytes, header_len).0;
+    let header_err = |msg: String| LoadError::at(path, Position::Line(header_line.saturating_sub(1).max(1)), msg);
 
     // Refuse impossible counts before reading (and so before allocating) anything.
     let mut needed: u64 = 0;
@@ -158,129 +368,85 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
     let has_normals = ["nx", "ny", "nz"]
         .iter()
         .all(|c| matches!(vdef.properties.get(*c).map(|p| &p.data_type), Some(PropertyType::Scalar(_))));
+    for e in header.elements.values().filter(|e| matches!(kind_of(e), Kind::Face | Kind::Strips)) {
+        let integer_list = e.properties.values().any(|p| {
+            is_index_list(&p.name)
+                && matches!(p.data_type, PropertyType::List(_, ref t) if !matches!(t, ScalarType::Float | ScalarType::Double))
+        });
+        if !integer_list {
+            return Err(header_err(format!("element '{}' has no integer list 'vertex_indices'", e.name)));
+        }
+    }
+    let n = vdef.count;
 
-    let mut vertices: Vec<Vertex> = Vec::new();
-    let mut faces: Vec<IndexList> = Vec::new();
-    let mut strips: Vec<IndexList> = Vec::new();
-    // Where each element's data starts, so a bad entry found after reading can be pointed at.
-    let mut starts = std::collections::HashMap::new();
+    // First pass: check every entry and count the triangles; the vertices, allocated at their exact count, are
+    // filled on the way. Where each element starts is remembered for the second pass.
+    let mut reader = Reader { bytes, path, encoding, at: Cursor { offset: header_len, line: header_line } };
+    let mut entry = Entry::default();
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut normals: Vec<Vec3> = Vec::new();
+    let mut triangle_count: u64 = 0;
+    let mut starts = Vec::new();
+    let mut decoded = 0u64;
     for e in header.elements.values() {
-        starts.insert(e.name.clone(), bytes.len() - rest.len());
-        let result = match e.name.as_str() {
-            "vertex" => Parser::<Vertex>::new().read_payload_for_element(&mut rest, e, &header).map(|v| vertices = v),
-            "face" | "tristrips" => {
-                if !e.properties.values().any(|p| {
-                    (p.name == "vertex_indices" || p.name == "vertex_index")
-                        && matches!(p.data_type, PropertyType::List(_, ref t) if !matches!(t, ScalarType::Float | ScalarType::Double))
-                }) {
-                    return Err(header_err(format!("element '{}' has no integer list 'vertex_indices'", e.name)));
+        starts.push(reader.at);
+        let kind = kind_of(e);
+        if kind == Kind::Vertex {
+            decoded += (n as u64) * (std::mem::size_of::<Vec3>() as u64) * if has_normals { 2 } else { 1 };
+            check_decoded_size(path, bytes.len(), decoded)?;
+            positions.reserve_exact(n);
+            if has_normals {
+                normals.reserve_exact(n);
+            }
+        }
+        for k in 0..e.count {
+            let at = reader.next(e, k, &mut entry)?;
+            match kind {
+                Kind::Vertex => {
+                    let v = &entry;
+                    let p = Vec3::new(v.p[0] as f32, v.p[1] as f32, v.p[2] as f32);
+                    if !p.is_finite() {
+                        let [x, y, z] = v.p;
+                        let what = format!("a coordinate is not finite (or too large for 32 bits): {x}, {y}, {z}");
+                        return Err(reader.error(at, e, k, what));
+                    }
+                    positions.push(p);
+                    if has_normals {
+                        let nv = Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32);
+                        normals.push(if nv.is_finite() { nv.normalize_or_zero() } else { Vec3::ZERO });
+                    }
                 }
-                let lists = Parser::<IndexList>::new().read_payload_for_element(&mut rest, e, &header);
-                lists.map(|l| if e.name == "face" { faces = l } else { strips = l })
+                Kind::Face | Kind::Strips => {
+                    triangles(kind, &entry.list, n, |_| triangle_count += 1).map_err(|m| reader.error(at, e, k, m))?;
+                }
+                Kind::Other => {}
             }
-            _ => Parser::<Skip>::new().read_payload_for_element(&mut rest, e, &header).map(|_| ()),
-        };
-        if let Err(err) = result {
-            let offset = bytes.len() - rest.len();
-            let position = match encoding {
-                // The reader has consumed the bad line: report the line of its last byte.
-                Encoding::Ascii => Position::Line(line_col(bytes, offset.saturating_sub(1)).0),
-                _ => Position::Byte(offset as u64),
-            };
-            return Err(LoadError::at(
-                path,
-                position,
-                format!("cannot read element '{}': {}", e.name, one_line(&err.to_string())),
-            ));
         }
     }
-    // An entry of an element: its line in ASCII, else the element's start (entries vary in size).
-    let entry = |element: &str, k: usize, what: String| {
-        let start = starts.get(element).copied().unwrap_or(header_len);
-        match encoding {
-            Encoding::Ascii => {
-                let (l, _) = line_col(bytes, start);
-                LoadError::at(path, Position::Line(l.saturating_add(k.min(u32::MAX as usize) as u32)), what)
-            }
-            _ => LoadError::at(
-                path,
-                Position::Byte(start as u64),
-                format!("in the '{element}' data starting here: {what}"),
-            ),
-        }
-    };
+    decoded += triangle_count * 12;
+    check_decoded_size(path, bytes.len(), decoded)?;
 
-    let n = vertices.len();
-    let mut positions = Vec::with_capacity(n);
-    let mut normals = Vec::with_capacity(if has_normals { n } else { 0 });
-    for (i, v) in vertices.iter().enumerate() {
-        let p = Vec3::new(v.p[0] as f32, v.p[1] as f32, v.p[2] as f32);
-        if !p.is_finite() {
-            return Err(entry("vertex", i, format!("vertex {i} has a coordinate that is not finite: {:?}", v.p)));
-        }
-        positions.push(p);
-        if has_normals {
-            let nv = Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32);
-            normals.push(if nv.is_finite() { nv.normalize_or_zero() } else { Vec3::ZERO });
-        }
-    }
-    let check = |i: i64, element: &str, k: usize| -> Result<u32, LoadError> {
-        if i < 0 || i as usize >= n {
-            let what = format!("{element} entry {k} uses vertex index {i}, out of range (there are {n} vertices)");
-            return Err(entry(element, k, what));
-        }
-        Ok(i as u32)
-    };
+    // Second pass: the triangles, into an array of the exact size.
     let mut indices: Vec<[u32; 3]> = Vec::new();
-    for (k, f) in faces.iter().enumerate() {
-        let f = &f.0;
-        if f.len() < 3 {
-            return Err(entry("face", k, format!("face {k} has {} vertices; a face needs at least 3", f.len())));
+    indices.reserve_exact(triangle_count as usize);
+    for (e, &start) in header.elements.values().zip(&starts) {
+        let kind = kind_of(e);
+        if !matches!(kind, Kind::Face | Kind::Strips) {
+            continue;
         }
-        let a = check(f[0], "face", k)?;
-        let mut b = check(f[1], "face", k)?;
-        for &c in &f[2..] {
-            let c = check(c, "face", k)?;
-            indices.push([a, b, c]);
-            b = c;
+        reader.at = start;
+        for k in 0..e.count {
+            let at = reader.next(e, k, &mut entry)?;
+            triangles(kind, &entry.list, n, |t| indices.push(t)).map_err(|m| reader.error(at, e, k, m))?;
         }
-    }
-    for (k, s) in strips.iter().enumerate() {
-        decode_strip(&s.0, &mut indices, |i| check(i, "tristrips", k))?;
     }
     let mesh = Mesh { positions, normals: has_normals.then_some(normals), indices };
     Ok(LoadedMesh { mesh, file_vertices: n, format })
 }
 
-/// Decodes triangle strips separated by −1: in each strip, triangle `j` is `(v_j, v_j+1, v_j+2)`, with the first
-/// two swapped on odd `j` so all triangles keep the strip's orientation. Degenerate triangles (two equal
-/// indices), which strips use to turn corners, are dropped.
-fn decode_strip(
-    list: &[i64],
-    out: &mut Vec<[u32; 3]>,
-    check: impl Fn(i64) -> Result<u32, LoadError>,
-) -> Result<(), LoadError> {
-    for strip in list.split(|&i| i == -1) {
-        for (j, w) in strip.windows(3).enumerate() {
-            let (a, b, c) = (check(w[0])?, check(w[1])?, check(w[2])?);
-            if a == b || b == c || a == c {
-                continue;
-            }
-            out.push(if j % 2 == 0 { [a, b, c] } else { [b, a, c] });
-        }
-        // A strip of one or two vertices is legal and makes no triangle, but its indices must still be valid.
-        if strip.len() < 3 {
-            for &i in strip {
-                check(i)?;
-            }
-        }
-    }
-    Ok(())
-}
-
-/// ply-rs-bw's message on one line, without its own line counter (relative to the element, so misleading next
-/// to ours), at most 300 characters.
-fn one_line(s: &str) -> String {
+/// ply-rs-bw's message for a bad header, on one line: without its own line counter (relative to the
+/// element, so misleading next to ours) and without the Rust debug dumps of its grammar's errors.
+fn ply_message(s: &str) -> String {
     let mut t = s.split_whitespace().collect::<Vec<_>>().join(" ");
     if let Some(rest) = t.strip_prefix("Line ")
         && let Some((n, after)) = rest.split_once(": ")
@@ -288,13 +454,10 @@ fn one_line(s: &str) -> String {
     {
         t = after.to_string();
     }
-    if t.len() > 300 {
-        let mut cut = 300;
-        while !t.is_char_boundary(cut) {
-            cut -= 1;
-        }
-        t.truncate(cut);
-        t.push_str("...");
+    // "Couldn't parse line. String: '...' Error: ParseError { location: LineCol { ... }, expected: ... }"
+    if let Some(i) = t.find(" Error: ParseError") {
+        t.truncate(i);
+        t.push_str(" (not a valid PLY header line)");
     }
-    t
+    crate::text::one_line(&t).into_owned()
 }
