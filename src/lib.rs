@@ -26,6 +26,7 @@
 #![warn(missing_docs)]
 
 pub mod accel;
+pub mod atomic;
 pub mod bench;
 pub mod bsdf;
 pub mod geometry;

@@ -1,5 +1,6 @@
 //! `raylab models fetch` against a local HTTP server on 127.0.0.1 (no outside network): good downloads land in
-//! the cache verified, a corrupted file and a dropped connection give a clear error and leave nothing behind.
+//! the cache verified, a corrupted file, a dropped connection and a stalled server give a clear error and leave
+//! nothing behind, even when the fetch is interrupted by a signal; a killed fetch's file is swept by the next.
 //! The server handles a fixed number of connections, each with read and write timeouts, then stops.
 
 mod common;
@@ -157,4 +158,117 @@ fn unknown_model_is_a_usage_error() {
     let cache = tempfile::tempdir().unwrap();
     let out = fetch("http://127.0.0.1:9", cache.path(), "teapot");
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// How a stalling server behaves once it has read the request.
+#[derive(Clone, Copy)]
+enum Stall {
+    /// Sends nothing.
+    Silent,
+    /// Sends the headers and half the body, then nothing.
+    MidBody,
+}
+
+/// A server that accepts one connection and stalls; it holds the connection until the client goes away (or
+/// 60 s pass), then stops.
+fn stalling(how: Stall) -> (String, JoinHandle<()>) {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    let handle = std::thread::spawn(move || {
+        let Ok((mut stream, _)) = listener.accept() else { return };
+        let _ = stream.set_read_timeout(Some(Duration::from_secs(60)));
+        let mut reader = BufReader::new(stream.try_clone().unwrap());
+        loop {
+            let mut line = String::new();
+            if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
+                break;
+            }
+        }
+        if let Stall::MidBody = how {
+            let _ = stream.write_all(b"HTTP/1.1 200 OK\r\nContent-Length: 2000\r\nConnection: close\r\n\r\n");
+            let _ = stream.write_all(&[7u8; 1000]);
+            let _ = stream.flush();
+        }
+        // Wait for the client to close (a read returns 0) or the time to run out.
+        let mut buf = [0u8; 64];
+        let _ = std::io::Read::read(&mut stream, &mut buf);
+    });
+    (url, handle)
+}
+
+fn fetch_cmd(url: &str, cache: &Path, idle: &str) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_raylab"));
+    c.args(["models", "fetch", "bunny"])
+        .env("RAYLAB_MODELS_URL", url)
+        .env("RAYLAB_CACHE", cache)
+        .env("RAYLAB_IDLE_TIMEOUT", idle);
+    c
+}
+
+fn part_files(dir: &Path) -> Vec<String> {
+    entries(dir).into_iter().filter(|n| n.ends_with(".part")).collect()
+}
+
+#[test]
+fn a_stalled_server_is_given_up_on_after_the_idle_timeout() {
+    for how in [Stall::Silent, Stall::MidBody] {
+        let cache = tempfile::tempdir().unwrap();
+        let (url, server) = stalling(how);
+        let t = std::time::Instant::now();
+        let out = fetch_cmd(&url, cache.path(), "1").output().unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        server.join().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert!(stderr.contains("the server sent nothing for 1 s"), "{stderr}");
+        assert!(secs < 30.0, "took {secs} s");
+        assert!(entries(cache.path()).is_empty(), "{:?}", entries(cache.path()));
+    }
+    // The timeouts are options too, checked before any connection.
+    let cache = tempfile::tempdir().unwrap();
+    for bad in [["--connect-timeout", "0"], ["--idle-timeout", "x"], ["--timeout", "1e9"]] {
+        let out = fetch_cmd("http://127.0.0.1:9", cache.path(), "1").args(bad).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
+}
+
+/// Starts a fetch from a server stalling mid-body and waits until its temporary file is in the cache.
+fn fetch_until_partial(cache: &Path) -> (std::process::Child, JoinHandle<()>) {
+    let (url, server) = stalling(Stall::MidBody);
+    let child = fetch_cmd(&url, cache, "60").stderr(std::process::Stdio::null()).spawn().unwrap();
+    let t = std::time::Instant::now();
+    while part_files(cache).is_empty() {
+        assert!(t.elapsed() < Duration::from_secs(30), "no temporary file appeared");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    (child, server)
+}
+
+#[test]
+fn signals_remove_the_temporary_file_and_a_kill_leaves_one_that_the_next_fetch_sweeps() {
+    use std::os::unix::process::ExitStatusExt;
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        let cache = tempfile::tempdir().unwrap();
+        let (mut child, server) = fetch_until_partial(cache.path());
+        // SAFETY: signalling our own child.
+        unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+        let status = child.wait().unwrap();
+        server.join().unwrap();
+        assert_eq!(status.signal(), Some(sig), "{status:?}");
+        assert!(entries(cache.path()).is_empty(), "signal {sig}: {:?}", entries(cache.path()));
+    }
+    // SIGKILL cannot be caught: the temporary file stays...
+    let cache = tempfile::tempdir().unwrap();
+    let (mut child, server) = fetch_until_partial(cache.path());
+    child.kill().unwrap();
+    child.wait().unwrap();
+    server.join().unwrap();
+    let left = part_files(cache.path());
+    assert_eq!(left.len(), 1, "{left:?}");
+    // ...until the next fetch into that folder sweeps it (this one times out, leaving nothing either).
+    let (url, server) = stalling(Stall::MidBody);
+    let out = fetch_cmd(&url, cache.path(), "1").output().unwrap();
+    server.join().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(entries(cache.path()).is_empty(), "{:?}", entries(cache.path()));
 }

@@ -1,7 +1,8 @@
-//! The image and its output: PNG or binary PPM (P6), chosen by extension, written atomically.
+//! The image and its output: PNG or binary PPM (P6), chosen by extension, written atomically
+//! ([`crate::atomic::write_atomic`]).
 
+use crate::atomic::write_atomic;
 use crate::geometry::Vec3;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// A linear-RGB image.
@@ -119,22 +120,6 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()
     }
     .map_err(encode)?;
     write_atomic(path, &bytes).map_err(|source| OutputError::Io { path: path.to_path_buf(), source })
-}
-
-/// Writes `bytes` to `path` atomically: into a temporary file in the same folder, flushed to disk, then renamed
-/// over the target, so an interrupted run never leaves a half-written file (and never a truncated old one).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = tempfile::Builder::new().prefix(".raylab-").suffix(".part").tempfile_in(output_dir(path))?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // tempfile creates files private to the user; an output is an ordinary file.
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644))?;
-    }
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
 }
 
 /// Writes an image to `path` (format by extension), atomically.

@@ -9,7 +9,8 @@ mod sampler;
 mod stats;
 
 pub use camera::Camera;
-pub use film::{Image, OutputError, OutputFormat, linear_to_srgb8, output_dir, write_atomic, write_image, write_rgb8};
+pub use crate::atomic::write_atomic;
+pub use film::{Image, OutputError, OutputFormat, linear_to_srgb8, output_dir, write_image, write_rgb8};
 pub use heatmap::{HeatMap, heatmap, viridis};
 pub use integrator::{Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract};
 pub use renderer::{RenderOptions, RenderOutput, render};

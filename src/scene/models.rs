@@ -2,15 +2,20 @@
 //!
 //! `raylab models fetch` downloads each model from its public address into the cache folder, checks its
 //! SHA-256 against the value recorded here, and only then moves it into place (the download goes to a
-//! temporary file in the same folder, renamed on success), so the cache never holds a partial or corrupted
-//! file. Settings, all from the environment:
+//! [`crate::atomic::PartFile`] in the same folder, renamed on success and removed on any failure or
+//! terminating signal), so the cache never holds a partial or corrupted file. A server that does not answer
+//! is given up on: [`Timeouts`] bound connecting, each wait for data, and the whole download. Settings, all
+//! from the environment:
 //! - `RAYLAB_CACHE`: the cache folder itself; else `$XDG_CACHE_HOME/raylab/models`; else
 //!   `$HOME/.cache/raylab/models`;
 //! - `RAYLAB_MODELS_URL`: a base address to fetch `<base>/<file>` from instead of the public addresses (a
 //!   mirror, or the tests' local server);
 //! - `RAYLAB_MODELS`: a folder already holding the models (as `--models DIR`), searched by scene files before
-//!   the cache.
+//!   the cache;
+//! - `RAYLAB_CONNECT_TIMEOUT`, `RAYLAB_IDLE_TIMEOUT`, `RAYLAB_FETCH_TIMEOUT`: the [`Timeouts`], in seconds.
 
+use crate::atomic::PartFile;
+use crate::text::quote;
 use sha2::{Digest, Sha256};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -69,8 +74,90 @@ pub const MODELS: &[Model] = &[
 /// Largest download accepted: a server sending more than this for one model is not serving the model.
 pub const MAX_DOWNLOAD: u64 = 64 << 20;
 
-/// Time allowed for one download, connecting included.
-pub const DOWNLOAD_TIMEOUT: Duration = Duration::from_secs(120);
+/// The network time limits of a fetch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Timeouts {
+    /// Connecting: name lookup, TCP and TLS set-up.
+    pub connect: Duration,
+    /// The longest wait for the server to send anything (the response, or the next bytes of the body).
+    pub idle: Duration,
+    /// The whole download of one model, connecting included (a server trickling bytes is given up on too).
+    pub total: Duration,
+}
+
+/// Default [`Timeouts::connect`]: 10 s.
+pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+/// Default [`Timeouts::idle`]: 30 s.
+pub const IDLE_TIMEOUT: Duration = Duration::from_secs(30);
+/// Default [`Timeouts::total`]: 10 minutes (the largest model is 3.6 MB).
+pub const TOTAL_TIMEOUT: Duration = Duration::from_secs(600);
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        Self { connect: CONNECT_TIMEOUT, idle: IDLE_TIMEOUT, total: TOTAL_TIMEOUT }
+    }
+}
+
+/// Parses a timeout in seconds (decimals allowed): more than 0, at most one day.
+pub fn parse_timeout(s: &str) -> Result<Duration, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("{} is not a number of seconds", quote(s)))?;
+    if !(v > 0.0 && v <= 86_400.0) {
+        return Err(format!("{} must be more than 0 and at most 86400 seconds", quote(s)));
+    }
+    Ok(Duration::from_secs_f64(v))
+}
+
+impl Timeouts {
+    /// The defaults, changed by `RAYLAB_CONNECT_TIMEOUT`, `RAYLAB_IDLE_TIMEOUT` and `RAYLAB_FETCH_TIMEOUT`
+    /// (seconds) where set.
+    pub fn from_env() -> Result<Self, String> {
+        let mut t = Self::default();
+        for (var, slot) in [
+            ("RAYLAB_CONNECT_TIMEOUT", &mut t.connect),
+            ("RAYLAB_IDLE_TIMEOUT", &mut t.idle),
+            ("RAYLAB_FETCH_TIMEOUT", &mut t.total),
+        ] {
+            if let Some(v) = std::env::var_os(var).filter(|v| !v.is_empty()) {
+                let v = v.to_string_lossy();
+                *slot = parse_timeout(&v).map_err(|e| format!("{var}: {e}"))?;
+            }
+        }
+        Ok(t)
+    }
+}
+
+fn secs(d: Duration) -> String {
+    let s = d.as_secs_f64();
+    if s.fract() == 0.0 { format!("{s:.0} s") } else { format!("{s} s") }
+}
+
+/// A ureq failure in words, naming the time limit that ran out.
+fn describe(e: &ureq::Error, t: &Timeouts) -> String {
+    use ureq::Timeout as T;
+    match e {
+        ureq::Error::Timeout(T::Connect | T::Resolve) => {
+            format!("could not connect within {} (--connect-timeout, RAYLAB_CONNECT_TIMEOUT)", secs(t.connect))
+        }
+        ureq::Error::Timeout(T::PerRead | T::PerWrite | T::RecvResponse | T::SendRequest) => {
+            format!("the server sent nothing for {} (--idle-timeout, RAYLAB_IDLE_TIMEOUT)", secs(t.idle))
+        }
+        ureq::Error::Timeout(_) => {
+            format!("the download took longer than {} (--timeout, RAYLAB_FETCH_TIMEOUT)", secs(t.total))
+        }
+        other => other.to_string(),
+    }
+}
+
+/// A failed read of the body in words.
+fn describe_io(e: &std::io::Error, t: &Timeouts) -> String {
+    if let Some(u) = e.get_ref().and_then(|i| i.downcast_ref::<ureq::Error>()) {
+        return describe(u, t);
+    }
+    if e.kind() == std::io::ErrorKind::TimedOut {
+        return format!("the server sent nothing for {} (--idle-timeout, RAYLAB_IDLE_TIMEOUT)", secs(t.idle));
+    }
+    e.to_string()
+}
 
 /// The model named `name`.
 pub fn find(name: &str) -> Option<&'static Model> {
@@ -209,7 +296,7 @@ pub enum Fetched {
 }
 
 /// Fetches model `m` into `dir` from `url` (see [`url_of`]), unless a verified copy is there.
-pub fn fetch(m: &Model, dir: &Path, url: &str, timeout: Duration) -> Result<Fetched, FetchError> {
+pub fn fetch(m: &Model, dir: &Path, url: &str, timeouts: &Timeouts) -> Result<Fetched, FetchError> {
     if let Presence::Verified(p) = presence(m, dir) {
         return Ok(Fetched::AlreadyPresent(p));
     }
@@ -223,23 +310,24 @@ pub fn fetch(m: &Model, dir: &Path, url: &str, timeout: Duration) -> Result<Fetc
     #[allow(deprecated)]
     let _ = rustls::crypto::ring::default_provider().install_default();
     let agent: ureq::Agent = ureq::Agent::config_builder()
-        .timeout_global(Some(timeout))
-        .timeout_connect(Some(Duration::from_secs(20)))
+        .timeout_global(Some(timeouts.total))
+        .timeout_resolve(Some(timeouts.connect))
+        .timeout_connect(Some(timeouts.connect))
+        .timeout_per_read(Some(timeouts.idle))
+        .timeout_per_write(Some(timeouts.idle))
         .build()
         .into();
-    let response = agent.get(url).call().map_err(|e| download(e.to_string()))?;
+    let response = agent.get(url).call().map_err(|e| download(describe(&e, timeouts)))?;
     let mut reader = response.into_body().into_reader();
 
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(".{}-", m.file))
-        .suffix(".part")
-        .tempfile_in(dir)
-        .map_err(|e| io(dir, e))?;
+    let mut tmp = PartFile::create_in(dir).map_err(|e| io(dir, e))?;
     let mut hasher = Sha256::new();
     let mut total: u64 = 0;
     let mut buf = vec![0u8; 1 << 16];
     loop {
-        let n = reader.read(&mut buf).map_err(|e| download(format!("connection failed after {total} bytes: {e}")))?;
+        let n = reader
+            .read(&mut buf)
+            .map_err(|e| download(format!("connection failed after {total} bytes: {}", describe_io(&e, timeouts))))?;
         if n == 0 {
             break;
         }
@@ -252,7 +340,7 @@ pub fn fetch(m: &Model, dir: &Path, url: &str, timeout: Duration) -> Result<Fetc
     }
     let got = hex(&hasher.finalize());
     if got != m.sha256 {
-        // Dropping `tmp` deletes it: nothing is left in the cache.
+        // Dropping `tmp` removes it: nothing is left in the cache.
         return Err(FetchError::Checksum {
             model: m.name.into(),
             url: url.into(),
@@ -261,13 +349,7 @@ pub fn fetch(m: &Model, dir: &Path, url: &str, timeout: Duration) -> Result<Fetc
             bytes: total,
         });
     }
-    tmp.as_file().sync_all().map_err(|e| io(tmp.path(), e))?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(|e| io(tmp.path(), e))?;
-    }
     let dest = dir.join(m.file);
-    tmp.persist(&dest).map_err(|e| io(&dest, e.error))?;
+    tmp.persist(&dest).map_err(|e| io(&dest, e))?;
     Ok(Fetched::Downloaded(dest, total))
 }

@@ -43,6 +43,19 @@ pub enum ModelsCommand {
         /// bunny, armadillo, igea or all.
         #[arg(default_value = "all", value_parser = ["bunny", "armadillo", "igea", "all"])]
         model: String,
+
+        /// Seconds allowed to connect [default: $RAYLAB_CONNECT_TIMEOUT, else 10].
+        #[arg(long, value_name = "SECS")]
+        connect_timeout: Option<String>,
+
+        /// Seconds the server may send nothing before the download is given up [default:
+        /// $RAYLAB_IDLE_TIMEOUT, else 30].
+        #[arg(long, value_name = "SECS")]
+        idle_timeout: Option<String>,
+
+        /// Seconds allowed for each model's whole download [default: $RAYLAB_FETCH_TIMEOUT, else 600].
+        #[arg(long, value_name = "SECS")]
+        timeout: Option<String>,
     },
     /// Show which models are present (in the cache, and in --models DIR or $RAYLAB_MODELS).
     List {

@@ -17,6 +17,10 @@ use std::process::ExitCode;
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> ExitCode {
+    // Temporary files being written are removed if the run is interrupted (SIGINT, SIGTERM, SIGHUP).
+    if let Err(e) = raylab::atomic::install_signal_cleanup() {
+        eprintln!("raylab: warning: cannot watch for signals ({e}); an interrupted write may leave a .part file");
+    }
     let args = cli::Cli::parse();
     let result = match args.command.unwrap_or(cli::Command::Render(Box::default())) {
         cli::Command::Render(r) => render_cmd::run(&r),

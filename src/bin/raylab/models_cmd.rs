@@ -2,7 +2,7 @@
 
 use crate::cli::ModelsCommand;
 use crate::render_cmd::CmdError;
-use raylab::scene::models::{self, DOWNLOAD_TIMEOUT, Fetched, MODELS, Presence};
+use raylab::scene::models::{self, Fetched, MODELS, Presence, Timeouts};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -22,18 +22,28 @@ fn cache() -> Result<PathBuf, CmdError> {
 pub fn run(cmd: &ModelsCommand) -> Result<(), CmdError> {
     let mut o = std::io::stdout().lock();
     match cmd {
-        ModelsCommand::Fetch { model } => {
+        ModelsCommand::Fetch { model, connect_timeout, idle_timeout, timeout } => {
+            let mut timeouts = Timeouts::from_env().map_err(CmdError::Usage)?;
+            for (option, value, slot) in [
+                ("--connect-timeout", connect_timeout, &mut timeouts.connect),
+                ("--idle-timeout", idle_timeout, &mut timeouts.idle),
+                ("--timeout", timeout, &mut timeouts.total),
+            ] {
+                if let Some(v) = value {
+                    *slot = models::parse_timeout(v).map_err(|e| CmdError::Usage(format!("{option}: {e}")))?;
+                }
+            }
             let dir = cache()?;
             let base = std::env::var("RAYLAB_MODELS_URL").ok().filter(|s| !s.is_empty());
             let wanted: Vec<_> = MODELS.iter().filter(|m| model == "all" || m.name == model).collect();
             let mut failures = Vec::new();
             for m in wanted {
                 let url = models::url_of(m, base.as_deref());
-                match models::fetch(m, &dir, &url, DOWNLOAD_TIMEOUT) {
+                match models::fetch(m, &dir, &url, &timeouts) {
                     Ok(Fetched::AlreadyPresent(p)) => out!(o, "{}: already present ({})", m.name, p.display()),
                     Ok(Fetched::Downloaded(p, n)) => out!(o, "{}: downloaded {n} bytes to {}", m.name, p.display()),
                     Err(e) => {
-                        eprintln!("raylab: error: {e}");
+                        eprintln!("raylab: error: {}", raylab::text::one_line(&e.to_string()));
                         failures.push(m.name);
                     }
                 }
