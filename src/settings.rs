@@ -45,8 +45,27 @@ where
 /// Default memory limit for the framebuffer: 1 GiB.
 pub const DEFAULT_MEMORY_LIMIT: u64 = 1 << 30;
 
-/// Bytes a render allocates per pixel: linear RGB `f32` plus 8-bit sRGB output.
-pub const BYTES_PER_PIXEL: u64 = 3 * 4 + 3;
+/// Bytes a render holds per pixel at its peak, while the image is written: the linear-RGB pixel (a 16-byte
+/// SIMD [`Vec3`]), its 8-bit sRGB copy (3 bytes) and the encoder's (PNG: a filtered copy of the rows, then
+/// the compressed file; 6 bytes). Measured against the allocations of a render and its write in
+/// tests/loader_memory.rs.
+pub const BYTES_PER_PIXEL: u64 = std::mem::size_of::<Vec3>() as u64 + 3 + 6;
+
+/// Bytes a heat map holds per pixel of the image: its cost (`u64`) and its colours (3 bytes).
+pub const HEATMAP_BYTES_PER_PIXEL: u64 = 8 + 3;
+
+/// Bytes a heat map holds per pixel of the written canvas (the map with its legend, see
+/// [`crate::render::legend_canvas`]): the canvas's colours and the encoder's, as for [`BYTES_PER_PIXEL`].
+pub const HEATMAP_BYTES_PER_CANVAS_PIXEL: u64 = 3 + 6;
+
+/// What a render produces, for its memory estimate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Framebuffer {
+    /// The image.
+    Image,
+    /// A traversal-cost heat map with its legend (`--heatmap`), taller than the image for small heights.
+    HeatMap,
+}
 
 impl Default for Settings {
     fn default() -> Self {
@@ -82,10 +101,12 @@ pub enum SettingsError {
     },
     /// The framebuffer would be larger than the memory limit.
     #[error(
-        "a {width}x{height} image needs {needed} bytes of framebuffer, over the memory limit of {limit} bytes \
+        "a {width}x{height} {what} needs {needed} bytes of framebuffer, over the memory limit of {limit} bytes \
          (raise it with --memory-limit)"
     )]
     TooLarge {
+        /// "image" or "heat map with its legend".
+        what: &'static str,
         /// Width.
         width: u32,
         /// Height.
@@ -98,8 +119,26 @@ pub enum SettingsError {
 }
 
 impl Settings {
-    /// Checks ranges and the memory limit, before anything is allocated.
+    /// The most memory the framebuffer of a render producing `kind` takes (see [`BYTES_PER_PIXEL`] and the
+    /// heat map's constants).
+    pub fn framebuffer_bytes(&self, kind: Framebuffer) -> u64 {
+        let pixels = u64::from(self.width) * u64::from(self.height);
+        match kind {
+            Framebuffer::Image => pixels * BYTES_PER_PIXEL,
+            Framebuffer::HeatMap => {
+                let (w, h) = crate::render::legend_canvas(self.width, self.height);
+                pixels * HEATMAP_BYTES_PER_PIXEL + u64::from(w) * u64::from(h) * HEATMAP_BYTES_PER_CANVAS_PIXEL
+            }
+        }
+    }
+
+    /// Checks ranges and the memory limit of a render producing the image, before anything is allocated.
     pub fn validate(&self) -> Result<(), SettingsError> {
+        self.validate_for(Framebuffer::Image)
+    }
+
+    /// Checks ranges and the memory limit of a render producing `kind`, before anything is allocated.
+    pub fn validate_for(&self, kind: Framebuffer) -> Result<(), SettingsError> {
         let range = |name, value: u64, min, max| {
             if value < min || value > max { Err(SettingsError::OutOfRange { name, value, min, max }) } else { Ok(()) }
         };
@@ -109,9 +148,13 @@ impl Settings {
         range("max depth", u64::from(self.max_depth), 1, 1000)?;
         range("light samples", u64::from(self.light_samples), 1, 1 << 12)?;
         range("threads", self.threads as u64, 0, 1024)?;
-        let needed = u64::from(self.width) * u64::from(self.height) * BYTES_PER_PIXEL;
+        let needed = self.framebuffer_bytes(kind);
         if needed > self.memory_limit {
             return Err(SettingsError::TooLarge {
+                what: match kind {
+                    Framebuffer::Image => "image",
+                    Framebuffer::HeatMap => "heat map with its legend",
+                },
                 width: self.width,
                 height: self.height,
                 needed,

@@ -281,16 +281,11 @@ fn bar_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str, row
     Ok(())
 }
 
-/// Width of the legend panel to the right of a heat map.
-const LEGEND_WIDTH: u32 = 150;
-/// Smallest canvas height, so the legend's labels fit under small images.
-const MIN_HEIGHT: u32 = 180;
-
 /// The heat map with a colour-scale legend to its right (the scale from 0 to `scale_max`, in nodes visited
 /// plus primitives tested per camera ray), as 8-bit RGB: `(width, height, bytes)`.
 pub fn heatmap_with_legend(map: &HeatMap, scale_max: u64, accel: &str) -> Result<(u32, u32, Vec<u8>), BenchError> {
     register_font()?;
-    let (w, h) = (map.width + LEGEND_WIDTH, map.height.max(MIN_HEIGHT));
+    let (w, h) = crate::render::legend_canvas(map.width, map.height);
     let mut rgb = vec![255u8; w as usize * h as usize * 3];
     // The map is copied in directly; plotters then draws the legend over the white panel beside it.
     let pixels = map.to_rgb8(scale_max);

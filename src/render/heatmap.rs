@@ -8,6 +8,17 @@ use crate::scene::RenderScene;
 use crate::settings::Settings;
 use rayon::prelude::*;
 
+/// Width of the legend panel to the right of a heat map.
+pub const LEGEND_WIDTH: u32 = 150;
+
+/// Smallest height of a heat map with its legend, so the legend's labels fit beside small images.
+pub const LEGEND_MIN_HEIGHT: u32 = 180;
+
+/// The size of a `width × height` heat map with its legend: the image it is written as.
+pub fn legend_canvas(width: u32, height: u32) -> (u32, u32) {
+    (width.saturating_add(LEGEND_WIDTH), height.max(LEGEND_MIN_HEIGHT))
+}
+
 /// The traversal work of one camera ray per pixel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeatMap {
