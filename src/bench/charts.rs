@@ -121,6 +121,16 @@ pub fn write_charts(dir: &Path, rows: &[Row]) -> Result<Vec<PathBuf>, BenchError
     Ok(written)
 }
 
+/// Every file [`write_charts`] may write into its folder (which of them it does depends on the rows).
+pub fn file_names() -> Vec<String> {
+    let stems = ["scaling-render-time", "scaling-build-time"].into_iter().map(String::from).chain(
+        [Suite::Models(super::Primitives::Spheres), Suite::Models(super::Primitives::Triangles), Suite::Scene]
+            .iter()
+            .map(|s| s.id().to_string()),
+    );
+    stems.flat_map(|s| [format!("{s}.svg"), format!("{s}.png")]).collect()
+}
+
 /// The structures in `rows`, in order of first appearance.
 fn accels_of<'a>(rows: &[&'a Row]) -> Vec<&'a str> {
     let mut out: Vec<&str> = Vec::new();

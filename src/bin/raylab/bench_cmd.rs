@@ -125,16 +125,30 @@ fn runtime(e: impl std::fmt::Display) -> CmdError {
     CmdError::Runtime(e.to_string())
 }
 
-/// The folder a file will be written into must exist.
-fn check_file_target(path: &Path, option: &str) -> Result<(), CmdError> {
-    let dir = raylab::render::output_dir(path);
-    if !dir.is_dir() {
-        return Err(usage(format!("folder '{}' for {option} does not exist", dir.display())));
+/// The output files and folder must be writable and must not overwrite each other or a model file.
+fn check_outputs(args: &BenchArgs) -> Result<(), CmdError> {
+    let mut outputs: Vec<(&str, &Path)> = Vec::new();
+    for (path, option) in [(&args.csv, "--csv"), (&args.json, "--json")] {
+        if let Some(p) = path {
+            outputs.push((option, p.as_path()));
+        }
     }
-    if path.is_dir() {
-        return Err(usage(format!("{option} '{}' is a folder, not a file", path.display())));
+    let mut chart_files: Vec<PathBuf> = Vec::new();
+    if let Some(d) = &args.charts {
+        crate::outputs::check_output_folder("--charts", d).map_err(usage)?;
+        // In an existing folder, the charts must not overwrite the other outputs or a model.
+        if d.is_dir() {
+            chart_files = bench::charts::file_names().iter().map(|f| d.join(f)).collect();
+        }
     }
-    Ok(())
+    outputs.extend(chart_files.iter().map(|p| ("--charts", p.as_path())));
+    let model_files: Vec<PathBuf> = bench::cases::model_folders(args.models_dir.as_deref())
+        .iter()
+        .flat_map(|d| raylab::scene::models::MODELS.iter().map(move |m| d.join(m.file)))
+        .filter(|p| p.exists())
+        .collect();
+    let inputs: Vec<&Path> = model_files.iter().map(PathBuf::as_path).collect();
+    crate::outputs::check_outputs(&outputs, &inputs).map_err(usage)
 }
 
 /// Checks every option and turns them into the configuration and the cases, before any work.
@@ -182,26 +196,10 @@ fn plan(args: &BenchArgs) -> Result<(BenchConfig, Vec<Case>), CmdError> {
         cfg.accels =
             accel::NAMES.iter().filter(|n| args.accel.iter().any(|a| a == *n)).map(|s| s.to_string()).collect();
     }
-    for (path, option) in [(&args.csv, "--csv"), (&args.json, "--json")] {
-        if let Some(p) = path {
-            check_file_target(p, option)?;
-        }
+    if let Some(d) = &args.models_dir {
+        crate::render_cmd::check_models_dir(d)?;
     }
-    if let Some(d) = &args.charts {
-        if d.exists() && !d.is_dir() {
-            return Err(usage(format!("--charts '{}' is not a folder", d.display())));
-        }
-        let parent = d.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        if !d.exists() && !parent.is_dir() {
-            return Err(usage(format!("folder '{}' for --charts does not exist", parent.display())));
-        }
-    }
-
-    if let Some(d) = &args.models_dir
-        && !d.is_dir()
-    {
-        return Err(usage(format!("--models folder '{}' does not exist", d.display())));
-    }
+    check_outputs(args)?;
 
     let mut cases = Vec::new();
     if !args.no_models {

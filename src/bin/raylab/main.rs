@@ -4,6 +4,7 @@ mod bench_cmd;
 mod cli;
 mod info_cmd;
 mod models_cmd;
+mod outputs;
 mod render_cmd;
 
 use clap::Parser;

@@ -4,8 +4,9 @@ use crate::cli::RenderArgs;
 use raylab::accel::{self, AccelParams};
 use raylab::geometry::Vec3;
 use raylab::render::{self, OutputFormat, PhongIntegrator, RayCounters, RenderOptions, RenderStats};
-use raylab::scene::xml::{LoadOptions, LoadedScene, load_scene};
+use raylab::scene::xml::{LoadOptions, LoadedScene, load_scene_with_files};
 use raylab::scene::{Defines, RenderScene, builtin, models};
+use raylab::settings::Framebuffer;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -70,36 +71,44 @@ fn parse_rgb(s: &str) -> Result<Vec3, CmdError> {
     }
 }
 
-/// Loads a scene file with the command line's definitions and models folder; problems in the file are
-/// failures (status 1), bad options usage errors (status 2). Warnings go to stderr unless `quiet`.
+/// Loads a scene file with the command line's definitions and models folder, with the files it read (the
+/// scene, its includes, its meshes); problems in the file are failures (status 1), bad options usage errors
+/// (status 2). Warnings go to stderr unless `quiet`.
 pub fn load_scene_file(
     path: &Path,
     define: &[String],
     lenient: bool,
     models_dir: Option<&Path>,
     quiet: bool,
-) -> Result<LoadedScene, CmdError> {
+) -> Result<(LoadedScene, Vec<PathBuf>), CmdError> {
     let defines = Defines::parse(define).map_err(usage)?;
     // A missing or unreadable scene file is an input problem (status 1, as issue 4 asks for every file), like
     // the files the scene names and the contents of any of them; bad options are status 2.
+    if let Some(d) = models_dir {
+        check_models_dir(d)?;
+    }
     if !path.exists() {
         return Err(CmdError::Runtime(format!("scene file '{}' does not exist", path.display())));
     }
-    if let Some(d) = models_dir
-        && !d.is_dir()
-    {
-        return Err(usage(format!("--models folder '{}' does not exist", d.display())));
-    }
     let options = LoadOptions { defines, lenient, extra_folders: models::search_folders(models_dir) };
     // An error tied to no file is about the command line (a -D naming no parameter of the scene): status 2.
-    let loaded = load_scene(path, &options)
+    let (loaded, files) = load_scene_with_files(path, &options)
         .map_err(|e| if e.location.is_none() { usage(e) } else { CmdError::Runtime(e.to_string()) })?;
     if !quiet {
         for w in &loaded.warnings {
             eprintln!("raylab: warning: {w}");
         }
     }
-    Ok(loaded)
+    Ok((loaded, files))
+}
+
+/// `--models DIR` must name a folder.
+pub fn check_models_dir(d: &Path) -> Result<(), CmdError> {
+    match std::fs::metadata(d) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(usage(format!("--models {} is not a folder", raylab::text::quote(&d.to_string_lossy())))),
+        Err(_) => Err(usage(format!("--models folder {} does not exist", raylab::text::quote(&d.to_string_lossy())))),
+    }
 }
 
 /// Runs a render as the options ask.
@@ -118,13 +127,13 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         )));
     }
     let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
-    OutputFormat::for_path(&output).map_err(usage)?;
+    let mut outputs = vec![("-o", output.as_path())];
     if let Some(p) = &args.stats_json {
-        let dir = render::output_dir(p);
-        if !dir.is_dir() {
-            return Err(usage(format!("folder '{}' for --stats-json does not exist", dir.display())));
-        }
+        outputs.push(("--stats-json", p.as_path()));
     }
+    let scene_inputs: Vec<&Path> = args.scene_file.iter().map(PathBuf::as_path).collect();
+    crate::outputs::check_outputs(&outputs, &scene_inputs).map_err(usage)?;
+    OutputFormat::for_path(&output).map_err(usage)?;
     let defines = Defines::parse(&args.define).map_err(usage)?;
     let accel_params = AccelParams::parse(&args.accel_param).map_err(usage)?;
 
@@ -132,7 +141,10 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     let mut fov = None;
     let mut scene = match &args.scene_file {
         Some(f) => {
-            let loaded = load_scene_file(f, &args.define, args.lenient, args.models.as_deref(), args.quiet)?;
+            let (loaded, files) = load_scene_file(f, &args.define, args.lenient, args.models.as_deref(), args.quiet)?;
+            // The files the scene read are known only now, still before any rendering.
+            let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+            crate::outputs::check_outputs(&outputs, &inputs).map_err(usage)?;
             fov = loaded.fov;
             loaded.scene
         }
@@ -172,7 +184,8 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     if let Some(v) = &args.memory_limit {
         s.memory_limit = parse_size(v)?;
     }
-    s.validate().map_err(usage)?;
+    let framebuffer = if args.heatmap { Framebuffer::HeatMap } else { Framebuffer::Image };
+    s.validate_for(framebuffer).map_err(usage)?;
     // A Mitsuba field of view is measured along an axis; the vertical angle follows the final image size.
     if let Some(f) = fov {
         scene.camera.vfov_degrees = f.vertical(s.width, s.height);
