@@ -34,7 +34,16 @@ pub fn parse_in_range<T>(value: &str, min: T, max: T) -> Result<T, String>
 where
     T: std::str::FromStr + PartialOrd + Copy + std::fmt::Display,
 {
-    let x: T = value.trim().parse().map_err(|_| "not a number".to_string())?;
+    let t = value.trim();
+    let Ok(x) = t.parse::<T>() else {
+        // Say why: a number the type cannot hold (negative, fractional or huge for an integer) is not
+        // "not a number".
+        return Err(match t.parse::<f64>() {
+            Ok(f) if f.is_finite() && f.fract() != 0.0 => format!("must be a whole number between {min} and {max}"),
+            Ok(f) if f.is_finite() => format!("must be between {min} and {max}"),
+            _ => format!("not a number (expected a number between {min} and {max})"),
+        });
+    };
     // `!(x >= min && x <= max)` rather than `x < min || x > max`, so that NaN is refused too.
     if !(x >= min && x <= max) {
         return Err(format!("must be between {min} and {max}"));

@@ -1,5 +1,6 @@
 //! `-D NAME=VALUE` definitions: the parameters of a built-in scene, and the defaults of scene files.
 
+use crate::text::{quote, shorten};
 use std::collections::BTreeMap;
 
 /// Named values given with `-D NAME=VALUE`.
@@ -12,10 +13,20 @@ pub struct Defines {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum DefineError {
     /// Not `NAME=VALUE`.
-    #[error("definition '{0}' is not of the form NAME=VALUE")]
+    #[error("definition {} is not of the form NAME=VALUE", quote(.0))]
     Syntax(String),
+    /// The same name twice.
+    #[error("-D {} is given twice ({} and {}); give each parameter once", shorten(.name), quote(.first), quote(.second))]
+    Repeated {
+        /// The name.
+        name: String,
+        /// The first definition.
+        first: String,
+        /// The second.
+        second: String,
+    },
     /// Not a parameter of the scene.
-    #[error("scene '{scene}' has no parameter '{name}' (valid: {valid})")]
+    #[error("scene '{scene}' has no parameter {} (valid: {valid})", quote(.name))]
     Unknown {
         /// The scene.
         scene: String,
@@ -25,7 +36,7 @@ pub enum DefineError {
         valid: String,
     },
     /// Value does not parse or is out of range.
-    #[error("bad value '{value}' for scene parameter '{name}': {reason}")]
+    #[error("bad value {} for scene parameter '{name}': {reason}", quote(.value))]
     Value {
         /// Name.
         name: String,
@@ -37,14 +48,22 @@ pub enum DefineError {
 }
 
 impl Defines {
-    /// Parses `NAME=VALUE` strings; a later definition of the same name wins.
+    /// Parses `NAME=VALUE` strings; a name given twice is an error (which one was meant cannot be known).
     pub fn parse<S: AsRef<str>>(items: &[S]) -> Result<Self, DefineError> {
-        let mut values = BTreeMap::new();
+        let mut values: BTreeMap<String, String> = BTreeMap::new();
         for item in items {
             let item = item.as_ref();
             match item.split_once('=') {
                 Some((k, v)) if !k.trim().is_empty() => {
-                    values.insert(k.trim().to_string(), v.trim().to_string());
+                    let (k, v) = (k.trim(), v.trim());
+                    if let Some(prev) = values.get(k) {
+                        return Err(DefineError::Repeated {
+                            name: k.to_string(),
+                            first: format!("{k}={prev}"),
+                            second: format!("{k}={v}"),
+                        });
+                    }
+                    values.insert(k.to_string(), v.to_string());
                 }
                 _ => return Err(DefineError::Syntax(item.to_string())),
             }

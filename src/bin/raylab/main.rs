@@ -22,7 +22,10 @@ fn main() -> ExitCode {
     if let Err(e) = raylab::atomic::install_signal_cleanup() {
         eprintln!("raylab: warning: cannot watch for signals ({e}); an interrupted write may leave a .part file");
     }
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) => return command_line_error(e),
+    };
     let result = match args.command.unwrap_or(cli::Command::Render(Box::default())) {
         cli::Command::Render(r) => render_cmd::run(&r),
         cli::Command::Scenes => {
@@ -40,8 +43,53 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("raylab: error: {}", e.message());
+            eprintln!("raylab: error: {}", raylab::text::one_line(e.message()));
             ExitCode::from(e.exit_code())
         }
     }
+}
+
+/// Help and version go out as clap prints them; a parse error becomes one line on stderr and status 2.
+fn command_line_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+        let _ = e.print();
+        return ExitCode::SUCCESS;
+    }
+    let text = e.render().to_string();
+    eprintln!("raylab: error: {}", raylab::text::one_line(&one_line_clap(&text)));
+    ExitCode::from(2)
+}
+
+/// clap's several-line error as one line: the message, its list or tip in brackets, and where to get help
+/// ("unexpected argument '--wdth' found (tip: a similar argument exists: '--width'); see 'raylab render
+/// --help'").
+fn one_line_clap(text: &str) -> String {
+    let mut lines = text.lines();
+    let mut msg = lines.next().unwrap_or("").trim_start_matches("error: ").trim().to_string();
+    // "the following required arguments were not provided:" is followed by one argument per line.
+    let listing = msg.ends_with(':');
+    let mut items = Vec::new();
+    let mut notes = Vec::new();
+    let mut command = String::from("raylab");
+    for line in lines {
+        let t = line.trim();
+        if let Some(usage) = t.strip_prefix("Usage: ") {
+            let words: Vec<&str> = usage.split_whitespace().take_while(|w| !w.starts_with(['-', '[', '<'])).collect();
+            if !words.is_empty() {
+                command = words.join(" ");
+            }
+        } else if t.is_empty() || t.starts_with("For more information") {
+            continue;
+        } else if listing && notes.is_empty() && !t.starts_with("tip:") {
+            items.push(t.to_string());
+        } else {
+            notes.push(t.trim_start_matches('[').trim_end_matches(']').to_string());
+        }
+    }
+    if listing {
+        msg = format!("{msg} {}", items.join(", "));
+    }
+    let notes = if notes.is_empty() { String::new() } else { format!(" ({})", notes.join("; ")) };
+    format!("{msg}{notes}; see '{command} --help'")
 }
