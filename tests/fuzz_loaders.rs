@@ -1,12 +1,111 @@
-//! Fuzz-style robustness: random bytes and randomly mutated valid files through all three parsers (OBJ, PLY,
-//! Mitsuba XML, the last through all three loading stages). None may panic; each either loads or returns an
-//! error. Thousands of cases in a few seconds (inputs are small).
+//! Fuzz-style robustness: random bytes, randomly mutated valid files and inputs generated from each format's
+//! grammar (hostile shapes: deep nesting, reference cycles, doubling defaults, include fan-out, huge counts,
+//! polygons of many corners) through all three parsers (OBJ, PLY, Mitsuba XML, the last through all three
+//! loading stages). None may panic, and each case must finish within [`CASE_SECONDS`] and hold less than
+//! [`CASE_BYTES`] at once (an allocator counting each thread's bytes measures it; past [`HARD_BYTES`] it
+//! refuses, so a blow-up fails the run instead of exhausting the machine; a watchdog aborts the run, printing
+//! the input, if one case hangs).
+//!
+//! `RAYLAB_FUZZ_CASES` sets the cases per generator: a few thousand by default (seconds, in CI), and for a
+//! long campaign `RAYLAB_FUZZ_CASES=100000 cargo test --release --test fuzz_loaders` (several hundred thousand
+//! inputs per parser, minutes). The `cargo fuzz` targets in `fuzz/` run the same parsers under libFuzzer.
 
 use proptest::prelude::*;
 use raylab::scene::mesh_io::{parse_obj, parse_ply};
 use raylab::scene::xml::{LoadOptions, load_scene_str};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+/// Longest a case may take.
+const CASE_SECONDS: f64 = 2.0;
+
+/// Most bytes a case may hold at once: the inputs are at most a few kilobytes.
+const CASE_BYTES: isize = 96 << 20;
+
+/// Past this, allocations fail (and the run aborts): a blow-up must not take the machine with it.
+const HARD_BYTES: isize = 1 << 30;
+
+/// A case running this long is taken to hang: the watchdog prints it and aborts the run.
+const HANG_SECONDS: u64 = 60;
+
+struct Counting;
+
+thread_local! {
+    static CURRENT: Cell<isize> = const { Cell::new(0) };
+    static PEAK: Cell<isize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let size = l.size() as isize;
+        let ok = CURRENT
+            .try_with(|c| {
+                let v = c.get() + size;
+                if v > HARD_BYTES {
+                    return false;
+                }
+                c.set(v);
+                let _ = PEAK.try_with(|p| p.set(p.get().max(v)));
+                true
+            })
+            .unwrap_or(true);
+        if ok { unsafe { System.alloc(l) } } else { std::ptr::null_mut() }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        let _ = CURRENT.try_with(|c| c.set(c.get() - l.size() as isize));
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+/// Cases per generator: `RAYLAB_FUZZ_CASES`, else 2000.
+fn cases() -> u32 {
+    std::env::var("RAYLAB_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(2000)
+}
+
+/// The cases running now (thread, start, the input shown), for the watchdog.
+static RUNNING: Mutex<Vec<(std::thread::ThreadId, Instant, String)>> = Mutex::new(Vec::new());
+
+fn watchdog() {
+    static STARTED: OnceLock<()> = OnceLock::new();
+    STARTED.get_or_init(|| {
+        std::thread::spawn(|| {
+            loop {
+                std::thread::sleep(Duration::from_secs(1));
+                let running = RUNNING.lock().unwrap_or_else(|e| e.into_inner());
+                if let Some((_, _, input)) =
+                    running.iter().find(|(_, t, _)| t.elapsed() > Duration::from_secs(HANG_SECONDS))
+                {
+                    eprintln!("fuzz case hangs (over {HANG_SECONDS} s); input: {input}");
+                    std::process::abort();
+                }
+            }
+        });
+    });
+}
+
+/// Runs one case under the time and memory budget.
+fn budgeted(data: &[u8], f: impl FnOnce()) -> Result<(), TestCaseError> {
+    watchdog();
+    let id = std::thread::current().id();
+    let shown = format!("{:?}", String::from_utf8_lossy(&data[..data.len().min(4000)]));
+    RUNNING.lock().unwrap_or_else(|e| e.into_inner()).push((id, Instant::now(), shown));
+    let base = CURRENT.with(Cell::get);
+    PEAK.with(|p| p.set(base));
+    let t = Instant::now();
+    f();
+    let secs = t.elapsed().as_secs_f64();
+    let peak = PEAK.with(Cell::get) - base;
+    RUNNING.lock().unwrap_or_else(|e| e.into_inner()).retain(|(t, _, _)| *t != id);
+    prop_assert!(secs <= CASE_SECONDS, "case took {secs:.2} s");
+    prop_assert!(peak <= CASE_BYTES, "case held {peak} bytes at once");
+    Ok(())
+}
 
 const OBJ_SEED: &str = "# a quad, a triangle, normals\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 1\nvn 0 0 1\n\
 vt 0 0\nf 1//1 2//1 3//1 4//1\nf -1 -2 -3\no name\ng group\nusemtl m\nf 1/1 2/1 5/1\n";
@@ -82,6 +181,13 @@ fn xml_dir() -> &'static PathBuf {
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(d.join("t.obj"), OBJ_SEED).unwrap();
         std::fs::write(d.join("t.ply"), ply_ascii_seed()).unwrap();
+        // Includes for the generated scenes to name: one that fans out, one that includes itself, one of
+        // nothing but defaults.
+        let v = r#"<scene version="3.0.0">"#;
+        std::fs::write(d.join("fan.xml"), format!("{v}{}</scene>", r#"<include filename="leaf.xml"/>"#.repeat(8)))
+            .unwrap();
+        std::fs::write(d.join("leaf.xml"), format!(r#"{v}<default name="leaf" value="1"/></scene>"#)).unwrap();
+        std::fs::write(d.join("self.xml"), format!(r#"{v}<include filename="self.xml"/></scene>"#)).unwrap();
         d
     })
 }
@@ -168,6 +274,10 @@ fn apply(mut data: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
 fn run_all(data: &[u8]) {
     let _ = parse_obj(data, Path::new("f.obj"));
     let _ = parse_ply(data, Path::new("f.ply"));
+    run_xml(data);
+}
+
+fn run_xml(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
         for lenient in [false, true] {
             let o = LoadOptions { lenient, ..Default::default() };
@@ -176,36 +286,210 @@ fn run_all(data: &[u8]) {
     }
 }
 
+/// Scenes from a grammar of Mitsuba XML: known and unknown elements nested at random, ids and references
+/// (cycles included) among a few names, defaults that use one another, includes of the seed folder's files.
+fn xml_scene() -> impl Strategy<Value = String> {
+    let tags = prop::sample::select(vec![
+        "integrator",
+        "sensor",
+        "film",
+        "sampler",
+        "shape",
+        "bsdf",
+        "emitter",
+        "texture",
+        "float",
+        "integer",
+        "rgb",
+        "point",
+        "vector",
+        "transform",
+        "translate",
+        "scale",
+        "rotate",
+        "matrix",
+        "lookat",
+        "string",
+        "boolean",
+        "spectrum",
+        "ref",
+        "default",
+        "include",
+        "path",
+        "scene",
+        "weird",
+    ]);
+    let types = prop::sample::select(vec![
+        "moment",
+        "path",
+        "direct",
+        "perspective",
+        "hdrfilm",
+        "independent",
+        "sphere",
+        "obj",
+        "ply",
+        "rectangle",
+        "cube",
+        "diffuse",
+        "twosided",
+        "conductor",
+        "dielectric",
+        "plastic",
+        "point",
+        "area",
+        "constant",
+        "x",
+    ]);
+    let values = prop::sample::select(vec![
+        "1",
+        "0",
+        "-1",
+        "1e39",
+        "nan",
+        "0, 0, 1",
+        "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1",
+        "$a",
+        "$b$b",
+        "$a$a$a$a",
+        "$undefined",
+        "t.obj",
+        "t.ply",
+        "fan.xml",
+        "self.xml",
+        "leaf.xml",
+        "/dev/zero",
+        ".",
+        "true",
+        "bk7",
+    ]);
+    let ids = prop::sample::select(vec!["a", "b", "c"]);
+    let leaf = (tags.clone(), types, values.clone(), ids.clone(), any::<u8>()).prop_map(|(tag, ty, v, id, bits)| {
+        let mut s = format!("<{tag}");
+        if bits & 1 != 0 {
+            s += &format!(r#" type="{ty}""#);
+        }
+        if bits & 2 != 0 {
+            s += &format!(r#" id="{id}""#);
+        }
+        if bits & 4 != 0 {
+            s += &format!(r#" name="{}""#, if bits & 8 != 0 { id } else { "to_world" });
+        }
+        if bits & 16 != 0 {
+            s += &format!(r#" value="{v}""#);
+        }
+        if bits & 32 != 0 {
+            s += &format!(r#" filename="{v}""#);
+        }
+        (s, tag.to_string())
+    });
+    let tree_ids = ids.clone();
+    let tree = leaf.prop_map(|(open, tag)| format!("{open}></{tag}>")).prop_recursive(6, 64, 6, move |inner| {
+        (tags.clone(), tree_ids.clone(), prop::collection::vec(inner, 0..6))
+            .prop_map(|(tag, id, kids)| format!(r#"<{tag} type="x" id="{id}">{}</{tag}>"#, kids.concat()))
+    });
+    let defaults = prop::collection::vec((ids, values), 0..6)
+        .prop_map(|d| d.iter().map(|(n, v)| format!(r#"<default name="{n}" value="{v}"/>"#)).collect::<String>());
+    (defaults, prop::collection::vec(tree, 0..8))
+        .prop_map(|(d, body)| format!(r#"<scene version="3.0.0">{d}{}</scene>"#, body.concat()))
+}
+
+/// OBJ text from its statements, with indices in and out of range, relative ones and polygons of many corners.
+fn obj_text() -> impl Strategy<Value = String> {
+    let index = prop_oneof![-8i64..12, Just(0), Just(i64::MAX), Just(-4_294_967_296), Just(4_294_967_295)];
+    let corner =
+        (index.clone(), prop::option::of(index.clone()), prop::option::of(index)).prop_map(|(p, t, n)| match (t, n) {
+            (None, None) => p.to_string(),
+            (Some(t), None) => format!("{p}/{t}"),
+            (None, Some(n)) => format!("{p}//{n}"),
+            (Some(t), Some(n)) => format!("{p}/{t}/{n}"),
+        });
+    let number = prop::sample::select(vec!["0", "1", "-1.5", "1e38", "1e39", "nan", "inf", "x", "0x10", ""]);
+    let line = prop_oneof![
+        (number.clone(), number.clone(), number.clone()).prop_map(|(x, y, z)| format!("v {x} {y} {z}")),
+        (number.clone(), number.clone(), number).prop_map(|(x, y, z)| format!("vn {x} {y} {z}")),
+        prop::collection::vec(corner, 0..40).prop_map(|c| format!("f {}", c.join(" "))),
+        prop::sample::select(vec!["vt 0 0", "o x", "g", "s 1", "usemtl m", "# c", "", "\r", "f", "v"])
+            .prop_map(String::from),
+    ];
+    prop::collection::vec(line, 0..60).prop_map(|l| l.join("\n"))
+}
+
+/// PLY files from their header grammar: any formats, elements, property types and counts (huge ones too),
+/// followed by random bytes or by ASCII lines of numbers.
+fn ply_file() -> impl Strategy<Value = Vec<u8>> {
+    let scalar = prop::sample::select(vec!["char", "uchar", "short", "ushort", "int", "uint", "float", "double"]);
+    let name = prop::sample::select(vec!["x", "y", "z", "nx", "ny", "nz", "red", "vertex_indices", "vertex_index"]);
+    let property = prop_oneof![
+        (scalar.clone(), name.clone()).prop_map(|(t, n)| format!("property {t} {n}")),
+        (scalar.clone(), scalar, name).prop_map(|(c, t, n)| format!("property list {c} {t} {n}")),
+    ];
+    let count = prop_oneof![0u64..6, Just(255), Just(1 << 32), Just(u64::MAX)];
+    let element = (
+        prop::sample::select(vec!["vertex", "face", "tristrips", "edge"]),
+        count,
+        prop::collection::vec(property, 0..5),
+    )
+        .prop_map(|(n, c, p)| format!("element {n} {c}\n{}", p.iter().map(|p| format!("{p}\n")).collect::<String>()));
+    let format = prop::sample::select(vec!["ascii", "binary_little_endian", "binary_big_endian", "weird"]);
+    let ascii = prop::collection::vec(
+        prop::sample::select(vec!["0", "1", "2", "3", "-1", "255", "256", "1e39", "nan", "\n"]),
+        0..80,
+    )
+    .prop_map(|t| t.join(" ").into_bytes());
+    let body = prop_oneof![prop::collection::vec(any::<u8>(), 0..200), ascii];
+    (format, prop::collection::vec(element, 0..4), body).prop_map(|(f, e, b)| {
+        let mut out = format!("ply\nformat {f} 1.0\n{}end_header\n", e.concat()).into_bytes();
+        out.extend(b);
+        out
+    })
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn random_bytes_never_panic(data in prop::collection::vec(any::<u8>(), 0..512)) {
-        run_all(&data);
+        budgeted(&data, || run_all(&data))?;
     }
 
     #[test]
     fn random_text_never_panics(data in "[ -~\n]{0,300}") {
-        run_all(data.as_bytes());
+        budgeted(data.as_bytes(), || run_all(data.as_bytes()))?;
     }
 
     #[test]
     fn mutated_obj_never_panics(edits in prop::collection::vec(edit(), 1..6)) {
         let data = apply(OBJ_SEED.as_bytes().to_vec(), &edits);
-        let _ = parse_obj(&data, Path::new("f.obj"));
+        budgeted(&data, || drop(parse_obj(&data, Path::new("f.obj"))))?;
     }
 
     #[test]
     fn mutated_ply_never_panics(edits in prop::collection::vec(edit(), 1..6), which in 0..3usize) {
         let seed = match which { 0 => ply_ascii_seed(), 1 => ply_binary_seed(true), _ => ply_binary_seed(false) };
         let data = apply(seed, &edits);
-        let _ = parse_ply(&data, Path::new("f.ply"));
+        budgeted(&data, || drop(parse_ply(&data, Path::new("f.ply"))))?;
     }
 
     #[test]
     fn mutated_xml_never_panics(edits in prop::collection::vec(edit(), 1..6)) {
         let data = apply(XML_SEED.as_bytes().to_vec(), &edits);
-        run_all(&data);
+        budgeted(&data, || run_all(&data))?;
+    }
+
+    #[test]
+    fn generated_xml_never_panics(text in xml_scene()) {
+        budgeted(text.as_bytes(), || run_xml(text.as_bytes()))?;
+    }
+
+    #[test]
+    fn generated_obj_never_panics(text in obj_text()) {
+        budgeted(text.as_bytes(), || drop(parse_obj(text.as_bytes(), Path::new("f.obj"))))?;
+    }
+
+    #[test]
+    fn generated_ply_never_panics(data in ply_file()) {
+        budgeted(&data, || drop(parse_ply(&data, Path::new("f.ply"))))?;
     }
 }
 
