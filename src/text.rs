@@ -32,6 +32,18 @@ pub fn quote(s: &str) -> String {
     quote_head(s, s.len(), false)
 }
 
+/// `s` with control and bidirectional characters escaped, whole (for paths, which must be shown in full).
+pub fn escape(s: &str) -> Cow<'_, str> {
+    if !s.chars().any(needs_escape) {
+        return Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        push_escaped(&mut out, c);
+    }
+    Cow::Owned(out)
+}
+
 /// `s` escaped and cut after [`QUOTE_LIMIT`] characters (with "…"), for names shown without quotes.
 pub fn shorten(s: &str) -> Cow<'_, str> {
     if s.len() <= QUOTE_LIMIT && !s.chars().any(needs_escape) {

@@ -195,3 +195,23 @@ fn stale_temporary_files_of_killed_runs_are_swept() {
     expect.sort();
     assert_eq!(files_in(d.path()), expect);
 }
+
+#[test]
+fn a_closed_stdout_ends_the_run_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let d = tempfile::tempdir().unwrap();
+    for args in [&["accels"][..], &["scenes"], &["render", "--width", "8", "--height", "6", "--spp", "1"]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_raylab"))
+            .args(args)
+            .current_dir(d.path())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let e = stderr(&out);
+        assert!(!e.contains("panicked"), "{args:?}: {e}");
+        assert!(out.status.success() || out.status.signal() == Some(libc::SIGPIPE), "{args:?}: {:?}", out.status);
+    }
+}

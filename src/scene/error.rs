@@ -78,7 +78,7 @@ impl fmt::Display for LoadError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let message = crate::text::one_line(&self.message);
         match &self.location {
-            Some(l) => write!(f, "{}: {message}", crate::text::shorten(&l.to_string())),
+            Some(l) => write!(f, "{}: {message}", crate::text::escape(&l.to_string())),
             None => write!(f, "{message}"),
         }
     }

@@ -18,6 +18,12 @@ use std::process::ExitCode;
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> ExitCode {
+    // A closed stdout (`raylab scenes | head -1`) ends the process quietly, as it does any Unix tool, instead of
+    // making the next print panic: Rust starts programs with SIGPIPE ignored.
+    // SAFETY: setting a signal's disposition to its default, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // Temporary files being written are removed if the run is interrupted (SIGINT, SIGTERM, SIGHUP).
     if let Err(e) = raylab::atomic::install_signal_cleanup() {
         eprintln!("raylab: warning: cannot watch for signals ({e}); an interrupted write may leave a .part file");
