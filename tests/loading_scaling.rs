@@ -47,9 +47,9 @@ fn nearest_neighbour_work_grows_at_most_15_times_for_10_times_the_points() {
     }
 }
 
-/// The best of three timings of `f`, in seconds.
+/// The best of five timings of `f`, in seconds (the machine is shared: the best is the least disturbed).
 fn time(f: impl Fn()) -> f64 {
-    (0..3)
+    (0..5)
         .map(|_| {
             let t = Instant::now();
             f();
