@@ -1,6 +1,8 @@
 //! Shadow rays must not hit the surface they leave, even where the hit point's coordinates are far smaller
 //! than the surface's (Mitsuba's Cornell box has a wall in the plane x = 0 with vertices 550 units away):
-//! the spawn offset follows the primitive's rounding error, not the point's.
+//! the spawn offset follows the primitive's rounding error, not the point's. Rendered with the report's
+//! integrator, whose point light makes every pixel of the wall's lit part lit (the path tracer's furnace test
+//! checks its own shadow rays).
 
 mod common;
 
@@ -12,7 +14,7 @@ fn cornell_box_green_wall_has_no_self_shadowed_speckles() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cbox.ppm");
     let status = Command::new(env!("CARGO_BIN_EXE_raylab"))
-        .args(["render", "-q", "--width", "128", "--height", "128", "--spp", "1", "-o"])
+        .args(["render", "-q", "--integrator", "phong", "--width", "128", "--height", "128", "--spp", "1", "-o"])
         .arg(&out)
         .arg(&scene)
         .status()

@@ -14,8 +14,7 @@ use std::time::{Duration, Instant};
 /// (coherent memory access in the structure).
 const BAND_ROWS: usize = 8;
 const BLOCK_COLS: usize = 16;
-/// Bands rendered before their tiles are merged, which bounds the memory tiles take beyond the film.
-const BANDS_PER_BATCH: usize = 64;
+
 /// Renders shorter than this show no progress bar.
 const PROGRESS_DELAY: Duration = Duration::from_secs(1);
 
@@ -147,8 +146,11 @@ pub fn render(
         bar.inc(1);
         (tile, c, bad)
     };
+    // Bands are rendered in batches of at most TILE_BATCH_PIXELS pixels, so that the tiles held before they
+    // are merged stay within the memory estimate (Settings::framebuffer_bytes).
+    let bands_per_batch = (crate::settings::TILE_BATCH_PIXELS as usize / (w * BAND_ROWS).max(1)).max(1);
     pool.install(|| {
-        for batch in (0..bands).collect::<Vec<_>>().chunks(BANDS_PER_BATCH) {
+        for batch in (0..bands).collect::<Vec<_>>().chunks(bands_per_batch) {
             let tiles: Vec<_> = batch.par_iter().map(|&band| render_band(band)).collect();
             for (tile, c, bad) in &tiles {
                 film.merge(tile);

@@ -8,22 +8,172 @@
 //! and the report renders every vertex as a sphere: 35,947, not 34,834), hashes every corner, and its errors
 //! carry no line number. This reader keeps every vertex in file order, reports the line of every error, and
 //! is checked against tobj on the triangles in the tests.
+//!
+//! Passes over the text: the first checks every line and counts what the last stores, so each array is
+//! allocated once at its exact size and no list of corners is kept (a middle pass, when the mesh has normals or
+//! texture coordinates, finds the vertices to split); a mesh that would decode to more than
+//! [`super::decoded_limit`] of the file's size is refused before it is allocated.
 
-use super::LoadedMesh;
+use super::{LoadedMesh, check_decoded_size};
 use crate::geometry::{Mesh, Vec3};
 use crate::scene::error::{LoadError, Position};
-use std::collections::HashMap;
+use crate::text::{plural, quote_bytes};
+use glam::Vec2;
 use std::path::Path;
+
+/// A face corner: position, texture coordinate and normal indices (`NONE` without one).
+type Corner = (u32, u32, u32);
+
+/// What a vertex is used with: (texture coordinate, normal), each `NONE` when the mesh does not keep it.
+type Key = (u32, u32);
+
+const NONE: u32 = u32::MAX;
+
+/// What the first pass learns.
+#[derive(Default)]
+struct Counts {
+    positions: usize,
+    normals: usize,
+    texcoords: usize,
+    triangles: usize,
+    corners: usize,
+    /// Every corner of every face has a normal.
+    all_normals: bool,
+    /// Every corner of every face has a texture coordinate.
+    all_texcoords: bool,
+}
+
+/// Which vertices are used with more than one (texture coordinate, normal) pair.
+#[derive(Default)]
+struct Splits {
+    /// The key each vertex is first used with.
+    first: Vec<Key>,
+    /// Corners whose vertex was first used with another key (a hard edge, a uv seam): each distinct one becomes
+    /// a copy of the vertex. Sorted and deduplicated, then looked up by binary search (no hashing, so no input
+    /// can make lookups slow).
+    split: Vec<(u32, Key)>,
+}
+
+impl Splits {
+    /// Bytes held.
+    fn bookkeeping(&self) -> u64 {
+        (self.first.capacity() * 8 + self.split.capacity() * 12) as u64
+    }
+}
 
 /// Parses OBJ text.
 pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut normals: Vec<Vec3> = Vec::new();
-    let mut texcoords: Vec<glam::Vec2> = Vec::new();
-    // Corners of all faces, as (position, texture coordinate or u32::MAX, normal or u32::MAX), with the start
-    // of each face.
+    let mut c = Counts { all_normals: true, all_texcoords: true, ..Default::default() };
+    for_each_statement(bytes, path, &mut |s| {
+        match s {
+            Statement::Position(_) => c.positions += 1,
+            Statement::Normal(_) => c.normals += 1,
+            Statement::TexCoord(_) => c.texcoords += 1,
+            Statement::Face(corners) => {
+                c.triangles += corners.len() - 2;
+                c.corners += corners.len();
+                c.all_normals &= corners.iter().all(|k| k.2 != NONE);
+                c.all_texcoords &= corners.iter().all(|k| k.1 != NONE);
+            }
+        }
+        Ok(())
+    })?;
+    let with_normals = c.all_normals && c.normals > 0 && c.corners > 0;
+    let with_uvs = c.all_texcoords && c.texcoords > 0 && c.corners > 0;
+    let key = |(_, t, n): Corner| -> Key { (if with_uvs { t } else { NONE }, if with_normals { n } else { NONE }) };
+    let file_vertices = c.positions;
+    let mut sp = Splits::default();
+    if with_normals || with_uvs {
+        sp.first = vec![(NONE, NONE); file_vertices];
+        for_each_statement(bytes, path, &mut |s| {
+            if let Statement::Face(corners) = s {
+                for &k in corners {
+                    let first = &mut sp.first[k.0 as usize];
+                    if first.0 == NONE && first.1 == NONE {
+                        *first = key(k);
+                    } else if *first != key(k) {
+                        sp.split.push((k.0, key(k)));
+                    }
+                }
+                // The bookkeeping of split vertices grows with the faces: bound it as it grows.
+                check_decoded_size(path, bytes.len(), sp.bookkeeping())?;
+            }
+            Ok(())
+        })?;
+    }
+    sp.split.sort_unstable();
+    sp.split.dedup();
+    let total = file_vertices + sp.split.len();
+    if total >= u32::MAX as usize {
+        return Err(LoadError::file(path, "too many vertices (at most 4294967294)"));
+    }
+    let v = std::mem::size_of::<Vec3>();
+    let stored_normals = if with_normals { c.normals + total } else { 0 };
+    let stored_uvs = if with_uvs { c.texcoords + total } else { 0 };
+    let decoded = (total + stored_normals) * v + stored_uvs * 8 + c.triangles * 12;
+    check_decoded_size(path, bytes.len(), decoded as u64 + sp.bookkeeping())?;
+
+    let mut positions: Vec<Vec3> = Vec::with_capacity(total);
+    let mut normals: Vec<Vec3> = Vec::with_capacity(if with_normals { c.normals } else { 0 });
+    let mut texcoords: Vec<Vec2> = Vec::with_capacity(if with_uvs { c.texcoords } else { 0 });
+    let mut indices: Vec<[u32; 3]> = Vec::with_capacity(c.triangles);
+    let vertex_of = |k: Corner| -> u32 {
+        if !(with_normals || with_uvs) || sp.first[k.0 as usize] == key(k) {
+            return k.0;
+        }
+        let j = sp.split.binary_search(&(k.0, key(k))).expect("every split corner was recorded in the second pass");
+        (file_vertices + j) as u32
+    };
+    for_each_statement(bytes, path, &mut |s| {
+        match s {
+            Statement::Position(p) => positions.push(p),
+            Statement::Normal(n) if with_normals => normals.push(n.normalize_or_zero()),
+            Statement::TexCoord(t) if with_uvs => texcoords.push(t),
+            Statement::Normal(_) | Statement::TexCoord(_) => {}
+            Statement::Face(corners) => {
+                let a = vertex_of(corners[0]);
+                let mut b = vertex_of(corners[1]);
+                for &k in &corners[2..] {
+                    let k = vertex_of(k);
+                    indices.push([a, b, k]);
+                    b = k;
+                }
+            }
+        }
+        Ok(())
+    })?;
+    positions.resize(total, Vec3::ZERO);
+    for (j, &(p, _)) in sp.split.iter().enumerate() {
+        positions[file_vertices + j] = positions[p as usize];
+    }
+    // Each vertex's attributes from the key it is used with (zero for a vertex no face uses).
+    let keys = || sp.first.iter().copied().chain(sp.split.iter().map(|&(_, k)| k));
+    let out_normals =
+        with_normals.then(|| keys().map(|(_, n)| if n == NONE { Vec3::ZERO } else { normals[n as usize] }).collect());
+    let out_uvs =
+        with_uvs.then(|| keys().map(|(t, _)| if t == NONE { Vec2::ZERO } else { texcoords[t as usize] }).collect());
+    let mesh = Mesh { positions, normals: out_normals, indices, uvs: out_uvs };
+    Ok(LoadedMesh { mesh, file_vertices, format: "OBJ" })
+}
+
+/// One statement that matters.
+enum Statement<'a> {
+    Position(Vec3),
+    Normal(Vec3),
+    TexCoord(Vec2),
+    /// The corners of a face (at least 3), indices resolved and checked.
+    Face(&'a [Corner]),
+}
+
+/// Calls `f` on every `v`, `vt`, `vn` and `f` line in order, checked (relative indices count back from the
+/// positions, texture coordinates and normals defined so far). Errors name the line.
+fn for_each_statement(
+    bytes: &[u8],
+    path: &Path,
+    f: &mut dyn FnMut(Statement) -> Result<(), LoadError>,
+) -> Result<(), LoadError> {
+    let (mut n_pos, mut n_tex, mut n_norm) = (0usize, 0usize, 0usize);
     let mut corners: Vec<Corner> = Vec::new();
-    let mut face_starts: Vec<u32> = Vec::new();
     for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
         let line_no = (i + 1).min(u32::MAX as usize) as u32;
         let err = |msg: String| LoadError::at(path, Position::Line(line_no), msg);
@@ -34,60 +184,55 @@ pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
                 let mut xyz = [0f32; 3];
                 for (k, slot) in xyz.iter_mut().enumerate() {
                     let tok = tokens.next().ok_or_else(|| {
-                        err(format!("'{}' needs 3 coordinates, found {k}", String::from_utf8_lossy(keyword)))
+                        let found = plural(k as u64, "coordinate", "coordinates");
+                        err(format!("'{}' needs 3 coordinates, found {found}", String::from_utf8_lossy(keyword)))
                     })?;
-                    *slot = parse_f32(tok).ok_or_else(|| err(format!("bad number '{}'", lossy(tok))))?;
+                    *slot = parse_f32(tok).ok_or_else(|| err(format!("bad number {}", quote_bytes(tok))))?;
                     if !slot.is_finite() {
-                        return Err(err(format!("coordinate '{}' is not finite", lossy(tok))));
+                        return Err(err(format!(
+                            "coordinate {} is not finite (or too large for 32 bits)",
+                            quote_bytes(tok)
+                        )));
                     }
                 }
                 let p = Vec3::from_array(xyz);
                 if keyword == b"v" {
-                    if positions.len() >= u32::MAX as usize - 1 {
-                        return Err(err("too many vertices".into()));
-                    }
-                    positions.push(p);
+                    n_pos += 1;
+                    f(Statement::Position(p))?;
                 } else {
-                    normals.push(p.normalize_or_zero());
+                    n_norm += 1;
+                    f(Statement::Normal(p))?;
                 }
             }
             b"vt" => {
                 let mut uv = [0f32; 2];
                 for (k, slot) in uv.iter_mut().enumerate() {
-                    let tok = tokens.next().ok_or_else(|| err(format!("'vt' needs 2 coordinates, found {k}")))?;
-                    *slot = parse_f32(tok).ok_or_else(|| err(format!("bad number '{}'", lossy(tok))))?;
+                    let tok = tokens.next().ok_or_else(|| {
+                        let found = plural(k as u64, "coordinate", "coordinates");
+                        err(format!("'vt' needs 2 coordinates, found {found}"))
+                    })?;
+                    *slot = parse_f32(tok).ok_or_else(|| err(format!("bad number {}", quote_bytes(tok))))?;
                     if !slot.is_finite() {
-                        return Err(err(format!("texture coordinate '{}' is not finite", lossy(tok))));
+                        return Err(err(format!("texture coordinate {} is not finite", quote_bytes(tok))));
                     }
                 }
-                texcoords.push(glam::Vec2::from_array(uv));
+                n_tex += 1;
+                f(Statement::TexCoord(Vec2::from_array(uv)))?;
             }
             b"f" => {
-                let start = corners.len();
+                corners.clear();
                 for tok in tokens {
-                    corners.push(parse_corner(tok, positions.len(), texcoords.len(), normals.len()).map_err(err)?);
+                    corners.push(parse_corner(tok, n_pos, n_tex, n_norm).map_err(err)?);
                 }
-                let n = corners.len() - start;
-                if n < 3 {
-                    return Err(err(format!("a face needs at least 3 vertices, found {n}")));
+                if corners.len() < 3 {
+                    return Err(err(format!("a face needs at least 3 vertices, found {}", corners.len())));
                 }
-                if corners.len() > u32::MAX as usize / 2 {
-                    return Err(err("too many face corners".into()));
-                }
-                face_starts.push(start as u32);
+                f(Statement::Face(&corners))?;
             }
             _ => {}
         }
     }
-    face_starts.push(corners.len() as u32);
-    assemble(path, positions, texcoords, normals, &corners, &face_starts)
-}
-
-/// A face corner: position index, texture coordinate index and normal index (`u32::MAX`: none).
-type Corner = (u32, u32, u32);
-
-fn lossy(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
+    Ok(())
 }
 
 fn parse_f32(tok: &[u8]) -> Option<f32> {
@@ -95,9 +240,11 @@ fn parse_f32(tok: &[u8]) -> Option<f32> {
 }
 
 /// Resolves a 1-based or negative (relative to the `count` items defined so far) OBJ index to 0-based.
-fn resolve_index(tok: &[u8], count: usize, what: &str) -> Result<u32, String> {
-    let s = std::str::from_utf8(tok).map_err(|_| format!("bad {what} index"))?;
-    let i: i64 = s.parse().map_err(|_| format!("bad {what} index '{s}'"))?;
+fn resolve_index(tok: &[u8], count: usize, what: (&str, &str)) -> Result<u32, String> {
+    let i: i64 = std::str::from_utf8(tok)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| format!("bad {} index {}", what.0, quote_bytes(tok)))?;
     let resolved = if i > 0 {
         i - 1
     } else if i < 0 {
@@ -106,95 +253,25 @@ fn resolve_index(tok: &[u8], count: usize, what: &str) -> Result<u32, String> {
         -1
     };
     if i == 0 || resolved < 0 || resolved >= count as i64 {
-        return Err(format!("{what} index {i} is out of range (there are {count} {what}s so far)"));
+        let so_far = plural(count as u64, what.0, what.1);
+        return Err(format!("{} index {i} is out of range ({so_far} defined so far)", what.0));
     }
     Ok(resolved as u32)
 }
 
 fn parse_corner(tok: &[u8], n_pos: usize, n_tex: usize, n_norm: usize) -> Result<Corner, String> {
     if tok.iter().filter(|&&b| b == b'/').count() > 2 {
-        return Err(format!("bad face corner '{}'", lossy(tok)));
+        return Err(format!("bad face corner {}", quote_bytes(tok)));
     }
     let mut parts = tok.split(|&b| b == b'/');
-    let p = resolve_index(parts.next().unwrap_or_default(), n_pos, "vertex")?;
+    let p = resolve_index(parts.next().unwrap_or_default(), n_pos, ("vertex", "vertices"))?;
     let t = match parts.next() {
-        Some(t) if !t.is_empty() => resolve_index(t, n_tex, "texture coordinate")?,
-        _ => u32::MAX,
+        Some(t) if !t.is_empty() => resolve_index(t, n_tex, ("texture coordinate", "texture coordinates"))?,
+        _ => NONE,
     };
     let n = match parts.next() {
-        Some(t) if !t.is_empty() => resolve_index(t, n_norm, "normal")?,
-        _ => u32::MAX,
+        Some(t) if !t.is_empty() => resolve_index(t, n_norm, ("normal", "normals"))?,
+        _ => NONE,
     };
-    if parts.next().is_some() {
-        return Err(format!("bad face corner '{}'", lossy(tok)));
-    }
     Ok((p, t, n))
-}
-
-/// Builds the mesh. Normals (texture coordinates) are kept only when every corner has one; a vertex used with
-/// two different normals or texture coordinates (a hard edge, a seam) is duplicated after the file's vertices,
-/// so the first `file_vertices` positions stay exactly the file's `v` lines.
-fn assemble(
-    path: &Path,
-    mut positions: Vec<Vec3>,
-    texcoords: Vec<glam::Vec2>,
-    normals: Vec<Vec3>,
-    corners: &[Corner],
-    face_starts: &[u32],
-) -> Result<LoadedMesh, LoadError> {
-    let file_vertices = positions.len();
-    let with_normals = !normals.is_empty() && !corners.is_empty() && corners.iter().all(|c| c.2 != u32::MAX);
-    let with_uvs = !texcoords.is_empty() && !corners.is_empty() && corners.iter().all(|c| c.1 != u32::MAX);
-    // The (texture coordinate, normal) each file vertex was first used with; later corners with another pair
-    // get a copy of the vertex.
-    let mut first_use = if with_normals || with_uvs { vec![(u32::MAX, u32::MAX); file_vertices] } else { Vec::new() };
-    let mut out_normals: Vec<Vec3> = if with_normals { vec![Vec3::ZERO; file_vertices] } else { Vec::new() };
-    let mut out_uvs: Vec<glam::Vec2> = if with_uvs { vec![glam::Vec2::ZERO; file_vertices] } else { Vec::new() };
-    let mut split: HashMap<Corner, u32> = HashMap::new();
-    let mut vertex_of = |(p, t, n): Corner| -> u32 {
-        if !with_normals && !with_uvs {
-            return p;
-        }
-        let key = (if with_uvs { t } else { 0 }, if with_normals { n } else { 0 });
-        let slot = &mut first_use[p as usize];
-        if slot.0 == u32::MAX {
-            *slot = key;
-            if with_normals {
-                out_normals[p as usize] = normals[n as usize];
-            }
-            if with_uvs {
-                out_uvs[p as usize] = texcoords[t as usize];
-            }
-        }
-        if *slot == key {
-            return p;
-        }
-        *split.entry((p, key.0, key.1)).or_insert_with(|| {
-            positions.push(positions[p as usize]);
-            if with_normals {
-                out_normals.push(normals[n as usize]);
-            }
-            if with_uvs {
-                out_uvs.push(texcoords[t as usize]);
-            }
-            (positions.len() - 1) as u32
-        })
-    };
-    let mut indices: Vec<[u32; 3]> = Vec::with_capacity(corners.len().saturating_sub(2 * (face_starts.len() - 1)));
-    for w in face_starts.windows(2) {
-        let face = &corners[w[0] as usize..w[1] as usize];
-        let a = vertex_of(face[0]);
-        let mut b = vertex_of(face[1]);
-        for &c in &face[2..] {
-            let c = vertex_of(c);
-            indices.push([a, b, c]);
-            b = c;
-        }
-    }
-    if positions.len() > u32::MAX as usize {
-        return Err(LoadError::file(path, "too many vertices"));
-    }
-    let mesh =
-        Mesh { positions, normals: with_normals.then_some(out_normals), indices, uvs: with_uvs.then_some(out_uvs) };
-    Ok(LoadedMesh { mesh, file_vertices, format: "OBJ" })
 }

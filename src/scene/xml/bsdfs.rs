@@ -57,7 +57,11 @@ impl Builder<'_> {
             Some((s, n)) => {
                 IOR_TABLE.iter().find(|(k, _)| k.eq_ignore_ascii_case(s.trim())).map(|&(_, v)| v).ok_or_else(|| {
                     let names: Vec<&str> = IOR_TABLE.iter().map(|e| e.0).collect();
-                    n.error(format!("unknown index of refraction '{s}' (a number, or one of: {})", names.join(", ")))
+                    n.error(format!(
+                        "unknown index of refraction {s} (a number, or one of: {})",
+                        names.join(", "),
+                        s = crate::text::quote(&s)
+                    ))
                 })
             }
         }
@@ -79,7 +83,10 @@ impl Builder<'_> {
                 Some((e, k)) => Ok((Some(e.into()), Some(k.into()))),
                 None => {
                     let names = crate::bsdf::conductor_names().collect::<Vec<_>>().join(", ");
-                    Err(n.error(format!("unknown conductor material '{m}' (valid: none, {names})")))
+                    Err(n.error(format!(
+                        "unknown conductor material {m} (valid: none, {names})",
+                        m = crate::text::quote(&m)
+                    )))
                 }
             },
             // Mitsuba's default, material "none": eta 0 and k 1, a perfect mirror.
@@ -94,7 +101,7 @@ impl Builder<'_> {
             Some((d, n)) => match d.as_str() {
                 "beckmann" => Ok(MicrofacetKind::Beckmann),
                 "ggx" => Ok(MicrofacetKind::Ggx),
-                _ => Err(n.error(format!("bad distribution '{d}' (beckmann or ggx)"))),
+                _ => Err(n.error(format!("bad distribution {d} (beckmann or ggx)", d = crate::text::quote(&d)))),
             },
         }
     }
@@ -150,128 +157,132 @@ impl Builder<'_> {
             }
             inner.iter().map(|o| b.bsdf(o.node, depth + 1)).collect()
         };
-        let desc = match ty {
-            "diffuse" => BsdfDesc::Diffuse { reflectance: self.reflectance(&mut p, "reflectance", 0.5)? },
-            "conductor" => {
-                let (eta, k) = self.conductor_index(&mut p)?;
-                let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                BsdfDesc::Conductor { eta, k, specular_reflectance }
-            }
-            "roughconductor" => {
-                let (eta, k) = self.conductor_index(&mut p)?;
-                let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                let distribution = self.distribution(&mut p)?;
-                let (alpha_u, alpha_v) = self.roughness(&mut p)?;
-                let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
-                let phong = self.phong_hint(&mut p)?;
-                BsdfDesc::RoughConductor {
-                    distribution,
-                    alpha_u,
-                    alpha_v,
-                    eta,
-                    k,
-                    specular_reflectance,
-                    sample_visible,
-                    phong,
+        let desc =
+            match ty {
+                "diffuse" => BsdfDesc::Diffuse { reflectance: self.reflectance(&mut p, "reflectance", 0.5)? },
+                "conductor" => {
+                    let (eta, k) = self.conductor_index(&mut p)?;
+                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
+                    BsdfDesc::Conductor { eta, k, specular_reflectance }
                 }
-            }
-            "dielectric" | "thindielectric" | "roughdielectric" => {
-                let int_ior = self.ior(&mut p, "int_ior", 1.5046)?;
-                let ext_ior = self.ior(&mut p, "ext_ior", 1.000277)?;
-                let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                let specular_transmittance = self.reflectance(&mut p, "specular_transmittance", 1.0)?;
-                match ty {
-                    "dielectric" => {
-                        BsdfDesc::Dielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
+                "roughconductor" => {
+                    let (eta, k) = self.conductor_index(&mut p)?;
+                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
+                    let distribution = self.distribution(&mut p)?;
+                    let (alpha_u, alpha_v) = self.roughness(&mut p)?;
+                    let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
+                    let phong = self.phong_hint(&mut p)?;
+                    BsdfDesc::RoughConductor {
+                        distribution,
+                        alpha_u,
+                        alpha_v,
+                        eta,
+                        k,
+                        specular_reflectance,
+                        sample_visible,
+                        phong,
                     }
-                    "thindielectric" => {
-                        BsdfDesc::ThinDielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
-                    }
-                    _ => {
-                        let distribution = self.distribution(&mut p)?;
-                        let (alpha_u, alpha_v) = self.roughness(&mut p)?;
-                        let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
-                        BsdfDesc::RoughDielectric {
-                            distribution,
-                            alpha_u,
-                            alpha_v,
-                            int_ior,
-                            ext_ior,
-                            specular_reflectance,
-                            specular_transmittance,
-                            sample_visible,
+                }
+                "dielectric" | "thindielectric" | "roughdielectric" => {
+                    let int_ior = self.ior(&mut p, "int_ior", 1.5046)?;
+                    let ext_ior = self.ior(&mut p, "ext_ior", 1.000277)?;
+                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
+                    let specular_transmittance = self.reflectance(&mut p, "specular_transmittance", 1.0)?;
+                    match ty {
+                        "dielectric" => {
+                            BsdfDesc::Dielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
+                        }
+                        "thindielectric" => {
+                            BsdfDesc::ThinDielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
+                        }
+                        _ => {
+                            let distribution = self.distribution(&mut p)?;
+                            let (alpha_u, alpha_v) = self.roughness(&mut p)?;
+                            let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
+                            BsdfDesc::RoughDielectric {
+                                distribution,
+                                alpha_u,
+                                alpha_v,
+                                int_ior,
+                                ext_ior,
+                                specular_reflectance,
+                                specular_transmittance,
+                                sample_visible,
+                            }
                         }
                     }
                 }
-            }
-            "plastic" | "roughplastic" => {
-                let diffuse_reflectance = self.reflectance(&mut p, "diffuse_reflectance", 0.5)?;
-                let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                let int_ior = self.ior(&mut p, "int_ior", 1.49)?;
-                let ext_ior = self.ior(&mut p, "ext_ior", 1.000277)?;
-                let nonlinear = p.bool("nonlinear")?.unwrap_or(false);
-                let (rough, sample_visible) = if ty == "roughplastic" {
-                    let distribution = self.distribution(&mut p)?;
-                    let alpha = p.float("alpha")?.unwrap_or(0.1);
-                    if alpha <= 0.0 {
-                        return Err(node.error(format!("alpha {alpha} must be positive")));
+                "plastic" | "roughplastic" => {
+                    let diffuse_reflectance = self.reflectance(&mut p, "diffuse_reflectance", 0.5)?;
+                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
+                    let int_ior = self.ior(&mut p, "int_ior", 1.49)?;
+                    let ext_ior = self.ior(&mut p, "ext_ior", 1.000277)?;
+                    let nonlinear = p.bool("nonlinear")?.unwrap_or(false);
+                    let (rough, sample_visible) = if ty == "roughplastic" {
+                        let distribution = self.distribution(&mut p)?;
+                        let alpha = p.float("alpha")?.unwrap_or(0.1);
+                        if alpha <= 0.0 {
+                            return Err(node.error(format!("alpha {alpha} must be positive")));
+                        }
+                        (Some((distribution, alpha)), p.bool("sample_visible")?.unwrap_or(true))
+                    } else {
+                        (None, true)
+                    };
+                    let phong = self.phong_hint(&mut p)?;
+                    BsdfDesc::Plastic {
+                        rough,
+                        diffuse_reflectance,
+                        specular_reflectance,
+                        int_ior,
+                        ext_ior,
+                        nonlinear,
+                        sample_visible,
+                        phong,
                     }
-                    (Some((distribution, alpha)), p.bool("sample_visible")?.unwrap_or(true))
-                } else {
-                    (None, true)
-                };
-                let phong = self.phong_hint(&mut p)?;
-                BsdfDesc::Plastic {
-                    rough,
-                    diffuse_reflectance,
-                    specular_reflectance,
-                    int_ior,
-                    ext_ior,
-                    nonlinear,
-                    sample_visible,
-                    phong,
                 }
-            }
-            "twosided" => {
-                let inner = nested(self, &mut p, "one or two nested bsdfs")?;
-                match inner.len() {
-                    1 => BsdfDesc::TwoSided { front: Box::new(inner[0].clone()), back: Box::new(inner[0].clone()) },
-                    2 => BsdfDesc::TwoSided { front: Box::new(inner[0].clone()), back: Box::new(inner[1].clone()) },
-                    _ => return Err(node.error("twosided takes one or two nested bsdfs")),
+                "twosided" => {
+                    let inner = nested(self, &mut p, "one or two nested bsdfs")?;
+                    match inner.len() {
+                        1 => BsdfDesc::TwoSided { front: Box::new(inner[0].clone()), back: Box::new(inner[0].clone()) },
+                        2 => BsdfDesc::TwoSided { front: Box::new(inner[0].clone()), back: Box::new(inner[1].clone()) },
+                        _ => return Err(node.error("twosided takes one or two nested bsdfs")),
+                    }
                 }
-            }
-            "mask" => {
-                let opacity = self.float_param(&mut p, "opacity")?.unwrap_or(FloatParam::Constant(0.5));
-                if let FloatParam::Constant(o) = opacity
-                    && !(0.0..=1.0).contains(&o)
-                {
-                    return Err(node.error(format!("opacity {o} must be between 0 and 1")));
+                "mask" => {
+                    let opacity = self.float_param(&mut p, "opacity")?.unwrap_or(FloatParam::Constant(0.5));
+                    if let FloatParam::Constant(o) = opacity
+                        && !(0.0..=1.0).contains(&o)
+                    {
+                        return Err(node.error(format!("opacity {o} must be between 0 and 1")));
+                    }
+                    let inner = nested(self, &mut p, "a nested bsdf")?;
+                    if inner.len() != 1 {
+                        return Err(node.error("mask takes one nested bsdf"));
+                    }
+                    BsdfDesc::Mask { opacity, bsdf: Box::new(inner[0].clone()) }
                 }
-                let inner = nested(self, &mut p, "a nested bsdf")?;
-                if inner.len() != 1 {
-                    return Err(node.error("mask takes one nested bsdf"));
+                "blendbsdf" => {
+                    let weight = self.float_param(&mut p, "weight")?.unwrap_or(FloatParam::Constant(0.5));
+                    if let FloatParam::Constant(w) = weight
+                        && !(0.0..=1.0).contains(&w)
+                    {
+                        return Err(node.error(format!("weight {w} must be between 0 and 1")));
+                    }
+                    let inner = nested(self, &mut p, "two nested bsdfs")?;
+                    if inner.len() != 2 {
+                        return Err(node.error("blendbsdf takes two nested bsdfs"));
+                    }
+                    BsdfDesc::Blend { weight, first: Box::new(inner[0].clone()), second: Box::new(inner[1].clone()) }
                 }
-                BsdfDesc::Mask { opacity, bsdf: Box::new(inner[0].clone()) }
-            }
-            "blendbsdf" => {
-                let weight = self.float_param(&mut p, "weight")?.unwrap_or(FloatParam::Constant(0.5));
-                if let FloatParam::Constant(w) = weight
-                    && !(0.0..=1.0).contains(&w)
-                {
-                    return Err(node.error(format!("weight {w} must be between 0 and 1")));
+                "null" => BsdfDesc::Null,
+                _ => {
+                    self.unsupported(node.error(format!(
+                        "unsupported bsdf type {ty} (lenient: diffuse 0.5)",
+                        ty = crate::text::quote(ty)
+                    )))?;
+                    return Ok(BsdfDesc::default_diffuse());
                 }
-                let inner = nested(self, &mut p, "two nested bsdfs")?;
-                if inner.len() != 2 {
-                    return Err(node.error("blendbsdf takes two nested bsdfs"));
-                }
-                BsdfDesc::Blend { weight, first: Box::new(inner[0].clone()), second: Box::new(inner[1].clone()) }
-            }
-            "null" => BsdfDesc::Null,
-            _ => {
-                self.unsupported(node.error(format!("unsupported bsdf type '{ty}' (lenient: diffuse 0.5)")))?;
-                return Ok(BsdfDesc::default_diffuse());
-            }
-        };
+            };
         self.finish(&p)?;
         self.bsdfs.insert(i, desc.clone());
         Ok(desc)

@@ -108,9 +108,11 @@ impl<'r> Builder<'r> {
         let ambient = self.spectrum(&mut p, "raylab_ambient", SpectrumUse::Emission)?;
         if let Some((name, n)) = p.string("raylab_accel")? {
             if !accel::NAMES.contains(&name.as_str()) {
-                return Err(
-                    n.error(format!("unknown acceleration structure '{name}' (valid: {})", accel::NAMES.join(", ")))
-                );
+                return Err(n.error(format!(
+                    "unknown acceleration structure {name} (valid: {})",
+                    accel::NAMES.join(", "),
+                    name = crate::text::quote(&name)
+                )));
             }
             self.scene.settings.accel = name;
         }
@@ -184,7 +186,9 @@ impl<'r> Builder<'r> {
         let value = |n: &super::resolve::Node| -> Result<String, LoadError> {
             n.attr("value").map(str::to_string).ok_or_else(|| n.error(format!("<{}> needs a value attribute", n.tag)))
         };
-        let bad = |n: &super::resolve::Node, v: &str, what: &str| n.error(format!("bad {} value '{v}': {what}", n.tag));
+        let bad = |n: &super::resolve::Node, v: &str, what: &str| {
+            n.error(format!("bad {} value {v}: {what}", n.tag, v = crate::text::quote(v)))
+        };
         let c = match n.tag.as_str() {
             // A plain number is a grey value for emitters too (Mitsuba's `srgb` of (v, v, v)); only a
             // `<spectrum>` of one value is a flat spectrum.
@@ -226,24 +230,28 @@ impl<'r> Builder<'r> {
                         vals.push(b);
                     }
                     if vals.iter().any(|&x| x < 0.0) {
-                        return Err(n.error(format!("'{name}' must not be negative")));
+                        return Err(n.error(format!("{name} must not be negative", name = crate::text::quote(name))));
                     }
                     let (rgb, clamped) = spectrum_list_to_srgb(&w, &vals, usage);
                     if clamped {
-                        self.warnings.push(n.error(format!("spectrum '{name}' is outside sRGB; clamped to {rgb}")));
+                        self.warnings.push(n.error(format!(
+                            "spectrum {name} is outside sRGB; clamped to {rgb}",
+                            name = crate::text::quote(name)
+                        )));
                     }
                     rgb
                 }
             }
             _ => {
                 return Err(n.error(format!(
-                    "property '{name}' must be a colour (<rgb>, <spectrum>, <float> or a texture), found <{}>",
-                    n.tag
+                    "property {name} must be a colour (<rgb>, <spectrum>, <float> or a texture), found <{}>",
+                    n.tag,
+                    name = crate::text::quote(name)
                 )));
             }
         };
         if c.min_element() < 0.0 {
-            return Err(n.error(format!("'{name}' must not be negative, got {c}")));
+            return Err(n.error(format!("{name} must not be negative, got {c}", name = crate::text::quote(name))));
         }
         Ok(Some(SpectrumParam::Constant(c)))
     }
@@ -321,7 +329,10 @@ impl<'r> Builder<'r> {
                     Some("depth") if !v.contains(',') => IntegratorDesc::Depth,
                     Some("sh_normal") if !v.contains(',') => IntegratorDesc::Normals,
                     _ => {
-                        let e = n.error(format!("aovs '{v}': raylab renders one AOV, NAME:depth or NAME:sh_normal"));
+                        let e = n.error(format!(
+                            "aovs {v}: raylab renders one AOV, NAME:depth or NAME:sh_normal",
+                            v = crate::text::quote(&v)
+                        ));
                         self.unsupported(e)?;
                         return self.finish(&p);
                     }
@@ -330,7 +341,8 @@ impl<'r> Builder<'r> {
             },
             _ => {
                 let e = node.error(format!(
-                    "unsupported integrator type '{ty}' (supported: path, volpath, direct, moment, depth, aov, phong)"
+                    "unsupported integrator type {ty} (supported: path, volpath, direct, moment, depth, aov, phong)",
+                    ty = crate::text::quote(ty)
                 ));
                 return self.unsupported(e);
             }
@@ -368,7 +380,9 @@ impl<'r> Builder<'r> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
         if ty != "perspective" {
-            return self.unsupported(node.error(format!("unsupported sensor type '{ty}' (only perspective)")));
+            return self.unsupported(
+                node.error(format!("unsupported sensor type {ty} (only perspective)", ty = crate::text::quote(ty))),
+            );
         }
         let mut p = Props::new(self.r, o.node)?;
         let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
@@ -400,7 +414,12 @@ impl<'r> Builder<'r> {
                         "diagonal" => FovAxis::Diagonal,
                         "smaller" => FovAxis::Smaller,
                         "larger" => FovAxis::Larger,
-                        _ => return Err(n.error(format!("bad fov_axis '{a}' (x, y, diagonal, smaller, larger)"))),
+                        _ => {
+                            return Err(n.error(format!(
+                                "bad fov_axis {a} (x, y, diagonal, smaller, larger)",
+                                a = crate::text::quote(&a)
+                            )));
+                        }
                     },
                 };
                 if !(deg > 0.0 && deg < 180.0) {
@@ -413,7 +432,8 @@ impl<'r> Builder<'r> {
                     return Err(n.error("fov_axis without fov"));
                 }
                 let (s, n) = focal.unwrap_or_else(|| ("50mm".into(), node));
-                let f = parse_mm(&s).ok_or_else(|| n.error(format!("bad focal_length '{s}' (e.g. 50mm)")))?;
+                let f = parse_mm(&s)
+                    .ok_or_else(|| n.error(format!("bad focal_length {s} (e.g. 50mm)", s = crate::text::quote(&s))))?;
                 // Mitsuba: the diagonal of 35 mm film (36 × 24 mm).
                 let diag = (36f32 * 36.0 + 24.0 * 24.0).sqrt();
                 FieldOfView { degrees: 2.0 * (diag / (2.0 * f)).atan().to_degrees(), axis: FovAxis::Diagonal }
@@ -457,7 +477,9 @@ impl<'r> Builder<'r> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
         if ty != "hdrfilm" {
-            return self.unsupported(node.error(format!("unsupported film type '{ty}' (only hdrfilm)")));
+            return self.unsupported(
+                node.error(format!("unsupported film type {ty} (only hdrfilm)", ty = crate::text::quote(ty))),
+            );
         }
         let mut p = Props::new(self.r, o.node)?;
         let mut size = |name: &str, default: u32| -> Result<u32, LoadError> {
@@ -499,7 +521,8 @@ impl<'r> Builder<'r> {
                 }
                 _ => {
                     let e = self.r.node(f.at).error(format!(
-                        "unsupported reconstruction filter '{fty}' (box, tent, gaussian; lenient: gaussian)"
+                        "unsupported reconstruction filter {fty} (box, tent, gaussian; lenient: gaussian)",
+                        fty = crate::text::quote(fty)
                     ));
                     self.unsupported(e)?;
                     FilterDesc::Gaussian { stddev: 0.5 }
@@ -519,12 +542,15 @@ impl<'r> Builder<'r> {
             "stratified" => SamplerKind::Stratified,
             "multijitter" => SamplerKind::Multijitter,
             "orthogonal" | "ldsampler" => {
-                let e = node.error(format!("sampler '{ty}' is not supported (lenient: multijitter)"));
+                let e = node.error(format!(
+                    "sampler {ty} is not supported (lenient: multijitter)",
+                    ty = crate::text::quote(ty)
+                ));
                 self.unsupported(e)?;
                 SamplerKind::Multijitter
             }
             _ => {
-                self.unsupported(node.error(format!("unsupported sampler type '{ty}'")))?;
+                self.unsupported(node.error(format!("unsupported sampler type {ty}", ty = crate::text::quote(ty))))?;
                 SamplerKind::Independent
             }
         };

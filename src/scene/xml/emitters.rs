@@ -83,7 +83,11 @@ impl Builder<'_> {
                         self.r.search_folders(o.node).iter().map(|d| d.display().to_string()).collect();
                     return Err(LoadError {
                         location: Some(fnode.attr_location("value")),
-                        message: format!("envmap file '{filename}' not found (searched: {})", folders.join(", ")),
+                        message: format!(
+                            "envmap file {filename} not found (searched: {})",
+                            folders.join(", "),
+                            filename = crate::text::quote(&filename)
+                        ),
                     });
                 };
                 let scale = p.float("scale")?.unwrap_or(1.0);
@@ -102,7 +106,8 @@ impl Builder<'_> {
             _ => {
                 drop(p);
                 let e = node.error(format!(
-                    "unsupported emitter type '{ty}' (supported: area, point, spot, directional, constant, envmap)"
+                    "unsupported emitter type {ty} (supported: area, point, spot, directional, constant, envmap)",
+                    ty = crate::text::quote(ty)
                 ));
                 return self.unsupported(e);
             }

@@ -15,9 +15,10 @@ impl Builder<'_> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
         if !matches!(ty, "sphere" | "obj" | "ply" | "rectangle" | "cube") {
-            return self.unsupported(
-                node.error(format!("unsupported shape type '{ty}' (supported: sphere, obj, ply, rectangle, cube)")),
-            );
+            return self.unsupported(node.error(format!(
+                "unsupported shape type {ty} (supported: sphere, obj, ply, rectangle, cube)",
+                ty = crate::text::quote(ty)
+            )));
         }
         let mut p = Props::new(self.r, o.node)?;
         let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
@@ -67,7 +68,7 @@ impl Builder<'_> {
             "cube" => (cube(), 8, false, None),
             _ => {
                 let Some((filename, fnode)) = p.string("filename")? else {
-                    return Err(node.error(format!("a '{ty}' shape needs a filename")));
+                    return Err(node.error(format!("a {ty} shape needs a filename", ty = crate::text::quote(ty))));
                 };
                 let face_normals = p.bool("face_normals")?.unwrap_or(false);
                 // Mitsuba flips v for OBJ files by default (their v runs up the image), not for PLY.
@@ -152,9 +153,10 @@ impl Builder<'_> {
             return Err(LoadError {
                 location: Some(fnode.attr_location("value")),
                 message: format!(
-                    "mesh file '{filename}' not found (searched: {}); for the report's models run \
+                    "mesh file {filename} not found (searched: {}); for the report's models run \
                      `raylab models fetch` or pass --models DIR",
-                    folders.join(", ")
+                    folders.join(", "),
+                    filename = crate::text::quote(filename)
                 ),
             });
         };
@@ -173,7 +175,10 @@ impl Builder<'_> {
     fn area_emitter(&mut self, o: Obj) -> Result<Option<Vec3>, LoadError> {
         let ty = self.node_type(o.node)?;
         if ty != "area" {
-            let e = self.r.node(o.at).error(format!("an emitter inside a shape must be 'area', found '{ty}'"));
+            let e = self
+                .r
+                .node(o.at)
+                .error(format!("an emitter inside a shape must be 'area', found {ty}", ty = crate::text::quote(ty)));
             self.unsupported(e)?;
             return Ok(None);
         }

@@ -26,7 +26,11 @@ impl Builder<'_> {
         }
         let node = self.r.node(o.node);
         if node.tag != "texture" {
-            return Err(self.r.node(o.at).error(format!("'{name}' must be a texture, found <{}>", node.tag)));
+            return Err(self.r.node(o.at).error(format!(
+                "{name} must be a texture, found <{}>",
+                node.tag,
+                name = crate::text::quote(name)
+            )));
         }
         if depth > MAX_TEXTURE_NESTING {
             return Err(node.error(format!("textures nested more than {MAX_TEXTURE_NESTING} deep")));
@@ -44,21 +48,28 @@ impl Builder<'_> {
                         self.r.search_folders(o.node).iter().map(|d| d.display().to_string()).collect();
                     return Err(LoadError {
                         location: Some(fnode.attr_location("value")),
-                        message: format!("texture file '{filename}' not found (searched: {})", folders.join(", ")),
+                        message: format!(
+                            "texture file {filename} not found (searched: {})",
+                            folders.join(", "),
+                            filename = crate::text::quote(&filename)
+                        ),
                     });
                 };
                 let mut params = BitmapParams::new(path);
                 if let Some((v, n)) = p.string("filter_type")? {
-                    params.filter_type = FilterType::from_name(&v)
-                        .ok_or_else(|| n.error(format!("bad filter_type '{v}' (bilinear or nearest)")))?;
+                    params.filter_type = FilterType::from_name(&v).ok_or_else(|| {
+                        n.error(format!("bad filter_type {v} (bilinear or nearest)", v = crate::text::quote(&v)))
+                    })?;
                 }
                 if let Some((v, n)) = p.string("wrap_mode")? {
-                    params.wrap_mode = WrapMode::from_name(&v)
-                        .ok_or_else(|| n.error(format!("bad wrap_mode '{v}' (repeat, mirror or clamp)")))?;
+                    params.wrap_mode = WrapMode::from_name(&v).ok_or_else(|| {
+                        n.error(format!("bad wrap_mode {v} (repeat, mirror or clamp)", v = crate::text::quote(&v)))
+                    })?;
                 }
                 if let Some((v, n)) = p.string("format")? {
-                    params.format = StorageFormat::from_name(&v)
-                        .ok_or_else(|| n.error(format!("bad format '{v}' (auto, variant, float16 or uint8)")))?;
+                    params.format = StorageFormat::from_name(&v).ok_or_else(|| {
+                        n.error(format!("bad format {v} (auto, variant, float16 or uint8)", v = crate::text::quote(&v)))
+                    })?;
                 }
                 params.raw = p.bool("raw")?.unwrap_or(false);
                 params.to_uv = to_uv_from_4x4(to_uv);
@@ -85,7 +96,8 @@ impl Builder<'_> {
             }
             _ => {
                 let e = node.error(format!(
-                    "unsupported texture type '{ty}' (supported: bitmap, checkerboard; lenient: the parameter's default)"
+                    "unsupported texture type {ty} (supported: bitmap, checkerboard; lenient: the parameter's default)",
+                    ty = crate::text::quote(ty)
                 ));
                 self.unsupported(e)?;
                 return Ok(None);
