@@ -155,3 +155,39 @@ fn rendered_diffuse_sphere_matches_the_analytic_value() {
     assert!((got - want).abs() < 2e-3 * want, "{got} vs {want}");
     assert_eq!(out.counters.camera, 31 * 31);
 }
+
+#[test]
+fn the_whitted_ray_tree_is_bounded() {
+    // A glass sphere in a closed mirror box: every reflection and refraction spawns more, so the tree grows
+    // geometrically with the depth; at depth 1000 the work per camera ray must stay bounded.
+    let mut scene = Scene::new("mirror box");
+    let mirror = scene.add_material(Material::reflective(Vec3::ZERO, Vec3::splat(0.99)));
+    let glass = scene.add_material(Material::refractive(Vec3::ONE, 1.5));
+    let mut walls = Mesh::default();
+    let s = 2.0;
+    let c = |x: f32, y: f32, z: f32| v(x * s, y * s, z * s);
+    for [a, b, cc, d] in [
+        [c(-1., -1., -1.), c(1., -1., -1.), c(1., 1., -1.), c(-1., 1., -1.)],
+        [c(-1., -1., 1.), c(-1., 1., 1.), c(1., 1., 1.), c(1., -1., 1.)],
+        [c(-1., -1., -1.), c(-1., 1., -1.), c(-1., 1., 1.), c(-1., -1., 1.)],
+        [c(1., -1., -1.), c(1., -1., 1.), c(1., 1., 1.), c(1., 1., -1.)],
+        [c(-1., -1., -1.), c(-1., -1., 1.), c(1., -1., 1.), c(1., -1., -1.)],
+        [c(-1., 1., -1.), c(1., 1., -1.), c(1., 1., 1.), c(-1., 1., 1.)],
+    ] {
+        walls.push_quad(a, b, cc, d);
+    }
+    scene.meshes.push(MeshObject { mesh: walls, material: mirror });
+    scene.spheres.push(SphereObject { sphere: Sphere::new(Vec3::ZERO, 0.8), material: glass });
+    scene.emitters.push(EmitterDesc::report_point(v(0.0, 1.5, 0.0), Vec3::splat(INTENSITY)));
+    scene.camera = CameraDesc::looking_at(v(0.0, 0.0, 1.9), Vec3::ZERO, Vec3::Y, 60.0);
+    (scene.settings.width, scene.settings.height, scene.settings.samples_per_pixel) = (8, 6, 1);
+    let settings = scene.settings.clone();
+    let rs = RenderScene::build(scene, "bvh", &AccelParams::default()).unwrap();
+    let integrator = PhongIntegrator { max_depth: 1000, light_samples: 1 };
+    let out = render::render(&rs, &settings, &integrator, RenderOptions::default()).unwrap();
+    let c = out.counters;
+    let secondary = c.reflection + c.refraction;
+    assert!(secondary <= 4096 * c.camera, "{secondary} secondary rays for {} camera rays", c.camera);
+    assert!(secondary > 100 * c.camera, "the tree is still traced deep: {secondary}");
+    assert!(out.image.pixels.iter().all(|p| p.is_finite()));
+}

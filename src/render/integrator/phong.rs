@@ -53,9 +53,35 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     0.5 * (rs * rs + rp * rp)
 }
 
+/// Branches of the ray tree whose weight (the product of reflectances and Fresnel factors above them) falls
+/// below this are not traced: their contribution is far below what any output can show.
+const MIN_BRANCH_WEIGHT: f32 = 1e-6;
+
+/// The most reflection and refraction rays one camera ray may spawn. A glass sphere in a mirror box grows the
+/// ray tree by about 1.5 per level, so without a budget a deep `--max-depth` would run for days; at the
+/// default depth (5, at most 2⁵ branches) the budget is never reached.
+const RAY_TREE_BUDGET: u32 = 4096;
+
+/// The state of one camera ray's tree: the random stream and the branches left.
+struct Tree<'a> {
+    rng: &'a mut Rng,
+    budget: u32,
+}
+
+impl Tree<'_> {
+    /// Whether a branch of weight `w` is traced; if so it takes one ray of the budget.
+    #[inline]
+    fn spend(&mut self, w: f32) -> bool {
+        let go = w >= MIN_BRANCH_WEIGHT && self.budget > 0;
+        self.budget -= u32::from(go);
+        go
+    }
+}
+
 impl Integrator for PhongIntegrator {
     fn radiance(&self, scene: &RenderScene, ray: &Ray, _t_max: f32, s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
-        self.trace(scene, ray, 1, s.rng(), c)
+        let mut tree = Tree { rng: s.rng(), budget: RAY_TREE_BUDGET };
+        self.trace(scene, ray, 1, 1.0, &mut tree, c)
     }
 
     fn report_pattern(&self) -> bool {
@@ -75,7 +101,8 @@ impl PhongIntegrator {
         }
     }
 
-    fn trace(&self, scene: &RenderScene, ray: &Ray, depth: u32, rng: &mut Rng, c: &mut RayCounters) -> Vec3 {
+    /// Radiance along `ray` at recursion `depth`, for a branch of weight `weight` in the ray tree.
+    fn trace(&self, scene: &RenderScene, ray: &Ray, depth: u32, weight: f32, tree: &mut Tree, c: &mut RayCounters) -> Vec3 {
         let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal) else {
             return scene.background;
         };
@@ -86,16 +113,17 @@ impl PhongIntegrator {
         let deeper = depth < self.max_depth;
         let mut color = m.emission;
         match m.kind {
-            PhongKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c),
+            PhongKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, tree.rng, c),
             PhongKind::Glossy { specular, shininess } => {
-                color += self.direct(scene, &sp, v, m.color, specular, shininess, rng, c)
+                color += self.direct(scene, &sp, v, m.color, specular, shininess, tree.rng, c)
             }
             PhongKind::Reflective { reflectance } => {
-                color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, rng, c);
-                if deeper && reflectance.max_element() > 0.0 {
+                color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, tree.rng, c);
+                let w = weight * reflectance.max_element();
+                if deeper && w > 0.0 && tree.spend(w) {
                     c.reflection += 1;
                     let r = sp.leaving_ray(sp.spawn_origin(true), reflect(d, sp.shading_normal));
-                    color += reflectance * self.trace(scene, &r, depth + 1, rng, c);
+                    color += reflectance * self.trace(scene, &r, depth + 1, w, tree, c);
                 }
             }
             PhongKind::Refractive { ior } => {
@@ -103,15 +131,16 @@ impl PhongIntegrator {
                     let n = sp.shading_normal;
                     let eta = if sp.front_face { 1.0 / ior } else { ior };
                     let fresnel = fresnel_dielectric(-n.dot(d), eta);
-                    if fresnel > 0.0 {
+                    if fresnel > 0.0 && tree.spend(weight * fresnel) {
                         c.reflection += 1;
                         let r = sp.leaving_ray(sp.spawn_origin(true), reflect(d, n));
-                        color += self.trace(scene, &r, depth + 1, rng, c) * fresnel;
+                        color += self.trace(scene, &r, depth + 1, weight * fresnel, tree, c) * fresnel;
                     }
-                    if let Some(t) = refract(d, n, eta).filter(|_| fresnel < 1.0) {
+                    let wt = weight * (1.0 - fresnel) * m.color.max_element();
+                    if let Some(t) = refract(d, n, eta).filter(|_| fresnel < 1.0 && tree.spend(wt)) {
                         c.refraction += 1;
                         let r = Ray::new(sp.spawn_origin(false), t);
-                        color += m.color * self.trace(scene, &r, depth + 1, rng, c) * (1.0 - fresnel);
+                        color += m.color * self.trace(scene, &r, depth + 1, wt, tree, c) * (1.0 - fresnel);
                     }
                 }
             }
