@@ -414,3 +414,27 @@ fn lenient_warns_and_renders_what_it_can() {
     assert_eq!(l.warnings.len(), 5, "{:#?}", l.warnings);
     assert!(l.warnings.iter().all(|w| w.location.is_some()));
 }
+
+#[test]
+fn a_mesh_named_many_times_is_bounded_by_the_memory_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A 1,000-triangle strip, named by 50 shapes: each copy is transformed, so the shapes take 50 copies.
+    let mut obj = String::new();
+    for i in 0..1002 {
+        obj.push_str(&format!("v {} {} 0\n", i / 2, i % 2));
+    }
+    for i in 1..1001 {
+        obj.push_str(&format!("f {} {} {}\n", i, i + 1, i + 2));
+    }
+    std::fs::write(d.join("strip.obj"), &obj).unwrap();
+    let shapes: String = (0..50)
+        .map(|i| format!("<shape type=\"obj\"><string name=\"filename\" value=\"strip.obj\"/><transform name=\"to_world\"><translate z=\"{i}\"/></transform></shape>\n"))
+        .collect();
+    let text = scene(&shapes);
+    let small = LoadOptions { memory_limit: Some(100_000), ..Default::default() };
+    let e = load_in(d, &text, &small).unwrap_err();
+    assert!(e.contains("over 4x the mesh files") && e.contains("--memory-limit"), "{e}");
+    let l = load_in(d, &text, &opts()).unwrap();
+    assert_eq!(l.scene.meshes.len(), 50);
+}

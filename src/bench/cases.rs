@@ -172,7 +172,7 @@ pub fn model_scene(name: &str, primitives: Primitives, models_dir: Option<&Path>
         Primitives::Spheres => "spheres=true",
         Primitives::Triangles => "spheres=false",
     };
-    let options = LoadOptions { defines: Defines::parse(&[spheres])?, lenient: false, extra_folders: folders };
+    let options = LoadOptions { defines: Defines::parse(&[spheres])?, extra_folders: folders, ..Default::default() };
     let path = Path::new("scenes").join(format!("{name}.xml"));
     let loaded = xml::load_scene_str(text, &path, &options)?;
     Ok(ModelScene { scene: loaded.scene, fov: loaded.fov })

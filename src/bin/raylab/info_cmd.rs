@@ -63,7 +63,7 @@ fn info(args: &InfoArgs, o: &mut String) -> Result<(), CmdError> {
         return Ok(());
     }
     let t = Instant::now();
-    let (loaded, _) = load_scene_file(path, &args.define, args.lenient, args.models.as_deref(), false)?;
+    let (loaded, _) = load_scene_file(path, &args.define, args.lenient, args.models.as_deref(), None, false)?;
     let secs = t.elapsed().as_secs_f64();
     print_scene(o, &loaded.scene, secs);
     for f in &loaded.files {

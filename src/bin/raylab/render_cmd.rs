@@ -79,18 +79,19 @@ pub fn load_scene_file(
     define: &[String],
     lenient: bool,
     models_dir: Option<&Path>,
+    memory_limit: Option<u64>,
     quiet: bool,
 ) -> Result<(LoadedScene, Vec<PathBuf>), CmdError> {
     let defines = Defines::parse(define).map_err(usage)?;
-    // A missing or unreadable scene file is an input problem (status 1, as issue 4 asks for every file), like
-    // the files the scene names and the contents of any of them; bad options are status 2.
+    // A missing or unreadable scene file is an input problem (status 1), like the files the scene names and the
+    // contents of any of them; bad options are status 2.
     if let Some(d) = models_dir {
         check_models_dir(d)?;
     }
     if !path.exists() {
         return Err(CmdError::Runtime(format!("scene file '{}' does not exist", path.display())));
     }
-    let options = LoadOptions { defines, lenient, extra_folders: models::search_folders(models_dir) };
+    let options = LoadOptions { defines, lenient, extra_folders: models::search_folders(models_dir), memory_limit };
     // An error tied to no file is about the command line (a -D naming no parameter of the scene): status 2.
     let (loaded, files) = load_scene_with_files(path, &options)
         .map_err(|e| if e.location.is_none() { usage(e) } else { CmdError::Runtime(e.to_string()) })?;
@@ -161,7 +162,9 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     let mut fov = None;
     let mut scene = match &args.scene_file {
         Some(f) => {
-            let (loaded, files) = load_scene_file(f, &args.define, args.lenient, args.models.as_deref(), args.quiet)?;
+            let limit = args.memory_limit.as_deref().map(parse_size).transpose()?;
+            let (loaded, files) =
+                load_scene_file(f, &args.define, args.lenient, args.models.as_deref(), limit, args.quiet)?;
             // The files the scene read are known only now, still before any rendering.
             let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
             crate::outputs::check_outputs(&outputs, &inputs).map_err(usage)?;

@@ -102,7 +102,15 @@ impl PhongIntegrator {
     }
 
     /// Radiance along `ray` at recursion `depth`, for a branch of weight `weight` in the ray tree.
-    fn trace(&self, scene: &RenderScene, ray: &Ray, depth: u32, weight: f32, tree: &mut Tree, c: &mut RayCounters) -> Vec3 {
+    fn trace(
+        &self,
+        scene: &RenderScene,
+        ray: &Ray,
+        depth: u32,
+        weight: f32,
+        tree: &mut Tree,
+        c: &mut RayCounters,
+    ) -> Vec3 {
         let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal) else {
             return scene.background;
         };

@@ -26,7 +26,8 @@ pub const UNBOUNDED_DEPTH: u32 = 16;
 /// Mitsuba's default film size.
 const DEFAULT_FILM: (u32, u32) = (768, 576);
 
-pub(super) fn build(r: &Resolved, name: &str, lenient: bool) -> Result<LoadedScene, LoadError> {
+pub(super) fn build(r: &Resolved, name: &str, options: &super::LoadOptions) -> Result<LoadedScene, LoadError> {
+    let lenient = options.lenient;
     let referenced = r.nodes.iter().filter_map(|n| n.target).collect();
     let mut b = Builder {
         r,
@@ -43,6 +44,9 @@ pub(super) fn build(r: &Resolved, name: &str, lenient: bool) -> Result<LoadedSce
         film: DEFAULT_FILM,
         files: Vec::new(),
         has_sensor: false,
+        geometry_bytes: 0,
+        input_bytes: 0,
+        memory_limit: options.memory_limit.unwrap_or(crate::settings::DEFAULT_MEMORY_LIMIT),
     };
     b.run()?;
     Ok(LoadedScene { scene: b.scene, warnings: b.warnings, fov: b.fov, files: b.files })
@@ -67,6 +71,12 @@ pub(super) struct Builder<'r> {
     film: (u32, u32),
     pub(super) files: Vec<PathBuf>,
     has_sensor: bool,
+    /// Bytes the shapes built so far take.
+    geometry_bytes: u64,
+    /// Bytes of the mesh files read.
+    pub(super) input_bytes: u64,
+    /// See [`super::LoadOptions::memory_limit`].
+    memory_limit: u64,
 }
 
 impl<'r> Builder<'r> {
@@ -78,6 +88,24 @@ impl<'r> Builder<'r> {
         } else {
             Err(e)
         }
+    }
+
+    /// Counts `bytes` more of shapes, refusing a scene whose shapes would take more than four times its mesh
+    /// files plus the memory limit.
+    pub(super) fn add_geometry(&mut self, node: &super::resolve::Node, bytes: u64) -> Result<(), LoadError> {
+        self.geometry_bytes = self.geometry_bytes.saturating_add(bytes);
+        let budget = self.input_bytes.saturating_mul(4).saturating_add(self.memory_limit);
+        if self.geometry_bytes > budget {
+            let mib = |b: u64| format!("{:.1} MiB", b as f64 / f64::from(1u32 << 20));
+            return Err(node.error(format!(
+                "the shapes would take {}: over 4x the mesh files ({}) plus the memory limit ({}); raise \
+                 --memory-limit",
+                mib(self.geometry_bytes),
+                mib(self.input_bytes),
+                mib(self.memory_limit)
+            )));
+        }
+        Ok(())
     }
 
     /// Reports every property and object of `p` that was not read.

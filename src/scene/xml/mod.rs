@@ -111,6 +111,9 @@ pub struct LoadOptions {
     pub lenient: bool,
     /// Folders searched, after the scene's own, for files the scene names (`--models`, the fetch cache).
     pub extra_folders: Vec<PathBuf>,
+    /// Bytes the scene's shapes may take beyond four times the size of the mesh files read (a file naming one
+    /// mesh many times copies it each time); `None`: [`crate::settings::DEFAULT_MEMORY_LIMIT`].
+    pub memory_limit: Option<u64>,
 }
 
 /// The axis a Mitsuba field of view is measured along.
@@ -184,7 +187,7 @@ pub fn load_scene_with_files(path: &Path, options: &LoadOptions) -> Result<(Load
     let root = parse::parse_file(path)?;
     let resolved = resolve::resolve(root, path, &options.defines, &options.extra_folders, options.lenient)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
-    let loaded = build::build(&resolved, &name, options.lenient)?;
+    let loaded = build::build(&resolved, &name, options)?;
     let mut files = vec![path.to_path_buf()];
     files.extend(resolved.files.iter().cloned());
     files.extend(loaded.files.iter().cloned());
@@ -197,5 +200,5 @@ pub fn load_scene_str(text: &str, path: &Path, options: &LoadOptions) -> Result<
     let root = parse::parse_str(text, path)?;
     let resolved = resolve::resolve(root, path, &options.defines, &options.extra_folders, options.lenient)?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "scene".into());
-    build::build(&resolved, &name, options.lenient)
+    build::build(&resolved, &name, options)
 }

@@ -59,6 +59,7 @@ impl Builder<'_> {
             if !sphere.center.is_finite() || !sphere.radius.is_finite() {
                 return Err(node.error("the sphere is not finite"));
             }
+            self.add_geometry(node, std::mem::size_of::<SphereObject>() as u64)?;
             self.scene.spheres.push(SphereObject { sphere, material });
             return Ok(());
         }
@@ -129,6 +130,7 @@ impl Builder<'_> {
                 return Err(node.error(format!("the sphere radius {radius} is not a positive finite number")));
             }
             let material = self.material(bsdf, None)?;
+            self.add_geometry(node, (points.len() * std::mem::size_of::<SphereObject>()) as u64)?;
             let spheres = vertex_spheres(points, radius);
             self.scene.spheres.extend(spheres.into_iter().map(|sphere| SphereObject { sphere, material }));
             return Ok(());
@@ -136,6 +138,12 @@ impl Builder<'_> {
         if mesh.indices.is_empty() {
             return Err(node.error("the mesh has no faces (a point cloud): load it with raylab_spheres=true"));
         }
+        let v = mesh.positions.len() as u64;
+        let bytes = v * 16
+            + mesh.normals.as_ref().map_or(0, |_| v * 16)
+            + mesh.uvs.as_ref().map_or(0, |_| v * 8)
+            + mesh.indices.len() as u64 * 12;
+        self.add_geometry(node, bytes)?;
         let material = self.material(bsdf, radiance)?;
         self.scene.meshes.push(MeshObject { mesh, material });
         Ok(())
@@ -165,6 +173,7 @@ impl Builder<'_> {
         }
         // The shape's type picks the reader, as in Mitsuba, whatever the extension.
         let bytes = read_file_limited(&path, MESH_FILE_LIMIT)?;
+        self.input_bytes += bytes.len() as u64;
         let m = parse_mesh(&bytes, format, &path)?;
         self.files.push(path.clone());
         self.meshes.insert(path, m.clone());
