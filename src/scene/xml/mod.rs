@@ -2,8 +2,8 @@
 //! tree that remembers file, line and column), [`resolve`] (defaults and `$name`, includes, paths, ids and
 //! references) and [`build`] (the [`Scene`]).
 //!
-//! Anything the file asks for that raylab does not do — an unknown element, plugin type or property, a texture,
-//! a property that is read by nothing — is an error naming file:line:column. With `lenient` it is a warning
+//! Anything the file asks for that raylab does not do — an unknown element, plugin type or property, a spectrum
+//! file, a property that is read by nothing — is an error naming file:line:column. With `lenient` it is a warning
 //! instead and the scene is built from what is understood (an unsupported shape or emitter is left out, an
 //! unsupported bsdf becomes diffuse 0.5, an unsupported colour keeps its default).
 //!
@@ -27,68 +27,65 @@
 //! # Values
 //!
 //! `<float>`, `<integer>`, `<boolean>` (true/false), `<string>`, `<rgb value="r, g, b">` (or one value for all
-//! three), `<spectrum value="v">` (a single value; wavelength lists are an error), `<point>` and `<vector>`
-//! (`value="x, y, z"` or `x=".." y=".." z=".."`), and `<transform name="to_world">` made of `<translate>`
-//! (x, y, z or value), `<rotate>` (axis x, y, z or value; angle in degrees), `<scale>` (value: one or three
-//! numbers; or x, y, z), `<matrix value="16 numbers, row by row">` and `<lookat origin target up>`, applied in
-//! document order. Numbers must be finite. A colour may also be given as a `<float>`.
+//! three), `<spectrum value="v">` or `value="λ1:v1, λ2:v2, ..."` (converted to RGB as Mitsuba's RGB variants
+//! do: integrated against the CIE 1931 curves, times D65 for reflectances; a single-value `<spectrum>` on an
+//! emitter is a flat spectrum's colour, see [`crate::scene::spectrum`]), `<point>` and `<vector>`
+//! (`value="x, y, z"` or `x=".." y=".." z=".."`), and `<transform>` made of `<translate>` (x, y, z or value),
+//! `<rotate>` (axis x, y, z or value; angle in degrees), `<scale>` (value: one or three numbers; or x, y, z),
+//! `<matrix value="16 (or 9) numbers, row by row">` and `<lookat origin target up>`, applied in document
+//! order. Numbers must be finite; colours must not be negative. A colour or scalar parameter may be a nested or
+//! referenced `<texture>`.
 //!
 //! # Plugins and their parameters
 //!
-//! - `integrator`: `path` / `volpath` / `volpathmis` (`max_depth`: Mitsuba counts path vertices, raylab
-//!   recursion levels, so raylab's depth is `max_depth − 1`, at least 1, and −1 (unbounded) becomes
-//!   [`build::UNBOUNDED_DEPTH`]; `rr_depth` read and unused: Whitted recursion ends by itself; `hide_emitters`
-//!   only false), `direct` (depth 1; `emitter_samples` → light samples; `bsdf_samples` read and unused),
-//!   `moment` (unwrapped to its inner integrator). Extra: `raylab_light_samples` (integer, shadow rays per
-//!   spherical area light).
+//! The scene is described one plugin to one description, in Mitsuba's parameter names, defaults and units
+//! ([`crate::scene::BsdfDesc`], [`crate::scene::EmitterDesc`], [`crate::scene::IntegratorDesc`]); each
+//! BSDF's maths is documented in its file under [`crate::bsdf`].
+//! - `integrator`: `path`, `volpath`, `volpathmis` (as `path`: `max_depth` −1, `rr_depth` 5,
+//!   `hide_emitters`), `direct` (`emitter_samples`, `bsdf_samples`, `shading_samples`, `hide_emitters`),
+//!   `moment` (its inner integrator is rendered; `--variance` gives the second moments), `depth`, `aov` with one
+//!   AOV (`name:depth` or `name:sh_normal`), and raylab's `phong` (`max_depth`, recursion levels;
+//!   `light_samples`). A file without an integrator is rendered with `path`, as Mitsuba does. For a `phong`
+//!   render of a path-traced scene, `max_depth` D becomes depth D − 1 (−1: [`build::UNBOUNDED_DEPTH`]); extra
+//!   `raylab_light_samples` (integer, shadow rays per spherical area light).
 //! - `sensor`: `perspective` with `fov` and `fov_axis` (x, y, diagonal, smaller, larger; default x) or
-//!   `focal_length` (default 50mm on 35 mm film, as Mitsuba), `to_world` (camera at the origin looking along +z,
-//!   +y up, as Mitsuba); `near_clip`, `far_clip`, `focus_distance` read and unused (a pinhole camera without
-//!   clipping). Nested:
-//!   - `film`: `hdrfilm` with `width`, `height` (default 768 × 576); `pixel_format`, `component_format`,
-//!     `file_format` read and unused (raylab writes 8-bit PNG or PPM); `rfilter` only `box` (raylab's film).
-//!   - `sampler`: `independent`, `stratified`, `multijitter`, `orthogonal`, `ldsampler`, all mapped to raylab's
-//!     stratified jittered samples: `sample_count` (default 4), `seed`, `jitter`.
+//!   `focal_length` (default 50mm on 35 mm film), `near_clip` (0.01), `far_clip` (10000), `to_world` (camera at
+//!   the origin looking along +z, +y up; a mirroring transform mirrors the image), `focus_distance` read (a
+//!   pinhole). Nested:
+//!   - `film`: `hdrfilm` with `width`, `height` (default 768 × 576), `rfilter` `box`, `tent` (`radius` 1) or
+//!     `gaussian` (`stddev` 0.5, Mitsuba's default); `pixel_format`, `component_format`, `file_format`,
+//!     `banner`, `sample_border` read (the output file's extension picks the format).
+//!   - `sampler`: `independent`, `stratified`, `multijitter` (`sample_count` default 4, rounded up to a square
+//!     by the stratified ones as in Mitsuba; `seed`).
 //! - `shape`: `sphere` (`center`, `radius`; `to_world` must scale uniformly), `obj` and `ply` (`filename`,
-//!   `face_normals`, `flip_tex_coords` read and unused; without normals in the file, area-weighted vertex
-//!   normals are computed as Mitsuba does), `rectangle` ([−1, 1]² at z = 0, facing +z), `cube` ([−1, 1]³); all
-//!   with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default diffuse 0.5) and an `area`
-//!   emitter. Extras on `obj` and `ply`: `raylab_spheres` (boolean: one sphere per vertex of the file,
-//!   referenced by a face or not) and `raylab_radius` (float, in the file's units, scaled with `to_world`;
-//!   default: the automatic rule of [`crate::scene::vertex_spheres`]).
-//! - `bsdf`: `diffuse` (`reflectance`, default 0.5); `conductor` → mirror (`specular_reflectance` × the
-//!   normal-incidence Fresnel reflectance of `eta`, `k` when given; `material` only "none"); `roughconductor` →
-//!   glossy with no diffuse part, specular coefficient the mean reflectance, Phong exponent 2/α² − 2 (`alpha`,
-//!   or `alpha_u`/`alpha_v`, default 0.1; `distribution`, `sample_visible`); `dielectric` → glass
-//!   (`int_ior`/`ext_ior` as numbers or Mitsuba's names, default bk7 in air; `specular_transmittance` tints);
-//!   `plastic` and `roughplastic` → glossy (`diffuse_reflectance`, default 0.5; specular coefficient
-//!   [`build::PLASTIC_SPECULAR`] × mean `specular_reflectance`; exponent [`build::PLASTIC_SHININESS`], or from
-//!   `alpha` for roughplastic; `int_ior`, `ext_ior`, `nonlinear` read and unused); `twosided` unwrapped (raylab
-//!   shades both sides alike). Extras on plastic and roughconductor: `raylab_specular` (float, Phong `k_s`) and
-//!   `raylab_shininess` (float, Phong exponent).
-//! - `emitter`: `point` (`position` or `to_world`, `intensity`), `area` inside a shape (`radiance`),
-//!   `constant` (`radiance` → background colour and ambient light), `directional` (`direction` or `to_world`,
-//!   `irradiance`).
-//! - Scene-level extras, as properties directly inside `<scene>`: `raylab_background` (rgb), `raylab_ambient`
-//!   (rgb), `raylab_accel` (string, an acceleration structure name).
+//!   `face_normals`, `flip_tex_coords` (default true for OBJ, false for PLY, as Mitsuba); without normals in the
+//!   file, angle-weighted vertex normals are computed as Mitsuba does), `rectangle` ([−1, 1]² at z = 0, facing
+//!   +z), `cube` ([−1, 1]³); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default
+//!   diffuse 0.5) and an `area` emitter (`radiance`). Extras on `obj` and `ply`: `raylab_spheres` (boolean: one
+//!   sphere per vertex of the file, referenced by a face or not) and `raylab_radius` (float, in the file's
+//!   units, scaled with `to_world`; default: the automatic rule of [`crate::scene::vertex_spheres`]).
+//! - `bsdf`: `diffuse` (`reflectance`), `conductor` and `roughconductor` (`material` — Mitsuba's named metals,
+//!   default "none", a perfect mirror — or `eta` and `k`; `specular_reflectance`; rough: `distribution`
+//!   beckmann or ggx, `alpha` or `alpha_u`/`alpha_v` (textures too), `sample_visible`), `dielectric`,
+//!   `thindielectric`, `roughdielectric` (`int_ior`/`ext_ior` as numbers or Mitsuba's names, default bk7 in
+//!   air; `specular_reflectance`, `specular_transmittance`), `plastic`, `roughplastic` (`diffuse_reflectance`,
+//!   `specular_reflectance`, `int_ior` default polypropylene, `ext_ior`, `nonlinear`; rough: `distribution`,
+//!   `alpha`, `sample_visible`), `twosided` (one or two nested), `mask` (`opacity`), `blendbsdf` (`weight`, two
+//!   nested), `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
+//!   (float, Phong `k_s`) and `raylab_shininess` (float, Phong exponent).
+//! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`) and `checkerboard`
+//!   (`color0`, `color1`, `to_uv`); see [`crate::texture`].
+//! - `emitter`: `point` (`position` or `to_world`, `intensity`), `spot` (`to_world`, `intensity`,
+//!   `cutoff_angle` 20, `beam_width` 3/4 of it, `texture`), `directional` (`direction` or `to_world`,
+//!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `area` inside a shape.
+//! - Scene-level extras, as properties directly inside `<scene>`: `raylab_background` (rgb, the Phong view's
+//!   background), `raylab_ambient` (rgb, its ambient light), `raylab_accel` (string, an acceleration
+//!   structure name).
 //!
 //! The extras are ordinary property elements, so a raylab scene stays well-formed Mitsuba XML; Mitsuba itself
 //! rejects properties it does not know, so remove the `raylab_*` lines to render a raylab scene there.
 //!
-//! # Light, in Mitsuba's units
-//!
-//! raylab's Phong terms carry no 1/π (a point light of intensity I gives a diffuse surface radiance
-//! ρ I cosθ / (4π d²)), while Mitsuba's diffuse BSDF is ρ/π. The loader converts so that images agree for the
-//! direct light:
-//! - `point` intensity I → raylab intensity 4 I;
-//! - `area` on a `sphere` → an emissive sphere (raylab samples it as an area light) of emission L/π;
-//! - `area` on a flat mesh (`rectangle`, a luminaire quad, ...) → the mesh keeps emission L (what the camera
-//!   sees) and a point light is added at its centre, just off the surface, of raylab intensity 4 L A (the
-//!   emitter's radiant intensity L A along its normal). raylab samples only spheres as area lights, so shadows
-//!   are hard and the emitter has no cosine fall-off. A closed or curved emitting mesh is unsupported;
-//! - `directional` irradiance E → a point light 1000 scene radii away, raylab intensity 4 E D²;
-//! - `constant` radiance L → background L and ambient light L (the radiance of an unoccluded diffuse surface
-//!   under a uniform sky, ρ L).
+//! How the report's Phong integrator sees Mitsuba's quantities is the view of [`crate::scene::phong`].
 
 mod bsdfs;
 pub mod build;
