@@ -21,7 +21,7 @@ const PROGRESS_DELAY: Duration = Duration::from_secs(1);
 /// How to run a render.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct RenderOptions {
-    /// Show a progress bar on stderr (once the render has taken [`PROGRESS_DELAY`]).
+    /// Show a progress bar on stderr (once the render has taken a second).
     pub progress: bool,
     /// Render only every `pixel_stride`-th pixel of every `pixel_stride`-th row (the pixels for which
     /// [`RenderOptions::renders_pixel`] holds), leaving the others black: an evenly spread subset for measuring

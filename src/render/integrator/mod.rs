@@ -1,4 +1,4 @@
-//! Integrators: what radiance arrives along a camera ray. The report's Whitted/Phong tracer ([`phong`]), and
+//! Integrators: what radiance arrives along a camera ray. The report's Whitted/Phong tracer (`phong`), and
 //! the physically based ones in Mitsuba's terms.
 
 mod aov;

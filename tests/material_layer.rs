@@ -1,0 +1,138 @@
+//! The material layer's composite BSDFs (`twosided`, `mask`, `blendbsdf`) against their own densities (the χ²
+//! test of tests/bsdf.rs, Mitsuba's procedure), and their values against their definitions in terms of the
+//! BSDFs they wrap.
+
+#[allow(dead_code)]
+#[path = "bsdf/chi2.rs"]
+mod chi2;
+
+use chi2::{Chi2Config, sidak, sphere_test};
+use glam::Vec2;
+use raylab::bsdf::Lobes;
+use raylab::geometry::Vec3;
+use raylab::render::material::PreparedBsdf;
+use raylab::scene::{BsdfDesc, FloatParam, MicrofacetKind, PhongHint};
+
+fn diffuse(r: f32) -> BsdfDesc {
+    BsdfDesc::Diffuse { reflectance: Vec3::splat(r).into() }
+}
+
+fn rough_conductor(alpha: f32) -> BsdfDesc {
+    BsdfDesc::RoughConductor {
+        distribution: MicrofacetKind::Ggx,
+        alpha_u: alpha.into(),
+        alpha_v: alpha.into(),
+        eta: None,
+        k: None,
+        specular_reflectance: Vec3::ONE.into(),
+        sample_visible: true,
+        phong: PhongHint::default(),
+    }
+}
+
+fn rough_plastic() -> BsdfDesc {
+    BsdfDesc::Plastic {
+        rough: Some((MicrofacetKind::Beckmann, 0.3)),
+        diffuse_reflectance: Vec3::splat(0.4).into(),
+        specular_reflectance: Vec3::ONE.into(),
+        int_ior: 1.5,
+        ext_ior: 1.0,
+        nonlinear: false,
+        sample_visible: true,
+        phong: PhongHint::default(),
+    }
+}
+
+/// The composites tested, with incident directions (including back sides).
+fn cases() -> Vec<(&'static str, BsdfDesc, Vec<Vec3>)> {
+    let up = |x: f32, z: f32| Vec3::new(x, 0.1, z).normalize();
+    vec![
+        (
+            "twosided diffuse",
+            BsdfDesc::TwoSided { front: Box::new(diffuse(0.5)), back: Box::new(diffuse(0.5)) },
+            vec![up(0.3, 0.8), up(0.5, -0.6)],
+        ),
+        (
+            "twosided, two sides",
+            BsdfDesc::TwoSided { front: Box::new(rough_conductor(0.3)), back: Box::new(diffuse(0.7)) },
+            vec![up(0.6, 0.5), up(0.2, -0.9)],
+        ),
+        (
+            "mask over rough plastic",
+            BsdfDesc::Mask { opacity: FloatParam::Constant(0.3), bsdf: Box::new(rough_plastic()) },
+            vec![up(0.4, 0.7)],
+        ),
+        (
+            "blend of diffuse and rough conductor",
+            BsdfDesc::Blend {
+                weight: FloatParam::Constant(0.35),
+                first: Box::new(diffuse(0.8)),
+                second: Box::new(rough_conductor(0.2)),
+            },
+            vec![up(0.2, 0.9), up(0.8, 0.3)],
+        ),
+    ]
+}
+
+#[test]
+fn composite_sampling_follows_its_density() {
+    let cfg = Chi2Config::default();
+    let total: usize = cases().iter().map(|c| c.2.len()).sum();
+    let level = sidak(0.01, total);
+    let mut failures = Vec::new();
+    for (name, desc, wis) in cases() {
+        let prepared = PreparedBsdf::new(&desc, &[]);
+        let bsdf = prepared.at(Vec2::ZERO, &[]);
+        for wi in wis {
+            let outcome = sphere_test(
+                &cfg,
+                |u1, u2| {
+                    let s = bsdf.sample(wi, u1, u2)?;
+                    (!s.lobe.intersects(Lobes::DELTA) && s.weight != Vec3::ZERO).then_some(s.wo)
+                },
+                |wo| f64::from(bsdf.eval_pdf(wi, wo).1),
+            );
+            if !outcome.accepted(level) {
+                failures.push(format!("{name}, wi {wi}: {outcome}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn composite_values_follow_their_definitions() {
+    let (a, b) = (diffuse(0.8), rough_conductor(0.2));
+    let w = 0.35;
+    let pa = PreparedBsdf::new(&a, &[]);
+    let pb = PreparedBsdf::new(&b, &[]);
+    let blend = PreparedBsdf::new(
+        &BsdfDesc::Blend { weight: FloatParam::Constant(w), first: Box::new(a.clone()), second: Box::new(b.clone()) },
+        &[],
+    );
+    let mask = PreparedBsdf::new(&BsdfDesc::Mask { opacity: FloatParam::Constant(w), bsdf: Box::new(b.clone()) }, &[]);
+    let two = PreparedBsdf::new(&BsdfDesc::TwoSided { front: Box::new(b.clone()), back: Box::new(a.clone()) }, &[]);
+    let at = |p: &PreparedBsdf, wi: Vec3, wo: Vec3| p.at(Vec2::ZERO, &[]).eval_pdf(wi, wo);
+    let flip = |v: Vec3| Vec3::new(v.x, v.y, -v.z);
+    for (wi, wo) in [
+        (Vec3::new(0.3, 0.2, 0.9).normalize(), Vec3::new(-0.4, 0.1, 0.8).normalize()),
+        (Vec3::new(0.7, -0.2, 0.3).normalize(), Vec3::new(-0.2, 0.5, 0.6).normalize()),
+    ] {
+        let ((va, qa), (vb, qb)) = (at(&pa, wi, wo), at(&pb, wi, wo));
+        let (v, q) = at(&blend, wi, wo);
+        assert!(
+            (v - (va * (1.0 - w) + vb * w)).abs().max_element() < 1e-6 && (q - (qa * (1.0 - w) + qb * w)).abs() < 1e-5
+        );
+        let (v, q) = at(&mask, wi, wo);
+        assert!((v - vb * w).abs().max_element() < 1e-6 && (q - qb * w).abs() < 1e-5);
+        // The back side is the second BSDF, mirrored; the front the first.
+        assert_eq!(at(&two, wi, wo), (vb, qb));
+        assert_eq!(at(&two, flip(wi), flip(wo)), (va, qa));
+    }
+    // A mask's transparent part passes straight through with the probability of its transparency.
+    let m = mask.at(Vec2::ZERO, &[]);
+    let wi = Vec3::new(0.1, 0.2, 0.9).normalize();
+    let s = m.sample(wi, 0.9, Vec2::new(0.3, 0.4)).unwrap();
+    assert_eq!((s.wo, s.lobe, s.weight), (-wi, Lobes::NULL, Vec3::ONE));
+    assert!((s.pdf - (1.0 - w)).abs() < 1e-6);
+}
