@@ -2,7 +2,6 @@
 //! test of tests/bsdf.rs, Mitsuba's procedure), and their values against their definitions in terms of the
 //! BSDFs they wrap.
 
-#[allow(dead_code)]
 #[path = "bsdf/chi2.rs"]
 mod chi2;
 
