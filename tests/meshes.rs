@@ -3,6 +3,7 @@
 
 mod common;
 
+use glam::Vec2;
 use raylab::geometry::Vec3;
 use raylab::scene::mesh_io::{load_mesh, parse_obj, parse_ply};
 use raylab::scene::vertex_spheres::{RadiusRule, auto_radius};
@@ -233,4 +234,32 @@ fn ply_errors() {
     // Missing file: names the file.
     let e = load_mesh(Path::new("/nonexistent/x.ply")).unwrap_err().to_string();
     assert!(e.starts_with("/nonexistent/x.ply: cannot open"), "{e}");
+}
+
+#[test]
+fn texture_coordinates_are_read_and_seams_split() {
+    // A quad whose two triangles give vertex 1 different texture coordinates (a seam): it is copied.
+    let m = obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\n\
+                 f 1/1 2/2 3/3\nf 1/5 3/3 4/4\n")
+    .unwrap();
+    assert_eq!((m.file_vertices, m.mesh.positions.len()), (4, 5));
+    let uvs = m.mesh.uvs.as_ref().unwrap();
+    let [a, b, c] = m.mesh.indices[1];
+    assert_eq!((uvs[a as usize], uvs[b as usize], uvs[c as usize]), (Vec2::splat(0.5), Vec2::ONE, Vec2::new(0.0, 1.0)));
+    assert_eq!(m.mesh.positions[a as usize], Vec3::ZERO);
+    // Texture coordinates are kept only when every corner has one.
+    let m = obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3\n").unwrap();
+    assert!(m.mesh.uvs.is_none());
+    assert!(
+        obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/2 2/1 3/1\n")
+            .unwrap_err()
+            .to_string()
+            .contains("texture coordinate")
+    );
+    // PLY: u, v (or s, t, texture_u, ...).
+    let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+                property float s\nproperty float t\nelement face 1\nproperty list uchar int vertex_indices\n\
+                end_header\n0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n";
+    let m = parse_ply(text.as_bytes(), Path::new("p.ply")).unwrap();
+    assert_eq!(m.mesh.uvs.unwrap(), vec![Vec2::ZERO, Vec2::X, Vec2::Y]);
 }

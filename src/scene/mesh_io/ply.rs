@@ -2,10 +2,11 @@
 //! ply-rs-bw; ASCII lines are read here, to check that each holds exactly the values the header declares and
 //! to report a bad value by line without echoing the line.
 //!
-//! Elements read: `vertex` (`x`, `y`, `z` of any scalar type; `nx`, `ny`, `nz` when all three are present),
+//! Elements read: `vertex` (`x`, `y`, `z` of any scalar type; `nx`, `ny`, `nz` when all three are present;
+//! texture coordinates `u`, `v` or `s`, `t`, or with a `texture_` prefix, as Mitsuba's reader accepts them),
 //! `face` (list `vertex_indices` or `vertex_index`, polygons of any size fan-triangulated) and `tristrips` (list
-//! `vertex_indices`, strips separated by −1, as in igea.ply). Other elements and properties (colours, texture
-//! coordinates, edges, ...) are read past and ignored. A file with only a `vertex` element is a point cloud.
+//! `vertex_indices`, strips separated by −1, as in igea.ply). Other elements and properties (colours, edges,
+//! ...) are read past and ignored. A file with only a `vertex` element is a point cloud.
 //!
 //! Memory is bounded by the file's size: the element counts the header claims are checked against the bytes
 //! that follow it before anything is allocated (every entry needs at least one byte per scalar in binary, two
@@ -29,6 +30,7 @@ use std::path::Path;
 struct Entry {
     p: [f64; 3],
     n: [f64; 3],
+    t: [f64; 2],
     has: u8,
     list: Vec<i64>,
 }
@@ -56,6 +58,8 @@ impl Entry {
             "nx" => (&mut self.n[0], 3),
             "ny" => (&mut self.n[1], 4),
             "nz" => (&mut self.n[2], 5),
+            "u" | "s" | "texture_u" | "texture_s" => (&mut self.t[0], 6),
+            "v" | "t" | "texture_v" | "texture_t" => (&mut self.t[1], 7),
             _ => return,
         };
         *slot = v;
@@ -365,9 +369,13 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
             _ => return Err(header_err(format!("the 'vertex' element has no scalar property '{c}'"))),
         }
     }
-    let has_normals = ["nx", "ny", "nz"]
+    let scalar_property =
+        |c: &str| matches!(vdef.properties.get(c).map(|p| &p.data_type), Some(PropertyType::Scalar(_)));
+    let has_normals = ["nx", "ny", "nz"].iter().all(|c| scalar_property(c));
+    // Texture coordinates under any of the names Mitsuba's reader accepts.
+    let has_uvs = [("u", "v"), ("texture_u", "texture_v"), ("s", "t"), ("texture_s", "texture_t")]
         .iter()
-        .all(|c| matches!(vdef.properties.get(*c).map(|p| &p.data_type), Some(PropertyType::Scalar(_))));
+        .any(|(u, v)| scalar_property(u) && scalar_property(v));
     for e in header.elements.values().filter(|e| matches!(kind_of(e), Kind::Face | Kind::Strips)) {
         let integer_list = e.properties.values().any(|p| {
             is_index_list(&p.name)
@@ -385,6 +393,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
     let mut entry = Entry::default();
     let mut positions: Vec<Vec3> = Vec::new();
     let mut normals: Vec<Vec3> = Vec::new();
+    let mut uvs: Vec<glam::Vec2> = Vec::new();
     let mut triangle_count: u64 = 0;
     let mut starts = Vec::new();
     let mut decoded = 0u64;
@@ -393,10 +402,14 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         let kind = kind_of(e);
         if kind == Kind::Vertex {
             decoded += (n as u64) * (std::mem::size_of::<Vec3>() as u64) * if has_normals { 2 } else { 1 };
+            decoded += if has_uvs { n as u64 * 8 } else { 0 };
             check_decoded_size(path, bytes.len(), decoded)?;
             positions.reserve_exact(n);
             if has_normals {
                 normals.reserve_exact(n);
+            }
+            if has_uvs {
+                uvs.reserve_exact(n);
             }
         }
         for k in 0..e.count {
@@ -414,6 +427,10 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
                     if has_normals {
                         let nv = Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32);
                         normals.push(if nv.is_finite() { nv.normalize_or_zero() } else { Vec3::ZERO });
+                    }
+                    if has_uvs {
+                        let t = glam::Vec2::new(v.t[0] as f32, v.t[1] as f32);
+                        uvs.push(if t.is_finite() { t } else { glam::Vec2::ZERO });
                     }
                 }
                 Kind::Face | Kind::Strips => {
@@ -440,7 +457,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
             triangles(kind, &entry.list, n, |t| indices.push(t)).map_err(|m| reader.error(at, e, k, m))?;
         }
     }
-    let mesh = Mesh { positions, normals: has_normals.then_some(normals), indices, uvs: None };
+    let mesh = Mesh { positions, normals: has_normals.then_some(normals), indices, uvs: has_uvs.then_some(uvs) };
     Ok(LoadedMesh { mesh, file_vertices: n, format })
 }
 

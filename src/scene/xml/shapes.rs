@@ -101,7 +101,12 @@ impl Builder<'_> {
                 if face_normals {
                     mesh.normals = None;
                 } else if mesh.normals.is_none() && !as_spheres && !mesh.indices.is_empty() {
-                    mesh.normals = Some(smooth_normals(&mesh));
+                    let normals = smooth_normals(&mesh);
+                    // A mesh whose computed normals are its faces' (flat pieces: walls, boxes) shades the same
+                    // without them, and each hit saves their interpolation.
+                    if !matches_face_normals(&mesh, &normals) {
+                        mesh.normals = Some(normals);
+                    }
                 }
                 (mesh, loaded.file_vertices, as_spheres, radius)
             }
@@ -246,6 +251,15 @@ fn smooth_normals(mesh: &Mesh) -> Vec<Vec3> {
         }
     }
     n.into_iter().map(|v| v.try_normalize().unwrap_or(Vec3::X)).collect()
+}
+
+/// Whether every vertex normal equals the normal of every face using the vertex (to rounding).
+fn matches_face_normals(mesh: &Mesh, normals: &[Vec3]) -> bool {
+    mesh.indices.iter().all(|&[a, b, c]| {
+        let p = [a, b, c].map(|i| mesh.positions[i as usize]);
+        let Some(face) = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize() else { return true };
+        [a, b, c].iter().all(|&i| normals[i as usize].dot(face) > 1.0 - 1e-6)
+    })
 }
 
 /// Applies `m` to positions and (by the inverse transpose) normals; a mirroring transform or `flip` reverses
