@@ -3,7 +3,6 @@
 
 use super::film_tile::{Film, FilmTile, Filter};
 use super::{Camera, Image, Integrator, RayCounters, Sampler, Strata};
-use crate::geometry::Vec3;
 use crate::scene::{FilterDesc, RenderScene};
 use crate::settings::Settings;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -59,8 +58,8 @@ pub struct RenderOutput {
     pub variance: Option<Image>,
     /// Rays traced and the traversal work, over all threads.
     pub counters: RayCounters,
-    /// Samples whose value was not finite (NaN or infinite): counted, and splatted as black so that they
-    /// neither poison the pixel nor silently vanish.
+    /// Samples whose value was not finite (NaN or infinite): counted (and reported) and dropped, so that they
+    /// do not poison their pixels; a pixel's value is the weighted mean of its finite samples.
     pub nonfinite_samples: u64,
     /// Samples per pixel actually taken (a sampler may round the request up, as Mitsuba's do).
     pub samples_per_pixel: u32,
@@ -130,10 +129,10 @@ pub fn render(
                             camera.clipped_ray(px * inv_w, py * inv_h)
                         };
                         c.camera += 1;
-                        let mut value = integrator.radiance(scene, &ray, t_max, &mut sampler, &mut c);
+                        let value = integrator.radiance(scene, &ray, t_max, &mut sampler, &mut c);
                         if !value.is_finite() {
                             bad += 1;
-                            value = Vec3::ZERO;
+                            continue;
                         }
                         tile.splat(&filter, px, py, value);
                     }

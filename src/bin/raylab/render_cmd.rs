@@ -293,7 +293,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         stats.nonfinite_samples = out.nonfinite_samples;
         if out.nonfinite_samples > 0 && !args.quiet {
             eprintln!(
-                "raylab: warning: {} samples were not finite (NaN or infinite) and count as black",
+                "raylab: warning: {} samples were not finite (NaN or infinite) and were dropped",
                 out.nonfinite_samples
             );
         }
