@@ -56,6 +56,9 @@ impl Discrete {
     #[inline]
     pub fn sample(&self, u: f32) -> (usize, f32, f32) {
         let n = self.len();
+        if n == 1 {
+            return (0, 1.0, u);
+        }
         // The last i with cdf[i] <= u, skipping zero-probability items.
         let mut i = self.cdf.partition_point(|&c| c <= u).saturating_sub(1).min(n - 1);
         while self.pmf(i) == 0.0 && i + 1 < n {

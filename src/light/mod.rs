@@ -103,6 +103,8 @@ pub struct MeshLight {
     pub triangles: Vec<Triangle>,
     /// Per triangle, the vertex normals to interpolate, or `None` for the face normal.
     pub normals: Vec<Option<[Vec3; 3]>>,
+    /// Per triangle, the face normal.
+    pub face_normals: Vec<Vec3>,
     /// Choice of a triangle, by area.
     pub by_area: Discrete,
     /// Total area.
@@ -206,7 +208,15 @@ impl LightSet {
                 .map(|&[a, b, c]| m.mesh.normals.as_ref().map(|n| [n[a as usize], n[b as usize], n[c as usize]]))
                 .collect();
             mesh_lights[i] = lights.len() as u32;
-            lights.push(Light::Mesh(MeshLight { triangles, normals, by_area: Discrete::new(&areas), area, radiance }));
+            let face_normals = triangles.iter().map(|t| t.normal()).collect();
+            lights.push(Light::Mesh(MeshLight {
+                triangles,
+                normals,
+                face_normals,
+                by_area: Discrete::new(&areas),
+                area,
+                radiance,
+            }));
         }
         let bounds = scene.bounds();
         let radius = if bounds.is_empty() { 1.0 } else { (bounds.extent().length() * 0.5).max(1e-3) };
@@ -451,8 +461,8 @@ impl Light {
                 let (b1, b2) = (1.0 - s, s * uy);
                 let q = t.v[0] + (t.v[1] - t.v[0]) * b1 + (t.v[2] - t.v[0]) * b2;
                 let n = match &m.normals[i] {
-                    Some(ns) => (ns[0] * (1.0 - b1 - b2) + ns[1] * b1 + ns[2] * b2).normalize_or(t.normal()),
-                    None => t.normal(),
+                    Some(ns) => (ns[0] * (1.0 - b1 - b2) + ns[1] * b1 + ns[2] * b2).normalize_or(m.face_normals[i]),
+                    None => m.face_normals[i],
                 };
                 let d = q - p;
                 let dist2 = d.length_squared();

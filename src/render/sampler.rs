@@ -171,7 +171,7 @@ impl Sampler {
     }
 
     /// The next uniform number in `[0, 1)`.
-    #[inline]
+    #[inline(always)]
     pub fn next_1d(&mut self) -> f32 {
         match self.kind {
             SamplerKind::Independent => self.rng.next_f32(),
@@ -184,7 +184,7 @@ impl Sampler {
     }
 
     /// The next uniform point in `[0, 1)²`.
-    #[inline]
+    #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
         match self.kind {
             SamplerKind::Independent => Vec2::new(self.rng.next_f32(), self.rng.next_f32()),
