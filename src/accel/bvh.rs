@@ -17,7 +17,11 @@
 //! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same
 //! [`Bvh`] and so shares this traversal: the two differ only in how they are built.
 
-use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
+use super::slab::WideRay;
+use super::{
+    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, Nearest, ParamSpec, PrimitiveSet, TraversalCounters,
+};
+use crate::geometry::robust::widen_up;
 use crate::geometry::{Aabb, Ray, Vec3};
 use rayon::prelude::*;
 
@@ -714,12 +718,12 @@ fn split_sah(
 }
 
 impl Bvh {
-    /// The one traversal loop. `ANY` selects the early-exit occlusion query. The children of a wide node are
-    /// tested together; the hit ones are visited nearest first (the others pushed, farthest deepest, with
-    /// their entry distances, and skipped on pop if a closer hit was found). Shadow rays need any hit, not the
-    /// nearest, and skip the sorting.
+    /// The one traversal loop. `ANY` selects the early-exit occlusion query, `SIGNED` the box test for queries
+    /// with a negative `t_min` (see `slab.rs`). The children of a wide node are tested together; the hit ones
+    /// are visited nearest first (the others pushed, farthest deepest, with their entry distances, and skipped
+    /// on pop if a closer hit was found). Shadow rays need any hit, not the nearest, and skip the sorting.
     #[inline(always)]
-    fn traverse<P: PrimitiveSet + ?Sized, const ANY: bool>(
+    fn traverse<P: PrimitiveSet + ?Sized, const ANY: bool, const SIGNED: bool>(
         &self,
         prims: &P,
         ray: &Ray,
@@ -730,30 +734,18 @@ impl Bvh {
         let root = self.nodes.root?;
         root.bounds.intersect_ray(ray, t_min, t_max)?;
         let wide = &self.nodes.wide[..];
-        let mut best: Option<Hit> = None;
-        let mut t_best = t_max;
+        let mut best = Nearest::new(t_max);
+        // The interval's end as the boxes see it, and as popped entries are compared with: both widened, so that a
+        // box holding a hit at exactly the best distance (a tie the rule may still prefer) is not culled.
+        let mut t_hi = WideRay::limit::<SIGNED>(t_max);
+        let mut t_pop = widen_up(t_max);
         // Left uninitialised: zeroing the stack per query cost about 4 % of the render (perf, sphereflake level 5).
         // Each level leaves at most WIDTH − 1 entries, and pushes WIDTH before popping one.
         let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; WIDTH * MAX_DEPTH];
         let mut sp = 0usize;
         // The node being visited: (wide node, 0) if interior, (first primitive, count) if a leaf.
         let (mut first, mut count) = (root.first, root.count);
-        // The slab test of `Aabb::intersect_ray` on four boxes at a time. A ray enters each slab at the plane
-        // facing it, chosen once per ray by the direction's sign, so no per-box min/max is needed (Williams et
-        // al. 2005). A zero direction component gives an infinite reciprocal and, on a slab plane, 0 · ∞ = NaN:
-        // the possibly-NaN operand comes first in every `maxps`/`minps`, which then return the other, so that
-        // axis does not constrain the interval (a ray in the plane of a flat box still enters it).
-        let neg = ray.inv_dir.cmplt(Vec3::ZERO);
-        let near = [0, 1, 2].map(|a| if neg.test(a) { a + 3 } else { a });
-        let far = [0, 1, 2].map(|a| if neg.test(a) { a } else { a + 3 });
-        let o = ray.origin.to_array().map(glam::Vec4::splat);
-        let inv = ray.inv_dir.to_array().map(glam::Vec4::splat);
-        // Robust BVH traversal (Ize 2013): exit distances are scaled up so that rounding in the slab test never
-        // culls a box the ray touches. The scale is folded into the reciprocals used for the far planes (and
-        // into the best distance), which keeps a multiplication off the path from one node to the next; 4 ulps
-        // cover Ize's 2γ₃ plus the rounding of the scaled reciprocal.
-        const EXIT_SCALE: f32 = 1.0 + 4.0 * f32::EPSILON;
-        let inv_far = (ray.inv_dir * EXIT_SCALE).to_array().map(glam::Vec4::splat);
+        let slab = WideRay::new::<SIGNED>(ray);
         let t_lo = glam::Vec4::splat(t_min);
         let (mut visited, mut tests) = (1u64, 0u64);
         loop {
@@ -761,13 +753,15 @@ impl Bvh {
                 let start = first as usize;
                 for &id in &self.prim_ids[start..start + count as usize] {
                     tests += 1;
-                    if let Some((t, u, v)) = prims.intersect(id, ray, t_min, t_best) {
-                        t_best = t;
-                        best = Some(Hit { t, prim: id, u, v });
+                    if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
                         if ANY {
                             c.nodes_visited += visited;
                             c.intersection_tests += tests;
-                            return best;
+                            return Some(Hit { t: h.0, prim: id, u: h.1, v: h.2 });
+                        }
+                        if best.offer(id, h) {
+                            t_hi = WideRay::limit::<SIGNED>(best.t);
+                            t_pop = widen_up(best.t);
                         }
                     }
                 }
@@ -777,13 +771,8 @@ impl Bvh {
                 let mut mask = 0u32;
                 let mut d = [0f32; WIDTH];
                 for (g, p) in n.planes.iter().enumerate() {
-                    let enter = ((p[near[2]] - o[2]) * inv[2])
-                        .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
-                    let exit = ((p[far[2]] - o[2]) * inv_far[2]).min(
-                        ((p[far[1]] - o[1]) * inv_far[1])
-                            .min(((p[far[0]] - o[0]) * inv_far[0]).min(glam::Vec4::splat(t_best * EXIT_SCALE))),
-                    );
-                    mask |= enter.cmple(exit).bitmask() << (g * LANES);
+                    let (enter, hit) = slab.test4::<SIGNED>(p, t_lo, t_hi);
+                    mask |= hit << (g * LANES);
                     d[g * LANES..][..LANES].copy_from_slice(&enter.to_array());
                 }
                 if mask != 0 {
@@ -815,17 +804,17 @@ impl Bvh {
                     }
                 }
             }
-            // Pop the next node that can still hold a closer hit.
+            // Pop the next node that can still hold a hit as near as the best.
             loop {
                 if sp == 0 {
                     c.nodes_visited += visited;
                     c.intersection_tests += tests;
-                    return best;
+                    return best.hit;
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written by the pushes above before `sp` was raised past them.
                 let (f, n, t_enter) = unsafe { stack[sp].assume_init() };
-                if t_enter <= t_best {
+                if t_enter <= t_pop {
                     (first, count) = (f, n);
                     break;
                 }
@@ -935,11 +924,19 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Bvh {
     }
 
     fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
-        self.traverse::<P, false>(prims, ray, t_min, t_max, c)
+        if t_min >= 0.0 {
+            self.traverse::<P, false, false>(prims, ray, t_min, t_max, c)
+        } else {
+            self.traverse::<P, false, true>(prims, ray, t_min, t_max, c)
+        }
     }
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
-        self.traverse::<P, true>(prims, ray, t_min, t_max, c).is_some()
+        if t_min >= 0.0 {
+            self.traverse::<P, true, false>(prims, ray, t_min, t_max, c).is_some()
+        } else {
+            self.traverse::<P, true, true>(prims, ray, t_min, t_max, c).is_some()
+        }
     }
 
     fn stats(&self) -> AccelStats {

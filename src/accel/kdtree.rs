@@ -24,17 +24,20 @@
 //! leaves, every leaf tests its primitives over the whole query interval and keeps the nearest hit; stopping only
 //! when the best hit lies before the next cell makes the answer exact.
 //!
-//! **Robustness.** Primitive boxes are padded by a few dozen ulps of their coordinates and split intervals are
-//! widened by a few ulps, so a hit that rounding puts just outside a primitive's box, or a ray that grazes a split
+//! **Robustness.** Primitive boxes are padded by a few dozen ulps of their coordinates (more than the absolute
+//! part of the primitive tests' error, see `robust`), and split intervals, and the best distance cells are
+//! compared with, are widened by `robust::T_SLACK` of their magnitude (more than the relative part and the split
+//! distance's rounding), so a hit that rounding puts just outside a primitive's box, or a ray that grazes a split
 //! plane, is still found in a cell that references the primitive; a ray lying in a split plane visits both
 //! children. Primitives without a finite non-empty box are kept in a side list that every ray tests. Depth is
 //! capped, splits that make no progress are refused and a reference budget bounds duplication, so degenerate
 //! scenes (all primitives coincident, all in one plane) terminate with a small tree.
 
 use super::{
-    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, ParamsError, PrimitiveSet,
+    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, Nearest, ParamSpec, ParamsError, PrimitiveSet,
     TraversalCounters,
 };
+use crate::geometry::robust::{widen_down, widen_up};
 use crate::geometry::{Aabb, Ray, Vec3};
 use std::cmp::Ordering;
 use std::mem::MaybeUninit;
@@ -56,9 +59,6 @@ const PARALLEL_MIN: usize = 2048;
 /// that does not reference it. Padding keeps every such point inside a referencing cell; it costs duplicates
 /// only for primitives within a few millionths of a split plane.
 const PAD: f32 = 1.0 / 262_144.0;
-/// Relative widening of the child intervals at a split plane (the plane distance has a relative error of about
-/// 1.5 ulps), so that a ray crossing near a cell's corner cannot skip the cell through rounding.
-const T_SLACK: f32 = 4.0 * f32::EPSILON;
 /// Reference budget: along any root-to-leaf path the references can multiply by at most this factor. Real
 /// scenes stay far below it (the sphereflake has 1.6 references per primitive in all); it stops pathological
 /// inputs (many long crossing slivers) from duplicating without bound.
@@ -667,27 +667,29 @@ impl KdTree {
         t_max: f32,
         counters: &mut TraversalCounters,
     ) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = t_max;
+        let mut best = Nearest::new(t_max);
         let mut tests = 0u64;
         let mut visited = 0u64;
         for &i in &self.unbounded {
             tests += 1;
-            if let Some((t, u, v)) = prims.intersect(i, ray, t_min, t_best) {
-                best = Some(Hit { t, prim: i, u, v });
-                t_best = t;
+            if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
                 if ANY {
                     counters.intersection_tests += tests;
-                    return best;
+                    return Some(Hit { t: h.0, prim: i, u: h.1, v: h.2 });
                 }
+                best.offer(i, h);
             }
         }
-        let root = if self.bounds.is_empty() { None } else { self.bounds.intersect_ray(ray, t_min, t_best) };
+        // The best distance as cells are compared with it: widened, so that rounding in the split distances cannot
+        // skip a cell holding a hit as near as the best (the tie rule may still prefer it).
+        let mut t_pop = widen_up(best.t);
+        let root = if self.bounds.is_empty() { None } else { self.bounds.intersect_ray(ray, t_min, best.t) };
         if let Some((mut t0, mut t1)) = root {
-            // The interval widened by a few ulps (see `T_SLACK`), kept up to date next to it so the widening is
-            // off the per-node critical path.
-            let mut t1w = t1 + t1.abs() * T_SLACK;
-            let mut t0w = t0 - t0.abs() * T_SLACK;
+            // The interval widened by `T_SLACK` of its magnitude (the primitive tests' error and the split
+            // distance's, see `robust`), kept up to date next to it so the widening is off the per-node critical
+            // path: a ray passing a split plane within the slack visits both children.
+            let mut t1w = widen_up(t1);
+            let mut t0w = widen_down(t0);
             // Per-axis ray constants as arrays: indexing a SIMD vector by a run-time axis goes through memory.
             let org = ray.origin.to_array();
             let inv = ray.inv_dir.to_array();
@@ -725,19 +727,19 @@ impl KdTree {
                             node = first;
                             if t_plane < t1 {
                                 t1 = t_plane;
-                                t1w = t1 + t1.abs() * T_SLACK;
+                                t1w = widen_up(t1);
                             }
                         } else if self.nodes[first].flags == LEAF {
                             node = second;
                             t0 = t_split;
-                            t0w = t0 - t0.abs() * T_SLACK;
+                            t0w = widen_down(t0);
                         } else {
                             stack[sp] = MaybeUninit::new((second as u32, t_split, t1));
                             sp += 1;
                             node = first;
                             if t_plane < t1 {
                                 t1 = t_plane;
-                                t1w = t1 + t1.abs() * T_SLACK;
+                                t1w = widen_up(t1);
                             }
                         }
                     }
@@ -761,13 +763,14 @@ impl KdTree {
                     }
                     mailbox[tests as usize % MAILBOX] = i;
                     tests += 1;
-                    if let Some((t, u, v)) = prims.intersect(i, ray, t_min, t_best) {
-                        best = Some(Hit { t, prim: i, u, v });
-                        t_best = t;
+                    if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
                         if ANY {
                             counters.intersection_tests += tests;
                             counters.nodes_visited += visited;
-                            return best;
+                            return Some(Hit { t: h.0, prim: i, u: h.1, v: h.2 });
+                        }
+                        if best.offer(i, h) {
+                            t_pop = widen_up(best.t);
                         }
                     }
                 }
@@ -778,17 +781,17 @@ impl KdTree {
                     if sp == 0 {
                         counters.intersection_tests += tests;
                         counters.nodes_visited += visited;
-                        return best;
+                        return best.hit;
                     }
                     sp -= 1;
                     // SAFETY: entries `0..sp` were all written by the push above before `sp` passed them.
                     let (nd, a, b) = unsafe { stack[sp].assume_init() };
-                    if a <= t_best {
+                    if a <= t_pop {
                         // Nothing beyond the best hit matters: clipping the interval there turns the planes past
                         // it into one-sided steps instead of pushes that would only be popped and skipped.
-                        (node, t0, t1) = (nd as usize, a, if b < t_best { b } else { t_best });
-                        t1w = t1 + t1.abs() * T_SLACK;
-                        t0w = t0 - t0.abs() * T_SLACK;
+                        (node, t0, t1) = (nd as usize, a, if b < t_pop { b } else { t_pop });
+                        t1w = widen_up(t1);
+                        t0w = widen_down(t0);
                         break;
                     }
                 }
@@ -796,7 +799,7 @@ impl KdTree {
         }
         counters.intersection_tests += tests;
         counters.nodes_visited += visited;
-        best
+        best.hit
     }
 
     /// Walks the tree from the root with each node's cell and depth, checking the structure (child indices in

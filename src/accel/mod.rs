@@ -18,6 +18,7 @@ mod kdtree;
 pub mod lbvh;
 mod none;
 mod params;
+mod slab;
 mod stats;
 
 pub use grid::UniformGrid;
@@ -75,6 +76,15 @@ pub trait PrimitiveSet: Sync {
 ///
 /// Both queries take the primitive set (the structure stores indices, not primitives) and a counter block that
 /// the caller owns per thread, so counting costs an add to a local.
+///
+/// **Exactness.** Every structure answers exactly as brute force ([`BruteForce`], the `none` structure) does,
+/// for every interval `(t_min, t_max)` with `t_min ≤ t_max`, neither NaN; a negative `t_min` is supported (the
+/// part of the line behind the origin is searched as well). Exactly: the same primitive and the same `t` for
+/// closest hits, the same answer for any-hit queries. Box, cell and plane tests are widened by
+/// [`crate::geometry::robust::T_SLACK`] so that rounding never culls a primitive whose test reports a hit in
+/// the interval, and **ties** are broken by one rule: of primitives reported at exactly the same `t`, the one
+/// of lowest index wins (the first one brute force meets; see [`Nearest`]). This holds within
+/// [`crate::geometry::SupportedRange`].
 pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
     /// The registry name (`"bvh"`, ...).
     fn name(&self) -> &'static str;
@@ -113,6 +123,49 @@ pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
     }
 }
 
+/// The nearest hit of a closest-hit query so far, with the tie rule every structure shares: a hit replaces the
+/// best one when it is nearer, or exactly as near and of lower primitive index. Primitive tests accept only
+/// `t < limit`; [`Nearest::limit`] is the query's `t_max` until a hit is found, then the float after the best
+/// distance, so that equally near primitives are still offered.
+#[derive(Clone, Copy, Debug)]
+pub struct Nearest {
+    /// The best hit so far.
+    pub hit: Option<Hit>,
+    /// Its distance, or the query's `t_max` before any hit.
+    pub t: f32,
+    limit: f32,
+}
+
+impl Nearest {
+    /// No hit yet, in an interval ending at `t_max`.
+    #[inline(always)]
+    pub fn new(t_max: f32) -> Self {
+        Self { hit: None, t: t_max, limit: t_max }
+    }
+
+    /// The `t_max` to pass to the next primitive test.
+    #[inline(always)]
+    pub fn limit(&self) -> f32 {
+        self.limit
+    }
+
+    /// Offers a hit of primitive `prim` at `(t, u, v)` (with `t < self.limit()`); returns whether it became the
+    /// best.
+    #[inline(always)]
+    pub fn offer(&mut self, prim: u32, (t, u, v): (f32, f32, f32)) -> bool {
+        let better = match self.hit {
+            None => true,
+            Some(h) => t < h.t || (t == h.t && prim < h.prim),
+        };
+        if better {
+            self.hit = Some(Hit { t, prim, u, v });
+            self.t = t;
+            self.limit = crate::geometry::robust::next_up(t);
+        }
+        better
+    }
+}
+
 /// Construction of a structure from a primitive set, with its named parameters.
 pub trait Build: Sized {
     /// Name used on the command line and in the registry.
@@ -140,6 +193,9 @@ pub enum AccelError {
     /// A parameter was unknown or malformed.
     #[error(transparent)]
     Params(#[from] ParamsError),
+    /// The scene lies outside [`crate::geometry::SupportedRange`], where the queries are no longer exact.
+    #[error("the scene is outside the supported range: {0}")]
+    OutOfRange(String),
     /// The built structure failed its own validation (a bug, reported rather than rendered wrongly).
     #[error("acceleration structure '{name}' failed validation: {reason}")]
     Invalid {

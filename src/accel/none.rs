@@ -1,7 +1,9 @@
 //! `none`: no acceleration, every ray tests every primitive. The report's baseline, and the reference every
 //! other structure is checked against.
 
-use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
+use super::{
+    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, Nearest, ParamSpec, PrimitiveSet, TraversalCounters,
+};
 use crate::geometry::Ray;
 
 /// Brute force: a loop over all primitives.
@@ -26,16 +28,16 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for BruteForce {
     }
 
     fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        let mut t_best = t_max;
+        // In index order the tie rule (lowest index among equal distances) is what a strict `t < t_best` gives;
+        // `Nearest` states it once for every structure.
+        let mut best = Nearest::new(t_max);
         for i in 0..self.count {
-            if let Some((t, u, v)) = prims.intersect(i, ray, t_min, t_best) {
-                t_best = t;
-                best = Some(Hit { t, prim: i, u, v });
+            if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
+                best.offer(i, h);
             }
         }
         c.intersection_tests += u64::from(self.count);
-        best
+        best.hit
     }
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {

@@ -1,4 +1,4 @@
-use super::{Ray, Vec3};
+use super::{Ray, Vec3, robust};
 
 /// An axis-aligned bounding box. The empty box has `min = +inf`, `max = -inf`, so growing it by anything
 /// gives that thing's bounds.
@@ -84,6 +84,17 @@ impl Aabb {
         }
     }
 
+    /// A box containing this one grown by `pad` on every side in exact arithmetic: the subtraction and addition
+    /// round, so each corner moves by a further `4u` of its magnitude (which also covers the rounding of the
+    /// pad). Infinite corners stay infinite and NaN stays NaN.
+    #[inline]
+    pub fn grown(&self, pad: f32) -> Aabb {
+        const U4: f32 = 4.0 * robust::UNIT_ROUNDOFF;
+        let q = Vec3::splat(pad * (1.0 + U4));
+        let ulps = |p: Vec3| p.abs().min(Vec3::splat(f32::MAX)) * U4;
+        Aabb { min: self.min - (q + ulps(self.min)), max: self.max + (q + ulps(self.max)) }
+    }
+
     /// True when `other` lies inside this box, allowing `slack` on every side.
     pub fn contains_box(&self, other: &Aabb, slack: f32) -> bool {
         other.is_empty()
@@ -96,20 +107,32 @@ impl Aabb {
         p.cmpge(self.min).all() && p.cmple(self.max).all()
     }
 
-    /// Slab test (Kay and Kajiya 1986, in the branch-free form of Williams et al. 2005): the parametric
-    /// interval `[t_enter, t_exit]` where the ray is inside the box, clipped to `[t_min, t_max]`, or `None`.
-    /// Zero direction components give infinite reciprocals, which the min/max ordering handles; the NaN
-    /// from `0 * inf` on a slab boundary is discarded by `max`/`min` keeping the other operand.
+    /// Robust slab test (Kay and Kajiya 1986; Williams et al. 2005; Ize 2013): `(t_enter, t_exit)`, the part of
+    /// `[t_min, t_max]` where the ray may be inside the box, or `None`. `t_exit` (and the `t_max` it is clipped
+    /// to) is widened by [`robust::T_SLACK`] of its magnitude, so that no primitive hit the box contains is
+    /// culled by rounding, whatever the sign of the parameters (see [`robust`]); `t_enter` is the computed entry.
+    ///
+    /// Each slab is entered at the plane facing the ray, chosen by the sign of the reciprocal direction (so a
+    /// `-0` component counts as negative). A zero component with the origin on that slab's plane gives
+    /// `0 · ∞ = NaN`, which must leave the slab unconstrained (the ray lies in the plane, which the closed box
+    /// contains): the comparisons `t > t0` and `t < t1` are false for NaN and keep the other bound.
     #[inline(always)]
     pub fn intersect_ray(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32)> {
-        let t0 = (self.min - ray.origin) * ray.inv_dir;
-        let t1 = (self.max - ray.origin) * ray.inv_dir;
-        // Clamping against [t_min, t_max] in the vector (one `maxps`/`minps` each) rather than with `f32::max`,
-        // whose NaN rules cost several instructions: this test is most of the traversal's work.
-        let t_enter = t0.min(t1).max(Vec3::splat(t_min)).max_element();
-        // Robust BVH traversal (Ize 2013): scaling the exit distance up by 2 ulps keeps rays that graze a box
-        // edge from slipping between boxes through rounding.
-        let t_exit = t0.max(t1).min(Vec3::splat(t_max)).min_element() * (1.0 + 2.0 * f32::EPSILON);
-        (t_enter <= t_exit).then_some((t_enter, t_exit))
+        let neg = ray.inv_dir.cmplt(Vec3::ZERO);
+        let near = Vec3::select(neg, self.max, self.min);
+        let far = Vec3::select(neg, self.min, self.max);
+        let tn = (near - ray.origin) * ray.inv_dir;
+        let tf = (far - ray.origin) * ray.inv_dir;
+        let (mut t0, mut t1) = (t_min, t_max);
+        for axis in 0..3 {
+            if tn[axis] > t0 {
+                t0 = tn[axis];
+            }
+            if tf[axis] < t1 {
+                t1 = tf[axis];
+            }
+        }
+        let t1 = robust::widen_up(t1);
+        (t0 <= t1).then_some((t0, t1))
     }
 }

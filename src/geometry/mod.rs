@@ -7,12 +7,14 @@
 mod aabb;
 mod mesh;
 mod ray;
+pub mod robust;
 mod sphere;
 mod triangle;
 
 pub use aabb::Aabb;
 pub use mesh::Mesh;
 pub use ray::{Ray, offset_ray_origin};
+pub use robust::SupportedRange;
 pub use sphere::Sphere;
 pub use triangle::Triangle;
 

@@ -11,6 +11,9 @@ pub struct Ray {
     pub inv_dir: Vec3,
     /// `1 / |dir|²`, which the sphere test would otherwise divide by twice per primitive.
     pub(crate) inv_len2: f32,
+    /// `|dir|`, so that the sphere test takes `|dir|·√Δ` instead of `√(|dir|²·Δ)`, a product that overflows or
+    /// underflows for long or short directions.
+    pub(crate) len: f32,
     /// Watertight triangle test constants (Woop, Benthin and Wald 2013): `[Sx, Sy, Sz]`.
     pub(crate) shear: [f32; 3],
     /// Axis permutation for the watertight test: `[kx, ky, kz]`, `kz` the dominant axis.
@@ -21,7 +24,8 @@ pub struct Ray {
 }
 
 impl Ray {
-    /// A ray from `origin` along `dir` (which must not be the zero vector).
+    /// A ray from `origin` along `dir` (which must not be the zero vector; the queries are exact for the range
+    /// of [`crate::geometry::SupportedRange`]).
     #[inline]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
         let a = dir.abs();
@@ -39,11 +43,13 @@ impl Ray {
             std::mem::swap(&mut kx, &mut ky);
         }
         let sz = 1.0 / dir[kz];
+        let len2 = dir.length_squared();
         Ray {
             origin,
             dir,
             inv_dir: dir.recip(),
-            inv_len2: 1.0 / dir.length_squared(),
+            inv_len2: 1.0 / len2,
+            len: len2.sqrt(),
             shear: [dir[kx] * sz, dir[ky] * sz, sz],
             axes: [kx as u8, ky as u8, kz as u8],
             leaves_prim: Self::NO_PRIM,

@@ -1,4 +1,4 @@
-use super::{Aabb, Ray, Vec3};
+use super::{Aabb, Ray, Vec3, robust};
 
 /// A sphere: the report's primitive.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,11 +15,13 @@ impl Sphere {
         Self { center, radius }
     }
 
-    /// Bounding box.
+    /// Bounding box: the exact box of the sphere grown by [`robust::SPHERE_BOUNDS_PAD`] of the radius, rounded
+    /// outward. Rounding `c ± r` to nearest could leave the box inside the sphere, and a ray starting inside
+    /// would then find the sphere outside its box; the padding is the absolute part of [`Sphere::intersect`]'s
+    /// error.
     #[inline]
     pub fn bounds(&self) -> Aabb {
-        let r = Vec3::splat(self.radius);
-        Aabb { min: self.center - r, max: self.center + r }
+        Aabb::from_point(self.center).grown(self.radius * (1.0 + robust::SPHERE_BOUNDS_PAD))
     }
 
     /// Nearest intersection distance in `(t_min, t_max)`, or `None`.
@@ -28,11 +30,19 @@ impl Sphere {
     /// Akenine-Möller, "Precision Improvements for Ray/Sphere Intersection", Ray Tracing Gems (2019), ch. 7:
     /// the discriminant is computed as `r² − |f − (b'/a) d|²` (no cancellation of two large squares, so a
     /// small sphere far away is still hit), and the two roots as `q/a` and `c/q` with
-    /// `q = −(b' + sign(b') √(a·Δ))` (no cancellation between `−b'` and the root).
+    /// `q = −(b' + sign(b') |d| √Δ)` (no cancellation between `−b'` and the root; `|d|·√Δ` rather than
+    /// `√(a·Δ)`, which overflows for long directions and underflows for short ones).
+    ///
+    /// Error (notation of [`robust`]): `f = o − c` rounds with `u·|oᵢ − cᵢ| ≤ u(|dᵢ||t| + r)` per axis; from
+    /// there `b'` and `b'/a` carry `γ₅`, and the perpendicular offset `l` per axis `u|fᵢ| + γ₆|dᵢ||b'/a|`, whose
+    /// component along `d` changes `|l|²` only to second order: so the discriminant is that of a sphere moved
+    /// by `γ₇(|dᵢ||t| + r)` per axis, with `γ₃·r` more from rounding `r² − |l|²`. The root adds no cancellation
+    /// (`q`, `γ₃`); `c = |f|² − r²` cancels only when the origin is near the surface, by `γ₄(|f|² + r²)`,
+    /// an error of `γ₄·r` in the radius. Per axis the hit point is therefore within `γ₈|dᵢ||t̂|` of the
+    /// sphere's box grown by about `9u·r`: [`robust::PRIMITIVE_T_ERROR`] and [`robust::SPHERE_BOUNDS_PAD`].
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<f32> {
         let f = ray.origin - self.center;
-        let a = ray.dir.length_squared();
         let b = f.dot(ray.dir); // b' = b / 2
         let r2 = self.radius * self.radius;
         let l = f - ray.dir * (b * ray.inv_len2);
@@ -41,7 +51,7 @@ impl Sphere {
             return None;
         }
         let c = f.length_squared() - r2;
-        let q = -(b + (a * disc).sqrt().copysign(b));
+        let q = -(b + (ray.len * disc.sqrt()).copysign(b));
         let (t0, t1) = if q == 0.0 {
             (0.0, 0.0)
         } else {

@@ -1,4 +1,4 @@
-use super::{Aabb, Ray, Vec3};
+use super::{Aabb, Ray, Vec3, robust};
 
 /// A triangle with its three vertices in world space, the form the traversal tests (the mesh keeps the shared
 /// vertex arrays, normals and indices).
@@ -25,10 +25,12 @@ impl Triangle {
         Self { v: [a, b, c] }
     }
 
-    /// Bounding box.
+    /// Bounding box: the vertices' box grown by [`robust::TRIANGLE_BOUNDS_PAD`] of its longest side (the absolute
+    /// part of [`Triangle::intersect`]'s error).
     #[inline]
     pub fn bounds(&self) -> Aabb {
-        Aabb { min: self.v[0].min(self.v[1]).min(self.v[2]), max: self.v[0].max(self.v[1]).max(self.v[2]) }
+        let b = Aabb { min: self.v[0].min(self.v[1]).min(self.v[2]), max: self.v[0].max(self.v[1]).max(self.v[2]) };
+        b.grown((b.max - b.min).max_element() * robust::TRIANGLE_BOUNDS_PAD)
     }
 
     /// Geometric normal (unit length, by the counter-clockwise winding); zero for a degenerate triangle.
@@ -42,6 +44,21 @@ impl Triangle {
     /// a shared edge or vertex hits at least one of the triangles. We chose it over Möller–Trumbore, which is
     /// slightly cheaper but lets rays slip through shared edges: with sphere-per-vertex scenes the triangle
     /// paths are secondary, and cracks in a Cornell box are visible.
+    ///
+    /// The edge functions are first evaluated in single precision as a filter: rounding is monotone, so a
+    /// strictly negative value means the exact one is negative too, and mixed strict signs reject exactly.
+    /// The few rays that pass (those crossing the triangle's projection) get the edge functions again in double
+    /// precision, where the products of two `f32` are exact and each difference rounds once, so their signs
+    /// are exact (this replaces the paper's double-precision fallback for zeros), and the hit distance as the
+    /// barycentric combination of the vertex depths. Single-precision barycentrics lose their accuracy
+    /// where the triangle is seen edge-on, and the distance computed from them with it.
+    ///
+    /// Error (notation of [`robust`]): the sheared vertices are those of the exact triangle moved by at most
+    /// `γ₂|vₖ − oₖ| + γ₅|vₖz − oₖz|·|dₖ/dₖz| ≤ γ₇(|dₖ||t| + extent)` per axis (`|dₖ| ≤ |dₖz|`), and the ray the test
+    /// sees runs along `d` within `γ₁` per component; the decision and the distance are exact for those, up to
+    /// `2⁻⁵⁰` of the largest vertex depth, and the distance rounds once more to `f32`. Per axis the hit point is
+    /// thus within `γ₁₀|dᵢ||t̂|` of the triangle's box grown by `γ₈·extent`: [`robust::PRIMITIVE_T_ERROR`] and
+    /// [`robust::TRIANGLE_BOUNDS_PAD`], for every angle between the ray and the plane.
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriangleHit> {
         let [kx, ky, kz] = ray.axes.map(usize::from);
@@ -55,17 +72,16 @@ impl Triangle {
         let by = b[ky] - sy * b[kz];
         let cx = c[kx] - sx * c[kz];
         let cy = c[ky] - sy * c[kz];
-        let mut u = cx * by - cy * bx;
-        let mut v = ax * cy - ay * cx;
-        let mut w = bx * ay - by * ax;
-        // On an edge the single-precision products can cancel exactly; recompute in double precision so the
-        // sign decision is exact there (section 3 of the paper).
-        if u == 0.0 || v == 0.0 || w == 0.0 {
-            let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
-            u = (cx * by - cy * bx) as f32;
-            v = (ax * cy - ay * cx) as f32;
-            w = (bx * ay - by * ax) as f32;
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
         }
+        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
         if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
             return None;
         }
@@ -73,15 +89,13 @@ impl Triangle {
         if det == 0.0 {
             return None;
         }
-        let az = sz * a[kz];
-        let bz = sz * b[kz];
-        let cz = sz * c[kz];
-        let t_scaled = u * az + v * bz + w * cz;
         let inv_det = 1.0 / det;
-        let t = t_scaled * inv_det;
+        let (b0, b1, b2) = (u * inv_det, v * inv_det, w * inv_det);
+        let depth = |p: Vec3| f64::from(sz * p[kz]);
+        let t = (b0 * depth(a) + b1 * depth(b) + b2 * depth(c)) as f32;
         if !(t > t_min && t < t_max) {
             return None;
         }
-        Some(TriangleHit { t, u: v * inv_det, v: w * inv_det })
+        Some(TriangleHit { t, u: b1 as f32, v: b2 as f32 })
     }
 }

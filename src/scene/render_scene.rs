@@ -1,6 +1,6 @@
 use super::{CameraDesc, Geometry, Material, PointLight, Scene};
 use crate::accel::{self, AccelError, AccelParams, AccelStats, Accelerator};
-use crate::geometry::{Sphere, Vec3};
+use crate::geometry::{Sphere, SupportedRange, Vec3};
 use std::time::Instant;
 
 /// A scene ready to render: flat geometry, the built acceleration structure, lights and materials.
@@ -41,6 +41,12 @@ impl RenderScene {
             g.meshes.push(m.mesh);
             g.mesh_materials.push(m.material);
         }
+        // Queries are exact only within the supported range (see `geometry::robust`).
+        let smallest_radius =
+            g.spheres.iter().fold(f32::INFINITY, |m, s| if s.radius < m || s.radius.is_nan() { s.radius } else { m });
+        let points: Vec<Vec3> =
+            std::iter::once(scene.camera.position).chain(scene.point_lights.iter().map(|l| l.position)).collect();
+        SupportedRange::check(&g.bounds(), smallest_radius, &points).map_err(AccelError::OutOfRange)?;
         let area_lights = scene
             .spheres
             .iter()

@@ -1,0 +1,126 @@
+//! The robust slab test of several boxes at once, for the wide BVH traversal (`bvh.rs`): per-ray constants
+//! computed once, then one test per group of four child boxes stored transposed (min x, min y, min z, max x,
+//! max y, max z, one lane per box). Wider SIMD paths use the same constants and the same rules.
+//!
+//! The rules (Williams et al. 2005; Ize, "Robust BVH Ray Traversal", JCGT 2013; the bounds in
+//! [`crate::geometry::robust`]):
+//! - each slab is entered at the plane facing the ray, chosen once per ray by the sign of the reciprocal
+//!   direction, so no per-box min/max is needed;
+//! - a zero direction component with the origin on a slab plane gives `0 · ∞ = NaN`, which must not constrain
+//!   the interval: the possibly-NaN operand comes first in every `max`/`min` (SSE's `maxps`/`minps` and Rust's
+//!   `f32::max`/`min` then return the other operand), so a ray lying in a box face still enters the box;
+//! - every exit, and the end of the interval, is widened by [`T_SLACK`] of its magnitude. For queries with
+//!   `t_min ≥ 0` a negative exit culls the box whatever its widening, so the widening is a plain factor
+//!   `1 + T_SLACK`, folded into the reciprocals used for the far planes (no multiplication on the path from one
+//!   node to the next). Queries with a negative `t_min` widen `t + |t|·T_SLACK` after the minimum instead.
+
+use crate::geometry::Ray;
+use crate::geometry::robust::{T_SLACK, widen_up};
+use glam::Vec4;
+
+/// Per-ray constants of the four-box slab test.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct WideRay {
+    /// Plane (0–5) a slab is entered at, per axis: min for a positive direction, max for a negative one.
+    near: [usize; 3],
+    /// Plane a slab is left at.
+    far: [usize; 3],
+    /// Origin, one splat per axis.
+    o: [Vec4; 3],
+    /// Reciprocal direction, one splat per axis.
+    inv: [Vec4; 3],
+    /// Reciprocal direction for the far planes: scaled by `1 + T_SLACK` for non-negative queries.
+    inv_far: [Vec4; 3],
+}
+
+impl WideRay {
+    /// The constants of `ray`, for queries with a non-negative `t_min` (`SIGNED == false`) or any `t_min`.
+    #[inline(always)]
+    pub(crate) fn new<const SIGNED: bool>(ray: &Ray) -> Self {
+        let neg = ray.inv_dir.cmplt(crate::geometry::Vec3::ZERO);
+        let near = [0, 1, 2].map(|a| if neg.test(a) { a + 3 } else { a });
+        let far = [0, 1, 2].map(|a| if neg.test(a) { a } else { a + 3 });
+        let far_scale = if SIGNED { 1.0 } else { 1.0 + T_SLACK };
+        WideRay {
+            near,
+            far,
+            o: ray.origin.to_array().map(Vec4::splat),
+            inv: ray.inv_dir.to_array().map(Vec4::splat),
+            inv_far: (ray.inv_dir * far_scale).to_array().map(Vec4::splat),
+        }
+    }
+
+    /// The end of the interval boxes are compared with, for the best distance `t_best`: widened here for
+    /// non-negative queries, after the minimum in [`WideRay::test4`] for signed ones.
+    #[inline(always)]
+    pub(crate) fn limit<const SIGNED: bool>(t_best: f32) -> Vec4 {
+        Vec4::splat(if SIGNED { t_best } else { widen_up(t_best) })
+    }
+
+    /// Tests four boxes against the interval from `t_lo` (the query's `t_min`, splat) to `t_hi` (from
+    /// [`WideRay::limit`]): the entry distances, and a mask with bit `k` set when box `k` is hit.
+    #[inline(always)]
+    pub(crate) fn test4<const SIGNED: bool>(&self, p: &[Vec4; 6], t_lo: Vec4, t_hi: Vec4) -> (Vec4, u32) {
+        let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
+        let enter = ((p[near[2]] - o[2]) * inv[2])
+            .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
+        let mut exit = ((p[far[2]] - o[2]) * inv_far[2])
+            .min(((p[far[1]] - o[1]) * inv_far[1]).min(((p[far[0]] - o[0]) * inv_far[0]).min(t_hi)));
+        if SIGNED {
+            // t + |t|·T_SLACK; an exit of −∞ (an unused slot) becomes NaN and, compared below, culls as it should.
+            exit += exit.abs() * T_SLACK;
+        }
+        (enter, enter.cmple(exit).bitmask())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+
+    /// Planes of four copies of one box.
+    fn planes(min: Vec3, max: Vec3) -> [Vec4; 6] {
+        [min.x, min.y, min.z, max.x, max.y, max.z].map(Vec4::splat)
+    }
+
+    fn hit<const SIGNED: bool>(ray: &Ray, min: Vec3, max: Vec3, t_min: f32, t_max: f32) -> bool {
+        let w = WideRay::new::<SIGNED>(ray);
+        w.test4::<SIGNED>(&planes(min, max), Vec4::splat(t_min), WideRay::limit::<SIGNED>(t_max)).1 == 0b1111
+    }
+
+    #[test]
+    fn rays_in_a_face_plane_enter_the_box_for_either_sign_of_zero() {
+        let (min, max) = (Vec3::ZERO, Vec3::ONE);
+        for zero in [0.0f32, -0.0] {
+            for x in [0.0f32, 1.0] {
+                let ray = Ray::new(Vec3::new(x, 0.5, -1.0), Vec3::new(zero, 0.0, 1.0));
+                assert!(hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "x = {x}, zero = {zero}");
+                assert!(hit::<true>(&ray, min, max, -5.0, f32::INFINITY), "x = {x}, zero = {zero}");
+            }
+            let outside = Ray::new(Vec3::new(1.5, 0.5, -1.0), Vec3::new(zero, 0.0, 1.0));
+            assert!(!hit::<false>(&outside, min, max, 0.0, f32::INFINITY));
+        }
+    }
+
+    #[test]
+    fn boxes_behind_the_origin_are_found_by_signed_queries_only() {
+        let (min, max) = (Vec3::new(-1.0, -1.0, -3.0), Vec3::new(1.0, 1.0, -2.0));
+        let ray = Ray::new(Vec3::ZERO, Vec3::Z);
+        assert!(!hit::<false>(&ray, min, max, 0.0, f32::INFINITY));
+        assert!(hit::<true>(&ray, min, max, -10.0, f32::INFINITY));
+        assert!(!hit::<true>(&ray, min, max, -1.0, f32::INFINITY));
+        // The exit at t = -2 is widened towards the origin, so an interval starting just after it keeps the box.
+        assert!(hit::<true>(&ray, min, max, -2.0 * (1.0 - 0.5 * T_SLACK), f32::INFINITY));
+    }
+
+    #[test]
+    fn unused_slots_are_never_hit() {
+        let (min, max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for d in [Vec3::ONE, -Vec3::ONE, Vec3::X, Vec3::new(-0.0, 1.0, 0.0)] {
+            let ray = Ray::new(Vec3::ZERO, d);
+            assert!(!hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "{d}");
+            assert!(!hit::<true>(&ray, min, max, f32::NEG_INFINITY, f32::INFINITY), "{d}");
+        }
+    }
+}
