@@ -21,7 +21,6 @@ use super::slab::WideRay;
 use super::{
     AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, Nearest, ParamSpec, PrimitiveSet, TraversalCounters,
 };
-use crate::geometry::robust::widen_up;
 use crate::geometry::{Aabb, Ray, Vec3};
 use rayon::prelude::*;
 
@@ -732,13 +731,16 @@ impl Bvh {
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
         let root = self.nodes.root?;
-        root.bounds.intersect_ray(ray, t_min, t_max)?;
+        // A wide root's own box is not tested: its children's tests reject a ray that misses it as well.
+        if root.count > 0 {
+            root.bounds.intersect_ray(ray, t_min, t_max)?;
+        }
         let wide = &self.nodes.wide[..];
         let mut best = Nearest::new(t_max);
         // The interval's end as the boxes see it, and as popped entries are compared with: both widened, so that a
         // box holding a hit at exactly the best distance (a tie the rule may still prefer) is not culled.
         let mut t_hi = WideRay::limit::<SIGNED>(t_max);
-        let mut t_pop = widen_up(t_max);
+        let mut t_pop = WideRay::pop_limit::<SIGNED>(t_max);
         // Left uninitialised: zeroing the stack per query cost about 4 % of the render (perf, sphereflake level 5).
         // Each level leaves at most WIDTH − 1 entries, and pushes WIDTH before popping one.
         let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; WIDTH * MAX_DEPTH];
@@ -747,7 +749,7 @@ impl Bvh {
         let (mut first, mut count) = (root.first, root.count);
         let slab = WideRay::new::<SIGNED>(ray);
         let t_lo = glam::Vec4::splat(t_min);
-        let (mut visited, mut tests) = (1u64, 0u64);
+        let (mut visited, mut tests) = (u64::from(root.count > 0), 0u64);
         loop {
             if count > 0 {
                 let start = first as usize;
@@ -761,7 +763,7 @@ impl Bvh {
                         }
                         if best.offer(id, h) {
                             t_hi = WideRay::limit::<SIGNED>(best.t);
-                            t_pop = widen_up(best.t);
+                            t_pop = WideRay::pop_limit::<SIGNED>(best.t);
                         }
                     }
                 }
@@ -809,7 +811,7 @@ impl Bvh {
                 if sp == 0 {
                     c.nodes_visited += visited;
                     c.intersection_tests += tests;
-                    return best.hit;
+                    return best.hit();
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written by the pushes above before `sp` was raised past them.

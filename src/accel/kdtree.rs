@@ -687,7 +687,8 @@ impl KdTree {
         if let Some((mut t0, mut t1)) = root {
             // The interval widened by `T_SLACK` of its magnitude (the primitive tests' error and the split
             // distance's, see `robust`), kept up to date next to it so the widening is off the per-node critical
-            // path: a ray passing a split plane within the slack visits both children.
+            // path: a ray passing a split plane within the slack visits both children. (`t1` is never −∞ and `t0`
+            // only +∞ for a child the ray never reaches, whose NaN widening then just visits both sides.)
             let mut t1w = widen_up(t1);
             let mut t0w = widen_down(t0);
             // Per-axis ray constants as arrays: indexing a SIMD vector by a run-time axis goes through memory.
@@ -781,7 +782,7 @@ impl KdTree {
                     if sp == 0 {
                         counters.intersection_tests += tests;
                         counters.nodes_visited += visited;
-                        return best.hit;
+                        return best.hit();
                     }
                     sp -= 1;
                     // SAFETY: entries `0..sp` were all written by the push above before `sp` passed them.
@@ -799,7 +800,7 @@ impl KdTree {
         }
         counters.intersection_tests += tests;
         counters.nodes_visited += visited;
-        best.hit
+        best.hit()
     }
 
     /// Walks the tree from the root with each node's cell and depth, checking the structure (child indices in

@@ -129,10 +129,12 @@ pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
 /// distance, so that equally near primitives are still offered.
 #[derive(Clone, Copy, Debug)]
 pub struct Nearest {
-    /// The best hit so far.
-    pub hit: Option<Hit>,
-    /// Its distance, or the query's `t_max` before any hit.
+    /// Distance of the best hit, or the query's `t_max` before any hit.
     pub t: f32,
+    /// Primitive of the best hit (`u32::MAX` before any), then its surface parameters.
+    prim: u32,
+    u: f32,
+    v: f32,
     limit: f32,
 }
 
@@ -140,7 +142,7 @@ impl Nearest {
     /// No hit yet, in an interval ending at `t_max`.
     #[inline(always)]
     pub fn new(t_max: f32) -> Self {
-        Self { hit: None, t: t_max, limit: t_max }
+        Self { t: t_max, prim: u32::MAX, u: 0.0, v: 0.0, limit: t_max }
     }
 
     /// The `t_max` to pass to the next primitive test.
@@ -149,18 +151,21 @@ impl Nearest {
         self.limit
     }
 
-    /// Offers a hit of primitive `prim` at `(t, u, v)` (with `t < self.limit()`); returns whether it became the
-    /// best.
+    /// The best hit, if any.
+    #[inline(always)]
+    pub fn hit(&self) -> Option<Hit> {
+        (self.prim != u32::MAX).then_some(Hit { t: self.t, prim: self.prim, u: self.u, v: self.v })
+    }
+
+    /// Offers a hit of primitive `prim` at `(t, u, v)`, with `t < self.limit()`; returns whether it became the
+    /// best. (Such a `t` is at most the best distance, so it is better when smaller or of a lower index; before
+    /// any hit the index is `u32::MAX`.)
     #[inline(always)]
     pub fn offer(&mut self, prim: u32, (t, u, v): (f32, f32, f32)) -> bool {
-        let better = match self.hit {
-            None => true,
-            Some(h) => t < h.t || (t == h.t && prim < h.prim),
-        };
+        let better = t < self.t || prim < self.prim;
         if better {
-            self.hit = Some(Hit { t, prim, u, v });
-            self.t = t;
-            self.limit = crate::geometry::robust::next_up(t);
+            (self.t, self.prim, self.u, self.v) = (t, prim, u, v);
+            self.limit = crate::geometry::robust::next_up_finite(t);
         }
         better
     }

@@ -37,7 +37,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for BruteForce {
             }
         }
         c.intersection_tests += u64::from(self.count);
-        best.hit
+        best.hit()
     }
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {

@@ -51,10 +51,17 @@ impl WideRay {
     }
 
     /// The end of the interval boxes are compared with, for the best distance `t_best`: widened here for
-    /// non-negative queries, after the minimum in [`WideRay::test4`] for signed ones.
+    /// non-negative queries (a plain factor: a negative end leaves no interval), after the minimum in
+    /// [`WideRay::test4`] for signed ones.
     #[inline(always)]
     pub(crate) fn limit<const SIGNED: bool>(t_best: f32) -> Vec4 {
-        Vec4::splat(if SIGNED { t_best } else { widen_up(t_best) })
+        Vec4::splat(if SIGNED { t_best } else { t_best * (1.0 + T_SLACK) })
+    }
+
+    /// The best distance popped entries are compared with: widened like [`WideRay::limit`].
+    #[inline(always)]
+    pub(crate) fn pop_limit<const SIGNED: bool>(t_best: f32) -> f32 {
+        if SIGNED { widen_up(t_best) } else { t_best * (1.0 + T_SLACK) }
     }
 
     /// Tests four boxes against the interval from `t_lo` (the query's `t_min`, splat) to `t_hi` (from

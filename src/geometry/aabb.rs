@@ -84,13 +84,13 @@ impl Aabb {
         }
     }
 
-    /// A box containing this one grown by `pad` on every side in exact arithmetic: the subtraction and addition
-    /// round, so each corner moves by a further `4u` of its magnitude (which also covers the rounding of the
-    /// pad). Infinite corners stay infinite and NaN stays NaN.
+    /// A box containing this one grown by `pad` (per axis) on every side in exact arithmetic: the subtraction
+    /// and addition round, so each corner moves by a further `4u` of its magnitude (which also covers the
+    /// rounding of the pad). Infinite corners stay infinite and NaN stays NaN.
     #[inline]
-    pub fn grown(&self, pad: f32) -> Aabb {
+    pub fn grown(&self, pad: Vec3) -> Aabb {
         const U4: f32 = 4.0 * robust::UNIT_ROUNDOFF;
-        let q = Vec3::splat(pad * (1.0 + U4));
+        let q = pad * (1.0 + U4);
         let ulps = |p: Vec3| p.abs().min(Vec3::splat(f32::MAX)) * U4;
         Aabb { min: self.min - (q + ulps(self.min)), max: self.max + (q + ulps(self.max)) }
     }
@@ -115,24 +115,15 @@ impl Aabb {
     /// Each slab is entered at the plane facing the ray, chosen by the sign of the reciprocal direction (so a
     /// `-0` component counts as negative). A zero component with the origin on that slab's plane gives
     /// `0 · ∞ = NaN`, which must leave the slab unconstrained (the ray lies in the plane, which the closed box
-    /// contains): the comparisons `t > t0` and `t < t1` are false for NaN and keep the other bound.
+    /// contains): the possibly-NaN operand comes first in `max`/`min`, which then return the other one (SSE's
+    /// `maxps`/`minps`, and `f32::max`/`min` on other targets).
     #[inline(always)]
     pub fn intersect_ray(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32)> {
         let neg = ray.inv_dir.cmplt(Vec3::ZERO);
         let near = Vec3::select(neg, self.max, self.min);
         let far = Vec3::select(neg, self.min, self.max);
-        let tn = (near - ray.origin) * ray.inv_dir;
-        let tf = (far - ray.origin) * ray.inv_dir;
-        let (mut t0, mut t1) = (t_min, t_max);
-        for axis in 0..3 {
-            if tn[axis] > t0 {
-                t0 = tn[axis];
-            }
-            if tf[axis] < t1 {
-                t1 = tf[axis];
-            }
-        }
-        let t1 = robust::widen_up(t1);
+        let t0 = ((near - ray.origin) * ray.inv_dir).max(Vec3::splat(t_min)).max_element();
+        let t1 = robust::widen_up(((far - ray.origin) * ray.inv_dir).min(Vec3::splat(t_max)).min_element());
         (t0 <= t1).then_some((t0, t1))
     }
 }

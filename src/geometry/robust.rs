@@ -34,16 +34,21 @@ pub const fn gamma(n: u32) -> f32 {
 }
 
 /// Relative part of the error of a reported hit distance, per axis (see the module documentation): the sphere
-/// test's bound is `γ₈`, the triangle test's `γ₁₁` (derived with each), rounded up to a power of two.
+/// test's bound is `γ₈`, the triangle test's `γ₉` (derived with each), rounded up to a power of two.
 pub const PRIMITIVE_T_ERROR: f32 = 16.0 * UNIT_ROUNDOFF;
 
 /// Padding of a sphere's box, relative to its radius: the absolute part of the sphere test's error (`γ₈·r`,
 /// see [`crate::geometry::Sphere::intersect`]), doubled.
 pub const SPHERE_BOUNDS_PAD: f32 = 16.0 * UNIT_ROUNDOFF;
 
-/// Padding of a triangle's box, relative to its longest side: the absolute part of the triangle test's error
-/// (`γ₈·extent`, see [`crate::geometry::Triangle::intersect`]), doubled.
-pub const TRIANGLE_BOUNDS_PAD: f32 = 16.0 * UNIT_ROUNDOFF;
+/// Padding of a triangle's box on each axis, relative to the box's side on that axis and to its longest side:
+/// the absolute part of the triangle test's error on axis `i`, `γ₂·sideᵢ + γ₅·longest` (see
+/// [`crate::geometry::Triangle::intersect`]), rounded up. A flat box (a floor, a wall) thus grows by less than the
+/// distance shading moves a ray's origin off the surface (`16u` of the largest coordinate), so the rays it spawns
+/// do not start inside the box of the triangle they leave.
+pub const TRIANGLE_PAD_SIDE: f32 = 4.0 * UNIT_ROUNDOFF;
+/// See [`TRIANGLE_PAD_SIDE`].
+pub const TRIANGLE_PAD_LONGEST: f32 = 6.0 * UNIT_ROUNDOFF;
 
 /// Relative widening of every computed exit parameter (box, cell, split interval) and of the best distance a
 /// box is compared with: `PRIMITIVE_T_ERROR + γ₃ + u` (20 u) for boxes that contain a reported hit, and Ize's
@@ -53,21 +58,21 @@ pub const T_SLACK: f32 = 32.0 * UNIT_ROUNDOFF;
 
 const _: () = assert!(T_SLACK >= PRIMITIVE_T_ERROR + gamma(3) + UNIT_ROUNDOFF && T_SLACK >= 2.0 * gamma(3));
 
-/// `t` moved away from the start of the ray's parameter line by [`T_SLACK`] of its magnitude: `t·(1 ± T_SLACK)`,
-/// the sign chosen so the result is never smaller. Infinities stay, NaN stays NaN.
+/// `t + |t|·T_SLACK`: `t` moved up by [`T_SLACK`] of its magnitude (never smaller). `+∞` stays; `−∞` becomes NaN,
+/// which every comparison rejects, as it should: an exit of `−∞` means the box is missed.
 #[inline(always)]
 pub fn widen_up(t: f32) -> f32 {
-    t * (1.0 + T_SLACK.copysign(t))
+    t + t.abs() * T_SLACK
 }
 
-/// `t` moved down by [`T_SLACK`] of its magnitude (never larger).
+/// `t − |t|·T_SLACK`: `t` moved down by [`T_SLACK`] of its magnitude (never larger). `−∞` stays; `+∞` becomes NaN.
 #[inline(always)]
 pub fn widen_down(t: f32) -> f32 {
-    t * (1.0 - T_SLACK.copysign(t))
+    t - t.abs() * T_SLACK
 }
 
 /// The next float above `x` (`x` itself for `+∞` and NaN). Written out because `f32::next_up` is newer than
-/// the crate's minimum Rust version.
+/// the crate's minimum Rust version; [`next_up_finite`] is the branch-free form for finite `x`.
 #[inline]
 pub fn next_up(x: f32) -> f32 {
     if x.is_nan() || x == f32::INFINITY {
@@ -78,6 +83,13 @@ pub fn next_up(x: f32) -> f32 {
     }
     let b = x.to_bits();
     f32::from_bits(if x > 0.0 { b + 1 } else { b - 1 })
+}
+
+/// The next float above a finite `x`, without branches: `+0` is added first so that `−0` steps up from `+0`.
+#[inline(always)]
+pub fn next_up_finite(x: f32) -> f32 {
+    let b = (x + 0.0).to_bits();
+    f32::from_bits(if x >= 0.0 { b + 1 } else { b - 1 })
 }
 
 /// The next float below `x` (`x` itself for `−∞` and NaN).
@@ -171,6 +183,9 @@ mod tests {
             assert!(f64::from(up) > f64::from(x) && f64::from(down) < f64::from(x));
             // Nothing in between.
             assert_eq!(next_down(up), if x == 0.0 { 0.0 } else { x });
+            if x.is_finite() && x != f32::MAX {
+                assert_eq!(next_up_finite(x).to_bits(), up.to_bits(), "{x}");
+            }
         }
         assert_eq!(next_up(f32::INFINITY), f32::INFINITY);
         assert_eq!(next_up(-f32::MAX), -next_down(f32::MAX));
@@ -179,11 +194,12 @@ mod tests {
 
     #[test]
     fn widening_moves_outward_for_every_sign() {
-        for t in [1.0f32, -1.0, 1e30, -1e30, 0.0, f32::INFINITY, f32::NEG_INFINITY] {
+        for t in [1.0f32, -1.0, 1e30, -1e30, 0.0, 1e-40, -1e-40] {
             assert!(widen_up(t) >= t && widen_down(t) <= t, "{t}");
         }
         assert!(widen_up(2.0) > 2.0 && widen_up(-2.0) > -2.0 && widen_down(-2.0) < -2.0);
-        assert!(widen_up(f32::NAN).is_nan());
+        assert_eq!((widen_up(f32::INFINITY), widen_down(f32::NEG_INFINITY)), (f32::INFINITY, f32::NEG_INFINITY));
+        assert!(widen_up(f32::NEG_INFINITY).is_nan() && widen_down(f32::INFINITY).is_nan());
     }
 
     /// The box tests ignore a NaN slab parameter (a zero direction component on a slab plane) by putting it first

@@ -21,7 +21,7 @@ impl Sphere {
     /// error.
     #[inline]
     pub fn bounds(&self) -> Aabb {
-        Aabb::from_point(self.center).grown(self.radius * (1.0 + robust::SPHERE_BOUNDS_PAD))
+        Aabb::from_point(self.center).grown(Vec3::splat(self.radius * (1.0 + robust::SPHERE_BOUNDS_PAD)))
     }
 
     /// Nearest intersection distance in `(t_min, t_max)`, or `None`.

@@ -25,12 +25,13 @@ impl Triangle {
         Self { v: [a, b, c] }
     }
 
-    /// Bounding box: the vertices' box grown by [`robust::TRIANGLE_BOUNDS_PAD`] of its longest side (the absolute
-    /// part of [`Triangle::intersect`]'s error).
+    /// Bounding box: the vertices' box grown by the absolute part of [`Triangle::intersect`]'s error (see
+    /// [`robust::TRIANGLE_PAD_SIDE`]).
     #[inline]
     pub fn bounds(&self) -> Aabb {
         let b = Aabb { min: self.v[0].min(self.v[1]).min(self.v[2]), max: self.v[0].max(self.v[1]).max(self.v[2]) };
-        b.grown((b.max - b.min).max_element() * robust::TRIANGLE_BOUNDS_PAD)
+        let side = b.max - b.min;
+        b.grown(side * robust::TRIANGLE_PAD_SIDE + Vec3::splat(side.max_element() * robust::TRIANGLE_PAD_LONGEST))
     }
 
     /// Geometric normal (unit length, by the counter-clockwise winding); zero for a degenerate triangle.
@@ -53,12 +54,13 @@ impl Triangle {
     /// barycentric combination of the vertex depths. Single-precision barycentrics lose their accuracy
     /// where the triangle is seen edge-on, and the distance computed from them with it.
     ///
-    /// Error (notation of [`robust`]): the sheared vertices are those of the exact triangle moved by at most
-    /// `γ₂|vₖ − oₖ| + γ₅|vₖz − oₖz|·|dₖ/dₖz| ≤ γ₇(|dₖ||t| + extent)` per axis (`|dₖ| ≤ |dₖz|`), and the ray the test
-    /// sees runs along `d` within `γ₁` per component; the decision and the distance are exact for those, up to
-    /// `2⁻⁵⁰` of the largest vertex depth, and the distance rounds once more to `f32`. Per axis the hit point is
-    /// thus within `γ₁₀|dᵢ||t̂|` of the triangle's box grown by `γ₈·extent`: [`robust::PRIMITIVE_T_ERROR`] and
-    /// [`robust::TRIANGLE_BOUNDS_PAD`], for every angle between the ray and the plane.
+    /// Error (notation of [`robust`]): on axis `k` the sheared vertices are those of the exact triangle moved by
+    /// at most `γ₂|vₖ − oₖ| + γ₅|vₖz − oₖz|·|dₖ/dₖz|` (`kz` the dominant axis, `|dₖ| ≤ |dₖz|`), and the ray the
+    /// test sees runs along `d` within `γ₁` per component; the decision and the distance are exact for those, up
+    /// to `2⁻⁵⁰` of the largest vertex depth, and the distance rounds once more to `f32`. With
+    /// `|vₖ − oₖ| ≤ |dₖ||t| + sideₖ`, the hit point is within `γ₉|dₖ||t̂|` (relative: [`robust::PRIMITIVE_T_ERROR`])
+    /// of the triangle's box grown by `γ₂·sideₖ + γ₅·longest side` (absolute: the box's padding), for every angle
+    /// between the ray and the plane.
     #[inline(always)]
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriangleHit> {
         let [kx, ky, kz] = ray.axes.map(usize::from);

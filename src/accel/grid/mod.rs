@@ -27,9 +27,8 @@
 //!
 //! **Robustness.** Cell boundaries computed by the traversal and by the build round differently, and the primitive
 //! tests round too, so every primitive is also listed in the cells within a small margin of its bounds; a hit at
-//! a boundary is then found from either side. The walk starts from an entry point computed in double precision,
-//! so that its rounding does not grow with the distance of the origin; rays from so far away that the primitive
-//! tests' own rounding exceeds the margin take a thick walk (see `walk.rs`). Axes along which the ray moves by
+//! a boundary is then found from either side. Rays from so far away that the rounding relative to the distance
+//! along them (the primitive tests' and the entry point's) exceeds the margin take a thick walk (see `walk.rs`). Axes along which the ray moves by
 //! less than half the margin (zero, tiny or subnormal direction components) keep their cell, so no plane
 //! parameter is ever `0 · ∞`. Primitives whose bounds are not finite (or are empty) are kept in a side list
 //! that every ray tests, so the answer stays exact whatever the input.
@@ -104,8 +103,9 @@ pub struct UniformGrid {
     inv_cell: Vec3,
     /// Margin added around primitive bounds when listing them in cells.
     margin: Vec3,
-    /// The part of `margin` that is a fraction of the cell, left for the primitive tests' relative rounding.
-    margin_rel: Vec3,
+    /// Half the part of `margin` that is a fraction of the cell: the rounding relative to the distance along a
+    /// ray that a walk may have (see `walk.rs`), and the drift below which an axis counts as not moving.
+    half_margin_rel: Vec3,
     /// `offsets[c]..offsets[c + 1]` is cell `c`'s range in `refs`, for cell `c = x + nx·(y + ny·z)`.
     offsets: Vec<u32>,
     /// Primitive ids of all cells, each cell's ids ascending.
@@ -317,7 +317,7 @@ impl UniformGrid {
             cell: Vec3::ONE,
             inv_cell: Vec3::ONE,
             margin: Vec3::ZERO,
-            margin_rel: Vec3::ZERO,
+            half_margin_rel: Vec3::ZERO,
             offsets: vec![0, 0],
             refs: Vec::new(),
             occupied: vec![0],
@@ -400,8 +400,8 @@ impl UniformGrid {
         self.cell = ext / Vec3::new(res[0] as f32, res[1] as f32, res[2] as f32);
         self.inv_cell = self.cell.recip();
         let max_abs = self.bounds.min.abs().max(self.bounds.max.abs()).max_element();
-        self.margin_rel = self.cell * MARGIN_CELL_FRACTION;
-        self.margin = self.margin_rel + Vec3::splat(max_abs * MARGIN_COORD_ULPS);
+        self.half_margin_rel = self.cell * (0.5 * MARGIN_CELL_FRACTION);
+        self.margin = self.cell * MARGIN_CELL_FRACTION + Vec3::splat(max_abs * MARGIN_COORD_ULPS);
     }
 
     /// Number of cells.

@@ -4,25 +4,33 @@
 //!
 //! **Why the walk is exact.** A primitive hit at `t̂` lies, per axis `i`, within `PRIMITIVE_T_ERROR·|dᵢ||t̂|` of its
 //! (padded) box ([`crate::geometry::robust`]), and every cell within `margin` of that box lists it. The walk's own
-//! rounding is absolute and small: positions are relative to the grid's corner, the entry point is computed in
-//! double precision (one rounding, however far the origin), plane parameters relative to it. So as long as the
-//! relative part, `T_SLACK·|dᵢ|·max|t|` over the walk, fits in the margin's cell fraction, the cells the walk
-//! visits around parameter `t̂` list the primitive, and the walk may stop in a cell once its best hit lies before
-//! the cell's exit. Rays farther away (a thousand cells and more) take the thick walk instead.
+//! rounding is of the same two kinds: relative to the distance along the ray (the entry parameter and point, a
+//! few `u·|dᵢ||t|`, from however far away the ray comes) and absolute, a few `u` of the grid's extent (plane
+//! parameters relative to the entry point, resynchronised often). The absolute part is in the margin's
+//! coordinate term. As long as the relative part, within `WALK_T_ERROR·|dᵢ|·max|t|` over the walk, fits in half the
+//! margin's cell fraction, the cells the walk visits around parameter `t̂` list the primitive, and the walk may
+//! stop in a cell once its best hit lies before the cell's exit. Rays from farther away (a thousand cells and
+//! more) take the thick walk instead.
 
 use super::UniformGrid;
 use crate::accel::{Hit, Nearest, PrimitiveSet, TraversalCounters};
-use crate::geometry::robust::T_SLACK;
+use crate::geometry::robust::{PRIMITIVE_T_ERROR, UNIT_ROUNDOFF, gamma};
 use crate::geometry::{Ray, Vec3};
 use glam::Vec3Swizzles;
 
 /// Steps of the traversal between exact recomputations of the plane parameters.
 const RESYNC_STEPS: u64 = 8;
 
+/// The rounding of a walk relative to the distance along the ray: the primitive tests' `PRIMITIVE_T_ERROR`
+/// (16u), the entry parameter's `γ₃` and the entry point's `2u` (`o − corner + d·t`, on each axis relative to
+/// `|dᵢ||t|`), and `u` for adding the entry parameter back to a cell's exit: 22u, rounded up to 24u.
+const WALK_T_ERROR: f32 = 24.0 * UNIT_ROUNDOFF;
+const _: () = assert!(WALK_T_ERROR >= PRIMITIVE_T_ERROR + gamma(3) + 3.0 * UNIT_ROUNDOFF);
+
 /// What the walk does in each non-empty cell, and when it may stop.
 trait CellVisitor {
-    /// Tests the primitives `ids` of one cell.
-    fn visit(&mut self, ids: &[u32], c: &mut TraversalCounters);
+    /// Tests the primitives `ids` of one cell; returns [`CellVisitor::done`] for `t_next`.
+    fn visit(&mut self, ids: &[u32], t_next: f32, c: &mut TraversalCounters) -> bool;
     /// Whether the walk may stop, every cell not visited yet being entered at `t_next` or later.
     fn done(&self, t_next: f32) -> bool;
 }
@@ -67,7 +75,7 @@ struct Closest<'a, P: ?Sized> {
 
 impl<P: PrimitiveSet + ?Sized> CellVisitor for Closest<'_, P> {
     #[inline(always)]
-    fn visit(&mut self, ids: &[u32], c: &mut TraversalCounters) {
+    fn visit(&mut self, ids: &[u32], t_next: f32, c: &mut TraversalCounters) -> bool {
         for &i in ids {
             // Already tested in an earlier cell: its answer is already in `best`, and with the bound only
             // shrinking since, a miss then is a miss now.
@@ -79,13 +87,14 @@ impl<P: PrimitiveSet + ?Sized> CellVisitor for Closest<'_, P> {
                 self.best.offer(i, h);
             }
         }
+        self.done(t_next)
     }
 
     /// A hit before the next cells cannot be beaten by their primitives; one at or beyond their start may be
-    /// (or tied by a lower index).
+    /// (or tied by a lower index). Before any hit `best.t` is the interval's end.
     #[inline(always)]
     fn done(&self, t_next: f32) -> bool {
-        self.best.hit.is_some() && self.best.t < t_next
+        self.best.t < t_next
     }
 }
 
@@ -101,17 +110,18 @@ struct Any<'a, P: ?Sized> {
 
 impl<P: PrimitiveSet + ?Sized> CellVisitor for Any<'_, P> {
     #[inline(always)]
-    fn visit(&mut self, ids: &[u32], c: &mut TraversalCounters) {
+    fn visit(&mut self, ids: &[u32], _: f32, c: &mut TraversalCounters) -> bool {
         for &i in ids {
-            if self.hit {
-                return;
-            }
             if self.mailbox.seen(i) {
                 continue; // missed in an earlier cell
             }
             c.intersection_tests += 1;
-            self.hit = self.prims.intersect(i, self.ray, self.t_min, self.t_max).is_some();
+            if self.prims.intersect(i, self.ray, self.t_min, self.t_max).is_some() {
+                self.hit = true;
+                return true;
+            }
         }
+        false
     }
 
     #[inline(always)]
@@ -134,9 +144,11 @@ struct Start {
     span: f32,
     /// Entry point relative to the grid's corner.
     entry: Vec3,
-    /// Axes along which the ray moves by more than half the margin over the walk (the others keep their cell).
+    /// Axes along which the ray moves by more than half the margin over the walk (the others keep their cell;
+    /// a moving axis has a finite reciprocal within the supported range).
     moving: glam::BVec3A,
-    /// Relative rounding of the primitive tests along the walk, per axis, as a distance.
+    /// The rounding relative to the distance along the ray, on each axis, as a distance: the primitive tests'
+    /// and the walk's, within [`WALK_T_ERROR`] of `|dᵢ|` times the largest parameter of the walk.
     rho: Vec3,
 }
 
@@ -160,7 +172,7 @@ impl UniformGrid {
         let t_walk = best.t;
         let mut v = Closest { prims, ray, t_min, best, mailbox: Mailbox::new() };
         self.walk(ray, t_min, t_walk, c, &mut v);
-        v.best.hit
+        v.best.hit()
     }
 
     /// Any hit: the side list, then the cells, stopping at the first hit.
@@ -190,16 +202,14 @@ impl UniformGrid {
             return None;
         }
         let (t_enter, t_end) = self.bounds.intersect_ray(ray, t_min, t_max)?;
-        // `o − corner + d·t` in double precision: the difference of two floats and the product of two are exact
-        // there, so only the final rounding is left, relative to the entry point's own size.
-        let (o, corner, d) = (ray.origin.to_array(), self.bounds.min.to_array(), ray.dir.to_array());
-        let entry = Vec3::from_array(
-            [0, 1, 2].map(|a| ((f64::from(o[a]) - f64::from(corner[a])) + f64::from(d[a]) * f64::from(t_enter)) as f32),
-        );
+        // Relative to the grid's corner, so cell planes are simply `k · cell`. The rounding of the entry point is
+        // `u·|oᵢ − cornerᵢ| + u·|dᵢ t|` on axis `i`, which the relative allowance below covers: a far origin moves
+        // it along the ray, not off it.
+        let entry = ray.origin - self.bounds.min + ray.dir * t_enter;
         let span = t_end - t_enter;
         let adir = ray.dir.abs();
-        let moving = (adir * span).cmpgt(self.margin_rel * 0.5) & ray.inv_dir.is_finite_mask();
-        let rho = adir * (T_SLACK * t_enter.abs().max(t_end.abs()));
+        let moving = (adir * span).cmpgt(self.half_margin_rel);
+        let rho = adir * (WALK_T_ERROR * t_enter.abs().max(t_end.abs()));
         Some(Start { t_enter, span, entry, moving, rho })
     }
 
@@ -208,17 +218,8 @@ impl UniformGrid {
     #[inline(always)]
     fn walk<V: CellVisitor>(&self, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters, v: &mut V) {
         let Some(Start { t_enter, span, entry, moving, rho }) = self.start(ray, t_min, t_max) else { return };
-        if !rho.cmple(self.margin_rel * 0.5).all() {
+        if !rho.cmple(self.half_margin_rel).all() {
             return self.walk_thick(ray, &Start { t_enter, span, entry, moving, rho }, c, v);
-        }
-        if !moving.any() {
-            // A walk shorter than half the margin on every axis stays in its entry cell, as far as any list is
-            // concerned.
-            let idx = (entry * self.inv_cell).floor().max(Vec3::ZERO).min(self.res_f - Vec3::ONE);
-            let cu = self.cell_index(idx.x as u32, idx.y as u32, idx.z as u32);
-            c.nodes_visited += 1;
-            v.visit(&self.refs[self.offsets[cu] as usize..self.offsets[cu + 1] as usize], c);
-            return;
         }
         // The three axes are handled together in SIMD lanes: this avoids the unpredictable three-way branch of
         // the textbook loop.
@@ -231,13 +232,16 @@ impl UniformGrid {
         // Index of the next plane crossed on each axis; an axis that does not move never crosses one, and its
         // `next` stays infinite.
         let mut plane = idx + Vec3::select(pos, Vec3::ONE, Vec3::ZERO);
-        // `(plane · cell − entry) / d` is the parameter of that plane, relative to the entry (finite on moving
-        // axes, whose reciprocal is finite). Stepping adds `|cell / d|` to the axis stepped (one add on the
-        // loop's critical path); the exact value is recomputed from the plane index in every non-empty cell,
-        // where the exit parameter decides whether the walk stops, and every `RESYNC_STEPS` steps in between, so
-        // the rounding stays within a few ulps of the distance travelled in the grid.
-        let advance = Vec3::select(moving, (self.cell * ray.inv_dir).abs(), Vec3::ZERO);
-        let exact = |plane: Vec3| Vec3::select(moving, (plane * self.cell - entry) * ray.inv_dir, Vec3::INFINITY);
+        // `plane · slope + offset` is the parameter of that plane, relative to the entry: finite on moving axes,
+        // whose reciprocal is finite (the other lanes, possibly `0 · ∞`, are discarded). Stepping adds `|slope|`
+        // to the axis stepped (one add on the loop's critical path); the exact value is recomputed from the plane
+        // index in every non-empty cell, where the exit parameter decides whether the walk stops, and every
+        // `RESYNC_STEPS` steps in between, so the rounding stays within a few ulps of the distance travelled in
+        // the grid.
+        let slope = self.cell * ray.inv_dir;
+        let offset = -entry * ray.inv_dir;
+        let advance = Vec3::select(moving, slope.abs(), Vec3::ZERO);
+        let exact = |plane: Vec3| Vec3::select(moving, plane * slope + offset, Vec3::INFINITY);
         let mut next = exact(plane);
         // Cell-index change for each combination of axes stepped at once (ties step several).
         let (ny, nxy) = (self.res[0] as isize, self.res[0] as isize * self.res[1] as isize);
@@ -253,8 +257,7 @@ impl UniformGrid {
                 // The parameter where the ray leaves the cell: the nearest of the three next planes.
                 let t_exit = next.min_element();
                 let (lo, hi) = (self.offsets[cu] as usize, self.offsets[cu + 1] as usize);
-                v.visit(&self.refs[lo..hi], c);
-                if v.done(t_enter + t_exit) {
+                if v.visit(&self.refs[lo..hi], t_enter + t_exit, c) {
                     break;
                 }
                 // Also stops on NaN, and on an infinite exit (a ray that stays in this cell forever).
@@ -273,8 +276,8 @@ impl UniformGrid {
             let m = next.cmple(next.yzx()) & next.cmple(next.zxy());
             let axes = m.bitmask() as usize;
             // No axis is first only when a NaN (from a NaN or infinite origin) sits in `next`: such a ray hits
-            // nothing, and stopping guarantees termination. (At least one axis moves, so an infinite minimum
-            // still steps a moving axis and leaves the grid.)
+            // nothing, and stopping guarantees termination. (When no axis moves, every `next` is infinite and the
+            // exit tests above stop the walk within `RESYNC_STEPS` steps.)
             if axes == 0 {
                 break;
             }
@@ -289,10 +292,10 @@ impl UniformGrid {
         c.nodes_visited += visited;
     }
 
-    /// The thick walk, for rays along which the primitive tests' relative rounding (`rho`, a distance per axis)
-    /// exceeds what the margin absorbs: the 3D-DDA of the ray, visiting with each cell every cell within `rho` of
-    /// it (a block of `2k + 1` cells per axis, `k = ⌈rho / cell⌉`), each once: the block's new face layer at every
-    /// step. A primitive the tests see the ray hit lies within `rho` of the ray, so within the block of the cell
+    /// The thick walk, for rays along which the rounding relative to the distance (`rho`, a distance per axis)
+    /// exceeds what the margin absorbs: the 3D-DDA of the ray, visiting with each cell
+    /// every cell within `rho` of it (a block of `2k + 1` cells per axis, `k = ⌈rho / cell⌉`), each once: the
+    /// block's new face layer at every step. A primitive the tests see the ray hit lies within `rho` of the ray, so within the block of the cell
     /// the ray is in at that parameter; and no cell outside the blocks visited so far can be reached before the
     /// current cell's exit, so the walk still stops in the first cell whose exit follows the best hit.
     #[cold]
@@ -325,7 +328,9 @@ impl UniformGrid {
                         visited += 1;
                         let cu = self.cell_index(x as u32, y as u32, z as u32);
                         if self.occupied[cu / 64] >> (cu % 64) & 1 != 0 {
-                            v.visit(&self.refs[self.offsets[cu] as usize..self.offsets[cu + 1] as usize], c);
+                            // No stop inside a block: its other cells may hold nearer hits.
+                            let ids = &self.refs[self.offsets[cu] as usize..self.offsets[cu + 1] as usize];
+                            v.visit(ids, f32::NEG_INFINITY, c);
                         }
                     }
                 }
