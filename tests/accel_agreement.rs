@@ -1,6 +1,7 @@
 //! The one test suite every acceleration structure in the registry must pass: for random and degenerate
-//! scenes and rays, its closest hit and any-hit answers equal brute force's, ray by ray. A new structure gets
-//! these tests by being registered.
+//! scenes and rays, its closest hit and any-hit answers equal brute force's, ray by ray and exactly (the same
+//! primitive at the same distance). A new structure gets these tests by being registered; the adversarial
+//! families, queries and parameter settings are in `accel_adversarial.rs`.
 
 use proptest::prelude::*;
 use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, PrimitiveSet, TraversalCounters};
@@ -29,28 +30,9 @@ fn check_all(g: &Geometry, rays: &[Ray]) -> Result<(), String> {
         for (k, ray) in rays.iter().enumerate() {
             let want = reference.closest_hit(g, ray, 0.0, f32::INFINITY, &mut c);
             let got = a.closest_hit(g, ray, 0.0, f32::INFINITY, &mut c);
-            match (want, got) {
-                (None, None) => {}
-                (Some(w), Some(h)) => {
-                    let tol = 1e-5 * w.t.abs().max(1.0);
-                    if (w.t - h.t).abs() > tol {
-                        return Err(format!(
-                            "{name}: ray {k} {ray:?}: t {} but brute force {} (prim {} vs {})",
-                            h.t, w.t, h.prim, w.prim
-                        ));
-                    }
-                    if w.prim != h.prim {
-                        // Only an exact tie may pick another primitive: it must be hit at the same distance.
-                        let t_other = g.intersect(h.prim, ray, 0.0, f32::INFINITY).map(|x| x.0);
-                        if t_other.is_none_or(|t| (t - w.t).abs() > tol) {
-                            return Err(format!(
-                                "{name}: ray {k}: prim {} instead of {} and not a tie",
-                                h.prim, w.prim
-                            ));
-                        }
-                    }
-                }
-                (w, h) => return Err(format!("{name}: ray {k} {ray:?}: got {h:?}, brute force {w:?}")),
+            // Exactly: the same primitive at the same distance (ties go to the lowest index in every structure).
+            if want != got {
+                return Err(format!("{name}: ray {k} {ray:?}: got {got:?}, brute force {want:?}"));
             }
             // Any-hit, unbounded and bounded just before / after the nearest hit.
             let limits = match want {

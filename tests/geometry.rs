@@ -171,3 +171,83 @@ fn a_ray_leaving_a_primitive_outward_never_hits_it_again() {
     }
     assert!(checked > 3_000, "only {checked} rays left a primitive");
 }
+
+mod across_the_supported_range {
+    //! Properties of the primitive tests at every scale of `geometry::SupportedRange`.
+
+    use proptest::prelude::*;
+    use raylab::geometry::{Ray, Sphere, SupportedRange, Triangle, Vec3};
+
+    fn unit(a: f32, b: f32, c: f32) -> Vec3 {
+        Vec3::new(a, b + 0.37 * a, c - 0.21 * b).normalize_or(Vec3::X)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+
+        /// A ray aimed at a sphere's centre from outside, up to 2²⁰ radii away, hits it, and its box (rounded
+        /// outward) contains the points of the sphere.
+        #[test]
+        fn aimed_at_a_sphere_centre(
+            scale in -60i32..=56, c in (-4f32..4.0, -4f32..4.0, -4f32..4.0), r_exp in -8i32..=0,
+            dist in 1.001f32..1_048_576.0, d in (-1f32..1.0, -1f32..1.0, -1f32..1.0), len_exp in -40i32..=40,
+        ) {
+            let k = 2f32.powi(scale);
+            let r = 2f32.powi(r_exp) * k;
+            prop_assume!(r >= SupportedRange::MIN_EXTENT);
+            let s = Sphere::new(Vec3::new(c.0, c.1, c.2) * k, r);
+            let origin = s.center + unit(d.0, d.1, d.2) * (r * dist);
+            let dir = (s.center - origin) * 2f32.powi(len_exp - (s.center - origin).abs().max_element().log2() as i32);
+            let t = s.intersect(&Ray::new(origin, dir), 0.0, f32::INFINITY);
+            prop_assert!(t.is_some(), "missed: {s:?} from {origin:?} along {dir:?}");
+            // The box holds the sphere: every point of it, in double precision.
+            let b = s.bounds();
+            let n = unit(d.1, d.2, d.0);
+            for axis in 0..3 {
+                for sign in [-1.0f64, 1.0] {
+                    // The sphere's extreme point on this axis.
+                    let p = f64::from(s.center[axis]) + f64::from(r) * sign;
+                    prop_assert!(f64::from(b.min[axis]) <= p && p <= f64::from(b.max[axis]));
+                }
+                let q = f64::from(s.center[axis]) + f64::from(r) * f64::from(n[axis]);
+                prop_assert!(f64::from(b.min[axis]) <= q && q <= f64::from(b.max[axis]));
+            }
+        }
+
+        /// A ray aimed at a triangle's centroid, up to 2¹⁶ inradii away and at least 2⁻⁴ rad from its plane, hits
+        /// it, at a distance within a few units in the last place of the centroid's.
+        #[test]
+        fn aimed_at_a_triangle_centroid(
+            scale in -60i32..=56, p0 in (-4f32..4.0, -4f32..4.0, -4f32..4.0), e in (-1f32..1.0, -1f32..1.0, -1f32..1.0),
+            m in (-1f32..1.0, -1f32..1.0, -1f32..1.0), sizes in (4f32..8.0, 4f32..8.0), turn in 0.5f32..2.6,
+            dist in 1f32..65536.0, elevation in (1.0f32 / 16.0)..std::f32::consts::FRAC_PI_2, azimuth in 0f32..std::f32::consts::TAU,
+        ) {
+            let k = 2f32.powi(scale);
+            // Two edges at an angle of 0.5 to 2.6 rad in the plane of normal `m`: no slivers.
+            let m = unit(m.0, m.1, m.2);
+            let e1 = (unit(e.0, e.1, e.2) - m * unit(e.0, e.1, e.2).dot(m)).normalize_or(m.any_orthonormal_vector());
+            let e2 = e1 * turn.cos() + m.cross(e1) * turn.sin();
+            let a = Vec3::new(p0.0, p0.1, p0.2);
+            let unit_tri = Triangle::new(a, a + e1 * sizes.0, a + e2 * sizes.1);
+            let tri = Triangle::new(unit_tri.v[0] * k, unit_tri.v[1] * k, unit_tri.v[2] * k);
+            // Measured at unit scale, where the squares cannot overflow.
+            let n = (unit_tri.v[1] - unit_tri.v[0]).cross(unit_tri.v[2] - unit_tri.v[0]);
+            let side = |i: usize| (unit_tri.v[(i + 1) % 3] - unit_tri.v[i]).length();
+            let inradius = n.length() / (side(0) + side(1) + side(2)) * k;
+            let centroid = (tri.v[0] + tri.v[1] + tri.v[2]) * (1.0 / 3.0);
+            // A direction `elevation` rad above the plane.
+            let nn = n.normalize();
+            let t0 = nn.any_orthonormal_vector();
+            let along = t0 * azimuth.cos() + nn.cross(t0) * azimuth.sin();
+            let u = nn * elevation.sin() + along * elevation.cos();
+            let dist = dist.min(2f32.powi(58 - scale.max(0)));
+            let origin = centroid + u * (inradius * dist);
+            prop_assume!(origin.abs().max_element() <= 4.0 * SupportedRange::MAX_COORD);
+            let ray = Ray::new(origin, centroid - origin);
+            let hit = tri.intersect(&ray, 0.0, f32::INFINITY);
+            prop_assert!(hit.is_some(), "missed: {tri:?} from {origin:?}");
+            let t = hit.unwrap().t;
+            prop_assert!((t - 1.0).abs() < 1e-4, "t {t}");
+        }
+    }
+}

@@ -731,6 +731,11 @@ impl Bvh {
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
         let root = self.nodes.root?;
+        // A NaN or infinite direction, or a NaN origin, would make every slab ignore its NaN parameters and the
+        // unused child slots (linked to node 0) pass: such a ray, outside the supported range, hits nothing.
+        if !ray.dir.is_finite() || ray.origin.is_nan() {
+            return None;
+        }
         // A wide root's own box is not tested: its children's tests reject a ray that misses it as well.
         if root.count > 0 {
             root.bounds.intersect_ray(ray, t_min, t_max)?;

@@ -657,6 +657,12 @@ fn merge(ev: &[Event], ids: &[u32], kept: usize, new: &[Event]) -> Vec<Event> {
 // ---------------------------------------------------------------------------------------------------------------
 
 impl KdTree {
+    /// The split planes of the interior nodes, as `(axis, position)`: where rays lying in a plane or grazing one
+    /// test the traversal hardest (the shared test suite puts rays there).
+    pub fn split_planes(&self) -> Vec<(usize, f32)> {
+        self.nodes.iter().filter(|n| !n.is_leaf()).map(|n| (n.axis(), n.split())).collect()
+    }
+
     /// The shared traversal: nearest hit, or (with `ANY`) the first hit found.
     #[inline(always)]
     fn traverse<P: PrimitiveSet + ?Sized, const ANY: bool>(

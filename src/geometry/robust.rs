@@ -99,9 +99,9 @@ pub fn next_down(x: f32) -> f32 {
 }
 
 /// The range of scenes whose ray queries every structure answers exactly as brute force does, and in which a
-/// ray aimed at a sphere's centre or a triangle's centroid hits it (from an origin no more than 2²⁰ times the
-/// sphere's radius, or the triangle's inradius, away, and not in the triangle's plane: farther, the rounding of
-/// the direction alone can move the ray off a small primitive).
+/// ray aimed at a sphere's centre or a triangle's centroid hits it: from an origin at most 2²⁰ radii from the
+/// sphere, or 2¹⁶ inradii from the triangle and at least 2⁻⁴ rad from its plane. (Farther or flatter, the
+/// rounding of the direction alone can move the ray off a small primitive: no `f32` ray is aimed better.)
 ///
 /// Within it no square or product in the primitive and box tests overflows or loses precision to subnormal
 /// numbers, so the error bounds above hold:

@@ -404,6 +404,16 @@ impl UniformGrid {
         self.margin = self.cell * MARGIN_CELL_FRACTION + Vec3::splat(max_abs * MARGIN_COORD_ULPS);
     }
 
+    /// The cell planes on each axis, `min + k · cell` for `k = 0..=res` in world coordinates (empty for a grid
+    /// without cells): where rays lying in a plane or crossing a cell corner test the walk hardest (the shared
+    /// test suite puts rays there).
+    pub fn cell_planes(&self) -> [Vec<f32>; 3] {
+        if self.refs.is_empty() {
+            return [vec![], vec![], vec![]];
+        }
+        [0, 1, 2].map(|a| (0..=self.res[a]).map(|k| self.bounds.min[a] + k as f32 * self.cell[a]).collect())
+    }
+
     /// Number of cells.
     fn cell_count(&self) -> usize {
         self.res.iter().map(|&r| r as usize).product()
