@@ -8,8 +8,8 @@
 //! Rays: axis-aligned at primitive-bound coordinates with ±0 components, lying in kd-tree split planes and grid
 //! cell planes, starting on surfaces and inside spheres, aimed at vertices, edges, centroids and silhouettes,
 //! grazing, along edges, with tiny and subnormal direction components, from far away. Queries: the whole line,
-//! a negative `t_min`, peeling (`t_min` = the previous hit), `t_max` and `t_min` one float either side of a
-//! hit, random intervals; closest and any hit.
+//! a negative `t_min`, peeling (`t_min` = the previous hit), `t_max` and `t_min` one, four and sixteen floats
+//! either side of a hit, random intervals; closest and any hit.
 //!
 //! Cases come from proptest with a fixed seed, so a failure shrinks to a small scene and one ray.
 //! `RAYLAB_ACCEL_CASES=N` sets the number of cases of each property (the default is a few seconds' worth) and
@@ -533,6 +533,8 @@ fn intervals(bf: &BruteForce, g: &Geometry, ray: &Ray, span: f32, s: &RaySpec) -
     let mut c = TraversalCounters::default();
     let inf = f32::INFINITY;
     let mut out = vec![(0.0, inf), (f32::NEG_INFINITY, inf), (-span, inf), (span * s.a.abs(), span * (1.0 + s.b))];
+    // `t` moved by `k` floats.
+    let step = |t: f32, k: i32| (0..k.abs()).fold(t, |x, _| if k > 0 { next_up(x) } else { next_down(x) });
     let around = |t: f32, out: &mut Vec<(f32, f32)>| {
         out.extend([
             (0.0, next_down(t)),
@@ -542,6 +544,10 @@ fn intervals(bf: &BruteForce, g: &Geometry, ray: &Ray, span: f32, s: &RaySpec) -
             (t, next_up(t)),
             (next_down(t), next_up(t)),
             (next_up(t), inf),
+            (0.0, step(t, -4)),
+            (0.0, step(t, 16)),
+            (step(t, -16), inf),
+            (step(t, 4), inf),
         ]);
     };
     if let Some(h) = bf.closest_hit(g, ray, 0.0, inf, &mut c) {
