@@ -253,8 +253,7 @@ fn scaled(family: Family, n: usize, seed: u64, scale: i32, offset: Vec3) -> Geom
 }
 
 fn in_range(g: &Geometry) -> bool {
-    let smallest = g.spheres.iter().fold(f32::INFINITY, |m, s| m.min(s.radius));
-    SupportedRange::check(&g.bounds(), smallest, &[]).is_ok()
+    SupportedRange::check(&g.spheres, &g.triangles, &[]).is_ok()
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -835,4 +834,31 @@ fn origins_ten_million_units_away() {
         }
     }
     assert!(hits > 1000, "only {hits} of the far rays hit anything");
+}
+
+/// Rays outside the supported range (NaN or infinite directions and origins, a zero direction, NaN or reversed
+/// intervals) get some answer from every structure, never a panic or an endless walk.
+#[test]
+fn rays_outside_the_supported_range_do_not_panic() {
+    let (nan, inf) = (f32::NAN, f32::INFINITY);
+    let dirs = [v(nan, 0.0, 1.0), v(nan, nan, nan), v(inf, 1.0, 0.0), v(inf, inf, inf), v(-inf, 0.0, 0.0), Vec3::ZERO];
+    let origins = [v(0.0, 0.0, -5.0), v(nan, 0.0, 0.0), v(inf, 0.0, -5.0), v(-inf, -inf, -inf), v(1e30, 0.0, 0.0)];
+    let intervals = [(0.0, inf), (f32::NEG_INFINITY, inf), (nan, inf), (0.0, nan), (5.0, 1.0), (inf, inf)];
+    for family in FAMILIES {
+        let (s, t) = unit_scene(family, 12, 3);
+        let g = geometry(s, t);
+        for name in accel::NAMES {
+            let a = accel::build(name, &g, &AccelParams::default()).unwrap();
+            let mut c = TraversalCounters::default();
+            for o in origins {
+                for d in dirs.iter().chain(&[v(0.3, -0.2, 1.0)]) {
+                    let ray = Ray::new(o, *d);
+                    for (lo, hi) in intervals {
+                        let _ = a.closest_hit(&g, &ray, lo, hi, &mut c);
+                        let _ = a.any_hit(&g, &ray, lo, hi, &mut c);
+                    }
+                }
+            }
+        }
+    }
 }

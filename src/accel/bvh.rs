@@ -731,11 +731,6 @@ impl Bvh {
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
         let root = self.nodes.root?;
-        // A NaN or infinite direction, or a NaN origin, would make every slab ignore its NaN parameters and the
-        // unused child slots (linked to node 0) pass: such a ray, outside the supported range, hits nothing.
-        if !ray.dir.is_finite() || ray.origin.is_nan() {
-            return None;
-        }
         // A wide root's own box is not tested: its children's tests reject a ray that misses it as well.
         if root.count > 0 {
             root.bounds.intersect_ray(ray, t_min, t_max)?;
@@ -789,7 +784,15 @@ impl Bvh {
                         (first, count) = (n.first[k], n.count[k]);
                         continue;
                     }
-                    // Two or more children hit: push them all, nearest last, then pop it.
+                    // Two or more children hit: push them all, nearest last, then pop it. A valid traversal never
+                    // fills the stack (its depth bounds it); a ray with a NaN or infinite direction, outside the
+                    // supported range, would (its NaN slab parameters are ignored, so even unused slots, linked to
+                    // node 0, pass) and stops here instead. The check also spares the writes their bounds checks.
+                    if sp + WIDTH > stack.len() {
+                        c.nodes_visited += visited;
+                        c.intersection_tests += tests;
+                        return best.hit();
+                    }
                     let base = sp;
                     stack[sp].write((n.first[k], n.count[k], d[k]));
                     sp += 1;

@@ -22,7 +22,7 @@
 //! condition, that a ray entering a box is seen to enter it, needs `2γ₃`. [`T_SLACK`] covers both. Structures
 //! apply it as `t + |t|·T_SLACK` ([`widen_up`]), so negative parameters widen the right way.
 
-use super::{Aabb, Vec3};
+use super::{Aabb, Sphere, Triangle, Vec3};
 
 /// Unit roundoff of `f32`: half the distance from 1 to the next float.
 pub const UNIT_ROUNDOFF: f32 = f32::EPSILON * 0.5;
@@ -122,11 +122,42 @@ impl SupportedRange {
     /// Smallest supported scene extent and non-zero sphere radius (2⁻⁶⁰).
     pub const MIN_EXTENT: f32 = 1.0 / 1_152_921_504_606_846_976.0;
 
-    /// Checks a scene given the bounds of its primitives, the smallest of its sphere radii (`f32::INFINITY`
-    /// without spheres) and the points rays start from (camera, lights): `Ok` inside the range, otherwise a
-    /// message saying which limit is exceeded and by what value. A scene without primitives is only checked
-    /// for its points.
-    pub fn check(geometry: &Aabb, smallest_radius: f32, points: &[Vec3]) -> Result<(), String> {
+    /// Checks a scene: its spheres, its triangles and the points rays start from (camera, lights). `Ok` inside
+    /// the range, otherwise a message saying which limit is exceeded and by what value. A scene without
+    /// primitives is only checked for its points.
+    pub fn check(spheres: &[Sphere], triangles: &[Triangle], points: &[Vec3]) -> Result<(), String> {
+        use rayon::prelude::*;
+        // Bounds of the primitives (exact, not padded: this is about magnitudes), the smallest radius, and
+        // whether any value is NaN, in one parallel pass over each kind.
+        let merge =
+            |(a, ra, na): (Aabb, f32, bool), (b, rb, nb): (Aabb, f32, bool)| (a.union(&b), ra.min(rb), na || nb);
+        let empty = || (Aabb::EMPTY, f32::INFINITY, false);
+        let (sb, smallest, s_nan) = spheres
+            .par_iter()
+            .fold(empty, |acc, s| {
+                let r = Vec3::splat(s.radius.abs());
+                merge(
+                    acc,
+                    (Aabb { min: s.center - r, max: s.center + r }, s.radius, s.center.is_nan() || s.radius.is_nan()),
+                )
+            })
+            .reduce(empty, merge);
+        let (tb, _, t_nan) = triangles
+            .par_iter()
+            .fold(empty, |acc, t| {
+                let b = Aabb { min: t.v[0].min(t.v[1]).min(t.v[2]), max: t.v[0].max(t.v[1]).max(t.v[2]) };
+                merge(acc, (b, f32::INFINITY, t.v.iter().any(|v| v.is_nan())))
+            })
+            .reduce(empty, merge);
+        if s_nan || t_nan {
+            return Err("a primitive has a coordinate or radius that is not a number".to_string());
+        }
+        Self::check_bounds(&sb.union(&tb), smallest, points)
+    }
+
+    /// [`SupportedRange::check`] given the bounds of the primitives, the smallest sphere radius
+    /// (`f32::INFINITY` without spheres) and the points rays start from.
+    pub fn check_bounds(geometry: &Aabb, smallest_radius: f32, points: &[Vec3]) -> Result<(), String> {
         let coordinate = |what: &str, p: Vec3| -> Result<(), String> {
             for (axis, name) in AXES.iter().enumerate() {
                 let x = p[axis];
@@ -214,8 +245,8 @@ mod tests {
 
     #[test]
     fn supported_range_accepts_ordinary_scenes_and_names_the_limit_it_rejects() {
-        let ok = |b: Aabb| SupportedRange::check(&b, 1.0, &[Vec3::ZERO]);
-        assert_eq!(SupportedRange::check(&Aabb::EMPTY, f32::INFINITY, &[Vec3::splat(1e3)]), Ok(()));
+        let ok = |b: Aabb| SupportedRange::check_bounds(&b, 1.0, &[Vec3::ZERO]);
+        assert_eq!(SupportedRange::check_bounds(&Aabb::EMPTY, f32::INFINITY, &[Vec3::splat(1e3)]), Ok(()));
         assert_eq!(ok(Aabb::new(Vec3::splat(-1e18), Vec3::splat(1e18))), Ok(()));
         assert_eq!(ok(Aabb::new(Vec3::ZERO, Vec3::splat(1e-18))), Ok(()));
         let big = ok(Aabb::new(Vec3::ZERO, Vec3::new(1.0, 2e18, 1.0))).unwrap_err();
@@ -225,11 +256,19 @@ mod tests {
         let inf = ok(Aabb::new(Vec3::ZERO, Vec3::new(f32::INFINITY, 1.0, 1.0))).unwrap_err();
         assert!(inf.contains("not finite"), "{inf}");
         let unit = Aabb::new(Vec3::ZERO, Vec3::ONE);
-        assert_eq!(SupportedRange::check(&unit, 0.0, &[]), Ok(()));
-        let radius = SupportedRange::check(&unit, 1e-20, &[]).unwrap_err();
+        assert_eq!(SupportedRange::check_bounds(&unit, 0.0, &[]), Ok(()));
+        let radius = SupportedRange::check_bounds(&unit, 1e-20, &[]).unwrap_err();
         assert!(radius.contains("radius 1e-20"), "{radius}");
-        assert!(SupportedRange::check(&unit, -1.0, &[]).is_err());
-        let camera = SupportedRange::check(&unit, 1.0, &[Vec3::new(0.0, 0.0, -3e18)]).unwrap_err();
+        assert!(SupportedRange::check_bounds(&unit, -1.0, &[]).is_err());
+        let camera = SupportedRange::check_bounds(&unit, 1.0, &[Vec3::new(0.0, 0.0, -3e18)]).unwrap_err();
         assert!(camera.contains("camera") && camera.contains("z coordinate"), "{camera}");
+        // From the primitives themselves.
+        let s = [Sphere::new(Vec3::ONE, 0.5), Sphere::new(Vec3::ZERO, 1e-30)];
+        assert!(SupportedRange::check(&s, &[], &[]).unwrap_err().contains("radius 1e-30"));
+        let t = [Triangle::new(Vec3::ZERO, Vec3::X, Vec3::new(0.0, f32::NAN, 0.0))];
+        assert!(SupportedRange::check(&s[..1], &t, &[]).unwrap_err().contains("not a number"));
+        let far = [Triangle::new(Vec3::ZERO, Vec3::X, Vec3::new(0.0, 0.0, 5e18))];
+        assert!(SupportedRange::check(&[], &far, &[]).unwrap_err().contains("z coordinate of 5e18"));
+        assert_eq!(SupportedRange::check(&s[..1], &far[..0], &[Vec3::ZERO]), Ok(()));
     }
 }

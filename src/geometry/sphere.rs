@@ -18,10 +18,13 @@ impl Sphere {
     /// Bounding box: the exact box of the sphere grown by [`robust::SPHERE_BOUNDS_PAD`] of the radius, rounded
     /// outward. Rounding `c ± r` to nearest could leave the box inside the sphere, and a ray starting inside
     /// would then find the sphere outside its box; the padding is the absolute part of [`Sphere::intersect`]'s
-    /// error.
+    /// error. The corners are `c ∓ q` with `q = r·(1 + PAD + 5u) + 4u·|c|`: computing `q` and `c ∓ q` rounds by at
+    /// most `u` of each operand, which the extra `5u·r` and `4u·|c|` more than cover (as in [`Aabb::grown`]).
     #[inline]
     pub fn bounds(&self) -> Aabb {
-        Aabb::from_point(self.center).grown(Vec3::splat(self.radius * (1.0 + robust::SPHERE_BOUNDS_PAD)))
+        const U: f32 = robust::UNIT_ROUNDOFF;
+        let q = Vec3::splat(self.radius * (1.0 + robust::SPHERE_BOUNDS_PAD + 5.0 * U)) + self.center.abs() * (4.0 * U);
+        Aabb { min: self.center - q, max: self.center + q }
     }
 
     /// Nearest intersection distance in `(t_min, t_max)`, or `None`.

@@ -42,11 +42,9 @@ impl RenderScene {
             g.mesh_materials.push(m.material);
         }
         // Queries are exact only within the supported range (see `geometry::robust`).
-        let smallest_radius =
-            g.spheres.iter().fold(f32::INFINITY, |m, s| if s.radius < m || s.radius.is_nan() { s.radius } else { m });
         let points: Vec<Vec3> =
             std::iter::once(scene.camera.position).chain(scene.point_lights.iter().map(|l| l.position)).collect();
-        SupportedRange::check(&g.bounds(), smallest_radius, &points).map_err(AccelError::OutOfRange)?;
+        SupportedRange::check(&g.spheres, &g.triangles, &points).map_err(AccelError::OutOfRange)?;
         let area_lights = scene
             .spheres
             .iter()
