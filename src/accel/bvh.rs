@@ -14,8 +14,11 @@
 //! medians of 9 alternating runs) four wide rendered in 0.379 s against 0.441 s for the binary tree, 11
 //! instead of 22 levels deep; eight wide then took 0.350 s against 0.377 s on two threads (0.656 s against
 //! 0.726 s on one), 7 levels deep; sixteen wide was no faster than eight. Hit children are visited nearest
-//! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. The LBVH (`lbvh.rs`) produces the same
-//! [`Bvh`] and so shares this traversal: the two differ only in how they are built.
+//! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. The box test is the robust
+//! slab test of `slab.rs` (exits and the best distance widened by `robust::T_SLACK`, NaN slab parameters ignored),
+//! with a second instantiation for queries with a negative `t_min`; ties go to the lowest primitive index
+//! ([`Nearest`]), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
+//! shares this traversal: the two differ only in how they are built.
 
 use super::slab::WideRay;
 use super::{
