@@ -69,6 +69,12 @@ pub trait PrimitiveSet: Sync {
     }
 
     /// Intersection of the ray with primitive `i` in `(t_min, t_max)`, as `(t, u, v)`.
+    ///
+    /// What the structures rely on to answer exactly as brute force: the `t` reported for a given `t_min` does
+    /// not depend on `t_max` (which only rejects `t ≥ t_max`), and the point `o + t·d` lies within the bounds
+    /// of [`PrimitiveSet::bounds`] widened on each axis by [`crate::geometry::robust::PRIMITIVE_T_ERROR`] of
+    /// `|dᵢ|·|t|` (the absolute part of the error being in the bounds' padding). The spheres and triangles of
+    /// [`crate::geometry`] meet both within [`crate::geometry::SupportedRange`].
     fn intersect(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)>;
 }
 
