@@ -429,3 +429,15 @@ fn rays_outside_the_supported_range_do_not_panic() {
         }
     }
 }
+
+/// A case the suite shrank to: a ray from a corner of a zero-radius sphere's box, at scale 2⁻⁶⁰, where `|l|²`
+/// underflowed and the sphere was "hit" off its box.
+#[test]
+fn zero_radius_sphere_at_the_small_end_of_the_range() {
+    let ray = RaySpec { kind: 4, prim: 21181, feature: 14, a: 0.0, b: 0.5821558, c: -0.91991997, zero: 64, dir_exp: 0 };
+    let c = Case { family: 8, n: 23, seed: 3986674065438443, scale: -60, offset: 0, rays: vec![ray] };
+    let configs: Vec<_> = configurations().into_iter().filter(|(_, p)| p.is_empty()).collect();
+    if let Err(e) = check_case(&c, &configs) {
+        panic!("{e}");
+    }
+}

@@ -1439,7 +1439,7 @@ mod tests {
 
     #[test]
     fn primitives_without_finite_bounds_are_still_found() {
-        // A sphere of negative radius has an empty box but is hit (r² > 0); one with a NaN centre never is.
+        // A sphere of negative radius has an empty box (and is never hit); one with a NaN centre never is either.
         let mut r = rng(60);
         let mut s = random_spheres(&mut r, 100, 0.01, 0.1);
         s.push(Sphere::new(Vec3::new(0.3, 0.3, 0.3), -0.2));

@@ -27,7 +27,7 @@ impl Sphere {
         Aabb { min: self.center - q, max: self.center + q }
     }
 
-    /// Nearest intersection distance in `(t_min, t_max)`, or `None`.
+    /// Nearest intersection distance in `(t_min, t_max)`, or `None` (always for a radius that is not positive).
     ///
     /// The quadratic `a t² + 2 b' t + c = 0` solved in the numerically robust form of Haines, Günther and
     /// Akenine-Möller, "Precision Improvements for Ray/Sphere Intersection", Ray Tracing Gems (2019), ch. 7:
@@ -50,7 +50,9 @@ impl Sphere {
         let r2 = self.radius * self.radius;
         let l = f - ray.dir * (b * ray.inv_len2);
         let disc = r2 - l.length_squared(); // Δ / (4a)
-        if disc < 0.0 {
+        // A sphere of zero (or negative, or NaN) radius is never hit: its one point would be "hit" only where
+        // `|l|²` underflows to zero, by rays passing near it, off its box.
+        if disc < 0.0 || !(self.radius > 0.0) {
             return None;
         }
         let c = f.length_squared() - r2;

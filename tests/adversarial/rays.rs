@@ -117,8 +117,9 @@ pub fn make_ray(g: &Geometry, bb: &Aabb, planes: &[(usize, f32)], s: &RaySpec) -
             d[axis] = 0.0;
             (o, d)
         }
-        // Starting on a surface, either way.
-        4 => (feature_point(g, i, 3 + 5 * (s.feature / 5), s.a, 1.0, u), unit(s.c, s.b, s.a)),
+        // Starting on a surface (at a vertex, on an edge, at the centroid, inside a face; or at a corner of a
+        // primitive's box), either way.
+        4 => (feature_point(g, i, s.feature, s.a, s.b, u), unit(s.c, s.b, s.a)),
         // Starting inside a sphere (at its centre or off it).
         5 => {
             let sp = *g.spheres.get(i % g.spheres.len().max(1))?;
