@@ -50,9 +50,9 @@ impl Sphere {
         let r2 = self.radius * self.radius;
         let l = f - ray.dir * (b * ray.inv_len2);
         let disc = r2 - l.length_squared(); // Δ / (4a)
-        // A sphere of zero (or negative, or NaN) radius is never hit: its one point would be "hit" only where
-        // `|l|²` underflows to zero, by rays passing near it, off its box.
-        if disc < 0.0 || !(self.radius > 0.0) {
+        // A sphere of zero (or negative) radius is never hit: its one point would be "hit" only where `|l|²`
+        // underflows to zero, by rays passing near it, off its box. (A NaN radius gives NaN roots, no hit.)
+        if disc < 0.0 || self.radius <= 0.0 {
             return None;
         }
         let c = f.length_squared() - r2;
