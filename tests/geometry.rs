@@ -251,15 +251,3 @@ mod across_the_supported_range {
         }
     }
 }
-
-/// A sphere whose radius is not positive has nothing to hit, even for a ray through its centre (where its
-/// discriminant `r² − |l|²` is `0 − 0`).
-#[test]
-fn spheres_without_a_positive_radius_are_never_hit() {
-    for r in [0.0f32, -0.0, -1.0, f32::NAN] {
-        let s = Sphere::new(v(1e-19, 2e-19, 0.0), r);
-        for o in [v(1e-19, 2e-19, -1.0), s.center, v(1e-19 + 1e-25, 2e-19, 5e-26)] {
-            assert_eq!(s.intersect(&Ray::new(o, Vec3::Z), f32::NEG_INFINITY, f32::INFINITY), None, "r {r}, {o}");
-        }
-    }
-}

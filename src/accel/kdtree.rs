@@ -1439,7 +1439,8 @@ mod tests {
 
     #[test]
     fn primitives_without_finite_bounds_are_still_found() {
-        // A sphere of negative radius has an empty box (and is never hit); one with a NaN centre never is either.
+        // A sphere with a NaN centre or an infinite one has no finite box; one of negative radius acts as its
+        // magnitude (its box too).
         let mut r = rng(60);
         let mut s = random_spheres(&mut r, 100, 0.01, 0.1);
         s.push(Sphere::new(Vec3::new(0.3, 0.3, 0.3), -0.2));
@@ -1447,7 +1448,7 @@ mod tests {
         s.push(Sphere::new(Vec3::new(0.0, f32::INFINITY, 0.0), 0.1));
         let g = scene(s, vec![]);
         let kd = build(&g, &[]);
-        assert_eq!(kd.unbounded.len(), 3);
+        assert_eq!(kd.unbounded.len(), 2);
         let mut q = queries(&g, &kd, 61, 1000);
         q.push((Ray::new(Vec3::new(0.3, 0.3, -5.0), Vec3::Z), 0.0, f32::INFINITY));
         compare(&g, &kd, &q, "unbounded");

@@ -18,16 +18,20 @@ impl Sphere {
     /// Bounding box: the exact box of the sphere grown by [`robust::SPHERE_BOUNDS_PAD`] of the radius, rounded
     /// outward. Rounding `c ± r` to nearest could leave the box inside the sphere, and a ray starting inside
     /// would then find the sphere outside its box; the padding is the absolute part of [`Sphere::intersect`]'s
-    /// error. The corners are `c ∓ q` with `q = r·(1 + PAD + 5u) + 4u·|c|`: computing `q` and `c ∓ q` rounds by at
-    /// most `u` of each operand, which the extra `5u·r` and `4u·|c|` more than cover (as in [`Aabb::grown`]).
+    /// error. The corners are `c ∓ q` with `q = |r|·(1 + PAD + 5u) + 4u·|c| + 2⁻⁷⁰`: computing `q` and `c ∓ q`
+    /// rounds by at most `u` of each operand, which the extra `5u·|r|` and `4u·|c|` more than cover (as in
+    /// [`Aabb::grown`]). The `2⁻⁷⁰` is for spheres far smaller than their coordinates, down to radius zero: their
+    /// test reports a hit wherever `|l|²` underflows to zero (`|l|` below about `2⁻⁷⁴`), around the centre.
     #[inline]
     pub fn bounds(&self) -> Aabb {
         const U: f32 = robust::UNIT_ROUNDOFF;
-        let q = Vec3::splat(self.radius * (1.0 + robust::SPHERE_BOUNDS_PAD + 5.0 * U)) + self.center.abs() * (4.0 * U);
+        const FLOOR: f32 = 1.0 / 1_180_591_620_717_411_303_424.0; // 2^-70
+        let q = Vec3::splat(self.radius.abs() * (1.0 + robust::SPHERE_BOUNDS_PAD + 5.0 * U) + FLOOR)
+            + self.center.abs() * (4.0 * U);
         Aabb { min: self.center - q, max: self.center + q }
     }
 
-    /// Nearest intersection distance in `(t_min, t_max)`, or `None` (always for a radius that is not positive).
+    /// Nearest intersection distance in `(t_min, t_max)`, or `None`. (A negative radius acts as its magnitude.)
     ///
     /// The quadratic `a t² + 2 b' t + c = 0` solved in the numerically robust form of Haines, Günther and
     /// Akenine-Möller, "Precision Improvements for Ray/Sphere Intersection", Ray Tracing Gems (2019), ch. 7:
@@ -50,9 +54,7 @@ impl Sphere {
         let r2 = self.radius * self.radius;
         let l = f - ray.dir * (b * ray.inv_len2);
         let disc = r2 - l.length_squared(); // Δ / (4a)
-        // A sphere of zero (or negative) radius is never hit: its one point would be "hit" only where `|l|²`
-        // underflows to zero, by rays passing near it, off its box. (A NaN radius gives NaN roots, no hit.)
-        if disc < 0.0 || self.radius <= 0.0 {
+        if disc < 0.0 {
             return None;
         }
         let c = f.length_squared() - r2;
