@@ -55,7 +55,7 @@ fn random_triangles(rng: &mut Rng, n: usize, size: f32) -> Vec<Triangle> {
         .collect()
 }
 
-/// Rays of every kind the issue lists: from outside towards the scene, from inside the box, from inside
+/// Rays of every kind that stresses a grid: from outside towards the scene, from inside the box, from inside
 /// primitives (sphere centres, triangle centroids), axis-parallel with one or two zero components, grazing
 /// spheres, and with finite `t_max` and positive `t_min`.
 fn rays(rng: &mut Rng, g: &Geometry, n: usize) -> Vec<(Ray, f32, f32)> {
