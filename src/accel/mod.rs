@@ -18,6 +18,7 @@ mod kdtree;
 pub mod lbvh;
 mod none;
 mod params;
+mod slab;
 mod stats;
 
 pub use grid::UniformGrid;
@@ -68,6 +69,12 @@ pub trait PrimitiveSet: Sync {
     }
 
     /// Intersection of the ray with primitive `i` in `(t_min, t_max)`, as `(t, u, v)`.
+    ///
+    /// What the structures rely on to answer exactly as brute force: the `t` reported for a given `t_min` does
+    /// not depend on `t_max` (which only rejects `t ≥ t_max`), and the point `o + t·d` lies within the bounds
+    /// of [`PrimitiveSet::bounds`] widened on each axis by [`crate::geometry::robust::PRIMITIVE_T_ERROR`] of
+    /// `|dᵢ|·|t|` (the absolute part of the error being in the bounds' padding). The spheres and triangles of
+    /// [`crate::geometry`] meet both within [`crate::geometry::SupportedRange`].
     fn intersect(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)>;
 }
 
@@ -75,6 +82,15 @@ pub trait PrimitiveSet: Sync {
 ///
 /// Both queries take the primitive set (the structure stores indices, not primitives) and a counter block that
 /// the caller owns per thread, so counting costs an add to a local.
+///
+/// **Exactness.** Every structure answers exactly as brute force ([`BruteForce`], the `none` structure) does,
+/// for every interval `(t_min, t_max)` with `t_min ≤ t_max`, neither NaN; a negative `t_min` is supported (the
+/// part of the line behind the origin is searched as well). Exactly: the same primitive and the same `t` for
+/// closest hits, the same answer for any-hit queries. Box, cell and plane tests are widened by
+/// [`crate::geometry::robust::T_SLACK`] so that rounding never culls a primitive whose test reports a hit in
+/// the interval, and **ties** are broken by one rule: of primitives reported at exactly the same `t`, the one
+/// of lowest index wins (the first one brute force meets; see [`Nearest`]). This holds within
+/// [`crate::geometry::SupportedRange`].
 pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
     /// The registry name (`"bvh"`, ...).
     fn name(&self) -> &'static str;
@@ -113,6 +129,54 @@ pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
     }
 }
 
+/// The nearest hit of a closest-hit query so far, with the tie rule every structure shares: a hit replaces the
+/// best one when it is nearer, or exactly as near and of lower primitive index. Primitive tests accept only
+/// `t < limit`; [`Nearest::limit`] is the query's `t_max` until a hit is found, then the float after the best
+/// distance, so that equally near primitives are still offered.
+#[derive(Clone, Copy, Debug)]
+pub struct Nearest {
+    /// Distance of the best hit, or the query's `t_max` before any hit.
+    pub t: f32,
+    /// Primitive of the best hit (`u32::MAX` before any), then its surface parameters.
+    prim: u32,
+    u: f32,
+    v: f32,
+    limit: f32,
+}
+
+impl Nearest {
+    /// No hit yet, in an interval ending at `t_max`.
+    #[inline(always)]
+    pub fn new(t_max: f32) -> Self {
+        Self { t: t_max, prim: u32::MAX, u: 0.0, v: 0.0, limit: t_max }
+    }
+
+    /// The `t_max` to pass to the next primitive test.
+    #[inline(always)]
+    pub fn limit(&self) -> f32 {
+        self.limit
+    }
+
+    /// The best hit, if any.
+    #[inline(always)]
+    pub fn hit(&self) -> Option<Hit> {
+        (self.prim != u32::MAX).then_some(Hit { t: self.t, prim: self.prim, u: self.u, v: self.v })
+    }
+
+    /// Offers a hit of primitive `prim` at `(t, u, v)`, with `t < self.limit()`; returns whether it became the
+    /// best. (Such a `t` is at most the best distance, so it is better when smaller or of a lower index; before
+    /// any hit the index is `u32::MAX`.)
+    #[inline(always)]
+    pub fn offer(&mut self, prim: u32, (t, u, v): (f32, f32, f32)) -> bool {
+        let better = t < self.t || prim < self.prim;
+        if better {
+            (self.t, self.prim, self.u, self.v) = (t, prim, u, v);
+            self.limit = crate::geometry::robust::next_up_finite(t);
+        }
+        better
+    }
+}
+
 /// Construction of a structure from a primitive set, with its named parameters.
 pub trait Build: Sized {
     /// Name used on the command line and in the registry.
@@ -140,6 +204,9 @@ pub enum AccelError {
     /// A parameter was unknown or malformed.
     #[error(transparent)]
     Params(#[from] ParamsError),
+    /// The scene lies outside [`crate::geometry::SupportedRange`], where the queries are no longer exact.
+    #[error("the scene is outside the supported range: {0}")]
+    OutOfRange(String),
     /// The built structure failed its own validation (a bug, reported rather than rendered wrongly).
     #[error("acceleration structure '{name}' failed validation: {reason}")]
     Invalid {

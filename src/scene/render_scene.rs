@@ -1,7 +1,7 @@
 use super::phong::PhongView;
 use super::{CameraDesc, EmitterDesc, FilterDesc, Geometry, IntegratorDesc, Material, SamplerKind, Scene, Texture};
 use crate::accel::{self, AccelError, AccelParams, AccelStats, Accelerator};
-use crate::geometry::Vec3;
+use crate::geometry::{SupportedRange, Vec3};
 use crate::light::{LightSet, NO_LIGHT};
 use crate::render::material::PreparedBsdf;
 use std::time::Instant;
@@ -59,6 +59,17 @@ impl RenderScene {
             g.meshes.push(m.mesh);
             g.mesh_materials.push(m.material);
         }
+        // Queries are exact only within the supported range (see `geometry::robust`).
+        let points: Vec<Vec3> = std::iter::once(scene.camera.position)
+            .chain(scene.emitters.iter().filter_map(|e| match e {
+                crate::scene::EmitterDesc::Point { position, .. } => Some(*position),
+                crate::scene::EmitterDesc::Spot { to_world, .. } => {
+                    Some(to_world.transform_point3(glam::Vec3::ZERO).into())
+                }
+                _ => None,
+            }))
+            .collect();
+        SupportedRange::check(&g.spheres, &g.triangles, &points).map_err(AccelError::OutOfRange)?;
         let start = Instant::now();
         // The build runs as one task on rayon's pool, so that each of its parallel passes starts from a worker
         // thread instead of handing a job over from this one and sleeping until it is done (a wake-up per pass,
