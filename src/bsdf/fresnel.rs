@@ -129,35 +129,37 @@ pub fn refract_about(wi: Vec3, m: Vec3, cos_theta_t: f32, eta_ti: f32) -> Vec3 {
     m * (wi.dot(m) * eta_ti + cos_theta_t) - wi * eta_ti
 }
 
-/// Mitsuba's named indices of refraction (`include/mitsuba/render/ior.h`: Hecht, *Optics*, at about 589 nm),
-/// for `int_ior` / `ext_ior` given by name; the name is matched without regard to case.
+/// Mitsuba's named indices of refraction (`include/mitsuba/render/ior.h`: Hecht, *Optics*, at about 589 nm).
+pub const DIELECTRIC_IOR: [(&str, f32); 23] = [
+    ("vacuum", 1.0),
+    ("helium", 1.000036),
+    ("hydrogen", 1.000132),
+    ("air", 1.000277),
+    ("carbon dioxide", 1.00045),
+    ("water", 1.3330),
+    ("acetone", 1.36),
+    ("ethanol", 1.361),
+    ("carbon tetrachloride", 1.461),
+    ("glycerol", 1.4729),
+    ("benzene", 1.501),
+    ("silicone oil", 1.52045),
+    ("bromine", 1.661),
+    ("water ice", 1.31),
+    ("fused quartz", 1.458),
+    ("pyrex", 1.470),
+    ("acrylic glass", 1.49),
+    ("polypropylene", 1.49),
+    ("bk7", 1.5046),
+    ("sodium chloride", 1.544),
+    ("amber", 1.55),
+    ("pet", 1.5750),
+    ("diamond", 2.419),
+];
+
+/// The index of one of Mitsuba's named dielectrics ([`DIELECTRIC_IOR`]), for `int_ior` / `ext_ior` given by
+/// name; the name is matched without regard to case.
 pub fn dielectric_ior(name: &str) -> Option<f32> {
-    const TABLE: [(&str, f32); 23] = [
-        ("vacuum", 1.0),
-        ("helium", 1.000036),
-        ("hydrogen", 1.000132),
-        ("air", 1.000277),
-        ("carbon dioxide", 1.00045),
-        ("water", 1.3330),
-        ("acetone", 1.36),
-        ("ethanol", 1.361),
-        ("carbon tetrachloride", 1.461),
-        ("glycerol", 1.4729),
-        ("benzene", 1.501),
-        ("silicone oil", 1.52045),
-        ("bromine", 1.661),
-        ("water ice", 1.31),
-        ("fused quartz", 1.458),
-        ("pyrex", 1.470),
-        ("acrylic glass", 1.49),
-        ("polypropylene", 1.49),
-        ("bk7", 1.5046),
-        ("sodium chloride", 1.544),
-        ("amber", 1.55),
-        ("pet", 1.5750),
-        ("diamond", 2.419),
-    ];
-    TABLE.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)).map(|&(_, v)| v)
+    DIELECTRIC_IOR.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)).map(|&(_, v)| v)
 }
 
 /// Mitsuba's default relative index of the glass plugins (`dielectric`, `thindielectric`,

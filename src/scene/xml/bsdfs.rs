@@ -7,33 +7,6 @@ use crate::scene::error::LoadError;
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
 
-/// Mitsuba's named indices of refraction (its `ior.h` table).
-pub const IOR_TABLE: &[(&str, f32)] = &[
-    ("vacuum", 1.0),
-    ("helium", 1.00004),
-    ("hydrogen", 1.00013),
-    ("air", 1.000277),
-    ("carbon dioxide", 1.00045),
-    ("water", 1.3330),
-    ("acetone", 1.36),
-    ("ethanol", 1.361),
-    ("carbon tetrachloride", 1.461),
-    ("glycerol", 1.4729),
-    ("benzene", 1.501),
-    ("silicone oil", 1.52045),
-    ("bromine", 1.661),
-    ("water ice", 1.31),
-    ("fused quartz", 1.458),
-    ("pyrex", 1.470),
-    ("acrylic glass", 1.49),
-    ("polypropylene", 1.49),
-    ("bk7", 1.5046),
-    ("sodium chloride", 1.544),
-    ("amber", 1.55),
-    ("pet", 1.5750),
-    ("diamond", 2.419),
-];
-
 /// Nesting depth of composite BSDFs (twosided, mask, blendbsdf) beyond which a file is refused.
 const MAX_NESTING: u32 = 16;
 
@@ -54,16 +27,14 @@ impl Builder<'_> {
         }
         match p.string(name)? {
             None => Ok(default),
-            Some((s, n)) => {
-                IOR_TABLE.iter().find(|(k, _)| k.eq_ignore_ascii_case(s.trim())).map(|&(_, v)| v).ok_or_else(|| {
-                    let names: Vec<&str> = IOR_TABLE.iter().map(|e| e.0).collect();
-                    n.error(format!(
-                        "unknown index of refraction {s} (a number, or one of: {})",
-                        names.join(", "),
-                        s = crate::text::quote(&s)
-                    ))
-                })
-            }
+            Some((s, n)) => crate::bsdf::dielectric_ior(s.trim()).ok_or_else(|| {
+                let names: Vec<&str> = crate::bsdf::fresnel::DIELECTRIC_IOR.iter().map(|e| e.0).collect();
+                n.error(format!(
+                    "unknown index of refraction {s} (a number, or one of: {})",
+                    names.join(", "),
+                    s = crate::text::quote(&s)
+                ))
+            }),
         }
     }
 
@@ -150,142 +121,135 @@ impl Builder<'_> {
             return Err(node.error(format!("bsdfs nested more than {MAX_NESTING} deep")));
         }
         let mut p = Props::new(self.r, i)?;
-        let nested = |b: &mut Self, p: &mut Props, what: &str| -> Result<Vec<BsdfDesc>, LoadError> {
-            let inner = p.objects("bsdf");
-            if inner.is_empty() {
-                return Err(node.error(format!("{ty} needs {what}")));
+        let desc = match ty {
+            "diffuse" => BsdfDesc::Diffuse { reflectance: self.reflectance(&mut p, "reflectance", 0.5)? },
+            "conductor" | "roughconductor" => self.conductor(&mut p, ty == "roughconductor")?,
+            "dielectric" | "thindielectric" | "roughdielectric" => self.dielectric(&mut p, ty)?,
+            "plastic" | "roughplastic" => self.plastic(&mut p, ty == "roughplastic")?,
+            "twosided" | "mask" | "blendbsdf" => self.composite(&mut p, ty, depth)?,
+            "null" => BsdfDesc::Null,
+            _ => {
+                let ty = crate::text::quote(ty);
+                self.unsupported(node.error(format!("unsupported bsdf type {ty} (lenient: diffuse 0.5)")))?;
+                return Ok(BsdfDesc::default_diffuse());
             }
-            inner.iter().map(|o| b.bsdf(o.node, depth + 1)).collect()
         };
-        let desc =
-            match ty {
-                "diffuse" => BsdfDesc::Diffuse { reflectance: self.reflectance(&mut p, "reflectance", 0.5)? },
-                "conductor" => {
-                    let (eta, k) = self.conductor_index(&mut p)?;
-                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                    BsdfDesc::Conductor { eta, k, specular_reflectance }
-                }
-                "roughconductor" => {
-                    let (eta, k) = self.conductor_index(&mut p)?;
-                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                    let distribution = self.distribution(&mut p)?;
-                    let (alpha_u, alpha_v) = self.roughness(&mut p)?;
-                    let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
-                    let phong = self.phong_hint(&mut p)?;
-                    BsdfDesc::RoughConductor {
-                        distribution,
-                        alpha_u,
-                        alpha_v,
-                        eta,
-                        k,
-                        specular_reflectance,
-                        sample_visible,
-                        phong,
-                    }
-                }
-                "dielectric" | "thindielectric" | "roughdielectric" => {
-                    let int_ior = self.ior(&mut p, "int_ior", 1.5046)?;
-                    let ext_ior = self.ior(&mut p, "ext_ior", 1.000277)?;
-                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                    let specular_transmittance = self.reflectance(&mut p, "specular_transmittance", 1.0)?;
-                    match ty {
-                        "dielectric" => {
-                            BsdfDesc::Dielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
-                        }
-                        "thindielectric" => {
-                            BsdfDesc::ThinDielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
-                        }
-                        _ => {
-                            let distribution = self.distribution(&mut p)?;
-                            let (alpha_u, alpha_v) = self.roughness(&mut p)?;
-                            let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
-                            BsdfDesc::RoughDielectric {
-                                distribution,
-                                alpha_u,
-                                alpha_v,
-                                int_ior,
-                                ext_ior,
-                                specular_reflectance,
-                                specular_transmittance,
-                                sample_visible,
-                            }
-                        }
-                    }
-                }
-                "plastic" | "roughplastic" => {
-                    let diffuse_reflectance = self.reflectance(&mut p, "diffuse_reflectance", 0.5)?;
-                    let specular_reflectance = self.reflectance(&mut p, "specular_reflectance", 1.0)?;
-                    let int_ior = self.ior(&mut p, "int_ior", 1.49)?;
-                    let ext_ior = self.ior(&mut p, "ext_ior", 1.000277)?;
-                    let nonlinear = p.bool("nonlinear")?.unwrap_or(false);
-                    let (rough, sample_visible) = if ty == "roughplastic" {
-                        let distribution = self.distribution(&mut p)?;
-                        let alpha = p.float("alpha")?.unwrap_or(0.1);
-                        if alpha <= 0.0 {
-                            return Err(node.error(format!("alpha {alpha} must be positive")));
-                        }
-                        (Some((distribution, alpha)), p.bool("sample_visible")?.unwrap_or(true))
-                    } else {
-                        (None, true)
-                    };
-                    let phong = self.phong_hint(&mut p)?;
-                    BsdfDesc::Plastic {
-                        rough,
-                        diffuse_reflectance,
-                        specular_reflectance,
-                        int_ior,
-                        ext_ior,
-                        nonlinear,
-                        sample_visible,
-                        phong,
-                    }
-                }
-                "twosided" => {
-                    let inner = nested(self, &mut p, "one or two nested bsdfs")?;
-                    match inner.len() {
-                        1 => BsdfDesc::TwoSided { front: Box::new(inner[0].clone()), back: Box::new(inner[0].clone()) },
-                        2 => BsdfDesc::TwoSided { front: Box::new(inner[0].clone()), back: Box::new(inner[1].clone()) },
-                        _ => return Err(node.error("twosided takes one or two nested bsdfs")),
-                    }
-                }
-                "mask" => {
-                    let opacity = self.float_param(&mut p, "opacity")?.unwrap_or(FloatParam::Constant(0.5));
-                    if let FloatParam::Constant(o) = opacity
-                        && !(0.0..=1.0).contains(&o)
-                    {
-                        return Err(node.error(format!("opacity {o} must be between 0 and 1")));
-                    }
-                    let inner = nested(self, &mut p, "a nested bsdf")?;
-                    if inner.len() != 1 {
-                        return Err(node.error("mask takes one nested bsdf"));
-                    }
-                    BsdfDesc::Mask { opacity, bsdf: Box::new(inner[0].clone()) }
-                }
-                "blendbsdf" => {
-                    let weight = self.float_param(&mut p, "weight")?.unwrap_or(FloatParam::Constant(0.5));
-                    if let FloatParam::Constant(w) = weight
-                        && !(0.0..=1.0).contains(&w)
-                    {
-                        return Err(node.error(format!("weight {w} must be between 0 and 1")));
-                    }
-                    let inner = nested(self, &mut p, "two nested bsdfs")?;
-                    if inner.len() != 2 {
-                        return Err(node.error("blendbsdf takes two nested bsdfs"));
-                    }
-                    BsdfDesc::Blend { weight, first: Box::new(inner[0].clone()), second: Box::new(inner[1].clone()) }
-                }
-                "null" => BsdfDesc::Null,
-                _ => {
-                    self.unsupported(node.error(format!(
-                        "unsupported bsdf type {ty} (lenient: diffuse 0.5)",
-                        ty = crate::text::quote(ty)
-                    )))?;
-                    return Ok(BsdfDesc::default_diffuse());
-                }
-            };
         self.finish(&p)?;
         self.bsdfs.insert(i, desc.clone());
         Ok(desc)
+    }
+
+    /// `conductor` or `roughconductor`.
+    fn conductor(&mut self, p: &mut Props, rough: bool) -> Result<BsdfDesc, LoadError> {
+        let (eta, k) = self.conductor_index(p)?;
+        let specular_reflectance = self.reflectance(p, "specular_reflectance", 1.0)?;
+        if !rough {
+            return Ok(BsdfDesc::Conductor { eta, k, specular_reflectance });
+        }
+        let distribution = self.distribution(p)?;
+        let (alpha_u, alpha_v) = self.roughness(p)?;
+        let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
+        let phong = self.phong_hint(p)?;
+        Ok(BsdfDesc::RoughConductor {
+            distribution,
+            alpha_u,
+            alpha_v,
+            eta,
+            k,
+            specular_reflectance,
+            sample_visible,
+            phong,
+        })
+    }
+
+    /// `dielectric`, `thindielectric` or `roughdielectric`.
+    fn dielectric(&mut self, p: &mut Props, ty: &str) -> Result<BsdfDesc, LoadError> {
+        let int_ior = self.ior(p, "int_ior", 1.5046)?;
+        let ext_ior = self.ior(p, "ext_ior", 1.000277)?;
+        let specular_reflectance = self.reflectance(p, "specular_reflectance", 1.0)?;
+        let specular_transmittance = self.reflectance(p, "specular_transmittance", 1.0)?;
+        Ok(match ty {
+            "dielectric" => BsdfDesc::Dielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance },
+            "thindielectric" => {
+                BsdfDesc::ThinDielectric { int_ior, ext_ior, specular_reflectance, specular_transmittance }
+            }
+            _ => {
+                let distribution = self.distribution(p)?;
+                let (alpha_u, alpha_v) = self.roughness(p)?;
+                let sample_visible = p.bool("sample_visible")?.unwrap_or(true);
+                BsdfDesc::RoughDielectric {
+                    distribution,
+                    alpha_u,
+                    alpha_v,
+                    int_ior,
+                    ext_ior,
+                    specular_reflectance,
+                    specular_transmittance,
+                    sample_visible,
+                }
+            }
+        })
+    }
+
+    /// `plastic` or `roughplastic`.
+    fn plastic(&mut self, p: &mut Props, rough: bool) -> Result<BsdfDesc, LoadError> {
+        let diffuse_reflectance = self.reflectance(p, "diffuse_reflectance", 0.5)?;
+        let specular_reflectance = self.reflectance(p, "specular_reflectance", 1.0)?;
+        let int_ior = self.ior(p, "int_ior", 1.49)?;
+        let ext_ior = self.ior(p, "ext_ior", 1.000277)?;
+        let nonlinear = p.bool("nonlinear")?.unwrap_or(false);
+        let (rough, sample_visible) = if rough {
+            let distribution = self.distribution(p)?;
+            let alpha = p.float("alpha")?.unwrap_or(0.1);
+            if alpha <= 0.0 {
+                return Err(p.owner().error(format!("alpha {alpha} must be positive")));
+            }
+            (Some((distribution, alpha)), p.bool("sample_visible")?.unwrap_or(true))
+        } else {
+            (None, true)
+        };
+        let phong = self.phong_hint(p)?;
+        Ok(BsdfDesc::Plastic {
+            rough,
+            diffuse_reflectance,
+            specular_reflectance,
+            int_ior,
+            ext_ior,
+            nonlinear,
+            sample_visible,
+            phong,
+        })
+    }
+
+    /// `twosided`, `mask` or `blendbsdf`, whose nested bsdfs are read at `depth + 1`.
+    fn composite(&mut self, p: &mut Props, ty: &str, depth: u32) -> Result<BsdfDesc, LoadError> {
+        let node = p.owner();
+        let fraction = |b: &mut Self, p: &mut Props, name: &str| -> Result<FloatParam, LoadError> {
+            let x = b.float_param(p, name)?.unwrap_or(FloatParam::Constant(0.5));
+            if let FloatParam::Constant(x) = x
+                && !(0.0..=1.0).contains(&x)
+            {
+                return Err(node.error(format!("{name} {x} must be between 0 and 1")));
+            }
+            Ok(x)
+        };
+        let amount = match ty {
+            "mask" => Some(fraction(self, p, "opacity")?),
+            "blendbsdf" => Some(fraction(self, p, "weight")?),
+            _ => None,
+        };
+        let inner: Vec<BsdfDesc> =
+            p.objects("bsdf").iter().map(|o| self.bsdf(o.node, depth + 1)).collect::<Result<_, _>>()?;
+        let boxed = |i: usize| Box::new(inner[i].clone());
+        Ok(match (ty, inner.len(), amount) {
+            ("twosided", 1, _) => BsdfDesc::TwoSided { front: boxed(0), back: boxed(0) },
+            ("twosided", 2, _) => BsdfDesc::TwoSided { front: boxed(0), back: boxed(1) },
+            ("mask", 1, Some(opacity)) => BsdfDesc::Mask { opacity, bsdf: boxed(0) },
+            ("blendbsdf", 2, Some(weight)) => BsdfDesc::Blend { weight, first: boxed(0), second: boxed(1) },
+            ("twosided", ..) => return Err(node.error("twosided takes one or two nested bsdfs")),
+            ("mask", ..) => return Err(node.error("mask takes one nested bsdf")),
+            _ => return Err(node.error("blendbsdf takes two nested bsdfs")),
+        })
     }
 
     /// The index of the material for bsdf node `bsdf` (None: Mitsuba's default diffuse 0.5) emitting

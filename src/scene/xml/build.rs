@@ -108,6 +108,29 @@ impl<'r> Builder<'r> {
         Ok(())
     }
 
+    /// The file `filename` that element `owner` names (its property node `fnode`), found in the scene's search
+    /// folders; the error names the folders searched and ends with `hint`.
+    pub(super) fn find_named_file(
+        &self,
+        owner: usize,
+        fnode: &super::resolve::Node,
+        filename: &str,
+        what: &str,
+        hint: &str,
+    ) -> Result<PathBuf, LoadError> {
+        self.r.find_file(owner, filename).ok_or_else(|| {
+            let folders: Vec<String> = self.r.search_folders(owner).iter().map(|d| d.display().to_string()).collect();
+            LoadError {
+                location: Some(fnode.attr_location("value")),
+                message: format!(
+                    "{what} file {} not found (searched: {}){hint}",
+                    crate::text::quote(filename),
+                    folders.join(", ")
+                ),
+            }
+        })
+    }
+
     /// Reports every property and object of `p` that was not read.
     pub(super) fn finish(&mut self, p: &Props) -> Result<(), LoadError> {
         for e in p.leftovers() {

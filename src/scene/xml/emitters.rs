@@ -78,18 +78,7 @@ impl Builder<'_> {
                 let Some((filename, fnode)) = p.string("filename")? else {
                     return Err(node.error("an envmap needs a filename"));
                 };
-                let Some(path) = self.r.find_file(o.node, &filename) else {
-                    let folders: Vec<String> =
-                        self.r.search_folders(o.node).iter().map(|d| d.display().to_string()).collect();
-                    return Err(LoadError {
-                        location: Some(fnode.attr_location("value")),
-                        message: format!(
-                            "envmap file {filename} not found (searched: {})",
-                            folders.join(", "),
-                            filename = crate::text::quote(&filename)
-                        ),
-                    });
-                };
+                let path = self.find_named_file(o.node, fnode, &filename, "envmap", "")?;
                 let scale = p.float("scale")?.unwrap_or(1.0);
                 if scale < 0.0 {
                     return Err(node.error(format!("envmap scale {scale} must not be negative")));

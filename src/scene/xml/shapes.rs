@@ -10,6 +10,16 @@ use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
 use crate::scene::{MeshObject, SphereObject};
 use glam::{Mat3, Mat4, Vec3 as V3};
 
+/// What every shape plugin takes: its node, transform, BSDF node, area emission and orientation.
+#[derive(Clone, Copy)]
+struct Shape<'a> {
+    node: &'a super::resolve::Node,
+    to_world: Mat4,
+    bsdf: Option<usize>,
+    radiance: Option<Vec3>,
+    flip: bool,
+}
+
 impl Builder<'_> {
     pub(super) fn shape(&mut self, o: Obj) -> Result<(), LoadError> {
         let ty = self.node_type(o.node)?;
@@ -35,35 +45,47 @@ impl Builder<'_> {
         };
         let flip = p.bool("flip_normals")?.unwrap_or(false);
 
+        let shape = Shape { node, to_world, bsdf, radiance, flip };
         if ty == "sphere" {
-            let center = p.vec3("center", "point")?.unwrap_or(Vec3::ZERO);
-            let radius = p.float("radius")?.unwrap_or(1.0);
-            self.finish(&p)?;
-            if radius <= 0.0 {
-                return Err(node.error("sphere radius must be positive"));
-            }
-            if flip {
-                self.unsupported(node.error("flip_normals on a sphere is not supported (its normals face out)"))?;
-            }
-            let lin = Mat3::from_mat4(to_world);
-            let scales = [lin.x_axis.length(), lin.y_axis.length(), lin.z_axis.length()];
-            let (lo, hi) = scales.iter().fold((f32::INFINITY, 0f32), |(a, b), &s| (a.min(s), b.max(s)));
-            if hi - lo > 1e-3 * hi {
-                let e = node.error("a sphere's to_world must scale uniformly (lenient: using the mean scale)");
-                self.unsupported(e)?;
-            }
-            let scale = (scales[0] + scales[1] + scales[2]) / 3.0;
-            let c = to_world.transform_point3(center.into());
-            let material = self.material(bsdf, radiance)?;
-            let sphere = Sphere::new(c.into(), radius * scale);
-            if !sphere.center.is_finite() || !sphere.radius.is_finite() {
-                return Err(node.error("the sphere is not finite"));
-            }
-            self.add_geometry(node, std::mem::size_of::<SphereObject>() as u64)?;
-            self.scene.spheres.push(SphereObject { sphere, material });
-            return Ok(());
+            return self.sphere(p, &shape);
         }
+        self.mesh_shape(p, ty, o, &shape)
+    }
 
+    /// A `sphere` shape.
+    fn sphere(&mut self, mut p: Props, s: &Shape) -> Result<(), LoadError> {
+        let Shape { node, to_world, bsdf, radiance, flip } = *s;
+        let center = p.vec3("center", "point")?.unwrap_or(Vec3::ZERO);
+        let radius = p.float("radius")?.unwrap_or(1.0);
+        self.finish(&p)?;
+        if radius <= 0.0 {
+            return Err(node.error("sphere radius must be positive"));
+        }
+        if flip {
+            self.unsupported(node.error("flip_normals on a sphere is not supported (its normals face out)"))?;
+        }
+        let lin = Mat3::from_mat4(to_world);
+        let scales = [lin.x_axis.length(), lin.y_axis.length(), lin.z_axis.length()];
+        let (lo, hi) = scales.iter().fold((f32::INFINITY, 0f32), |(a, b), &s| (a.min(s), b.max(s)));
+        if hi - lo > 1e-3 * hi {
+            let e = node.error("a sphere's to_world must scale uniformly (lenient: using the mean scale)");
+            self.unsupported(e)?;
+        }
+        let scale = (scales[0] + scales[1] + scales[2]) / 3.0;
+        let c = to_world.transform_point3(center.into());
+        let material = self.material(bsdf, radiance)?;
+        let sphere = Sphere::new(c.into(), radius * scale);
+        if !sphere.center.is_finite() || !sphere.radius.is_finite() {
+            return Err(node.error("the sphere is not finite"));
+        }
+        self.add_geometry(node, std::mem::size_of::<SphereObject>() as u64)?;
+        self.scene.spheres.push(SphereObject { sphere, material });
+        Ok(())
+    }
+
+    /// An `obj`, `ply`, `rectangle` or `cube` shape: a mesh, or one sphere per vertex.
+    fn mesh_shape(&mut self, mut p: Props, ty: &str, o: Obj, s: &Shape) -> Result<(), LoadError> {
+        let Shape { node, to_world, bsdf, radiance, flip } = *s;
         let (mut mesh, file_vertices, as_spheres, radius) = match ty {
             "rectangle" => (rectangle(), 4, false, None),
             "cube" => (cube(), 8, false, None),
@@ -161,18 +183,13 @@ impl Builder<'_> {
         filename: &str,
         format: MeshFormat,
     ) -> Result<LoadedMesh, LoadError> {
-        let Some(path) = self.r.find_file(shape, filename) else {
-            let folders: Vec<String> = self.r.search_folders(shape).iter().map(|d| d.display().to_string()).collect();
-            return Err(LoadError {
-                location: Some(fnode.attr_location("value")),
-                message: format!(
-                    "mesh file {filename} not found (searched: {}); for the report's models run \
-                     `raylab models fetch` or pass --models DIR",
-                    folders.join(", "),
-                    filename = crate::text::quote(filename)
-                ),
-            });
-        };
+        let path = self.find_named_file(
+            shape,
+            fnode,
+            filename,
+            "mesh",
+            "; for the report's models run `raylab models fetch` or pass --models DIR",
+        )?;
         if let Some(m) = self.meshes.get(&path) {
             return Ok(m.clone());
         }

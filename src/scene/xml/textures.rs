@@ -43,18 +43,7 @@ impl Builder<'_> {
                 let Some((filename, fnode)) = p.string("filename")? else {
                     return Err(node.error("a bitmap texture needs a filename"));
                 };
-                let Some(path) = self.r.find_file(o.node, &filename) else {
-                    let folders: Vec<String> =
-                        self.r.search_folders(o.node).iter().map(|d| d.display().to_string()).collect();
-                    return Err(LoadError {
-                        location: Some(fnode.attr_location("value")),
-                        message: format!(
-                            "texture file {filename} not found (searched: {})",
-                            folders.join(", "),
-                            filename = crate::text::quote(&filename)
-                        ),
-                    });
-                };
+                let path = self.find_named_file(o.node, fnode, &filename, "texture", "")?;
                 let mut params = BitmapParams::new(path);
                 if let Some((v, n)) = p.string("filter_type")? {
                     params.filter_type = FilterType::from_name(&v).ok_or_else(|| {
