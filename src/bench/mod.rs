@@ -5,13 +5,20 @@
 //! (warm-up, timed builds and renders, brute force on a subset of pixels and extrapolated, every image checked
 //! against brute force's), [`timing`] (median and spread), [`table`] (Markdown), [`output`] (CSV, JSON),
 //! [`charts`] (SVG and PNG with plotters, and the heat map's legend) and [`machine`] (what the figures were
-//! measured on). `raylab bench` is glue over this module; structures are taken from [`crate::accel::NAMES`], so a
-//! new structure is benchmarked by being registered.
+//! measured on). The ray-kernel laboratory (`raylab trace`, `raylab bench --kernels`) is [`rayfile`] (the ray
+//! and hits files shared with other libraries), [`raysets`] (a scene's standard primary, shadow and diffuse
+//! rays), [`kernels`] (structures timed on those rays alone) and [`kernel_bench`] (every structure on every
+//! set). `raylab bench` is glue over this module; structures are taken from [`crate::accel::NAMES`], so a new
+//! structure is benchmarked by being registered.
 
 pub mod cases;
 pub mod charts;
+pub mod kernel_bench;
+pub mod kernels;
 pub mod machine;
 pub mod output;
+pub mod rayfile;
+pub mod raysets;
 pub mod runner;
 pub mod table;
 pub mod timing;

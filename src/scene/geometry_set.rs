@@ -123,6 +123,18 @@ impl Geometry {
         self.spheres.len() + self.triangles.len()
     }
 
+    /// Appends the triangles of `mesh` (of material `material`), their vertices copied out, and keeps the mesh
+    /// for shading normals.
+    pub fn push_mesh(&mut self, mesh: Mesh, material: u32) {
+        let mi = self.meshes.len() as u32;
+        for f in 0..mesh.indices.len() {
+            self.triangles.push(mesh.triangle(f));
+            self.triangle_sources.push((mi, f as u32));
+        }
+        self.meshes.push(mesh);
+        self.mesh_materials.push(material);
+    }
+
     /// Bounds of everything.
     pub fn bounds(&self) -> Aabb {
         (0..self.primitive_count() as u32).fold(Aabb::EMPTY, |b, i| b.union(&PrimitiveSet::bounds(self, i)))

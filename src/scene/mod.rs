@@ -24,7 +24,7 @@ pub use error::{LoadError, Location, Position};
 pub use geometry_set::{Geometry, Interaction, SurfacePoint};
 pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
-pub use render_scene::RenderScene;
+pub use render_scene::{RenderScene, build_accel};
 pub use sensor::{CameraDesc, FilterDesc, SamplerKind};
 
 use crate::geometry::{Aabb, Mesh, Sphere, Vec3};

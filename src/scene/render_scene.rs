@@ -38,6 +38,37 @@ pub struct RenderScene {
     pub integrator: IntegratorDesc,
 }
 
+/// Builds the structure `accel_name` over `g` and lays the primitives of `g` out in the structure's leaf order
+/// (part of the build, and timed with it); returns the structure and its statistics with the build time. Runs
+/// on the current rayon pool.
+pub fn build_accel(
+    g: &mut Geometry,
+    accel_name: &str,
+    params: &AccelParams,
+) -> Result<(Box<dyn Accelerator<Geometry>>, AccelStats), AccelError> {
+    let start = Instant::now();
+    // The build runs as one task on rayon's pool, so that each of its parallel passes starts from a worker
+    // thread instead of handing a job over from this one and sleeping until it is done (a wake-up per pass,
+    // a visible share of a build that takes milliseconds).
+    let accel = rayon::scope(|_| -> Result<_, AccelError> {
+        let mut accel = accel::build(accel_name, &*g, params)?;
+        if let Some(order) = accel.leaf_order().filter(|o| o.len() == g.primitive_count()) {
+            let new_id = g.reorder(&order);
+            accel.remap_primitives(&new_id);
+        }
+        Ok(accel)
+    })?;
+    let build_seconds = start.elapsed().as_secs_f64();
+    // Debug builds check every structure after every build; release builds rely on the test suite, which
+    // validates each registered structure after each of its builds (`tests/accel_agreement.rs`).
+    if cfg!(debug_assertions) {
+        accel.validate(g).map_err(|reason| AccelError::Invalid { name: accel_name.to_string(), reason })?;
+    }
+    let mut accel_stats = accel.stats();
+    accel_stats.build_seconds = build_seconds;
+    Ok((accel, accel_stats))
+}
+
 impl RenderScene {
     /// Flattens `scene` and builds the acceleration structure `accel_name` over it.
     pub fn build(scene: Scene, accel_name: &str, params: &AccelParams) -> Result<Self, AccelError> {
@@ -51,35 +82,10 @@ impl RenderScene {
             mesh_lights,
             ..Default::default()
         };
-        for (mi, m) in scene.meshes.into_iter().enumerate() {
-            for f in 0..m.mesh.indices.len() {
-                g.triangles.push(m.mesh.triangle(f));
-                g.triangle_sources.push((mi as u32, f as u32));
-            }
-            g.meshes.push(m.mesh);
-            g.mesh_materials.push(m.material);
+        for m in scene.meshes {
+            g.push_mesh(m.mesh, m.material);
         }
-        let start = Instant::now();
-        // The build runs as one task on rayon's pool, so that each of its parallel passes starts from a worker
-        // thread instead of handing a job over from this one and sleeping until it is done (a wake-up per pass,
-        // a visible share of a build that takes milliseconds).
-        let accel = rayon::scope(|_| -> Result<_, AccelError> {
-            let mut accel = accel::build(accel_name, &g, params)?;
-            // Lay the primitives out in the structure's leaf order (part of the build, and timed with it).
-            if let Some(order) = accel.leaf_order().filter(|o| o.len() == g.primitive_count()) {
-                let new_id = g.reorder(&order);
-                accel.remap_primitives(&new_id);
-            }
-            Ok(accel)
-        })?;
-        let build_seconds = start.elapsed().as_secs_f64();
-        // Debug builds check every structure after every build; release builds rely on the test suite, which
-        // validates each registered structure after each of its builds (`tests/accel_agreement.rs`).
-        if cfg!(debug_assertions) {
-            accel.validate(&g).map_err(|reason| AccelError::Invalid { name: accel_name.to_string(), reason })?;
-        }
-        let mut accel_stats = accel.stats();
-        accel_stats.build_seconds = build_seconds;
+        let (accel, accel_stats) = build_accel(&mut g, accel_name, params)?;
         Ok(Self {
             geometry: g,
             accel,

@@ -42,6 +42,12 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N")]
     pub none_stride: Option<u32>,
 
+    /// Time the ray kernels instead of renders, like tinybvh's speed test: every structure on each case's
+    /// standard primary, shadow (any hit) and diffuse rays (`raylab trace --write-rays`), Mrays/s per set. The
+    /// cases are the report's models (see --primitives) and a built-in scene (--scene, default sphereflake).
+    #[arg(long, conflicts_with_all = ["full", "none_stride", "scaling", "spp", "charts", "seed"])]
+    pub kernels: bool,
+
     /// Leave out the report's models (benchmarked by default).
     #[arg(long)]
     pub no_models: bool,
@@ -117,16 +123,16 @@ pub struct BenchArgs {
     pub quiet: bool,
 }
 
-fn usage(e: impl std::fmt::Display) -> CmdError {
+pub(crate) fn usage(e: impl std::fmt::Display) -> CmdError {
     CmdError::Usage(e.to_string())
 }
 
-fn runtime(e: impl std::fmt::Display) -> CmdError {
+pub(crate) fn runtime(e: impl std::fmt::Display) -> CmdError {
     CmdError::Runtime(e.to_string())
 }
 
 /// The output files and folder must be writable and must not overwrite each other or a model file.
-fn check_outputs(args: &BenchArgs) -> Result<(), CmdError> {
+pub(crate) fn check_outputs(args: &BenchArgs) -> Result<(), CmdError> {
     let mut outputs: Vec<(&str, &Path)> = Vec::new();
     for (path, option) in [(&args.csv, "--csv"), (&args.json, "--json")] {
         if let Some(p) = path {
@@ -149,6 +155,17 @@ fn check_outputs(args: &BenchArgs) -> Result<(), CmdError> {
         .collect();
     let inputs: Vec<&Path> = model_files.iter().map(PathBuf::as_path).collect();
     crate::outputs::check_outputs(&outputs, &inputs).map_err(usage)
+}
+
+/// The structures `--accel` names, in registry order, or all of them.
+pub(crate) fn chosen_accels(args: &BenchArgs) -> Result<Vec<String>, CmdError> {
+    for a in &args.accel {
+        if !accel::NAMES.contains(&a.as_str()) {
+            return Err(usage(format!("unknown acceleration structure '{a}' (valid: {})", accel::NAMES.join(", "))));
+        }
+    }
+    let all = args.accel.is_empty();
+    Ok(accel::NAMES.iter().filter(|n| all || args.accel.iter().any(|a| a == *n)).map(|s| s.to_string()).collect())
 }
 
 /// Checks every option and turns them into the configuration and the cases, before any work.
@@ -184,18 +201,7 @@ fn plan(args: &BenchArgs) -> Result<(BenchConfig, Vec<Case>), CmdError> {
         }
         cfg.none_pixels = NonePixels::Stride(s);
     }
-    if !args.accel.is_empty() {
-        for a in &args.accel {
-            if !accel::NAMES.contains(&a.as_str()) {
-                return Err(usage(format!(
-                    "unknown acceleration structure '{a}' (valid: {})",
-                    accel::NAMES.join(", ")
-                )));
-            }
-        }
-        cfg.accels =
-            accel::NAMES.iter().filter(|n| args.accel.iter().any(|a| a == *n)).map(|s| s.to_string()).collect();
-    }
+    cfg.accels = chosen_accels(args)?;
     if let Some(d) = &args.models_dir {
         crate::render_cmd::check_models_dir(d)?;
     }
@@ -228,6 +234,9 @@ fn plan(args: &BenchArgs) -> Result<(BenchConfig, Vec<Case>), CmdError> {
 
 /// Runs the benchmark as the options ask.
 pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
+    if args.kernels {
+        return crate::kernels_cmd::run(args);
+    }
     let (cfg, cases) = plan(args)?;
     let machine = bench::Machine::detect();
     let quiet = args.quiet;

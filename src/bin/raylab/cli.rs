@@ -35,6 +35,8 @@ pub enum Command {
     Info(InfoArgs),
     /// Compare an image with a reference: Mitsuba's z-test with --variance, else the relative MSE.
     Compare(crate::compare_cmd::CompareArgs),
+    /// Time structures' queries on the rays of a ray file, or write a scene's standard ray sets.
+    Trace(Box<crate::trace_cmd::TraceArgs>),
 }
 
 /// `raylab models ...`.

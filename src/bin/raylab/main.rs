@@ -4,9 +4,11 @@ mod bench_cmd;
 mod cli;
 mod compare_cmd;
 mod info_cmd;
+mod kernels_cmd;
 mod models_cmd;
 mod outputs;
 mod render_cmd;
+mod trace_cmd;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         cli::Command::Models(m) => models_cmd::run(&m),
         cli::Command::Info(i) => info_cmd::run(&i),
         cli::Command::Compare(c) => return compare_cmd::run(&c),
+        cli::Command::Trace(t) => trace_cmd::run(&t),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
