@@ -1,0 +1,291 @@
+//! The top-down binned SAH builder (Wald 2007).
+
+use super::*;
+use crate::geometry::{Aabb, Vec3};
+use rayon::prelude::*;
+
+/// Builds the tree over `prims`: the nodes, and the primitive indices in leaf order.
+pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -> (NodeArray, Vec<u32>) {
+    let mut refs: Vec<BuildRef> = (0..prims.len() as u32)
+        .into_par_iter()
+        .map(|i| {
+            let b = prims.bounds(i);
+            BuildRef { lo: b.min.extend(f32::from_bits(i)), hi: b.max.extend(0.0) }
+        })
+        .collect();
+    let nodes = if refs.is_empty() {
+        NodeArray::default()
+    } else {
+        let root = Range::over(&refs, 0, refs.len());
+        NodeArray::from_subtree(build_sah(&mut refs, 0, root, cfg, 0))
+    };
+    (nodes, refs.par_iter().map(BuildRef::id).collect())
+}
+
+/// Cost model and limits of the SAH builder.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SahConfig {
+    pub(crate) bins: usize,
+    pub(crate) max_leaf: usize,
+    pub(crate) traversal_cost: f32,
+    pub(crate) intersection_cost: f32,
+}
+
+/// A primitive as the SAH builder sees it: its bounds, with its index in the fourth lane of the lower corner.
+/// The builder partitions an array of these in place, so every pass reads memory sequentially instead of
+/// chasing indices (at a million primitives the indirect reads were most of the build time). The centroid used
+/// for binning is the centre of the bounds, as in pbrt.
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub(crate) struct BuildRef {
+    pub(crate) lo: glam::Vec4,
+    pub(crate) hi: glam::Vec4,
+}
+
+impl BuildRef {
+    #[inline(always)]
+    pub(crate) fn bounds(&self) -> Aabb {
+        Aabb { min: Vec3::from_vec4(self.lo), max: Vec3::from_vec4(self.hi) }
+    }
+
+    #[inline(always)]
+    pub(crate) fn centroid(&self) -> Vec3 {
+        (Vec3::from_vec4(self.lo) + Vec3::from_vec4(self.hi)) * 0.5
+    }
+
+    pub(crate) fn id(&self) -> u32 {
+        self.lo.w.to_bits()
+    }
+}
+
+/// A range of the reference array to build a subtree over, with its bounds and the bounds of its centroids,
+/// which the parent's partition pass computed (so no node needs a pass of its own to find them).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Range {
+    pub(crate) start: usize,
+    pub(crate) end: usize,
+    pub(crate) bounds: Aabb,
+    pub(crate) centroids: Aabb,
+}
+
+impl Range {
+    pub(crate) fn over(refs: &[BuildRef], start: usize, end: usize) -> Self {
+        let (bounds, centroids) = refs[start..end]
+            .iter()
+            .fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), r| (b.union(&r.bounds()), c.grow(r.centroid())));
+        Range { start, end, bounds, centroids }
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.end - self.start
+    }
+}
+
+/// Builds the subtree over `refs` (which it reorders into leaf order; `offset` is their position in the whole
+/// array).
+pub(crate) fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Subtree {
+    if r.len() > PARALLEL_THRESHOLD && depth + 1 < MAX_DEPTH {
+        if let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new()) {
+            let mid = left.len();
+            let (left_refs, right_refs) = refs.split_at_mut(mid);
+            let right = Range { start: right.start - mid, end: right.end - mid, ..right };
+            let (l, rt) = rayon::join(
+                || build_sah(left_refs, offset, left, cfg, depth + 1),
+                || build_sah(right_refs, offset + mid, right, cfg, depth + 1),
+            );
+            return Subtree::join(BvhNode::interior(&r.bounds, 0), l, rt);
+        }
+    }
+    Subtree::Nodes(build_serial(refs, offset, r, cfg, depth))
+}
+
+/// The serial builder: an explicit work stack, each interior node reserving two adjacent child slots.
+pub(crate) fn build_serial(
+    refs: &mut [BuildRef],
+    offset: usize,
+    r: Range,
+    cfg: &SahConfig,
+    depth: usize,
+) -> Vec<BvhNode> {
+    let mut nodes = Vec::with_capacity(r.len() + 1);
+    nodes.push(BvhNode::default());
+    let mut work = vec![(0usize, r, depth)];
+    let mut scratch = Scratch::new();
+    while let Some((node, r, d)) = work.pop() {
+        let split = if d + 1 < MAX_DEPTH { split_sah(refs, r, cfg, d, &mut scratch) } else { None };
+        match split {
+            None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, r.len() as u32),
+            Some((left, right)) => {
+                let child = nodes.len();
+                nodes.push(BvhNode::default());
+                nodes.push(BvhNode::default());
+                nodes[node] = BvhNode::interior(&r.bounds, child as u32);
+                work.push((child + 1, right, d + 1));
+                work.push((child, left, d + 1));
+            }
+        }
+    }
+    nodes
+}
+
+/// A bin: the bounds of its primitives and of their centroids, and their number. Keeping the centroid bounds
+/// gives each child's centroid bounds from the bins, so the partition pass need not compute them.
+#[derive(Clone, Copy)]
+pub(crate) struct Bin {
+    pub(crate) bounds: Aabb,
+    pub(crate) centroids: Aabb,
+    pub(crate) count: u32,
+}
+
+pub(crate) const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, centroids: Aabb::EMPTY, count: 0 };
+
+impl Bin {
+    #[inline(always)]
+    pub(crate) fn add(&mut self, p: &BuildRef, c: Vec3) {
+        self.count += 1;
+        self.bounds = self.bounds.union(&p.bounds());
+        self.centroids = self.centroids.grow(c);
+    }
+
+    pub(crate) fn merge(bins: &[Bin]) -> (Aabb, Aabb) {
+        bins.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), bin| (b.union(&bin.bounds), c.union(&bin.centroids)))
+    }
+}
+
+/// Nodes shallower than this are binned along all three axes, deeper ones along their longest centroid axis.
+pub(crate) const ALL_AXES_ABOVE_DEPTH: usize = 3;
+
+/// Largest number of bins per axis.
+pub(crate) const MAX_BINS: usize = 64;
+
+/// Bins and sweep arrays, allocated once per serial subtree rather than per node.
+pub(crate) struct Scratch {
+    pub(crate) bins: [[Bin; MAX_BINS]; 3],
+    pub(crate) right_area: [f32; MAX_BINS],
+    pub(crate) right_count: [u32; MAX_BINS],
+}
+
+impl Scratch {
+    pub(crate) fn new() -> Box<Self> {
+        Box::new(Scratch { bins: [[EMPTY_BIN; MAX_BINS]; 3], right_area: [0.0; MAX_BINS], right_count: [0; MAX_BINS] })
+    }
+}
+
+/// Chooses and performs the binned-SAH split of range `r`, returning the two child ranges, or `None` when a
+/// leaf is cheaper (and allowed). One pass over the primitives fills the bins of all three axes; the
+/// partition pass computes the children's bounds and centroid bounds. Ranges too large for a leaf whose
+/// centroids coincide are split at the middle.
+pub(crate) fn split_sah(
+    refs: &mut [BuildRef],
+    r: Range,
+    cfg: &SahConfig,
+    depth: usize,
+    scratch: &mut Scratch,
+) -> Option<(Range, Range)> {
+    let n = r.len();
+    // A split costs at least the traversal cost, so a range whose leaf costs no more than that stays a leaf
+    // without binning (with the default costs: every range of one or two primitives, most calls).
+    if n <= 1 || (n <= cfg.max_leaf && cfg.intersection_cost * n as f32 <= cfg.traversal_cost) {
+        return None;
+    }
+    let cb = r.centroids;
+    let extent = cb.extent();
+    let nb = cfg.bins.min(n.max(4));
+    let nbf = nb as f32;
+    // Below the first levels, nodes are binned along their longest centroid axis only, as in Wald (2007); the
+    // first levels try all three, where a large primitive (a floor) is best cut off along another axis.
+    // Binning every node of up to 4,096 primitives on all three axes as well found trees within 1 % of the
+    // same SAH cost and traversal work (sphereflake level 5: 4.47 against 4.49; the bunny's and Igea's
+    // triangles: 7.17 and 7.40 against 7.22 and 7.46), but took 30–55 % longer to build (the per-node sweeps of
+    // small nodes dominate): 1,000,000 random spheres in 590 ms against 425 ms of SAH build.
+    let longest = cb.largest_axis();
+    let all_axes = depth < ALL_AXES_ABOVE_DEPTH;
+    let usable = |axis: usize, e: f32| e > 0.0 && e.is_finite() && (all_axes || axis == longest);
+    let scale = Vec3::from_array([0, 1, 2].map(|a| if usable(a, extent[a]) { nbf / extent[a] } else { 0.0 }));
+    // Bin of a centroid on every axis: clamped into [0, nb − 1] in floating point, then converted by adding
+    // 2²³, which leaves the rounded integer in the low mantissa bits (cheaper than three checked casts; the
+    // 0.5 shift turns rounding into flooring, and binning and partitioning use the same function).
+    let top = Vec3::splat(nbf - 1.0);
+    let bin_of = |c: Vec3| {
+        let x = ((c - cb.min) * scale - Vec3::splat(0.5)).clamp(Vec3::ZERO, top) + Vec3::splat(8_388_608.0);
+        x.to_array().map(|f| f.to_bits() & 0x7f_ffff)
+    };
+    let range = &mut refs[r.start..r.end];
+    let bins = &mut scratch.bins;
+    for axis_bins in bins.iter_mut() {
+        axis_bins[..nb].fill(EMPTY_BIN);
+    }
+    if all_axes {
+        for p in range.iter() {
+            let c = p.centroid();
+            let k = bin_of(c);
+            for (axis, axis_bins) in bins.iter_mut().enumerate() {
+                axis_bins[k[axis] as usize].add(p, c);
+            }
+        }
+    } else {
+        let axis_bins = &mut bins[longest];
+        for p in range.iter() {
+            let c = p.centroid();
+            axis_bins[bin_of(c)[longest] as usize].add(p, c);
+        }
+    }
+    let leaf_cost = cfg.intersection_cost * n as f32;
+    let area = r.bounds.surface_area().max(f32::MIN_POSITIVE);
+    let mut best: Option<(f32, usize, u32)> = None; // (cost, axis, bins on the left)
+    let (right_area, right_count) = (&mut scratch.right_area, &mut scratch.right_count);
+    for (axis, bins) in bins.iter().enumerate() {
+        if scale[axis] == 0.0 {
+            continue;
+        }
+        // Sweep from the right, then from the left, evaluating the cost at each of the nb−1 boundaries.
+        let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
+        for k in (1..nb).rev() {
+            acc = acc.union(&bins[k].bounds);
+            cnt += bins[k].count;
+            right_area[k] = acc.surface_area();
+            right_count[k] = cnt;
+        }
+        let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
+        for k in 1..nb {
+            acc = acc.union(&bins[k - 1].bounds);
+            cnt += bins[k - 1].count;
+            if cnt == 0 || right_count[k] == 0 {
+                continue;
+            }
+            let cost = cfg.traversal_cost
+                + cfg.intersection_cost * (acc.surface_area() * cnt as f32 + right_area[k] * right_count[k] as f32)
+                    / area;
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, k as u32));
+            }
+        }
+    }
+    let mid = match best {
+        Some((cost, axis, k)) if cost < leaf_cost || n > cfg.max_leaf => {
+            // Partition in place without branches (Lomuto's scheme, swapping unconditionally and advancing
+            // the boundary by the comparison): which side a primitive goes to is a coin toss the branch
+            // predictor loses, and Hoare's branching loop was a fifth of the build. The children's bounds come
+            // from the bins.
+            let mut store = 0usize;
+            for i in 0..n {
+                let left = bin_of(range[i].centroid())[axis] < k;
+                range.swap(i, store);
+                store += usize::from(left);
+            }
+            if store > 0 && store < n {
+                let axis_bins = &scratch.bins[axis][..nb];
+                let ((lb, lc), (rb, rc)) = (Bin::merge(&axis_bins[..k as usize]), Bin::merge(&axis_bins[k as usize..]));
+                let (s, e) = (r.start, r.end);
+                return Some((
+                    Range { start: s, end: s + store, bounds: lb, centroids: lc },
+                    Range { start: s + store, end: e, bounds: rb, centroids: rc },
+                ));
+            }
+            n / 2
+        }
+        None if n > cfg.max_leaf => n / 2, // all centroids coincide: any split is as good
+        _ => return None,
+    };
+    Some((Range::over(refs, r.start, r.start + mid), Range::over(refs, r.start + mid, r.end)))
+}

@@ -1,0 +1,364 @@
+//! Node layouts: the binary tree the builders produce and the eight-wide tree the traversal reads.
+
+use crate::geometry::{Aabb, Vec3};
+use rayon::prelude::*;
+
+/// Deepest tree the traversal stack can hold; builders stop splitting below this depth.
+pub(crate) const MAX_DEPTH: usize = 64;
+
+/// A node of the binary tree the builders produce: bounds, and either the index of the first of two adjacent
+/// children (`count == 0`) or a range of `count` primitive indices starting at `first` (a leaf). 32 bytes:
+/// the box corner in x, y, z and an index in the fourth lane of each half (as tinybvh's layout).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct BvhNode {
+    /// Smallest corner; lane w holds the bits of `first`.
+    pub(crate) lo: glam::Vec4,
+    /// Largest corner; lane w holds the bits of `count`.
+    pub(crate) hi: glam::Vec4,
+}
+
+impl Default for BvhNode {
+    fn default() -> Self {
+        Self::leaf_node(&Aabb::EMPTY, 0, 0)
+    }
+}
+
+impl BvhNode {
+    #[inline(always)]
+    pub(crate) fn bounds(&self) -> Aabb {
+        Aabb { min: Vec3::from_vec4(self.lo), max: Vec3::from_vec4(self.hi) }
+    }
+
+    /// First child (interior) or first primitive index (leaf).
+    #[inline(always)]
+    pub(crate) fn first(&self) -> u32 {
+        self.lo.w.to_bits()
+    }
+
+    /// Number of primitives; 0 for an interior node.
+    #[inline(always)]
+    pub(crate) fn count(&self) -> u32 {
+        self.hi.w.to_bits()
+    }
+
+    pub(crate) fn with_first(mut self, first: u32) -> Self {
+        self.lo.w = f32::from_bits(first);
+        self
+    }
+
+    /// A leaf over `count` primitive indices starting at `first`.
+    pub(crate) fn leaf_node(b: &Aabb, first: u32, count: u32) -> Self {
+        Self { lo: b.min.extend(f32::from_bits(first)), hi: b.max.extend(f32::from_bits(count)) }
+    }
+
+    /// An interior node whose children are nodes `first` and `first + 1`.
+    pub(crate) fn interior(b: &Aabb, first: u32) -> Self {
+        Self::leaf_node(b, first, 0)
+    }
+
+    #[inline(always)]
+    pub(crate) fn is_leaf(&self) -> bool {
+        self.count() > 0
+    }
+
+    /// This node as a child of the wide tree, linking to `first` (a leaf keeps its own range).
+    pub(crate) fn as_child(&self, first: u32) -> Child {
+        Child { bounds: self.bounds(), first: if self.is_leaf() { self.first() } else { first }, count: self.count() }
+    }
+}
+
+/// Width of the traversal tree: the binary tree the builders produce is collapsed so that every node has up to
+/// this many children, tested together in `GROUPS` 4-wide operations per step.
+pub(crate) const WIDTH: usize = 8;
+
+/// Lanes of one SSE operation.
+pub(crate) const LANES: usize = 4;
+/// A wide node's children are tested in this many groups of `LANES`.
+pub(crate) const GROUPS: usize = WIDTH / LANES;
+
+// Whole groups, and one bit per child in the traversal's `u32` hit mask.
+const _: () = assert!(WIDTH % LANES == 0 && WIDTH <= 32);
+
+/// The children of one node of the wide tree, transposed so that each coordinate of four boxes is one vector:
+/// `planes[g]` holds min x, min y, min z, max x, max y, max z of children `4g..4g + 4`, one lane per child.
+/// Children fill the slots from the first. `first[k]` is, for an
+/// interior child (`count[k] == 0`), the index of the `WideNode` holding its children, and for a leaf its first
+/// primitive. An unused slot has an inverted box (min +∞, max −∞), which no ray enters. Each child takes 32
+/// bytes (its box and link), as a node of the binary tree does, stored with its siblings as in Embree's BVH4
+/// and BVH8 (Dammertz et al. 2008, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray Tracing of
+/// Incoherent Rays"; Ernst and Greiner 2008, "Multi Bounding Volume Hierarchies"): 256 bytes, four cache
+/// lines.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub(crate) struct WideNode {
+    pub(crate) planes: [[glam::Vec4; 6]; GROUPS],
+    pub(crate) first: [u32; WIDTH],
+    pub(crate) count: [u32; WIDTH],
+}
+
+const _: () = assert!(size_of::<WideNode>() == WIDTH * size_of::<BvhNode>());
+
+impl WideNode {
+    pub(crate) const EMPTY: WideNode = WideNode {
+        planes: [[
+            glam::Vec4::INFINITY,
+            glam::Vec4::INFINITY,
+            glam::Vec4::INFINITY,
+            glam::Vec4::NEG_INFINITY,
+            glam::Vec4::NEG_INFINITY,
+            glam::Vec4::NEG_INFINITY,
+        ]; GROUPS],
+        first: [0; WIDTH],
+        count: [0; WIDTH],
+    };
+
+    /// Stores `child` in slot `k`.
+    pub(crate) fn set(&mut self, k: usize, child: &Child) {
+        let (g, lane) = (k / LANES, k % LANES);
+        for axis in 0..3 {
+            self.planes[g][axis][lane] = child.bounds.min[axis];
+            self.planes[g][axis + 3][lane] = child.bounds.max[axis];
+        }
+        (self.first[k], self.count[k]) = (child.first, child.count);
+    }
+
+    /// The node with its links to wide nodes moved by `base` (for appending it to a larger array).
+    pub(crate) fn offset_links(mut self, base: u32) -> Self {
+        for k in 0..WIDTH {
+            if self.count[k] == 0 {
+                self.first[k] += base;
+            }
+        }
+        self
+    }
+
+    /// The used slots, as children.
+    pub(crate) fn children(&self) -> impl Iterator<Item = Child> + '_ {
+        let plane = |k: usize, i: usize| self.planes[k / LANES][i][k % LANES];
+        (0..WIDTH).filter(move |&k| plane(k, 0) <= plane(k, 3)).map(move |k| Child {
+            bounds: Aabb {
+                min: Vec3::new(plane(k, 0), plane(k, 1), plane(k, 2)),
+                max: Vec3::new(plane(k, 3), plane(k, 4), plane(k, 5)),
+            },
+            first: self.first[k],
+            count: self.count[k],
+        })
+    }
+}
+
+/// A node of the wide tree as its parent sees it: bounds, and a wide-node index (`count == 0`) or a leaf's
+/// primitive range.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Child {
+    pub(crate) bounds: Aabb,
+    pub(crate) first: u32,
+    pub(crate) count: u32,
+}
+
+/// The traversal tree: the root, and the wide nodes in one contiguous, cache-line-aligned array in depth-first
+/// order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct NodeArray {
+    pub(crate) root: Option<Child>,
+    pub(crate) wide: Vec<WideNode>,
+}
+
+impl NodeArray {
+    /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the wide
+    /// tree: each wide node takes a binary node's children and keeps replacing the interior child of largest
+    /// surface area by its two children until it has `WIDTH`, the greedy rule of Embree's wide builders.
+    pub(crate) fn from_subtree(tree: Subtree) -> Self {
+        let mut binary = vec![BvhNode::default(); tree.len()];
+        binary[0] = place(tree, &mut binary[1..], 1);
+        let root = &binary[0];
+        let wide = if root.is_leaf() { Vec::new() } else { collapse_parallel(&binary, 0, 0) };
+        NodeArray { root: Some(root.as_child(0)), wide }
+    }
+
+    /// The tree with root `root` over `wide` (links relative to its start).
+    pub(crate) fn from_wide(root: Child, wide: Vec<WideNode>) -> Self {
+        NodeArray { root: Some(root), wide }
+    }
+
+    /// The root, absent for the tree of no primitives.
+    pub(crate) fn root(&self) -> Option<Child> {
+        self.root
+    }
+
+    /// The children of wide node `i`.
+    pub(crate) fn children(&self, i: u32) -> Option<impl Iterator<Item = Child> + '_> {
+        self.wide.get(i as usize).map(WideNode::children)
+    }
+
+    /// Number of wide nodes.
+    pub(crate) fn wide_count(&self) -> usize {
+        self.wide.len()
+    }
+
+    /// Bytes of node storage.
+    pub(crate) fn bytes(&self) -> usize {
+        size_of::<Self>() + self.wide.len() * size_of::<WideNode>()
+    }
+}
+
+/// The binary nodes that become the children of the wide node for binary interior node `i`: its two children,
+/// the interior one of largest surface area replaced by its own two until there are `WIDTH` (or only leaves), in
+/// ascending order of area, so that any-hit queries, which visit the last hit child first, try the largest.
+pub(crate) fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], usize) {
+    let area = |b: usize| binary[b].bounds().surface_area();
+    let first = binary[i].first() as usize;
+    let (mut kids, mut n) = ([0; WIDTH], 2);
+    let mut areas = [0.0; WIDTH];
+    (kids[0], kids[1]) = (first, first + 1);
+    (areas[0], areas[1]) = (area(first), area(first + 1));
+    while n < WIDTH {
+        let open =
+            (0..n).filter(|&k| !binary[kids[k]].is_leaf()).reduce(|a, b| if areas[b] > areas[a] { b } else { a });
+        let Some(open) = open else { break };
+        let c = binary[kids[open]].first() as usize;
+        (kids[open], kids[n]) = (c, c + 1);
+        (areas[open], areas[n]) = (area(c), area(c + 1));
+        n += 1;
+    }
+    // Insertion sort by area.
+    for k in 1..n {
+        let mut j = k;
+        while j > 0 && areas[j - 1] > areas[j] {
+            areas.swap(j - 1, j);
+            kids.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    (kids, n)
+}
+
+/// Appends the wide node for binary interior node `i` and, depth first, those below it; returns its index.
+pub(crate) fn collapse(wide: &mut Vec<WideNode>, binary: &[BvhNode], i: usize) -> u32 {
+    let (kids, n) = wide_children(binary, i);
+    let slot = wide.len();
+    wide.push(WideNode::EMPTY);
+    for (k, &b) in kids[..n].iter().enumerate() {
+        let node = &binary[b];
+        let first = if node.is_leaf() { 0 } else { collapse(wide, binary, b) };
+        wide[slot].set(k, &node.as_child(first));
+    }
+    slot as u32
+}
+
+/// Levels of the wide tree whose subtrees are collapsed as parallel tasks (up to 4 + 16 tasks).
+pub(crate) const PARALLEL_COLLAPSE_LEVELS: usize = 2;
+
+/// The wide nodes of the subtree under binary interior node `i`, its root first and links relative to it; the
+/// first levels collapse their children's subtrees in parallel and append them in order, so the layout is the
+/// serial one whatever the thread count.
+pub(crate) fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode> {
+    let mut out = Vec::new();
+    if level >= PARALLEL_COLLAPSE_LEVELS {
+        collapse(&mut out, binary, i);
+        return out;
+    }
+    let (kids, n) = wide_children(binary, i);
+    let below: Vec<(Child, Option<Vec<WideNode>>)> = kids[..n]
+        .par_iter()
+        .map(|&b| {
+            let node = &binary[b];
+            (node.as_child(0), (!node.is_leaf()).then(|| collapse_parallel(binary, b, level + 1)))
+        })
+        .collect();
+    join_wide(below).1
+}
+
+/// Adds `child` (a leaf, or a wide subtree given as its nodes with links relative to their start) as one more
+/// child of the root of the wide tree `root`/`wide`, if that root is a wide node with a free slot; gives the
+/// child back if it is not. Joining two trees this way, instead of under a new root of two children
+/// (`join_wide`), spares every ray a level.
+pub(crate) fn add_root_child(
+    root: &mut Child,
+    wide: &mut Vec<WideNode>,
+    (mut child, sub): (Child, Option<Vec<WideNode>>),
+) -> Result<(), (Child, Option<Vec<WideNode>>)> {
+    let used = if root.count == 0 && !wide.is_empty() { wide[0].children().count() } else { WIDTH };
+    if used == WIDTH {
+        return Err((child, sub));
+    }
+    if let Some(sub) = sub {
+        let base = wide.len() as u32;
+        child.first += base;
+        wide.extend(sub.into_iter().map(|w| w.offset_links(base)));
+    }
+    wide[0].set(used, &child);
+    root.bounds = root.bounds.union(&child.bounds);
+    Ok(())
+}
+
+/// The wide tree whose root has `children`, each a leaf (`None`) or a wide subtree given as its nodes with links
+/// relative to their start (the child's `first` being its root's index there, usually 0): the subtrees are
+/// appended after the root, in order, their links moved. Returns the root as a child, and the nodes.
+pub(crate) fn join_wide(children: Vec<(Child, Option<Vec<WideNode>>)>) -> (Child, Vec<WideNode>) {
+    let mut out = Vec::with_capacity(1 + children.iter().filter_map(|c| c.1.as_ref()).map(Vec::len).sum::<usize>());
+    out.push(WideNode::EMPTY);
+    let mut bounds = Aabb::EMPTY;
+    for (k, (mut child, sub)) in children.into_iter().enumerate() {
+        if let Some(sub) = sub {
+            let base = out.len() as u32;
+            child.first += base;
+            out.extend(sub.into_iter().map(|w| w.offset_links(base)));
+        }
+        bounds = bounds.union(&child.bounds);
+        out[0].set(k, &child);
+    }
+    (Child { bounds, first: 0, count: 0 }, out)
+}
+
+/// A subtree as a builder returns it, before layout: nodes built serially (root first, child links relative
+/// to that root), or two subtrees built in parallel under a root node. [`NodeArray::from_subtree`] lays the
+/// whole tree out once; joining the arrays at every parallel level instead copied the lower levels again at
+/// each.
+#[derive(Debug)]
+pub(crate) enum Subtree {
+    /// Serially built nodes.
+    Nodes(Vec<BvhNode>),
+    /// A root (its child link is set at layout) over two subtrees; `len` counts all their nodes.
+    Join { root: BvhNode, children: Box<(Subtree, Subtree)>, len: usize },
+}
+
+impl Subtree {
+    /// The subtree with root `root` (an interior node) over `left` and `right`.
+    pub(crate) fn join(root: BvhNode, left: Subtree, right: Subtree) -> Self {
+        let len = 1 + left.len() + right.len();
+        Subtree::Join { root, children: Box::new((left, right)), len }
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        match self {
+            Subtree::Nodes(v) => v.len(),
+            Subtree::Join { len, .. } => *len,
+        }
+    }
+}
+
+/// Writes the nodes of `tree` other than its root into `rest`, whose first slot is node index `base`, and
+/// returns the root (for the caller to store beside its sibling). The two subtrees of a join go to disjoint
+/// ranges and are placed in parallel.
+pub(crate) fn place(tree: Subtree, rest: &mut [BvhNode], base: usize) -> BvhNode {
+    match tree {
+        Subtree::Nodes(v) => {
+            // Local index k > 0 goes to base + k − 1.
+            let fix = |n: BvhNode| if n.is_leaf() { n } else { n.with_first(n.first() + base as u32 - 1) };
+            for (slot, &n) in rest.iter_mut().zip(&v[1..]) {
+                *slot = fix(n);
+            }
+            fix(v[0])
+        }
+        Subtree::Join { root, children, .. } => {
+            let (left, right) = *children;
+            let (roots, tail) = rest.split_at_mut(2);
+            let (left_rest, right_rest) = tail.split_at_mut(left.len() - 1);
+            let right_base = base + 2 + left_rest.len();
+            let (l, r) = rayon::join(|| place(left, left_rest, base + 2), || place(right, right_rest, right_base));
+            (roots[0], roots[1]) = (l, r);
+            root.with_first(base as u32)
+        }
+    }
+}

@@ -1,0 +1,129 @@
+//! `bvh`: a bounding volume hierarchy built top-down with the binned surface area heuristic.
+//!
+//! Build: Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies" (IEEE RT 2007): primitive
+//! centroids are binned, the SAH (Goldsmith and Salmon 1987; MacDonald and Booth 1990) is evaluated at every
+//! bin boundary, and a node becomes a leaf when no split is cheaper than intersecting its primitives. Subtrees
+//! above a size threshold are built in parallel (rayon) and laid out once, so the result is the same whatever
+//! the thread count. The builder produces a binary tree of 32-byte [`BvhNode`]s, the two children of a node
+//! adjacent; leaves hold a range of one primitive-index array in leaf order, and the scene reorders its
+//! primitives into that order (see [`Accelerator::leaf_order`]).
+//!
+//! Traversal: the binary tree is collapsed eight wide (`NodeArray`): each node's children, up to eight, are
+//! stored together, transposed, still 32 bytes a child, and tested with two 4-wide SSE slab tests per step
+//! (Dammertz et al. 2008; Ernst and Greiner 2008; Embree's BVH8). On sphereflake level 5 (640×480, 2 spp,
+//! medians of 9 alternating runs) four wide rendered in 0.379 s against 0.441 s for the binary tree, 11
+//! instead of 22 levels deep; eight wide then took 0.350 s against 0.377 s on two threads (0.656 s against
+//! 0.726 s on one), 7 levels deep; sixteen wide was no faster than eight. Hit children are visited nearest
+//! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. The box test is the robust
+//! slab test of `slab.rs` (exits and the best distance widened by `robust::T_SLACK`, NaN slab parameters ignored),
+//! with a second instantiation for queries with a negative `t_min`; ties go to the lowest primitive index
+//! ([`Nearest`]), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
+//! shares this traversal: the two differ only in how they are built.
+
+mod build;
+mod check;
+mod layout;
+mod traverse;
+
+pub(crate) use build::SahConfig;
+pub(crate) use layout::*;
+
+use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
+use crate::geometry::Ray;
+use rayon::prelude::*;
+
+/// A built BVH: nodes (root first) and primitive indices in leaf order.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh {
+    pub(crate) nodes: NodeArray,
+    pub(crate) prim_ids: Vec<u32>,
+    /// Cost constants the SAH figure of [`Bvh::stats`] is computed with.
+    pub(crate) traversal_cost: f32,
+    pub(crate) intersection_cost: f32,
+    pub(crate) name: &'static str,
+}
+
+/// SAH cost of visiting an interior node of the binary tree relative to one primitive test: a step tests
+/// child boxes and touches the stack, about twice the work of a sphere test. Measured on sphereflake level 5
+/// (320×240, 2 spp, one thread, instruction counts by callgrind) with the binary traversal: 1 gives
+/// 1-primitive leaves and 30.1 nodes + 1.4 tests per ray, 2 gives 2.5-primitive leaves and 26.5 + 2.4 per
+/// ray, 8 % fewer instructions per ray. With the 4-wide traversal, 1, 2, 3 and 4 rendered within 2 % of each
+/// other (640×480, 2 threads), and with the 8-wide one 1, 2, 3 and 4 within 0.5 % in two of three sweeps (one
+/// thread; in the third, 4 was 4 % slower); 2 stays.
+pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 2.0;
+
+/// Parameters: (key, default, help).
+const PARAMS: &[ParamSpec] = &[
+    ParamSpec { key: "bins", default: "16", help: "SAH bins per axis (2 to 64)" },
+    ParamSpec { key: "max_leaf", default: "8", help: "largest leaf the SAH may choose (1 to 64)" },
+    ParamSpec {
+        key: "traversal_cost",
+        default: "2",
+        help: "SAH cost of visiting a node, relative to a primitive test",
+    },
+    ParamSpec { key: "intersection_cost", default: "1", help: "SAH cost of one primitive test" },
+];
+
+/// Subtrees with more primitives than this are built as two parallel tasks.
+const PARALLEL_THRESHOLD: usize = 8 * 1024;
+
+impl Build for Bvh {
+    const NAME: &'static str = "bvh";
+    const SUMMARY: &'static str = "bounding volume hierarchy, top-down binned SAH build (Wald 2007)";
+    const PARAMS: &'static [ParamSpec] = PARAMS;
+
+    fn build<P: PrimitiveSet + ?Sized>(prims: &P, params: &AccelParams) -> Result<Self, AccelError> {
+        let cfg = SahConfig {
+            bins: params.get("bins", 16usize, 2, build::MAX_BINS)?,
+            max_leaf: params.get("max_leaf", 8usize, 1, 64)?,
+            traversal_cost: params.get("traversal_cost", DEFAULT_TRAVERSAL_COST, 0.0, 1e6)?,
+            intersection_cost: params.get("intersection_cost", 1.0f32, 1e-6, 1e6)?,
+        };
+        let (nodes, prim_ids) = build::build_tree(prims, &cfg);
+        Ok(Bvh {
+            nodes,
+            prim_ids,
+            traversal_cost: cfg.traversal_cost,
+            intersection_cost: cfg.intersection_cost,
+            name: Self::NAME,
+        })
+    }
+}
+
+impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Bvh {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+
+    fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
+        if t_min >= 0.0 {
+            self.traverse::<P, false, false>(prims, ray, t_min, t_max, c)
+        } else {
+            self.traverse::<P, false, true>(prims, ray, t_min, t_max, c)
+        }
+    }
+
+    fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
+        if t_min >= 0.0 {
+            self.traverse::<P, true, false>(prims, ray, t_min, t_max, c).is_some()
+        } else {
+            self.traverse::<P, true, true>(prims, ray, t_min, t_max, c).is_some()
+        }
+    }
+
+    fn stats(&self) -> AccelStats {
+        self.tree_stats()
+    }
+
+    fn validate(&self, prims: &P) -> Result<(), String> {
+        self.check(prims)
+    }
+
+    fn leaf_order(&self) -> Option<Vec<u32>> {
+        Some(self.prim_ids.clone())
+    }
+
+    fn remap_primitives(&mut self, new_id: &[u32]) {
+        self.prim_ids.par_iter_mut().for_each(|id| *id = new_id[*id as usize]);
+    }
+}
