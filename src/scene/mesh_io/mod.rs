@@ -1,6 +1,7 @@
-//! Mesh files: Wavefront OBJ ([`parse_obj`]) and Stanford PLY ([`parse_ply`]), loaded into a [`Mesh`].
+//! Mesh files: Wavefront OBJ ([`parse_obj`]), Stanford PLY ([`parse_ply`]) and Mitsuba's compressed
+//! `.serialized` ([`parse_serialized`]), loaded into a [`Mesh`].
 //!
-//! Both readers keep every vertex of the file, in file order, as the first [`LoadedMesh::file_vertices`]
+//! The OBJ and PLY readers keep every vertex of the file, in file order, as the first [`LoadedMesh::file_vertices`]
 //! positions (the report renders each of them as a sphere, referenced by a face or not), check every index and
 //! coordinate, and report errors with the file and the line or byte offset. Neither panics on any input, and
 //! neither allocates more than [`decoded_limit`] of the file's size: with the file's own bytes, memory stays
@@ -8,9 +9,11 @@
 
 mod obj;
 mod ply;
+mod serialized;
 
 pub use obj::parse_obj;
 pub use ply::parse_ply;
+pub use serialized::parse_serialized;
 
 use crate::geometry::Mesh;
 use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
@@ -42,6 +45,8 @@ pub enum MeshFormat {
     Obj,
     /// `.ply`
     Ply,
+    /// `.serialized` (Mitsuba's compressed format; the first mesh of the file)
+    Serialized,
 }
 
 impl MeshFormat {
@@ -50,6 +55,7 @@ impl MeshFormat {
         match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
             "obj" => Some(Self::Obj),
             "ply" => Some(Self::Ply),
+            "serialized" => Some(Self::Serialized),
             _ => None,
         }
     }
@@ -88,13 +94,20 @@ pub fn parse_mesh(bytes: &[u8], format: MeshFormat, path: &Path) -> Result<Loade
     match format {
         MeshFormat::Obj => parse_obj(bytes, path),
         MeshFormat::Ply => parse_ply(bytes, path),
+        // Compressed: its own bound, the default memory limit beyond the OBJ and PLY readers' one.
+        MeshFormat::Serialized => parse_serialized(
+            bytes,
+            0,
+            path,
+            decoded_limit(bytes.len()).saturating_add(crate::settings::DEFAULT_MEMORY_LIMIT),
+        ),
     }
 }
 
-/// Loads an OBJ or PLY file, chosen by extension.
+/// Loads an OBJ, PLY or serialized file, chosen by extension.
 pub fn load_mesh(path: &Path) -> Result<LoadedMesh, LoadError> {
     let Some(format) = MeshFormat::of_path(path) else {
-        return Err(LoadError::file(path, "unknown mesh format: expected a .obj or .ply file"));
+        return Err(LoadError::file(path, "unknown mesh format: expected a .obj, .ply or .serialized file"));
     };
     let bytes = read_file_limited(path, MESH_FILE_LIMIT)?;
     parse_mesh(&bytes, format, path)

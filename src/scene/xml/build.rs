@@ -47,6 +47,9 @@ pub(super) fn build(r: &Resolved, name: &str, options: &super::LoadOptions) -> R
         geometry_bytes: 0,
         input_bytes: 0,
         memory_limit: options.memory_limit.unwrap_or(crate::settings::DEFAULT_MEMORY_LIMIT),
+        serialized: HashMap::new(),
+        instance_to_world: Mat4::IDENTITY,
+        instantiated: HashSet::new(),
     };
     b.run()?;
     Ok(LoadedScene { scene: b.scene, warnings: b.warnings, fov: b.fov, files: b.files })
@@ -77,6 +80,12 @@ pub(super) struct Builder<'r> {
     pub(super) input_bytes: u64,
     /// See [`super::LoadOptions::memory_limit`].
     memory_limit: u64,
+    /// Meshes read from `.serialized` files, by file and shape index.
+    pub(super) serialized: HashMap<(PathBuf, u32), LoadedMesh>,
+    /// The transform of the instance whose shape group is being built (identity outside instances).
+    pub(super) instance_to_world: Mat4,
+    /// Shape groups some instance used.
+    pub(super) instantiated: HashSet<usize>,
 }
 
 impl<'r> Builder<'r> {
@@ -106,6 +115,11 @@ impl<'r> Builder<'r> {
             )));
         }
         Ok(())
+    }
+
+    /// Bytes the shapes may still take before [`Self::add_geometry`] refuses them.
+    pub(super) fn geometry_budget_left(&self) -> u64 {
+        self.input_bytes.saturating_mul(4).saturating_add(self.memory_limit).saturating_sub(self.geometry_bytes)
     }
 
     /// The file `filename` that element `owner` names (its property node `fnode`), found in the scene's search
@@ -180,9 +194,11 @@ impl<'r> Builder<'r> {
         if let Some(o) = self.at_most_one(sensors, "<sensor>")? {
             self.sensor(o)?;
         }
-        for o in p.objects("shape") {
+        let shapes = p.objects("shape");
+        for &o in &shapes {
             self.shape(o)?;
         }
+        self.unused_shape_groups(&shapes);
         for o in p.objects("emitter") {
             self.emitter(o)?;
         }

@@ -90,7 +90,9 @@
 mod bsdfs;
 pub mod build;
 mod emitters;
+mod instances;
 pub mod parse;
+pub mod primitives;
 pub mod props;
 pub mod resolve;
 mod shapes;

@@ -1,14 +1,18 @@
-//! Stage 3, shapes: `sphere`, `obj`, `ply`, `rectangle` and `cube`, each with its BSDF and area emitter.
+//! Stage 3, shapes: `sphere`, `obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk` and `cylinder`, each with
+//! its BSDF and area emitter (`shapegroup` and `instance` are in [`super::instances`]).
 
 use super::build::Builder;
 use super::props::{Obj, Props};
 use crate::geometry::{Mesh, Sphere, Vec3};
 use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
-use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh};
+use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh, parse_serialized};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
 use crate::scene::{MeshObject, SphereObject};
 use glam::{Mat3, Mat4, Vec3 as V3};
+
+/// The shape plugins, for messages.
+const SHAPE_TYPES: &str = "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, shapegroup, instance";
 
 /// What every shape plugin takes: its node, transform, BSDF node, area emission and orientation.
 #[derive(Clone, Copy)]
@@ -24,14 +28,20 @@ impl Builder<'_> {
     pub(super) fn shape(&mut self, o: Obj) -> Result<(), LoadError> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
-        if !matches!(ty, "sphere" | "obj" | "ply" | "rectangle" | "cube") {
-            return self.unsupported(node.error(format!(
-                "unsupported shape type {ty} (supported: sphere, obj, ply, rectangle, cube)",
-                ty = crate::text::quote(ty)
-            )));
+        match ty {
+            "sphere" | "obj" | "ply" | "serialized" | "rectangle" | "cube" | "disk" | "cylinder" => {}
+            // Built only through the instances that use it.
+            "shapegroup" => return Ok(()),
+            "instance" => return self.instance(o),
+            _ => {
+                return self.unsupported(node.error(format!(
+                    "unsupported shape type {ty} (supported: {SHAPE_TYPES})",
+                    ty = crate::text::quote(ty)
+                )));
+            }
         }
         let mut p = Props::new(self.r, o.node)?;
-        let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+        let to_world = self.instance_to_world * p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
         if to_world.determinant().abs() < 1e-30 {
             return Err(node.error("the shape's to_world is not invertible"));
         }
@@ -83,55 +93,32 @@ impl Builder<'_> {
         Ok(())
     }
 
-    /// An `obj`, `ply`, `rectangle` or `cube` shape: a mesh, or one sphere per vertex.
+    /// A shape made of triangles (`obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk`, `cylinder`), or of
+    /// one sphere per vertex of a mesh file.
     fn mesh_shape(&mut self, mut p: Props, ty: &str, o: Obj, s: &Shape) -> Result<(), LoadError> {
         let Shape { node, to_world, bsdf, radiance, flip } = *s;
         let (mut mesh, file_vertices, as_spheres, radius) = match ty {
             "rectangle" => (rectangle(), 4, false, None),
             "cube" => (cube(), 8, false, None),
-            _ => {
-                let Some((filename, fnode)) = p.string("filename")? else {
-                    return Err(node.error(format!("a {ty} shape needs a filename", ty = crate::text::quote(ty))));
-                };
-                let face_normals = p.bool("face_normals")?.unwrap_or(false);
-                // Mitsuba flips v for OBJ files by default (their v runs up the image), not for PLY.
-                let flip_tex_coords = p.bool("flip_tex_coords")?.unwrap_or(ty == "obj");
-                let as_spheres = p.bool("raylab_spheres")?.unwrap_or(false);
-                let radius = p.float("raylab_radius")?;
-                if radius.is_some() && !as_spheres {
-                    return Err(node.error("raylab_radius needs raylab_spheres=true"));
-                }
-                if radius.is_some_and(|r| r <= 0.0) {
-                    return Err(node.error("raylab_radius must be positive"));
-                }
-                let format = if ty == "obj" { MeshFormat::Obj } else { MeshFormat::Ply };
-                let loaded = match self.load_mesh_file(o.node, fnode, &filename, format) {
-                    Ok(m) => m,
-                    Err(e) if self.lenient => {
-                        self.warnings.push(e);
-                        self.finish(&p)?;
-                        return Ok(());
-                    }
-                    Err(e) => return Err(e),
-                };
-                let mut mesh = loaded.mesh;
-                if flip_tex_coords && let Some(uvs) = &mut mesh.uvs {
-                    for uv in uvs.iter_mut() {
-                        uv.y = 1.0 - uv.y;
-                    }
-                }
-                if face_normals {
-                    mesh.normals = None;
-                } else if mesh.normals.is_none() && !as_spheres && !mesh.indices.is_empty() {
-                    let normals = smooth_normals(&mesh);
-                    // A mesh whose computed normals are its faces' (flat pieces: walls, boxes) shades the same
-                    // without them, and each hit saves their interpolation.
-                    if !matches_face_normals(&mesh, &normals) {
-                        mesh.normals = Some(normals);
-                    }
-                }
-                (mesh, loaded.file_vertices, as_spheres, radius)
+            "disk" => {
+                let m = super::primitives::disk();
+                let n = m.positions.len();
+                (m, n, false, None)
             }
+            "cylinder" => {
+                let p0 = p.vec3("p0", "point")?.unwrap_or(Vec3::ZERO);
+                let p1 = p.vec3("p1", "point")?.unwrap_or(Vec3::new(0.0, 0.0, 1.0));
+                let radius = p.float("radius")?.unwrap_or(1.0);
+                let Some(m) = super::primitives::cylinder(p0, p1, radius) else {
+                    return Err(node.error("a cylinder needs a positive radius and p0 different from p1"));
+                };
+                let n = m.positions.len();
+                (m, n, false, None)
+            }
+            _ => match self.file_mesh(&mut p, ty, o)? {
+                Some(m) => m,
+                None => return self.finish(&p),
+            },
         };
         self.finish(&p)?;
         transform_mesh(&mut mesh, to_world, flip);
@@ -174,6 +161,96 @@ impl Builder<'_> {
         let material = self.material(bsdf, radiance)?;
         self.scene.meshes.push(MeshObject { mesh, material });
         Ok(())
+    }
+
+    /// The mesh of an `obj`, `ply` or `serialized` shape, with the file's normals or Mitsuba's computed ones,
+    /// and whether to load it as spheres (with their radius); `None` when `--lenient` skips an unreadable file.
+    #[allow(clippy::type_complexity)]
+    fn file_mesh(
+        &mut self,
+        p: &mut Props,
+        ty: &str,
+        o: Obj,
+    ) -> Result<Option<(Mesh, usize, bool, Option<f32>)>, LoadError> {
+        let node = self.r.node(o.node);
+        let Some((filename, fnode)) = p.string("filename")? else {
+            return Err(node.error(format!("a {ty} shape needs a filename", ty = crate::text::quote(ty))));
+        };
+        let face_normals = p.bool("face_normals")?.unwrap_or(false);
+        // Mitsuba flips v for OBJ files by default (their v runs up the image), not for PLY; serialized
+        // meshes take no such option.
+        let flip_tex_coords =
+            if ty == "serialized" { false } else { p.bool("flip_tex_coords")?.unwrap_or(ty == "obj") };
+        let shape_index = match p.int("shape_index")? {
+            Some(i) if ty != "serialized" => {
+                return Err(node.error(format!("shape_index ({i}) is a property of serialized shapes only")));
+            }
+            Some(i) if (0..=i64::from(u32::MAX)).contains(&i) => i as u32,
+            Some(i) => return Err(node.error(format!("shape_index {i} must not be negative"))),
+            None => 0,
+        };
+        let as_spheres = p.bool("raylab_spheres")?.unwrap_or(false);
+        let radius = p.float("raylab_radius")?;
+        if radius.is_some() && !as_spheres {
+            return Err(node.error("raylab_radius needs raylab_spheres=true"));
+        }
+        if radius.is_some_and(|r| r <= 0.0) {
+            return Err(node.error("raylab_radius must be positive"));
+        }
+        let loaded = match ty {
+            "serialized" => self.load_serialized(o.node, fnode, &filename, shape_index),
+            "obj" => self.load_mesh_file(o.node, fnode, &filename, MeshFormat::Obj),
+            _ => self.load_mesh_file(o.node, fnode, &filename, MeshFormat::Ply),
+        };
+        let loaded = match loaded {
+            Ok(m) => m,
+            Err(e) if self.lenient => {
+                self.warnings.push(e);
+                return Ok(None);
+            }
+            Err(e) => return Err(e),
+        };
+        let mut mesh = loaded.mesh;
+        if flip_tex_coords && let Some(uvs) = &mut mesh.uvs {
+            for uv in uvs.iter_mut() {
+                uv.y = 1.0 - uv.y;
+            }
+        }
+        if face_normals {
+            mesh.normals = None;
+        } else if mesh.normals.is_none() && !as_spheres && !mesh.indices.is_empty() {
+            let normals = smooth_normals(&mesh);
+            // A mesh whose computed normals are its faces' (flat pieces: walls, boxes) shades the same
+            // without them, and each hit saves their interpolation.
+            if !matches_face_normals(&mesh, &normals) {
+                mesh.normals = Some(normals);
+            }
+        }
+        Ok(Some((mesh, loaded.file_vertices, as_spheres, radius)))
+    }
+
+    /// Mesh `shape_index` of a `.serialized` file, decompressed within what is left of the memory budget.
+    fn load_serialized(
+        &mut self,
+        shape: usize,
+        fnode: &super::resolve::Node,
+        filename: &str,
+        shape_index: u32,
+    ) -> Result<LoadedMesh, LoadError> {
+        let path = self.find_named_file(shape, fnode, filename, "mesh", "")?;
+        let key = (path.clone(), shape_index);
+        if let Some(m) = self.serialized.get(&key) {
+            return Ok(m.clone());
+        }
+        let bytes = read_file_limited(&path, MESH_FILE_LIMIT)?;
+        // One file often holds every mesh of a scene: its bytes count once towards the budget.
+        if !self.files.contains(&path) {
+            self.input_bytes += bytes.len() as u64;
+            self.files.push(path.clone());
+        }
+        let m = parse_serialized(&bytes, shape_index, &path, self.geometry_budget_left())?;
+        self.serialized.insert(key, m.clone());
+        Ok(m)
     }
 
     fn load_mesh_file(
