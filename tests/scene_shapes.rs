@@ -376,3 +376,25 @@ fn nested_instances_compose_and_copies_count_against_the_budget() {
     let e = load_in(Path::new("/nonexistent-dir"), &body, &small).unwrap_err();
     assert!(e.contains("memory limit"), "{e}");
 }
+
+/// Mitsuba's parameterisations of its rectangle ((x + 1)/2, (y + 1)/2) and cube (each face onto [0, 1]²).
+#[test]
+fn rectangle_and_cube_have_mitsubas_texture_coordinates() {
+    let s = load(r#"<shape type="rectangle"/><shape type="cube"/>"#).unwrap().scene;
+    let r = &s.meshes[0].mesh;
+    for (p, uv) in r.positions.iter().zip(r.uvs.as_ref().unwrap()) {
+        assert_eq!((uv.x, uv.y), ((p.x + 1.0) / 2.0, (p.y + 1.0) / 2.0));
+    }
+    let c = &s.meshes[1].mesh;
+    let uvs = c.uvs.as_ref().unwrap();
+    assert_eq!(c.positions.len(), 24);
+    for face in 0..6 {
+        let corners: Vec<_> = (0..4).map(|k| uvs[face * 4 + k]).collect();
+        for want in [(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)] {
+            assert!(corners.iter().any(|uv| (uv.x, uv.y) == want), "face {face}");
+        }
+    }
+    // The bottom face (y = −1): u grows with z at x = 1, v with x (Mitsuba's table).
+    assert_eq!(c.positions[0], Vec3::new(1.0, -1.0, -1.0));
+    assert_eq!((uvs[0].x, uvs[0].y), (0.0, 1.0));
+}

@@ -99,7 +99,7 @@ impl Builder<'_> {
         let Shape { node, to_world, bsdf, radiance, flip } = *s;
         let (mut mesh, file_vertices, as_spheres, radius) = match ty {
             "rectangle" => (rectangle(), 4, false, None),
-            "cube" => (cube(), 8, false, None),
+            "cube" => (cube(), 24, false, None),
             "disk" => {
                 let m = super::primitives::disk();
                 let n = m.positions.len();
@@ -304,28 +304,41 @@ impl Builder<'_> {
     }
 }
 
-/// Mitsuba's rectangle: [−1, 1]² in the z = 0 plane, facing +z.
+/// Mitsuba's rectangle: [−1, 1]² in the z = 0 plane, facing +z, with texture coordinates ((x + 1)/2, (y + 1)/2).
 fn rectangle() -> Mesh {
     let mut m = Mesh::default();
     let v = |x, y| Vec3::new(x, y, 0.0);
     m.push_quad(v(-1.0, -1.0), v(1.0, -1.0), v(1.0, 1.0), v(-1.0, 1.0));
+    m.uvs = Some(m.positions.iter().map(|p| glam::Vec2::new((p.x + 1.0) * 0.5, (p.y + 1.0) * 0.5)).collect());
     m
 }
 
-/// Mitsuba's cube: [−1, 1]³, faces pointing outwards.
+/// Mitsuba's cube: [−1, 1]³, faces pointing outwards, each face mapped onto [0, 1]² in texture space as
+/// Mitsuba maps it (four vertices a face, so 24 in all).
 fn cube() -> Mesh {
-    let positions = (0..8)
-        .map(|i| {
-            let c = |bit: i32| if i & bit != 0 { 1.0 } else { -1.0 };
-            Vec3::new(c(1), c(2), c(4))
-        })
-        .collect();
-    let mut m = Mesh { positions, ..Default::default() };
-    // Each face as a counter-clockwise quad seen from outside.
-    for q in [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]] {
-        m.indices.push([q[0], q[1], q[2]]);
-        m.indices.push([q[0], q[2], q[3]]);
+    // Per face, its corners as sign triples, counter-clockwise seen from outside, taking the texture
+    // coordinates (0, 1), (1, 1), (1, 0), (0, 0) in this order.
+    const FACES: [[[i8; 3]; 4]; 6] = [
+        [[1, -1, -1], [1, -1, 1], [-1, -1, 1], [-1, -1, -1]],
+        [[1, 1, -1], [-1, 1, -1], [-1, 1, 1], [1, 1, 1]],
+        [[1, -1, -1], [1, 1, -1], [1, 1, 1], [1, -1, 1]],
+        [[1, -1, 1], [1, 1, 1], [-1, 1, 1], [-1, -1, 1]],
+        [[-1, -1, 1], [-1, 1, 1], [-1, 1, -1], [-1, -1, -1]],
+        [[1, 1, -1], [1, -1, -1], [-1, -1, -1], [-1, 1, -1]],
+    ];
+    let corner_uv = [(0.0, 1.0), (1.0, 1.0), (1.0, 0.0), (0.0, 0.0)];
+    let mut m = Mesh::default();
+    let mut uvs = Vec::with_capacity(24);
+    for face in FACES {
+        let base = m.positions.len() as u32;
+        for (c, &(u, v)) in face.iter().zip(&corner_uv) {
+            m.positions.push(Vec3::new(c[0].into(), c[1].into(), c[2].into()));
+            uvs.push(glam::Vec2::new(u, v));
+        }
+        m.indices.push([base, base + 1, base + 2]);
+        m.indices.push([base + 3, base, base + 2]);
     }
+    m.uvs = Some(uvs);
     m
 }
 
