@@ -308,7 +308,7 @@ fn errors_name_file_line_and_column() {
     let cases: &[(&str, &str, &str)] = &[
         ("<scene version=\"3.0.0\">\n<shape type=\"sphere\">\n</scene>", "test.xml:3:", "malformed XML"),
         ("<scene>\n</scene>", "test.xml:1:1", "version"),
-        ("<scene version=\"0.6.0\"/>", "test.xml:1:8", "0.x"),
+        ("<scene version=\"9.0.0\"/>", "test.xml:1:8", "unsupported scene version"),
         ("<foo version=\"3.0.0\"/>", "test.xml:1:1", "root element"),
         (
             &scene("<shape type=\"sphere\">\n  <float name=\"radius\" value=\"abc\"/></shape>"),

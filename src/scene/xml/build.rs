@@ -202,6 +202,14 @@ impl<'r> Builder<'r> {
         for o in p.objects("emitter") {
             self.emitter(o)?;
         }
+        // Declared at the top and referenced from a sensor (as Mitsuba's docs scenes share one sampler).
+        for tag in ["film", "sampler", "rfilter"] {
+            for o in p.objects(tag) {
+                if !self.referenced.contains(&o.node) {
+                    self.unsupported(r.node(o.node).error(format!("<{tag}> outside a sensor is used by nothing")))?;
+                }
+            }
+        }
         for tag in ["bsdf", "texture"] {
             for o in p.objects(tag) {
                 if !self.referenced.contains(&o.node) {

@@ -97,6 +97,7 @@ pub mod props;
 pub mod resolve;
 mod shapes;
 mod textures;
+mod upgrade;
 
 use crate::scene::{Defines, LoadError, Scene};
 use std::path::{Path, PathBuf};

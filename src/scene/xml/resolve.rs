@@ -127,6 +127,7 @@ fn allowed_attrs(tag: &str) -> Option<&'static [&'static str]> {
         "default" => &["name", "value"],
         "path" => &["value"],
         "include" => &["filename"],
+        "alias" => &["id", "as"],
         "ref" => &["id", "name"],
         "integrator" | "sensor" | "film" | "sampler" | "rfilter" | "shape" | "bsdf" | "emitter" | "texture"
         | "medium" | "phase" | "volume" => &["type", "id", "name"],
@@ -167,6 +168,8 @@ struct Resolver<'a> {
     expanded: usize,
     /// Warnings past [`MAX_WARNINGS`], counted only.
     dropped_warnings: usize,
+    /// `<alias id="A" as="B"/>`s: (A, B, where), applied once every id is known.
+    aliases: Vec<(String, String, Location)>,
 }
 
 /// Resolves the parsed main scene file `root` (read from `path`) with the command-line definitions `defines`
@@ -202,17 +205,19 @@ pub fn resolve(
         included_bytes: 0,
         expanded: 0,
         dropped_warnings: 0,
+        aliases: Vec::new(),
     };
     if root.tag != "scene" {
         return Err(err(&root, format!("the root element must be <scene>, found <{}>", root.tag)));
     }
-    check_version(&root)?;
     let mut root = root;
+    check_version(&mut root, &mut r.out.warnings)?;
     let attrs = std::mem::take(&mut root.attrs);
     let root_idx = r.push_node(&mut root, attrs)?;
     let children = r.children_of_scene(root, path)?;
     r.out.nodes[root_idx].children = children;
     r.out.root = root_idx;
+    r.apply_aliases()?;
     r.link_refs()?;
     check_reference_graph(&r.out)?;
     for (name, _) in r.cli.iter() {
@@ -242,23 +247,28 @@ fn attr_err(e: &Element, a: &Attr, msg: impl Into<String>) -> LoadError {
     LoadError::at(&e.file, Position::LineCol(a.line, a.col), msg)
 }
 
-/// Mitsuba 2 and 3 scenes share the names raylab reads; 0.x scenes use older ones (`toWorld`, `sampleCount`).
-fn check_version(e: &Element) -> Result<(), LoadError> {
+/// Checks the file's version; a file before 2.0.0 (Mitsuba 0.x names) is upgraded in memory as Mitsuba 3 does
+/// ([`super::upgrade`]), with a note.
+fn check_version(e: &mut Element, notes: &mut Vec<LoadError>) -> Result<(), LoadError> {
     let Some(v) = e.attr("version") else {
         return Err(err(e, "<scene> needs a version attribute, e.g. version=\"3.0.0\""));
     };
     let major = v.value.split('.').next().and_then(|m| m.trim().parse::<u32>().ok());
     match major {
         Some(2 | 3) => Ok(()),
-        Some(0 | 1) => Err(attr_err(
-            e,
-            v,
-            format!(
-                "scene version {} uses Mitsuba 0.x names; only versions 2.x and 3.x are supported",
-                quote(&v.value)
-            ),
-        )),
-        _ => Err(attr_err(e, v, format!("unsupported scene version {} (expected 2.x or 3.x)", quote(&v.value)))),
+        Some(0 | 1) => {
+            notes.push(attr_err(
+                e,
+                v,
+                format!(
+                    "scene version {}: Mitsuba 0.x names upgraded in memory as Mitsuba 3 does (toWorld → to_world, ...)",
+                    quote(&v.value)
+                ),
+            ));
+            super::upgrade::upgrade(e);
+            Ok(())
+        }
+        _ => Err(attr_err(e, v, format!("unsupported scene version {} (expected 0.x to 3.x)", quote(&v.value)))),
     }
 }
 
@@ -454,13 +464,21 @@ impl Resolver<'_> {
         let file_dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut out = Vec::new();
         for c in scene.children {
-            if !matches!(c.tag.as_str(), "default" | "path" | "include") {
+            if !matches!(c.tag.as_str(), "default" | "path" | "include" | "alias") {
                 out.push(self.element(c)?);
                 continue;
             }
             let c = &c;
             match c.tag.as_str() {
                 "default" => self.default(c)?,
+                "alias" => {
+                    self.check_attrs(c)?;
+                    let (Some(id), Some(to)) = (c.attr("id"), c.attr("as")) else {
+                        return Err(err(c, "<alias> needs id and as"));
+                    };
+                    let (id, to) = (self.substitute(c, id)?, self.substitute(c, to)?);
+                    self.aliases.push((id, to, c.location()));
+                }
                 "path" => {
                     self.check_attrs(c)?;
                     let Some(v) = c.attr("value") else { return Err(err(c, "<path> needs a value")) };
@@ -468,7 +486,13 @@ impl Resolver<'_> {
                         return Err(attr_err(c, v, format!("more than {MAX_PATHS} <path> folders")));
                     }
                     let v = self.substitute(c, v)?;
-                    let dir = file_dir.join(v);
+                    // Beside the file naming it, else (as Mitsuba's file resolver does) in the folders searched
+                    // so far: a fragment's `../../common` may be meant from the main scene's folder.
+                    let search = self.search_list(&file_dir);
+                    let dir = std::iter::once(file_dir.join(&v))
+                        .chain(self.out.search[search].iter().map(|d| d.join(&v)))
+                        .find(|d| d.is_dir())
+                        .unwrap_or_else(|| file_dir.join(&v));
                     if !dir.is_dir() {
                         let e = err(c, format!("<path> folder {} does not exist", quote(&dir.to_string_lossy())));
                         self.unsupported(e)?;
@@ -547,7 +571,8 @@ impl Resolver<'_> {
         if inc.tag != "scene" {
             return Err(err(&inc, format!("an included file's root must be <scene>, found <{}>", inc.tag)));
         }
-        check_version(&inc)?;
+        let mut inc = inc;
+        check_version(&mut inc, &mut self.out.warnings)?;
         self.out.files.push(inc_path.clone());
         self.include_stack.push(canon);
         let kids = self.children_of_scene(inc, &inc_path)?;
@@ -574,7 +599,7 @@ impl Resolver<'_> {
     /// Any element below the scene level, taken apart as it is resolved (so its strings move into the
     /// resolved node instead of being copied, and the parsed tree is freed as the resolved one grows).
     fn element(&mut self, mut e: Element) -> Result<usize, LoadError> {
-        if matches!(e.tag.as_str(), "default" | "path" | "include" | "scene") {
+        if matches!(e.tag.as_str(), "default" | "path" | "include" | "alias" | "scene") {
             return Err(err(&e, format!("<{}> is only allowed directly inside <scene>", e.tag)));
         }
         let known = self.check_attrs(&e)?;
@@ -607,6 +632,22 @@ impl Resolver<'_> {
         }
         self.out.nodes[idx].children = kids;
         Ok(idx)
+    }
+
+    /// Makes each alias's second id name the object of its first (in document order, so an alias may name an
+    /// earlier alias).
+    fn apply_aliases(&mut self) -> Result<(), LoadError> {
+        for (id, to, at) in std::mem::take(&mut self.aliases) {
+            let here = |m: String| LoadError { location: Some(at.clone()), message: m };
+            let Some(&target) = self.out.ids.get(&id) else {
+                return Err(here(format!("<alias> of unknown id {}", quote(&id))));
+            };
+            if self.out.ids.contains_key(&to) {
+                return Err(here(format!("<alias> as {}: that id is already declared", quote(&to))));
+            }
+            self.out.ids.insert(to, target);
+        }
+        Ok(())
     }
 
     fn link_refs(&mut self) -> Result<(), LoadError> {
