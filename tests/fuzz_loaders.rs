@@ -1,6 +1,6 @@
 //! Fuzz-style robustness: random bytes, randomly mutated valid files and inputs generated from each format's
 //! grammar (hostile shapes: deep nesting, reference cycles, doubling defaults, include fan-out, huge counts,
-//! polygons of many corners) through all three parsers (OBJ, PLY, Mitsuba XML, the last through all three
+//! polygons of many corners) through the parsers (OBJ, PLY, serialized, Mitsuba XML, the last through all three
 //! loading stages). None may panic, and each case must finish within [`CASE_SECONDS`] and hold less than
 //! [`CASE_BYTES`] at once (an allocator counting each thread's bytes measures it; past [`HARD_BYTES`] it
 //! refuses, so a blow-up fails the run instead of exhausting the machine; a watchdog aborts the run, printing
@@ -11,7 +11,7 @@
 //! inputs per parser, minutes). The `cargo fuzz` targets in `fuzz/` run the same parsers under libFuzzer.
 
 use proptest::prelude::*;
-use raylab::scene::mesh_io::{parse_obj, parse_ply};
+use raylab::scene::mesh_io::{parse_obj, parse_ply, parse_serialized};
 use raylab::scene::xml::{LoadOptions, load_scene_str};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -271,9 +271,48 @@ fn apply(mut data: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
     data
 }
 
+/// Budget handed to the serialized reader (the scene's memory limit in a real load).
+const SERIALIZED_BUDGET: u64 = 64 << 20;
+
+/// The decompressed stream of a serialized mesh (version 4): a quad with normals and texture coordinates.
+fn serialized_stream_seed() -> Vec<u8> {
+    let mut raw = 0x1003u32.to_le_bytes().to_vec();
+    raw.extend(b"quad\0");
+    raw.extend(4u64.to_le_bytes());
+    raw.extend(2u64.to_le_bytes());
+    let floats: [f32; 32] = [
+        0., 0., 0., 1., 0., 0., 1., 1., 0., 0., 1., 0., // positions
+        0., 0., 1., 0., 0., 1., 0., 0., 1., 0., 0., 1., // normals
+        0., 0., 1., 0., 1., 1., 0., 1., // texture coordinates
+    ];
+    floats.iter().for_each(|x| raw.extend(x.to_le_bytes()));
+    [0u32, 1, 2, 0, 2, 3].iter().for_each(|i| raw.extend(i.to_le_bytes()));
+    raw
+}
+
+/// A serialized file of two meshes (the stream twice) with its dictionary.
+fn serialized_file(stream: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+    z.write_all(stream).unwrap();
+    let one = [vec![0x1C, 0x04, 4, 0], z.finish().unwrap()].concat();
+    let mut out = [one.clone(), one.clone()].concat();
+    out.extend(0u64.to_le_bytes());
+    out.extend((one.len() as u64).to_le_bytes());
+    out.extend(2u32.to_le_bytes());
+    out
+}
+
+fn run_serialized(data: &[u8]) {
+    for index in 0..3 {
+        let _ = parse_serialized(data, index, Path::new("f.serialized"), SERIALIZED_BUDGET);
+    }
+}
+
 fn run_all(data: &[u8]) {
     let _ = parse_obj(data, Path::new("f.obj"));
     let _ = parse_ply(data, Path::new("f.ply"));
+    run_serialized(data);
     run_xml(data);
 }
 
@@ -472,6 +511,19 @@ proptest! {
     }
 
     #[test]
+    fn mutated_serialized_never_panics(edits in prop::collection::vec(edit(), 1..6)) {
+        let data = apply(serialized_file(&serialized_stream_seed()), &edits);
+        budgeted(&data, || run_serialized(&data))?;
+    }
+
+    #[test]
+    fn mutated_serialized_streams_never_panic(edits in prop::collection::vec(edit(), 1..6)) {
+        // Edits inside the compressed stream reach the counts and indices past zlib's checks.
+        let data = serialized_file(&apply(serialized_stream_seed(), &edits));
+        budgeted(&data, || run_serialized(&data))?;
+    }
+
+    #[test]
     fn mutated_xml_never_panics(edits in prop::collection::vec(edit(), 1..6)) {
         let data = apply(XML_SEED.as_bytes().to_vec(), &edits);
         budgeted(&data, || run_all(&data))?;
@@ -495,6 +547,12 @@ proptest! {
 
 #[test]
 fn the_seeds_are_valid() {
+    let file = serialized_file(&serialized_stream_seed());
+    for index in 0..2 {
+        let m = parse_serialized(&file, index, Path::new("s.serialized"), SERIALIZED_BUDGET).unwrap();
+        assert_eq!((m.mesh.positions.len(), m.mesh.indices.len()), (4, 2));
+        assert!(m.mesh.normals.is_some() && m.mesh.uvs.is_some());
+    }
     assert!(parse_obj(OBJ_SEED.as_bytes(), Path::new("s.obj")).is_ok());
     for seed in [ply_ascii_seed(), ply_binary_seed(true), ply_binary_seed(false)] {
         let m = parse_ply(&seed, Path::new("s.ply")).unwrap();

@@ -9,15 +9,19 @@
 //!
 //! # Elements
 //!
-//! - `<scene version="3.0.0">`: versions 2.x and 3.x (0.x files use other names).
+//! - `<scene version="3.0.0">`: versions 2.x and 3.x; files before 2.0.0 (Mitsuba 0.x) are upgraded in memory
+//!   as Mitsuba 3 does (camelCase names to snake_case, `lookAt`, texture `uscale`/`uoffset`, ...; see
+//!   [`upgrade`]), with a note.
 //! - `<default name="N" value="V"/>`: `$N` in any later attribute becomes `V`, unless `-D N=...` was given.
 //!   A `-D` that names no parameter of the file is an error.
 //! - `<include filename="F"/>`: the included file's `<scene>` children are spliced in place.
-//! - `<path value="DIR"/>`: `DIR` (relative to the file) is searched first for files named afterwards.
+//! - `<path value="DIR"/>`: `DIR` (relative to the file, else to a folder already searched, such as the main
+//!   scene's, as Mitsuba's file resolver does) is searched first for files named afterwards.
 //!   Files are looked for in: the `<path>` folders, the folder of the file naming them, the main scene's
 //!   folder, then the extra folders of [`LoadOptions`] (`--models DIR` or `RAYLAB_MODELS`, the fetch cache).
 //! - `id="X"` on any object and `<ref id="X"/>` (optionally `name="..."`) to use it elsewhere; forward
 //!   references are allowed.
+//! - `<alias id="X" as="Y"/>`: `Y` is another name for the object `X`.
 //!
 //! Limits (each an error naming it, see [`resolve`] and [`parse`]): elements nested [`parse::MAX_DEPTH`] deep,
 //! [`parse::MAX_XML_NODES`] nodes per file, includes [`resolve::MAX_INCLUDE_DEPTH`] deep and
@@ -57,11 +61,20 @@
 //!     `banner`, `sample_border` read (the output file's extension picks the format).
 //!   - `sampler`: `independent`, `stratified`, `multijitter` (`sample_count` default 4, rounded up to a square
 //!     by the stratified ones as in Mitsuba; `seed`).
-//! - `shape`: `sphere` (`center`, `radius`; `to_world` must scale uniformly), `obj` and `ply` (`filename`,
-//!   `face_normals`, `flip_tex_coords` (default true for OBJ, false for PLY, as Mitsuba); without normals in the
-//!   file, angle-weighted vertex normals are computed as Mitsuba does), `rectangle` ([−1, 1]² at z = 0, facing
-//!   +z), `cube` ([−1, 1]³); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default
-//!   diffuse 0.5) and an `area` emitter (`radiance`). Extras on `obj` and `ply`: `raylab_spheres` (boolean: one
+//!
+//!   A `film`, `sampler` or `rfilter` may also be declared at the scene's top level with an id and
+//!   referenced from the sensor.
+//! - `shape`: `sphere` (`center`, `radius`; `to_world` must scale uniformly), `obj`, `ply` and `serialized`
+//!   (`filename`, `face_normals`; `flip_tex_coords` for OBJ and PLY (default true for OBJ, false for PLY, as
+//!   Mitsuba); `shape_index` for serialized (default 0), read through the file's dictionary of mesh offsets;
+//!   without normals in the file, angle-weighted vertex normals are computed as Mitsuba does), `rectangle`
+//!   ([−1, 1]² at z = 0, facing +z), `cube` ([−1, 1]³), `disk` (unit disk at z = 0, facing +z) and `cylinder`
+//!   (`p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1; open ends, facing out), both tessellated (see
+//!   [`primitives`]); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default diffuse
+//!   0.5) and an `area` emitter (`radiance`); texture coordinates as Mitsuba parameterises each shape.
+//!   `shapegroup` (shapes built only through instances) and `instance` (a reference to a group, `to_world`):
+//!   each instance is flattened into copies of the group's shapes, counted against
+//!   [`LoadOptions::memory_limit`]. Extras on `obj`, `ply` and `serialized`: `raylab_spheres` (boolean: one
 //!   sphere per vertex of the file, referenced by a face or not) and `raylab_radius` (float, in the file's
 //!   units, scaled with `to_world`; default: the automatic rule of [`crate::scene::vertex_spheres`]).
 //! - `bsdf`: `diffuse` (`reflectance`), `conductor` and `roughconductor` (`material` — Mitsuba's named metals,
@@ -97,7 +110,7 @@ pub mod props;
 pub mod resolve;
 mod shapes;
 mod textures;
-mod upgrade;
+pub mod upgrade;
 
 use crate::scene::{Defines, LoadError, Scene};
 use std::path::{Path, PathBuf};
