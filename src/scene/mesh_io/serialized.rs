@@ -182,6 +182,63 @@ impl Stream<'_> {
     }
 }
 
+/// What a mesh's stream starts with.
+struct Counts {
+    flags: u32,
+    vertices: u64,
+    triangles: u64,
+}
+
+/// Reads the flags, the name (version 4) and the counts, and checks the counts against what `compressed`
+/// bytes could hold and against `max_decoded`, before anything is allocated for them.
+fn read_counts(s: &mut Stream, version: u16, compressed: usize, max_decoded: u64) -> Result<Counts, LoadError> {
+    let flags = s.u32("flags")?;
+    let (path, index) = (s.path, s.index);
+    let err = |m: String| LoadError::file(path, format!("mesh {index}: {m}"));
+    if version == 4 {
+        let mut name_len = 0;
+        let mut b = [0u8; 1];
+        loop {
+            s.fill(&mut b, "name")?;
+            if b[0] == 0 {
+                break;
+            }
+            name_len += 1;
+            if name_len > MAX_NAME {
+                return Err(err(format!("the name is over {MAX_NAME} bytes")));
+            }
+        }
+    }
+    let vertices = s.u64("vertex count")?;
+    let triangles = s.u64("triangle count")?;
+    if vertices > u64::from(u32::MAX) {
+        return Err(err(format!("{vertices} vertices: more than 32-bit indices can address")));
+    }
+    let fsize: u64 = if flags & DOUBLE != 0 { 8 } else { 4 };
+    let floats_per_vertex = 3
+        + if flags & HAS_NORMALS != 0 { 3 } else { 0 }
+        + if flags & HAS_UVS != 0 { 2 } else { 0 }
+        + if flags & HAS_COLORS != 0 { 3 } else { 0 };
+    let payload = vertices
+        .checked_mul(floats_per_vertex * fsize)
+        .and_then(|v| triangles.checked_mul(12).and_then(|t| v.checked_add(t)));
+    let most = (compressed as u64).saturating_mul(MAX_INFLATE_RATIO);
+    if payload.is_none_or(|p| p > most) {
+        return Err(err(format!(
+            "claims {vertices} vertices and {triangles} triangles, more than its {compressed} compressed bytes can hold"
+        )));
+    }
+    // What is built: positions and normals 12 bytes a vertex, texture coordinates 8, triangles 12.
+    let built = vertices * (12 + 12 + if flags & HAS_UVS != 0 { 8 } else { 0 }) + triangles * 12;
+    if built > max_decoded {
+        return Err(err(format!(
+            "{vertices} vertices and {triangles} triangles would take {built} bytes, over the memory limit of \
+             {max_decoded} bytes (raise --memory-limit)"
+        )));
+    }
+    Ok(Counts { flags, vertices, triangles })
+}
+
 /// Parses mesh `shape_index` of a `.serialized` file's bytes, allowing at most `max_decoded` bytes for the
 /// decompressed data and the mesh built from it; `path` is only used in messages.
 pub fn parse_serialized(
@@ -201,51 +258,9 @@ pub fn parse_serialized(
     }
     let compressed = &bytes[offset + 4..];
     let mut s = Stream { z: ZlibDecoder::new(compressed), path, index: shape_index, read: 0 };
-    let flags = s.u32("flags")?;
-    if version == 4 {
-        let mut name_len = 0;
-        let mut b = [0u8; 1];
-        loop {
-            s.fill(&mut b, "name")?;
-            if b[0] == 0 {
-                break;
-            }
-            name_len += 1;
-            if name_len > MAX_NAME {
-                return Err(LoadError::file(path, format!("mesh {shape_index}: the name is over {MAX_NAME} bytes")));
-            }
-        }
-    }
-    let vertices = s.u64("vertex count")?;
-    let triangles = s.u64("triangle count")?;
-    let err = |m: String| LoadError::file(path, format!("mesh {shape_index}: {m}"));
-    if vertices > u64::from(u32::MAX) {
-        return Err(err(format!("{vertices} vertices: more than 32-bit indices can address")));
-    }
+    let Counts { flags, vertices, triangles } = read_counts(&mut s, version, compressed.len(), max_decoded)?;
     let double = flags & DOUBLE != 0;
-    let fsize: u64 = if double { 8 } else { 4 };
-    let floats_per_vertex = 3
-        + if flags & HAS_NORMALS != 0 { 3 } else { 0 }
-        + if flags & HAS_UVS != 0 { 2 } else { 0 }
-        + if flags & HAS_COLORS != 0 { 3 } else { 0 };
-    let payload = vertices
-        .checked_mul(floats_per_vertex * fsize)
-        .and_then(|v| triangles.checked_mul(12).and_then(|t| v.checked_add(t)));
-    let most = (compressed.len() as u64).saturating_mul(MAX_INFLATE_RATIO);
-    if payload.is_none_or(|p| p > most) {
-        return Err(err(format!(
-            "claims {vertices} vertices and {triangles} triangles, more than its {} compressed bytes can hold",
-            compressed.len()
-        )));
-    }
-    // What is built: positions and normals 12 bytes a vertex, texture coordinates 8, triangles 12.
-    let built = vertices * (12 + 12 + if flags & HAS_UVS != 0 { 8 } else { 0 }) + triangles * 12;
-    if built > max_decoded {
-        return Err(err(format!(
-            "{vertices} vertices and {triangles} triangles would take {built} bytes, over the memory limit of \
-             {max_decoded} bytes (raise --memory-limit)"
-        )));
-    }
+    let err = |m: String| LoadError::file(path, format!("mesh {shape_index}: {m}"));
 
     let mut mesh = Mesh::default();
     s.floats::<3>(vertices, double, "vertex position", |p| {

@@ -14,6 +14,15 @@ use glam::{Mat3, Mat4, Vec3 as V3};
 /// The shape plugins, for messages.
 const SHAPE_TYPES: &str = "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, shapegroup, instance";
 
+/// A mesh read from a file: its vertices first (`file_vertices` of them), and whether to load it as one sphere
+/// per vertex (`raylab_spheres`, with `raylab_radius`).
+struct FileMesh {
+    mesh: Mesh,
+    file_vertices: usize,
+    as_spheres: bool,
+    radius: Option<f32>,
+}
+
 /// What every shape plugin takes: its node, transform, BSDF node, area emission and orientation.
 #[derive(Clone, Copy)]
 struct Shape<'a> {
@@ -116,7 +125,7 @@ impl Builder<'_> {
                 (m, n, false, None)
             }
             _ => match self.file_mesh(&mut p, ty, o)? {
-                Some(m) => m,
+                Some(f) => (f.mesh, f.file_vertices, f.as_spheres, f.radius),
                 None => return self.finish(&p),
             },
         };
@@ -163,15 +172,9 @@ impl Builder<'_> {
         Ok(())
     }
 
-    /// The mesh of an `obj`, `ply` or `serialized` shape, with the file's normals or Mitsuba's computed ones,
-    /// and whether to load it as spheres (with their radius); `None` when `--lenient` skips an unreadable file.
-    #[allow(clippy::type_complexity)]
-    fn file_mesh(
-        &mut self,
-        p: &mut Props,
-        ty: &str,
-        o: Obj,
-    ) -> Result<Option<(Mesh, usize, bool, Option<f32>)>, LoadError> {
+    /// The mesh of an `obj`, `ply` or `serialized` shape, with the file's normals or Mitsuba's computed ones;
+    /// `None` when `--lenient` skips an unreadable file.
+    fn file_mesh(&mut self, p: &mut Props, ty: &str, o: Obj) -> Result<Option<FileMesh>, LoadError> {
         let node = self.r.node(o.node);
         let Some((filename, fnode)) = p.string("filename")? else {
             return Err(node.error(format!("a {ty} shape needs a filename", ty = crate::text::quote(ty))));
@@ -226,7 +229,7 @@ impl Builder<'_> {
                 mesh.normals = Some(normals);
             }
         }
-        Ok(Some((mesh, loaded.file_vertices, as_spheres, radius)))
+        Ok(Some(FileMesh { mesh, file_vertices: loaded.file_vertices, as_spheres, radius }))
     }
 
     /// Mesh `shape_index` of a `.serialized` file, decompressed within what is left of the memory budget.
