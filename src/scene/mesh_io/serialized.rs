@@ -138,47 +138,56 @@ impl Stream<'_> {
         Ok(u64::from_le_bytes(b))
     }
 
-    /// Reads `count` groups of `N` floats (`f64` when `double`), handing each group to `f`, in chunks so that
-    /// nothing is allocated ahead of the data.
+    /// Reads `count` records of `size` bytes, handing each (with its number) to `f`, in chunks of about 64 KiB
+    /// so that nothing is allocated ahead of the data and the decoder is called once per chunk.
+    fn records(
+        &mut self,
+        count: u64,
+        size: usize,
+        what: &str,
+        mut f: impl FnMut(u64, &[u8]) -> Result<(), LoadError>,
+    ) -> Result<(), LoadError> {
+        let per_chunk = ((1 << 16) / size).max(1);
+        let mut chunk = vec![0u8; per_chunk * size];
+        let mut done = 0u64;
+        while done < count {
+            let n = (count - done).min(per_chunk as u64) as usize;
+            let buf = &mut chunk[..n * size];
+            self.fill(buf, what)?;
+            for r in buf.chunks_exact(size) {
+                f(done, r)?;
+                done += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads `count` groups of `N` finite floats (`f64` when `double`), handing each group to `f`.
     fn floats<const N: usize>(
         &mut self,
         count: u64,
         double: bool,
         what: &str,
-        mut f: impl FnMut([f32; N]) -> Result<(), String>,
+        mut f: impl FnMut([f32; N]),
     ) -> Result<(), LoadError> {
         let size = if double { 8 } else { 4 };
-        let group = N * size;
-        let per_chunk = (1 << 16) / group;
-        let mut chunk = vec![0u8; per_chunk * group];
-        let mut left = count;
-        let mut i = 0u64;
-        while left > 0 {
-            let n = left.min(per_chunk as u64) as usize;
-            let buf = &mut chunk[..n * group];
-            self.fill(buf, what)?;
-            for g in buf.chunks_exact(group) {
-                let mut v = [0f32; N];
-                for (k, x) in v.iter_mut().enumerate() {
-                    let b = &g[k * size..(k + 1) * size];
-                    *x = if double {
-                        f64::from_le_bytes(b.try_into().unwrap_or_default()) as f32
-                    } else {
-                        f32::from_le_bytes(b.try_into().unwrap_or_default())
-                    };
+        let (path, index) = (self.path, self.index);
+        self.records(count, N * size, what, |i, g| {
+            let v: [f32; N] = std::array::from_fn(|k| {
+                let b = &g[k * size..(k + 1) * size];
+                if double {
+                    f64::from_le_bytes(b.try_into().unwrap_or_default()) as f32
+                } else {
+                    f32::from_le_bytes(b.try_into().unwrap_or_default())
                 }
-                if !v.iter().all(|x| x.is_finite()) {
-                    return Err(LoadError::file(
-                        self.path,
-                        format!("mesh {}: {what} {i} is not finite (or out of single-precision range)", self.index),
-                    ));
-                }
-                f(v).map_err(|m| LoadError::file(self.path, format!("mesh {}: {what} {i}: {m}", self.index)))?;
-                i += 1;
+            });
+            if !v.iter().all(|x| x.is_finite()) {
+                let m = format!("mesh {index}: {what} {i} is not finite (or out of single-precision range)");
+                return Err(LoadError::file(path, m));
             }
-            left -= n as u64;
-        }
-        Ok(())
+            f(v);
+            Ok(())
+        })
     }
 }
 
@@ -263,38 +272,28 @@ pub fn parse_serialized(
     let err = |m: String| LoadError::file(path, format!("mesh {shape_index}: {m}"));
 
     let mut mesh = Mesh::default();
-    s.floats::<3>(vertices, double, "vertex position", |p| {
-        mesh.positions.push(Vec3::new(p[0], p[1], p[2]));
-        Ok(())
-    })?;
+    s.floats::<3>(vertices, double, "vertex position", |p| mesh.positions.push(Vec3::new(p[0], p[1], p[2])))?;
     if flags & HAS_NORMALS != 0 {
         let mut normals = Vec::new();
-        s.floats::<3>(vertices, double, "vertex normal", |n| {
-            normals.push(Vec3::new(n[0], n[1], n[2]));
-            Ok(())
-        })?;
+        s.floats::<3>(vertices, double, "vertex normal", |n| normals.push(Vec3::new(n[0], n[1], n[2])))?;
         mesh.normals = Some(normals);
     }
     if flags & HAS_UVS != 0 {
         let mut uvs = Vec::new();
-        s.floats::<2>(vertices, double, "texture coordinate", |t| {
-            uvs.push(Vec2::new(t[0], t[1]));
-            Ok(())
-        })?;
+        s.floats::<2>(vertices, double, "texture coordinate", |t| uvs.push(Vec2::new(t[0], t[1])))?;
         mesh.uvs = Some(uvs);
     }
     if flags & HAS_COLORS != 0 {
-        s.floats::<3>(vertices, double, "vertex colour", |_| Ok(()))?;
+        s.floats::<3>(vertices, double, "vertex colour", |_| {})?;
     }
-    let mut tri = [0u8; 12];
-    for t in 0..triangles {
-        s.fill(&mut tri, "triangles")?;
-        let idx: [u32; 3] = std::array::from_fn(|k| u32::from_le_bytes([0, 1, 2, 3].map(|j| tri[4 * k + j])));
+    s.records(triangles, 12, "triangles", |t, r| {
+        let idx: [u32; 3] = std::array::from_fn(|k| u32::from_le_bytes([0, 1, 2, 3].map(|j| r[4 * k + j])));
         if let Some(&bad) = idx.iter().find(|&&i| u64::from(i) >= vertices) {
             return Err(err(format!("triangle {t} uses vertex {bad}, but there are {vertices}")));
         }
         mesh.indices.push(idx);
-    }
+        Ok(())
+    })?;
     // Reading on to the stream's end checks its Adler-32 trailer (data past the mesh is ignored, as Mitsuba does).
     let mut rest = [0u8; 1];
     if let Err(e) = s.z.read(&mut rest) {
