@@ -10,7 +10,7 @@ pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -
         .into_par_iter()
         .map(|i| {
             let b = prims.bounds(i);
-            BuildRef { lo: b.min.extend(f32::from_bits(i)), hi: b.max.extend(0.0) }
+            BuildRef::new(&b, i)
         })
         .collect();
     let nodes = if refs.is_empty() {
@@ -35,6 +35,11 @@ pub(crate) struct SahConfig {
 /// The builder partitions an array of these in place, so every pass reads memory sequentially instead of
 /// chasing indices (at a million primitives the indirect reads were most of the build time). The centroid used
 /// for binning is the centre of the bounds, as in pbrt.
+///
+/// The vector operations of binning and partitioning run on all four lanes, the index's too, so the index is
+/// stored offset by [`ID_BIAS`]: its bits then read as a normal float (1.0 and up), where the raw bits of a
+/// small integer are a subnormal, which x86 cores add and multiply through a slow microcode assist on every
+/// step.
 #[derive(Clone, Copy, Debug)]
 #[repr(C)]
 pub(crate) struct BuildRef {
@@ -42,7 +47,16 @@ pub(crate) struct BuildRef {
     pub(crate) hi: glam::Vec4,
 }
 
+/// Offset of the index bits in [`BuildRef`]'s fourth lane: the bits of 1.0, so the index reads as a normal
+/// float for every index below 2^30 (an array of more references, past 32 GiB, would only build slower).
+const ID_BIAS: u32 = 0x3f80_0000;
+
 impl BuildRef {
+    #[inline(always)]
+    pub(crate) fn new(b: &Aabb, id: u32) -> Self {
+        BuildRef { lo: b.min.extend(f32::from_bits(id.wrapping_add(ID_BIAS))), hi: b.max.extend(0.0) }
+    }
+
     #[inline(always)]
     pub(crate) fn bounds(&self) -> Aabb {
         Aabb { min: Vec3::from_vec4(self.lo), max: Vec3::from_vec4(self.hi) }
@@ -54,7 +68,7 @@ impl BuildRef {
     }
 
     pub(crate) fn id(&self) -> u32 {
-        self.lo.w.to_bits()
+        self.lo.w.to_bits().wrapping_sub(ID_BIAS)
     }
 }
 
