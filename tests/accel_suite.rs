@@ -1,0 +1,351 @@
+//! The shared structure suite: queries each structure's own tests once stressed for it alone, run for every
+//! registered structure (`accel::NAMES`) on scenes large enough for deep trees and parallel builds, each answer
+//! compared with brute force's exactly (the same primitive at the same `t`, the same any-hit answer):
+//!
+//! - rays lying in the planes where splits, box faces and grid cells fall (a lattice of touching spheres and
+//!   squares lying in those planes), along the edges where four boxes meet and through the corners of eight;
+//! - `t_min > 0`: peeling a ray through every surface it crosses, each query starting at the previous hit;
+//! - origins on primitive surfaces: rays leaving a hit point in every direction, with and without
+//!   [`Ray::leaving`];
+//! - the build on 1, 2 and 3 threads: the same leaf order, statistics and traversal work, ray by ray;
+//! - leaf-order remapping: the leaf order is a permutation, the scene reordered into it answers as before, and
+//!   a permutation followed by its inverse gives back the original answers and work.
+//!
+//! The small adversarial scenes of every family and scale are in `accel_adversarial.rs`.
+
+use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, TraversalCounters};
+use raylab::geometry::{Mesh, Ray, Sphere, Triangle, Vec3};
+use raylab::scene::Geometry;
+
+/// A small reproducible generator (SplitMix64).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn f(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.f()
+    }
+
+    fn index(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+
+    fn point(&mut self, lo: f32, hi: f32) -> Vec3 {
+        Vec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
+    }
+
+    fn dir(&mut self) -> Vec3 {
+        loop {
+            let d = self.point(-1.0, 1.0);
+            if d.length_squared() > 1e-4 && d.length_squared() <= 1.0 {
+                return d.normalize();
+            }
+        }
+    }
+}
+
+fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
+    Geometry {
+        sphere_materials: vec![0; spheres.len()],
+        spheres,
+        triangle_sources: (0..triangles.len() as u32).map(|i| (0, i)).collect(),
+        triangles,
+        meshes: vec![Mesh::default()],
+        mesh_materials: vec![0],
+        ..Default::default()
+    }
+}
+
+/// Random spheres and triangles of mixed sizes in a cube: past the structures' parallel-build thresholds.
+fn large_scene(seed: u64, spheres: usize, triangles: usize) -> Geometry {
+    let mut r = Rng(seed);
+    let s = (0..spheres).map(|_| Sphere::new(r.point(-10.0, 10.0), r.range(0.01, 0.2))).collect();
+    let t = (0..triangles)
+        .map(|_| {
+            let a = r.point(-10.0, 10.0);
+            Triangle::new(a, a + r.point(-0.8, 0.8), a + r.point(-0.8, 0.8))
+        })
+        .collect();
+    geometry(s, t)
+}
+
+/// Spheres of radius 0.5 on the integer lattice `n × n × m`, touching their neighbours, their boxes sharing
+/// faces on the half-integer planes, and two triangles (a square over the whole lattice) lying in each
+/// half-integer z plane.
+fn lattice(n: usize, m: usize) -> Geometry {
+    let mut s = Vec::new();
+    for z in 0..m {
+        for y in 0..n {
+            for x in 0..n {
+                s.push(Sphere::new(Vec3::new(x as f32, y as f32, z as f32), 0.5));
+            }
+        }
+    }
+    let mut t = Vec::new();
+    let (a, b) = (-0.5, n as f32 - 0.5);
+    for k in 0..=m {
+        let z = k as f32 - 0.5;
+        t.push(Triangle::new(Vec3::new(a, a, z), Vec3::new(b, a, z), Vec3::new(b, b, z)));
+        t.push(Triangle::new(Vec3::new(a, a, z), Vec3::new(b, b, z), Vec3::new(a, b, z)));
+    }
+    geometry(s, t)
+}
+
+/// Every registered structure with its default parameters, validated.
+fn build_all(g: &Geometry) -> Vec<(&'static str, Box<dyn Accelerator<Geometry>>)> {
+    let p = AccelParams::default();
+    accel::NAMES
+        .iter()
+        .map(|&name| {
+            let a = accel::build(name, g, &p).unwrap_or_else(|e| panic!("{name}: build failed: {e}"));
+            a.validate(g).unwrap_or_else(|e| panic!("{name}: invalid after build: {e}"));
+            (name, a)
+        })
+        .collect()
+}
+
+type Structures<'a> = [(&'static str, &'a dyn Accelerator<Geometry>)];
+
+/// Closest and any hit of every structure on `[t_min, t_max]` equal brute force's.
+fn agree(structures: &Structures, bf: &BruteForce, g: &Geometry, ray: &Ray, t_min: f32, t_max: f32) {
+    let mut c = TraversalCounters::default();
+    let want = bf.closest_hit(g, ray, t_min, t_max, &mut c);
+    let any = bf.any_hit(g, ray, t_min, t_max, &mut c);
+    for (name, a) in structures {
+        let got = a.closest_hit(g, ray, t_min, t_max, &mut c);
+        assert_eq!(got, want, "{name}: closest hit on {ray:?}, [{t_min:e}, {t_max:e}]");
+        assert_eq!(a.any_hit(g, ray, t_min, t_max, &mut c), any, "{name}: any hit on {ray:?}, [{t_min:e}, {t_max:e}]");
+    }
+}
+
+/// Every structure answers as brute force does on the whole line, then peeled: each query from the last hit
+/// (`t_min > 0`), until the ray leaves the scene; and bounded just short of and at each hit.
+fn agree_peeling(structures: &Structures, bf: &BruteForce, g: &Geometry, ray: &Ray) {
+    let mut c = TraversalCounters::default();
+    let mut t = 0.0;
+    for _ in 0..32 {
+        let hit = bf.closest_hit(g, ray, t, f32::INFINITY, &mut c);
+        agree(structures, bf, g, ray, t, f32::INFINITY);
+        if let Some(h) = hit {
+            agree(structures, bf, g, ray, t, h.t);
+            agree(structures, bf, g, ray, t, h.t * (1.0 - 1e-6));
+        }
+        match hit {
+            Some(h) if h.t > t => t = h.t,
+            _ => break,
+        }
+    }
+}
+
+#[test]
+fn rays_in_split_planes_and_along_cell_boundaries() {
+    let n = 6;
+    for g in [lattice(n, 3), geometry(lattice(n, 3).spheres, vec![])] {
+        let bf = BruteForce::build(&g, &AccelParams::default()).unwrap();
+        let built = build_all(&g);
+        let structures: Vec<_> = built.iter().map(|(n, a)| (*n, a.as_ref())).collect();
+        let plane = |i: usize| i as f32 - 0.5;
+        let mut r = Rng(7);
+        let far = n as f32 + 2.0;
+        for i in 0..=n {
+            for j in 0..=n {
+                // Axis-parallel, both ways: along an edge where four boxes meet, and in a face plane through
+                // sphere centres.
+                for axis in 0..3 {
+                    for sign in [1.0f32, -1.0] {
+                        let mut d = Vec3::ZERO;
+                        d[axis] = sign;
+                        for (u, w) in [(plane(i), plane(j)), (plane(i), j as f32), (i as f32, plane(j))] {
+                            let mut o = Vec3::ZERO;
+                            o[axis] = if sign > 0.0 { -3.0 } else { far };
+                            o[(axis + 1) % 3] = u;
+                            o[(axis + 2) % 3] = w;
+                            agree_peeling(&structures, &bf, &g, &Ray::new(o, d));
+                        }
+                    }
+                }
+                // In a face plane (one coordinate a half-integer, that direction component zero), any heading.
+                let axis = r.index(3);
+                let mut o = r.point(-1.0, n as f32);
+                o[axis] = plane(i);
+                let mut d = r.dir();
+                d[axis] = if j % 2 == 0 { 0.0 } else { -0.0 };
+                if d.length_squared() > 0.0 {
+                    agree_peeling(&structures, &bf, &g, &Ray::new(o, d));
+                }
+                // Through a corner where eight boxes meet, diagonally, from outside and from the corner itself.
+                let corner = Vec3::new(plane(i), plane(j), plane(r.index(4)));
+                let d = Vec3::new(1.0, if i % 2 == 0 { 1.0 } else { -1.0 }, if j % 2 == 0 { 1.0 } else { -1.0 });
+                agree_peeling(&structures, &bf, &g, &Ray::new(corner - d * 10.0, d));
+                agree_peeling(&structures, &bf, &g, &Ray::new(corner, d));
+            }
+        }
+    }
+}
+
+#[test]
+fn peeling_and_origins_on_surfaces_in_a_large_scene() {
+    let g = large_scene(11, 3_000, 1_500);
+    let bf = BruteForce::build(&g, &AccelParams::default()).unwrap();
+    let built = build_all(&g);
+    let structures: Vec<_> = built.iter().map(|(n, a)| (*n, a.as_ref())).collect();
+    let mut r = Rng(12);
+    let mut c = TraversalCounters::default();
+    let mut surfaces = 0;
+    for _ in 0..60 {
+        let o = r.point(-14.0, 14.0);
+        let ray = Ray::new(o, (r.point(-9.0, 9.0) - o).normalize());
+        agree_peeling(&structures, &bf, &g, &ray);
+        // From the first hit, in random directions: the origin on the surface (the primitive itself may or may
+        // not be hit at t ≈ 0, and every structure must say what brute force says), then the same ray marked as
+        // leaving that primitive, with `t_min` at 0 and just above.
+        let Some(h) = bf.closest_hit(&g, &ray, 0.0, f32::INFINITY, &mut c) else { continue };
+        let p = ray.at(h.t);
+        for _ in 0..4 {
+            let d = r.dir();
+            for ray in [Ray::new(p, d), Ray::leaving(p, d, h.prim)] {
+                for t_min in [0.0, 1e-6, 1e-3] {
+                    agree(&structures, &bf, &g, &ray, t_min, f32::INFINITY);
+                }
+            }
+            surfaces += 1;
+        }
+    }
+    assert!(surfaces > 40, "too few rays hit the scene ({surfaces} surface rays)");
+}
+
+/// A structure's observable result: leaf order, statistics (without the build time), and per ray the closest
+/// hit, the any-hit answer and the traversal work of both.
+fn fingerprint(a: &dyn Accelerator<Geometry>, g: &Geometry, rays: &[Ray]) -> String {
+    let mut stats = a.stats();
+    stats.build_seconds = 0.0;
+    let mut out = format!("{:?}\n{stats:?}\n", a.leaf_order());
+    for ray in rays {
+        let mut c = TraversalCounters::default();
+        let hit = a.closest_hit(g, ray, 0.0, f32::INFINITY, &mut c);
+        let any = a.any_hit(g, ray, 0.0, f32::INFINITY, &mut c);
+        out += &format!("{hit:?} {any} {c:?}\n");
+    }
+    out
+}
+
+#[test]
+fn builds_are_the_same_on_any_number_of_threads() {
+    let g = large_scene(21, 20_000, 5_000);
+    let mut r = Rng(22);
+    let rays: Vec<Ray> = (0..400)
+        .map(|_| {
+            let o = r.point(-14.0, 14.0);
+            Ray::new(o, (r.point(-9.0, 9.0) - o).normalize())
+        })
+        .collect();
+    let p = AccelParams::default();
+    for &name in accel::NAMES {
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                // As the renderer builds: the structure, then the primitives in its leaf order.
+                let mut g = g.clone();
+                let (a, _) = raylab::scene::build_accel(&mut g, name, &p).unwrap();
+                fingerprint(a.as_ref(), &g, &rays)
+            })
+        };
+        let one = on(1);
+        for threads in [2, 3] {
+            assert!(on(threads) == one, "{name}: the build on {threads} threads differs from the one on 1");
+        }
+    }
+}
+
+/// A permutation of the primitive indices that keeps spheres before triangles (as [`Geometry`] numbers them):
+/// `new_id[old] = new`.
+fn shuffle(g: &Geometry, r: &mut Rng) -> Vec<u32> {
+    let ns = g.spheres.len();
+    let mut new_id: Vec<u32> = (0..g.primitive_count() as u32).collect();
+    for (lo, hi) in [(0, ns), (ns, new_id.len())] {
+        for i in (lo + 1..hi).rev() {
+            let j = lo + r.index(i - lo + 1);
+            new_id.swap(i, j);
+        }
+    }
+    new_id
+}
+
+/// `g` with primitive `old` moved to `new_id[old]`.
+fn permuted(g: &Geometry, new_id: &[u32]) -> Geometry {
+    let ns = g.spheres.len();
+    let mut s = g.spheres.clone();
+    let mut t = g.triangles.clone();
+    for (old, &new) in new_id.iter().enumerate() {
+        if old < ns {
+            s[new as usize] = g.spheres[old];
+        } else {
+            t[new as usize - ns] = g.triangles[old - ns];
+        }
+    }
+    geometry(s, t)
+}
+
+#[test]
+fn leaf_order_and_remapping_round_trips() {
+    let g = large_scene(31, 9_000, 3_000);
+    let bf = BruteForce::build(&g, &AccelParams::default()).unwrap();
+    let mut r = Rng(32);
+    let rays: Vec<Ray> = (0..300)
+        .map(|_| {
+            let o = r.point(-14.0, 14.0);
+            Ray::new(o, (r.point(-9.0, 9.0) - o).normalize())
+        })
+        .collect();
+    let p = AccelParams::default();
+    for &name in accel::NAMES {
+        let original = accel::build(name, &g, &p).unwrap();
+        let reference = fingerprint(original.as_ref(), &g, &rays);
+        // The leaf order is a permutation; the scene reordered into it answers exactly as brute force.
+        if let Some(order) = original.leaf_order() {
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert!(sorted.iter().copied().eq(0..g.primitive_count() as u32), "{name}: leaf order not a permutation");
+            let mut h = g.clone();
+            let mut a = accel::build(name, &h, &p).unwrap();
+            let new_id = h.reorder(&order);
+            a.remap_primitives(&new_id);
+            a.validate(&h).unwrap_or_else(|e| panic!("{name}: invalid in leaf order: {e}"));
+            let bf_h = BruteForce::build(&h, &p).unwrap();
+            for ray in &rays {
+                agree(&[(name, a.as_ref())], &bf_h, &h, ray, 0.0, f32::INFINITY);
+            }
+        }
+        // Any permutation, then its inverse: valid at each step, and back to the original answers and work.
+        let mut a = accel::build(name, &g, &p).unwrap();
+        let new_id = shuffle(&g, &mut r);
+        let h = permuted(&g, &new_id);
+        a.remap_primitives(&new_id);
+        a.validate(&h).unwrap_or_else(|e| panic!("{name}: invalid after a permutation: {e}"));
+        let bf_h = BruteForce::build(&h, &p).unwrap();
+        for ray in &rays {
+            agree(&[(name, a.as_ref())], &bf_h, &h, ray, 0.0, f32::INFINITY);
+        }
+        let mut inverse = vec![0u32; new_id.len()];
+        for (old, &new) in new_id.iter().enumerate() {
+            inverse[new as usize] = old as u32;
+        }
+        a.remap_primitives(&inverse);
+        a.validate(&g).unwrap_or_else(|e| panic!("{name}: invalid after the inverse permutation: {e}"));
+        assert!(fingerprint(a.as_ref(), &g, &rays) == reference, "{name}: a permutation and its inverse changed it");
+        for ray in rays.iter().take(50) {
+            agree(&[(name, a.as_ref())], &bf, &g, ray, 0.0, f32::INFINITY);
+        }
+    }
+}
