@@ -161,6 +161,15 @@ impl Bin {
         self.centroids = self.centroids.grow(c);
     }
 
+    /// Adds the contents of `other` to `bins`, bin by bin.
+    pub(crate) fn merge_into(bins: &mut [Bin], other: &[Bin]) {
+        for (b, o) in bins.iter_mut().zip(other) {
+            b.count += o.count;
+            b.bounds = b.bounds.union(&o.bounds);
+            b.centroids = b.centroids.union(&o.centroids);
+        }
+    }
+
     pub(crate) fn merge(bins: &[Bin]) -> (Aabb, Aabb) {
         bins.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), bin| (b.union(&bin.bounds), c.union(&bin.centroids)))
     }
@@ -175,18 +184,72 @@ pub(crate) const MAX_BINS: usize = 64;
 /// Bins and sweep arrays, allocated once per serial subtree rather than per node.
 pub(crate) struct Scratch {
     pub(crate) bins: [[Bin; MAX_BINS]; 3],
+    /// The second set of bins (see `bin_prims`).
+    pub(crate) odd: [[Bin; MAX_BINS]; 3],
     pub(crate) right_area: [f32; MAX_BINS],
     pub(crate) right_count: [u32; MAX_BINS],
 }
 
 impl Scratch {
     pub(crate) fn new() -> Box<Self> {
-        Box::new(Scratch { bins: [[EMPTY_BIN; MAX_BINS]; 3], right_area: [0.0; MAX_BINS], right_count: [0; MAX_BINS] })
+        Box::new(Scratch {
+            bins: [[EMPTY_BIN; MAX_BINS]; 3],
+            odd: [[EMPTY_BIN; MAX_BINS]; 3],
+            right_area: [0.0; MAX_BINS],
+            right_count: [0; MAX_BINS],
+        })
+    }
+}
+
+/// Fills `scratch.bins` along `axes` with the primitives of `range` (`bin_of` gives a centroid's bin on every
+/// axis). Neighbouring primitives of a mesh mostly fall into the same bin, so each bin update would wait for
+/// the previous one to be stored: alternate primitives go to two sets of bins, merged at the end.
+fn bin_prims(
+    range: &[BuildRef],
+    axes: std::ops::Range<usize>,
+    nb: usize,
+    bin_of: &impl Fn(Vec3) -> [u32; 3],
+    scratch: &mut Scratch,
+) {
+    let (bins, odd) = (&mut scratch.bins, &mut scratch.odd);
+    for a in axes.clone() {
+        bins[a][..nb].fill(EMPTY_BIN);
+        odd[a][..nb].fill(EMPTY_BIN);
+    }
+    // One loop for all three axes and one for a single axis, most of the calls: a loop over a run-time range
+    // of axes costs the single-axis binning more instructions.
+    let mut pairs = range.chunks_exact(2);
+    if axes.len() == 3 {
+        for pair in &mut pairs {
+            let (c0, c1) = (pair[0].centroid(), pair[1].centroid());
+            let (k0, k1) = (bin_of(c0), bin_of(c1));
+            for a in 0..3 {
+                bins[a][k0[a] as usize].add(&pair[0], c0);
+                odd[a][k1[a] as usize].add(&pair[1], c1);
+            }
+        }
+    } else {
+        let a = axes.start;
+        for pair in &mut pairs {
+            let (c0, c1) = (pair[0].centroid(), pair[1].centroid());
+            bins[a][bin_of(c0)[a] as usize].add(&pair[0], c0);
+            odd[a][bin_of(c1)[a] as usize].add(&pair[1], c1);
+        }
+    }
+    if let [p] = pairs.remainder() {
+        let c = p.centroid();
+        let k = bin_of(c);
+        for a in axes.clone() {
+            bins[a][k[a] as usize].add(p, c);
+        }
+    }
+    for a in axes {
+        Bin::merge_into(&mut bins[a][..nb], &odd[a][..nb]);
     }
 }
 
 /// Chooses and performs the binned-SAH split of range `r`, returning the two child ranges, or `None` when a
-/// leaf is cheaper (and allowed). One pass over the primitives fills the bins of all three axes; the
+/// leaf is cheaper (and allowed). One pass over the primitives fills the bins of the axes tried; the
 /// partition pass computes the children's bounds and centroid bounds. Ranges too large for a leaf whose
 /// centroids coincide are split at the middle.
 pub(crate) fn split_sah(
@@ -225,25 +288,9 @@ pub(crate) fn split_sah(
         x.to_array().map(|f| f.to_bits() & 0x7f_ffff)
     };
     let range = &mut refs[r.start..r.end];
-    let bins = &mut scratch.bins;
-    for axis_bins in bins.iter_mut() {
-        axis_bins[..nb].fill(EMPTY_BIN);
-    }
-    if all_axes {
-        for p in range.iter() {
-            let c = p.centroid();
-            let k = bin_of(c);
-            for (axis, axis_bins) in bins.iter_mut().enumerate() {
-                axis_bins[k[axis] as usize].add(p, c);
-            }
-        }
-    } else {
-        let axis_bins = &mut bins[longest];
-        for p in range.iter() {
-            let c = p.centroid();
-            axis_bins[bin_of(c)[longest] as usize].add(p, c);
-        }
-    }
+    let axes = if all_axes { 0..3 } else { longest..longest + 1 };
+    bin_prims(range, axes, nb, &bin_of, scratch);
+    let bins = &scratch.bins;
     let leaf_cost = cfg.intersection_cost * n as f32;
     let area = r.bounds.surface_area().max(f32::MIN_POSITIVE);
     let mut best: Option<(f32, usize, u32)> = None; // (cost, axis, bins on the left)
