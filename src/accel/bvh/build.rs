@@ -201,9 +201,14 @@ impl Scratch {
     }
 }
 
+/// Smallest range binned into two sets of bins (see [`bin_prims`]).
+const TWO_SETS_FROM: usize = 64;
+
 /// Fills `scratch.bins` along `axes` with the primitives of `range` (`bin_of` gives a centroid's bin on every
 /// axis). Neighbouring primitives of a mesh mostly fall into the same bin, so each bin update would wait for
-/// the previous one to be stored: alternate primitives go to two sets of bins, merged at the end.
+/// the previous one to be stored: in ranges of at least [`TWO_SETS_FROM`] primitives, alternate primitives go
+/// to two sets of bins, merged at the end (in smaller ones, clearing and merging the second set costs more
+/// than it saves).
 fn bin_prims(
     range: &[BuildRef],
     axes: std::ops::Range<usize>,
@@ -214,6 +219,18 @@ fn bin_prims(
     let (bins, odd) = (&mut scratch.bins, &mut scratch.odd);
     for a in axes.clone() {
         bins[a][..nb].fill(EMPTY_BIN);
+    }
+    if range.len() < TWO_SETS_FROM {
+        for p in range {
+            let c = p.centroid();
+            let k = bin_of(c);
+            for a in axes.clone() {
+                bins[a][k[a] as usize].add(p, c);
+            }
+        }
+        return;
+    }
+    for a in axes.clone() {
         odd[a][..nb].fill(EMPTY_BIN);
     }
     // One loop for all three axes and one for a single axis, most of the calls: a loop over a run-time range
