@@ -5,6 +5,11 @@ median render times and their ratios (BENCHMARKS.md, "raylab against Mitsuba 3")
 Run from the checkout, with Mitsuba installed (`pip install mitsuba`) and raylab built (`cargo build --release`):
 
     python benches/mitsuba/compare.py [--rounds 5] [--threads 2] [--raylab target/release/raylab]
+                                      [--accel-param KEY=VALUE ...]
+
+`--accel-param` is passed on to raylab (e.g. `traversal_cost=1` for the BVH's SAH). After the time table comes
+one of raylab's rays per second by kind (camera, shadow, BSDF-sampled), from the `--stats-json` of its median
+run.
 
 Mitsuba's `llvm_ad_rgb` variant needs LLVM: on Debian, `apt install libllvm19` and
 `DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1`; without it that column is left out.
@@ -48,16 +53,18 @@ def mitsuba_times(variant, path, spp, threads, runs):
     return [float(x) for x in out.stdout.split()], None
 
 
-def raylab_times(binary, path, spp, threads, runs):
-    times = []
+def raylab_runs(binary, path, spp, threads, runs, accel_params):
+    """The statistics (`--stats-json`) of `runs` renders, after one that warms the caches."""
+    out = []
+    extra = [a for kv in accel_params for a in ("--accel-param", kv)]
     with tempfile.TemporaryDirectory() as d:
         for _ in range(runs + 1):
             stats = os.path.join(d, "stats.json")
             subprocess.run([binary, "render", path, "--spp", str(spp), "--threads", str(threads), "-q",
-                            "-o", os.path.join(d, "out.exr"), "--stats-json", stats], check=True)
+                            "-o", os.path.join(d, "out.exr"), "--stats-json", stats] + extra, check=True)
             with open(stats) as f:
-                times.append(json.load(f)["phases"]["render"])
-    return times[1:]  # the first run warms the caches
+                out.append(json.load(f))
+    return out[1:]
 
 
 def main():
@@ -65,15 +72,18 @@ def main():
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--raylab", default=os.path.join(ROOT, "target/release/raylab"))
+    ap.add_argument("--accel-param", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()
     llvm = bool(os.environ.get("DRJIT_LIBLLVM_PATH"))
     print(f"| scene | raylab path | Mitsuba scalar_rgb | Mitsuba llvm_ad_rgb | scalar / raylab | llvm / raylab |")
     print("|---|--:|--:|--:|--:|--:|")
+    rates = []
     for name, path, spp in SCENES:
-        r, s, l = [], [], []
+        r, s, l, runs = [], [], [], []
         for _ in range(a.rounds):
             # One run of each per round, alternating, so that a change in the machine's speed hits all alike.
-            r += raylab_times(a.raylab, path, spp, a.threads, 1)
+            runs += raylab_runs(a.raylab, path, spp, a.threads, 1, a.accel_param)
+            r.append(runs[-1]["phases"]["render"])
             t, err = mitsuba_times("scalar_rgb", path, spp, a.threads, 1)
             s += t or []
             if llvm:
@@ -82,6 +92,16 @@ def main():
         med = lambda xs: statistics.median(xs) if xs else float("nan")
         mr, ms, ml = med(r), med(s), med(l)
         print(f"| {name} | {mr:.3f} s | {ms:.3f} s | {ml:.3f} s | {ms / mr:.2f}x | {ml / mr:.2f}x |", flush=True)
+        median_run = sorted(runs, key=lambda x: x["phases"]["render"])[len(runs) // 2]
+        rates.append((name, median_run))
+    print()
+    print("| scene (raylab, median run) | camera rays/s | shadow rays/s | BSDF rays/s | all rays/s | rays |")
+    print("|---|--:|--:|--:|--:|--:|")
+    for name, st in rates:
+        k = st["rays_per_second_by_kind"]
+        m = lambda x: f"{x / 1e6:.2f} M"
+        print(f"| {name} | {m(k['camera'])} | {m(k['shadow'])} | {m(k['bsdf'])} | {m(st['rays_per_second'])} | "
+              f"{st['rays']['total']:,} |")
 
 
 if __name__ == "__main__":

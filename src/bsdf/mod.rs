@@ -226,11 +226,56 @@ pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
     if x == 0.0 && y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, phi) = if x.abs() > y.abs() {
-        (x, std::f32::consts::FRAC_PI_4 * (y / x))
+    // φ = π/4 · y/x, or π/2 − π/4 · x/y (whose sine and cosine are the cosine and sine of π/4 · x/y): either way
+    // one angle within ±π/4, where short polynomials are exact to a few ulps.
+    let (r, s, c) = if x.abs() > y.abs() {
+        let (s, c) = sin_cos_octant(std::f32::consts::FRAC_PI_4 * (y / x));
+        (x, s, c)
     } else {
-        (y, std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (x / y))
+        let (s, c) = sin_cos_octant(std::f32::consts::FRAC_PI_4 * (x / y));
+        (y, c, s)
     };
-    let (s, c) = phi.sin_cos();
     Vec2::new(r * c, r * s)
+}
+
+/// `(sin a, cos a)` for `|a| ≤ π/4` by their Taylor polynomials to degree 9 and 10 (truncation error below
+/// 3e-9 there, so the result is as accurate as `f32::sin_cos` to rounding), without the range reduction and
+/// library call of the general functions.
+#[inline]
+fn sin_cos_octant(a: f32) -> (f32, f32) {
+    let a2 = a * a;
+    let s = a * (1.0 + a2 * (-1.0 / 6.0 + a2 * (1.0 / 120.0 + a2 * (-1.0 / 5040.0 + a2 * (1.0 / 362_880.0)))));
+    let c =
+        1.0 + a2 * (-0.5 + a2 * (1.0 / 24.0 + a2 * (-1.0 / 720.0 + a2 * (1.0 / 40_320.0 + a2 * (-1.0 / 3_628_800.0)))));
+    (s, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn octant_sine_and_cosine_match_the_library_within_a_few_ulps() {
+        for i in -1000..=1000 {
+            let a = std::f32::consts::FRAC_PI_4 * i as f32 / 1000.0;
+            let (s, c) = sin_cos_octant(a);
+            let (es, ec) = (f64::from(a).sin(), f64::from(a).cos());
+            assert!((f64::from(s) - es).abs() <= 2.0 * f64::from(f32::EPSILON) * es.abs().max(1e-30), "sin {a}");
+            assert!((f64::from(c) - ec).abs() <= 2.0 * f64::from(f32::EPSILON), "cos {a}");
+        }
+    }
+
+    #[test]
+    fn the_concentric_map_stays_on_the_unit_disk_and_keeps_its_quadrant() {
+        for i in 0..=64 {
+            for j in 0..=64 {
+                let u = Vec2::new(i as f32 / 64.0, j as f32 / 64.0);
+                let d = square_to_uniform_disk_concentric(u);
+                let (x, y) = (2.0 * u.x - 1.0, 2.0 * u.y - 1.0);
+                // The radius is the larger of |x| and |y|, the signs those of (x, y).
+                assert!((d.length() - x.abs().max(y.abs())).abs() <= 1e-6, "{u}");
+                assert!(d.x * x >= -1e-7 && d.y * y >= -1e-7, "{u}: {d}");
+            }
+        }
+    }
 }

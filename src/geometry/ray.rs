@@ -85,12 +85,77 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
     const INT_SCALE: f32 = 256.0;
-    let of = n * INT_SCALE;
-    let step = |p: f32, of: f32, n: f32| -> f32 {
-        let i = of as i32;
-        let bits = p.to_bits() as i32;
-        let moved = f32::from_bits((if p < 0.0 { bits.wrapping_sub(i) } else { bits.wrapping_add(i) }) as u32);
-        if p.abs() < ORIGIN { p + FLOAT_SCALE * n } else { moved }
-    };
-    Vec3::new(step(p.x, of.x, n.x), step(p.y, of.y, n.y), step(p.z, of.z, n.z))
+    #[cfg(target_arch = "x86_64")]
+    {
+        // The same steps on all three coordinates at once: every ray spawned takes this, and Rust's saturating
+        // float-to-int casts cost about seven instructions a coordinate in the scalar form.
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of the x86_64 baseline.
+        unsafe {
+            let (pv, nv): (__m128, __m128) = (p.into(), n.into());
+            let of = _mm_mul_ps(nv, _mm_set1_ps(INT_SCALE));
+            // `as i32` semantics for a unit normal: truncation, NaN lanes zero.
+            let of = _mm_and_si128(_mm_cvttps_epi32(of), _mm_castps_si128(_mm_cmpord_ps(of, of)));
+            // Away from zero: add the offset to the bits of positive coordinates, subtract it from negative ones
+            // (conditional negation, `(of ^ m) - m` with `m` all ones where p < 0).
+            let neg = _mm_castps_si128(_mm_cmplt_ps(pv, _mm_setzero_ps()));
+            let delta = _mm_sub_epi32(_mm_xor_si128(of, neg), neg);
+            let moved = _mm_castsi128_ps(_mm_add_epi32(_mm_castps_si128(pv), delta));
+            let abs = _mm_andnot_ps(_mm_set1_ps(-0.0), pv);
+            let small = _mm_cmplt_ps(abs, _mm_set1_ps(ORIGIN));
+            let near = _mm_add_ps(pv, _mm_mul_ps(_mm_set1_ps(FLOAT_SCALE), nv));
+            Vec3::from(_mm_or_ps(_mm_and_ps(small, near), _mm_andnot_ps(small, moved)))
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let of = n * INT_SCALE;
+        let step = |p: f32, of: f32, n: f32| -> f32 {
+            let i = of as i32;
+            let bits = p.to_bits() as i32;
+            let moved = f32::from_bits((if p < 0.0 { bits.wrapping_sub(i) } else { bits.wrapping_add(i) }) as u32);
+            if p.abs() < ORIGIN { p + FLOAT_SCALE * n } else { moved }
+        };
+        Vec3::new(step(p.x, of.x, n.x), step(p.y, of.y, n.y), step(p.z, of.z, n.z))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The per-coordinate form of the offset, as Wächter and Binder give it.
+    fn offset_reference(p: Vec3, n: Vec3) -> Vec3 {
+        let step = |p: f32, n: f32| -> f32 {
+            let i = (n * 256.0) as i32;
+            let bits = p.to_bits() as i32;
+            let moved = f32::from_bits((if p < 0.0 { bits.wrapping_sub(i) } else { bits.wrapping_add(i) }) as u32);
+            if p.abs() < 1.0 / 32.0 { p + (1.0 / 65536.0) * n } else { moved }
+        };
+        Vec3::new(step(p.x, n.x), step(p.y, n.y), step(p.z, n.z))
+    }
+
+    #[test]
+    fn the_offset_is_the_per_coordinate_rule_bit_for_bit() {
+        let mut state = 0x1234_5678_9abc_def0u64;
+        let mut rnd = || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let scales = [0.0, 1e-3, 0.03, 1.0, 1e3, 1e6];
+        for k in 0..20_000 {
+            let s = scales[k % scales.len()];
+            let p = Vec3::new(rnd() * s, rnd() * s, rnd() * s);
+            let n = Vec3::new(rnd(), rnd(), rnd()).normalize_or(Vec3::Z);
+            let (a, b) = (offset_ray_origin(p, n), offset_reference(p, n));
+            assert_eq!([a.x.to_bits(), a.y.to_bits(), a.z.to_bits()], [b.x.to_bits(), b.y.to_bits(), b.z.to_bits()]);
+        }
+        let signed_zero = Vec3::new(-0.0, 0.0, -0.0);
+        let n = Vec3::new(-1.0, 0.0, 0.0);
+        assert_eq!(offset_ray_origin(signed_zero, n).to_array(), offset_reference(signed_zero, n).to_array());
+        let nan = Vec3::new(f32::NAN, 1.0, 2.0);
+        let (a, b) = (offset_ray_origin(Vec3::ONE, nan), offset_reference(Vec3::ONE, nan));
+        assert_eq!(a.y.to_bits(), b.y.to_bits());
+        assert_eq!(a.z.to_bits(), b.z.to_bits());
+    }
 }

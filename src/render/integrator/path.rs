@@ -75,7 +75,9 @@ impl Integrator for PathIntegrator {
                     hit = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, t_max, &mut c.traversal);
                 }
             }
-            let dir = ray.dir.normalize();
+            // Unit already: camera rays are normalised, and BSDF-sampled directions are unit in an orthonormal
+            // frame.
+            let dir = ray.dir;
             let Some(hit) = hit else {
                 // The ray escaped: the environment's radiance.
                 if !lights.environment.is_empty() {
