@@ -36,13 +36,16 @@ impl Ray {
         } else {
             2
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
+        // The other two axes in cyclic order from a table, and the components from an array rather than by
+        // `Vec3A`'s index operator (a branch per component): this runs for every ray.
+        const NEXT: [[usize; 2]; 3] = [[1, 2], [2, 0], [0, 1]];
+        let [mut kx, mut ky] = NEXT[kz];
+        let d = dir.to_array();
         // Swap to preserve the winding, so that the sign of the edge functions is consistent.
-        if dir[kz] < 0.0 {
+        if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let sz = 1.0 / dir[kz];
+        let sz = 1.0 / d[kz];
         let len2 = dir.length_squared();
         Ray {
             origin,
@@ -50,7 +53,7 @@ impl Ray {
             inv_dir: dir.recip(),
             inv_len2: 1.0 / len2,
             len: len2.sqrt(),
-            shear: [dir[kx] * sz, dir[ky] * sz, sz],
+            shear: [d[kx] * sz, d[ky] * sz, sz],
             axes: [kx as u8, ky as u8, kz as u8],
             leaves_prim: Self::NO_PRIM,
         }

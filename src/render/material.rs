@@ -50,6 +50,9 @@ pub struct Leaf {
     plastic: Option<PlasticParams>,
     /// The coating and tables of a `roughplastic`.
     rough_plastic: Option<Box<RoughPlasticParams>>,
+    /// The BSDF itself when it is an untextured `diffuse` (most surfaces of most scenes), the same at every
+    /// point, so that a hit copies it instead of evaluating the description.
+    fixed_diffuse: Option<Diffuse>,
 }
 
 fn microfacet(k: MicrofacetKind) -> MicrofacetType {
@@ -110,12 +113,19 @@ impl Leaf {
                 }
             }
         }
-        Leaf { desc: desc.clone(), plastic, rough_plastic }
+        let fixed_diffuse = match desc {
+            BsdfDesc::Diffuse { reflectance: SpectrumParam::Constant(c) } => Some(Diffuse { reflectance: *c }),
+            _ => None,
+        };
+        Leaf { desc: desc.clone(), plastic, rough_plastic, fixed_diffuse }
     }
 
     /// The local-frame BSDF at texture coordinates `uv`.
     #[inline]
     fn at(&self, uv: Vec2, textures: &[Texture]) -> Bsdf<'_> {
+        if let Some(d) = self.fixed_diffuse {
+            return Bsdf::Diffuse(d);
+        }
         let sp = |p: &SpectrumParam| spectrum(p, uv, textures);
         let index = |eta: &Option<SpectrumParam>, k: &Option<SpectrumParam>| match (eta, k) {
             // Mitsuba's material "none": eta 0, k 1, reflectance 1 at every angle.
