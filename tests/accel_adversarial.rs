@@ -268,6 +268,26 @@ fn adversarial_scenes_and_rays_agree_with_brute_force() {
     run("adversarial_scenes_and_rays_agree_with_brute_force", 48, case(), |c| rotating_configs(c.seed));
 }
 
+/// The structures with SIMD paths (the BVHs) on the same adversarial cases under every path this processor has.
+/// (Other tests running meanwhile take whichever path is set: every path must answer exactly, so they pass
+/// on any.)
+#[test]
+fn every_simd_path_agrees_with_brute_force() {
+    let configs: Vec<_> = configurations().into_iter().filter(|(n, _)| *n == "bvh" || *n == "lbvh").collect();
+    for path in accel::simd::available() {
+        accel::simd::force(path).unwrap();
+        eprintln!("SIMD path {}", path.name());
+        run("every_simd_path_agrees_with_brute_force", 24, case(), |c| {
+            let mut v: Vec<_> = configs.iter().filter(|(_, p)| p.is_empty()).cloned().collect();
+            let varied: Vec<_> = configs.iter().filter(|(_, p)| !p.is_empty()).collect();
+            if !varied.is_empty() {
+                v.push(varied[(c.seed % varied.len() as u64) as usize].clone());
+            }
+            v
+        });
+    }
+}
+
 /// Every configuration of every structure (each parameter key at its test values) on one case of every family,
 /// at three scales: the coverage of the parameters does not depend on the random cases.
 #[test]

@@ -246,6 +246,17 @@ fn thousands_of_spheres_and_triangles() {
     assert_eq!(check_all(&g, &rays), Ok(()));
 }
 
+/// The fixed cases above under every SIMD path this processor has. (Tests running meanwhile take whichever path
+/// is set; every path must answer exactly.)
+#[test]
+fn every_simd_path_agrees_with_brute_force() {
+    for path in accel::simd::available() {
+        accel::simd::force(path).unwrap();
+        one_primitive();
+        thousands_of_spheres_and_triangles();
+    }
+}
+
 #[test]
 fn every_structure_reports_statistics() {
     let g = geometry((0..500).map(|i| Sphere::new(v(i as f32, 0.0, 0.0), 0.4)).collect(), vec![]);

@@ -18,6 +18,7 @@ mod kdtree;
 pub mod lbvh;
 mod none;
 mod params;
+pub mod simd;
 mod slab;
 mod stats;
 

@@ -14,6 +14,7 @@
 //!   `1 + T_SLACK`, folded into the reciprocals used for the far planes (no multiplication on the path from one
 //!   node to the next). Queries with a negative `t_min` widen `t + |t|·T_SLACK` after the minimum instead.
 
+use crate::accel::bvh::Plane8;
 use crate::geometry::Ray;
 use crate::geometry::robust::{T_SLACK, widen_up};
 use glam::Vec4;
@@ -64,15 +65,16 @@ impl WideRay {
         if SIGNED { widen_up(t_best) } else { t_best * (1.0 + T_SLACK) }
     }
 
-    /// Tests four boxes against the interval from `t_lo` (the query's `t_min`, splat) to `t_hi` (from
-    /// [`WideRay::limit`]): the entry distances, and a mask with bit `k` set when box `k` is hit.
+    /// Tests boxes `4g..4g + 4` of `p` against the interval from `t_lo` (the query's `t_min`, splat) to `t_hi`
+    /// (from [`WideRay::limit`]): the entry distances, and a mask with bit `k` set when box `4g + k` is hit.
     #[inline(always)]
-    pub(crate) fn test4<const SIGNED: bool>(&self, p: &[Vec4; 6], t_lo: Vec4, t_hi: Vec4) -> (Vec4, u32) {
+    pub(crate) fn test4<const SIGNED: bool>(&self, p: &[Plane8; 6], g: usize, t_lo: Vec4, t_hi: Vec4) -> (Vec4, u32) {
         let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
-        let enter = ((p[near[2]] - o[2]) * inv[2])
-            .max(((p[near[1]] - o[1]) * inv[1]).max(((p[near[0]] - o[0]) * inv[0]).max(t_lo)));
-        let mut exit = ((p[far[2]] - o[2]) * inv_far[2])
-            .min(((p[far[1]] - o[1]) * inv_far[1]).min(((p[far[0]] - o[0]) * inv_far[0]).min(t_hi)));
+        let q = |i: usize| p[i].0[g];
+        let enter = ((q(near[2]) - o[2]) * inv[2])
+            .max(((q(near[1]) - o[1]) * inv[1]).max(((q(near[0]) - o[0]) * inv[0]).max(t_lo)));
+        let mut exit = ((q(far[2]) - o[2]) * inv_far[2])
+            .min(((q(far[1]) - o[1]) * inv_far[1]).min(((q(far[0]) - o[0]) * inv_far[0]).min(t_hi)));
         if SIGNED {
             // t + |t|·T_SLACK; an exit of −∞ (an unused slot) becomes NaN and, compared below, culls as it should.
             exit += exit.abs() * T_SLACK;
@@ -81,19 +83,105 @@ impl WideRay {
     }
 }
 
+/// The same test on eight boxes at once in AVX registers (256 bits), for the AVX2 and AVX-512 paths: the
+/// operations of [`WideRay::test4`] in the same order on twice the lanes, so the two agree bit for bit.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx {
+    use super::*;
+    use std::arch::x86_64::*;
+
+    /// Per-ray constants of the eight-box slab test.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct WideRay8 {
+        near: [usize; 3],
+        far: [usize; 3],
+        o: [__m256; 3],
+        inv: [__m256; 3],
+        inv_far: [__m256; 3],
+    }
+
+    impl WideRay8 {
+        /// The constants of `ray` (see [`WideRay::new`]).
+        ///
+        /// # Safety
+        /// The processor must support AVX. Not itself compiled with AVX enabled (it is inlined into the callers that
+        /// are: a call to it would pass its vectors through memory), it must only be called from them.
+        #[inline(always)]
+        pub(crate) unsafe fn new<const SIGNED: bool>(ray: &Ray) -> Self {
+            let w = WideRay::new::<SIGNED>(ray);
+            // SAFETY: the caller's (AVX is available).
+            let wide = |v: [Vec4; 3]| v.map(|x| unsafe { _mm256_set_m128(x.into(), x.into()) });
+            WideRay8 { near: w.near, far: w.far, o: wide(w.o), inv: wide(w.inv), inv_far: wide(w.inv_far) }
+        }
+
+        /// Tests the eight boxes of `p` against the interval from `t_lo` to `t_hi` (both splat; `t_hi` from
+        /// [`WideRay::limit`]): the entry distances, and a mask with bit `k` set when box `k` is hit.
+        ///
+        /// # Safety
+        /// The processor must support AVX. Not itself compiled with AVX enabled (it is inlined into the callers that
+        /// are: a call to it would pass its vectors through memory), it must only be called from them.
+        #[inline(always)]
+        pub(crate) unsafe fn test8<const SIGNED: bool>(
+            &self,
+            p: &[Plane8; 6],
+            t_lo: __m256,
+            t_hi: __m256,
+        ) -> (__m256, u32) {
+            // SAFETY: the caller's (AVX is available); a `Plane8` is 32 bytes, 32-byte aligned.
+            unsafe {
+                let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
+                let q = |i: usize| _mm256_load_ps(p[i].0.as_ptr().cast::<f32>());
+                // The possibly-NaN slab parameter first, as in `test4`: `vmaxps`/`vminps` then return the other operand.
+                let slab = |i: usize, a: usize, r: &[__m256; 3]| _mm256_mul_ps(_mm256_sub_ps(q(i), o[a]), r[a]);
+                let enter = _mm256_max_ps(
+                    slab(near[2], 2, inv),
+                    _mm256_max_ps(slab(near[1], 1, inv), _mm256_max_ps(slab(near[0], 0, inv), t_lo)),
+                );
+                let mut exit = _mm256_min_ps(
+                    slab(far[2], 2, inv_far),
+                    _mm256_min_ps(slab(far[1], 1, inv_far), _mm256_min_ps(slab(far[0], 0, inv_far), t_hi)),
+                );
+                if SIGNED {
+                    let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), exit);
+                    exit = _mm256_add_ps(exit, _mm256_mul_ps(abs, _mm256_set1_ps(T_SLACK)));
+                }
+                (enter, _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(enter, exit)) as u32)
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::geometry::Vec3;
 
-    /// Planes of four copies of one box.
-    fn planes(min: Vec3, max: Vec3) -> [Vec4; 6] {
-        [min.x, min.y, min.z, max.x, max.y, max.z].map(Vec4::splat)
+    /// Planes of eight copies of one box.
+    fn planes(min: Vec3, max: Vec3) -> [Plane8; 6] {
+        [min.x, min.y, min.z, max.x, max.y, max.z].map(|x| Plane8([Vec4::splat(x); 2]))
     }
 
+    /// Whether the SSE test hits the box, after checking that the AVX test (where available) agrees.
     fn hit<const SIGNED: bool>(ray: &Ray, min: Vec3, max: Vec3, t_min: f32, t_max: f32) -> bool {
         let w = WideRay::new::<SIGNED>(ray);
-        w.test4::<SIGNED>(&planes(min, max), Vec4::splat(t_min), WideRay::limit::<SIGNED>(t_max)).1 == 0b1111
+        let p = planes(min, max);
+        let (enter, mask) = w.test4::<SIGNED>(&p, 1, Vec4::splat(t_min), WideRay::limit::<SIGNED>(t_max));
+        #[cfg(target_arch = "x86_64")]
+        if crate::accel::simd::SimdPath::Avx2.is_available() {
+            use std::arch::x86_64::*;
+            // SAFETY: AVX is available.
+            let (e8, m8) = unsafe {
+                let w8 = avx::WideRay8::new::<SIGNED>(ray);
+                let limit = WideRay::limit::<SIGNED>(t_max).into();
+                w8.test8::<SIGNED>(&p, _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
+            };
+            let mut e = [0f32; 8];
+            // SAFETY: `e` holds eight floats.
+            unsafe { _mm256_storeu_ps(e.as_mut_ptr(), e8) };
+            assert_eq!(m8, mask | mask << 4);
+            assert!(e.iter().all(|x| x.to_bits() == enter.x.to_bits()));
+        }
+        mask == 0b1111
     }
 
     #[test]

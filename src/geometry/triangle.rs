@@ -65,9 +65,11 @@ impl Triangle {
     pub fn intersect(&self, ray: &Ray, t_min: f32, t_max: f32) -> Option<TriangleHit> {
         let [kx, ky, kz] = ray.axes.map(usize::from);
         let [sx, sy, sz] = ray.shear;
-        let a = self.v[0] - ray.origin;
-        let b = self.v[1] - ray.origin;
-        let c = self.v[2] - ray.origin;
+        // As arrays: indexing a `Vec3A` by a run-time axis compiles to a chain of branches per access, an array
+        // index to one load.
+        let a = (self.v[0] - ray.origin).to_array();
+        let b = (self.v[1] - ray.origin).to_array();
+        let c = (self.v[2] - ray.origin).to_array();
         let ax = a[kx] - sx * a[kz];
         let ay = a[ky] - sy * a[kz];
         let bx = b[kx] - sx * b[kz];
@@ -93,7 +95,7 @@ impl Triangle {
         }
         let inv_det = 1.0 / det;
         let (b0, b1, b2) = (u * inv_det, v * inv_det, w * inv_det);
-        let depth = |p: Vec3| f64::from(sz * p[kz]);
+        let depth = |p: [f32; 3]| f64::from(sz * p[kz]);
         let t = (b0 * depth(a) + b1 * depth(b) + b2 * depth(c)) as f32;
         if !(t > t_min && t < t_max) {
             return None;

@@ -80,8 +80,14 @@ pub(crate) const GROUPS: usize = WIDTH / LANES;
 // Whole groups, and one bit per child in the traversal's `u32` hit mask.
 const _: () = assert!(WIDTH % LANES == 0 && WIDTH <= 32);
 
-/// The children of one node of the wide tree, transposed so that each coordinate of four boxes is one vector:
-/// `planes[g]` holds min x, min y, min z, max x, max y, max z of children `4g..4g + 4`, one lane per child.
+/// One coordinate of the eight children's boxes, one lane per child: two SSE vectors (children `0..4` and
+/// `4..8`), or, being 32-byte aligned, one AVX vector.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub(crate) struct Plane8(pub(crate) [glam::Vec4; GROUPS]);
+
+/// The children of one node of the wide tree, transposed so that each coordinate of the eight boxes is one
+/// [`Plane8`]: `planes` holds min x, min y, min z, max x, max y, max z, one lane per child.
 /// Children fill the slots from the first. `first[k]` is, for an
 /// interior child (`count[k] == 0`), the index of the `WideNode` holding its children, and for a leaf its first
 /// primitive. An unused slot has an inverted box (min +∞, max −∞), which no ray enters. Each child takes 32
@@ -92,7 +98,7 @@ const _: () = assert!(WIDTH % LANES == 0 && WIDTH <= 32);
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(crate) struct WideNode {
-    pub(crate) planes: [[glam::Vec4; 6]; GROUPS],
+    pub(crate) planes: [Plane8; 6],
     pub(crate) first: [u32; WIDTH],
     pub(crate) count: [u32; WIDTH],
 }
@@ -101,14 +107,14 @@ const _: () = assert!(size_of::<WideNode>() == WIDTH * size_of::<BvhNode>());
 
 impl WideNode {
     pub(crate) const EMPTY: WideNode = WideNode {
-        planes: [[
-            glam::Vec4::INFINITY,
-            glam::Vec4::INFINITY,
-            glam::Vec4::INFINITY,
-            glam::Vec4::NEG_INFINITY,
-            glam::Vec4::NEG_INFINITY,
-            glam::Vec4::NEG_INFINITY,
-        ]; GROUPS],
+        planes: [
+            Plane8([glam::Vec4::INFINITY; GROUPS]),
+            Plane8([glam::Vec4::INFINITY; GROUPS]),
+            Plane8([glam::Vec4::INFINITY; GROUPS]),
+            Plane8([glam::Vec4::NEG_INFINITY; GROUPS]),
+            Plane8([glam::Vec4::NEG_INFINITY; GROUPS]),
+            Plane8([glam::Vec4::NEG_INFINITY; GROUPS]),
+        ],
         first: [0; WIDTH],
         count: [0; WIDTH],
     };
@@ -117,8 +123,8 @@ impl WideNode {
     pub(crate) fn set(&mut self, k: usize, child: &Child) {
         let (g, lane) = (k / LANES, k % LANES);
         for axis in 0..3 {
-            self.planes[g][axis][lane] = child.bounds.min[axis];
-            self.planes[g][axis + 3][lane] = child.bounds.max[axis];
+            self.planes[axis].0[g][lane] = child.bounds.min[axis];
+            self.planes[axis + 3].0[g][lane] = child.bounds.max[axis];
         }
         (self.first[k], self.count[k]) = (child.first, child.count);
     }
@@ -135,7 +141,7 @@ impl WideNode {
 
     /// The used slots, as children.
     pub(crate) fn children(&self) -> impl Iterator<Item = Child> + '_ {
-        let plane = |k: usize, i: usize| self.planes[k / LANES][i][k % LANES];
+        let plane = |k: usize, i: usize| self.planes[i].0[k / LANES][k % LANES];
         (0..WIDTH).filter(move |&k| plane(k, 0) <= plane(k, 3)).map(move |k| Child {
             bounds: Aabb {
                 min: Vec3::new(plane(k, 0), plane(k, 1), plane(k, 2)),

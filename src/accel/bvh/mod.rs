@@ -9,8 +9,9 @@
 //! primitives into that order (see [`Accelerator::leaf_order`]).
 //!
 //! Traversal: the binary tree is collapsed eight wide (`NodeArray`): each node's children, up to eight, are
-//! stored together, transposed, still 32 bytes a child, and tested with two 4-wide SSE slab tests per step
-//! (Dammertz et al. 2008; Ernst and Greiner 2008; Embree's BVH8). On sphereflake level 5 (640×480, 2 spp,
+//! stored together, transposed, still 32 bytes a child, and tested with two 4-wide SSE slab tests per step, or one
+//! 8-wide AVX test on the AVX2 and AVX-512 paths chosen at run time (`accel::simd`; Dammertz et al. 2008; Ernst and
+//! Greiner 2008; Embree's BVH8). On sphereflake level 5 (640×480, 2 spp,
 //! medians of 9 alternating runs) four wide rendered in 0.379 s against 0.441 s for the binary tree, 11
 //! instead of 22 levels deep; eight wide then took 0.350 s against 0.377 s on two threads (0.656 s against
 //! 0.726 s on one), 7 levels deep; sixteen wide was no faster than eight. Hit children are visited nearest
@@ -96,19 +97,11 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Bvh {
     }
 
     fn closest_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> Option<Hit> {
-        if t_min >= 0.0 {
-            self.traverse::<P, false, false>(prims, ray, t_min, t_max, c)
-        } else {
-            self.traverse::<P, false, true>(prims, ray, t_min, t_max, c)
-        }
+        self.query::<P, false>(prims, ray, t_min, t_max, c)
     }
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
-        if t_min >= 0.0 {
-            self.traverse::<P, true, false>(prims, ray, t_min, t_max, c).is_some()
-        } else {
-            self.traverse::<P, true, true>(prims, ray, t_min, t_max, c).is_some()
-        }
+        self.query::<P, true>(prims, ray, t_min, t_max, c).is_some()
     }
 
     fn stats(&self) -> AccelStats {
