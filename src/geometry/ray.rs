@@ -39,10 +39,12 @@ impl Ray {
         let mut kx = (kz + 1) % 3;
         let mut ky = (kx + 1) % 3;
         // Swap to preserve the winding, so that the sign of the edge functions is consistent.
-        if dir[kz] < 0.0 {
+        // (Indexed as an array: a `Vec3A` indexed by a run-time axis is a chain of branches.)
+        let d = dir.to_array();
+        if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let sz = 1.0 / dir[kz];
+        let sz = 1.0 / d[kz];
         let len2 = dir.length_squared();
         Ray {
             origin,
@@ -50,7 +52,7 @@ impl Ray {
             inv_dir: dir.recip(),
             inv_len2: 1.0 / len2,
             len: len2.sqrt(),
-            shear: [dir[kx] * sz, dir[ky] * sz, sz],
+            shear: [d[kx] * sz, d[ky] * sz, sz],
             axes: [kx as u8, ky as u8, kz as u8],
             leaves_prim: Self::NO_PRIM,
         }
