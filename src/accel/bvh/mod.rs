@@ -44,14 +44,12 @@ pub struct Bvh {
     pub(crate) name: &'static str,
 }
 
-/// SAH cost of visiting an interior node of the binary tree relative to one primitive test: a step tests
-/// child boxes and touches the stack, about twice the work of a sphere test. Measured on sphereflake level 5
-/// (320×240, 2 spp, one thread, instruction counts by callgrind) with the binary traversal: 1 gives
-/// 1-primitive leaves and 30.1 nodes + 1.4 tests per ray, 2 gives 2.5-primitive leaves and 26.5 + 2.4 per
-/// ray, 8 % fewer instructions per ray. With the 4-wide traversal, 1, 2, 3 and 4 rendered within 2 % of each
-/// other (640×480, 2 threads), and with the 8-wide one 1, 2, 3 and 4 within 0.5 % in two of three sweeps (one
-/// thread; in the third, 4 was 4 % slower); 2 stays.
-pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 2.0;
+/// SAH cost of visiting an interior node of the binary tree relative to one primitive test. The binary tree
+/// is collapsed eight wide, so a binary node the SAH pays for is mostly not a traversal step of its own: 1
+/// rather than the step's nominal cost. Scenes of a few large triangles (a Cornell box) are where this
+/// matters: a higher cost stops splitting early and leaves several large triangles in each leaf, tested by
+/// most rays (the sweep over costs is in BENCHMARKS.md, "Path tracer against Mitsuba 3").
+pub(crate) const DEFAULT_TRAVERSAL_COST: f32 = 1.0;
 
 /// Parameters: (key, default, help).
 const PARAMS: &[ParamSpec] = &[
@@ -59,7 +57,7 @@ const PARAMS: &[ParamSpec] = &[
     ParamSpec { key: "max_leaf", default: "8", help: "largest leaf the SAH may choose (1 to 64)" },
     ParamSpec {
         key: "traversal_cost",
-        default: "2",
+        default: "1",
         help: "SAH cost of visiting a node, relative to a primitive test",
     },
     ParamSpec { key: "intersection_cost", default: "1", help: "SAH cost of one primitive test" },
