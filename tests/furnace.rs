@@ -74,7 +74,7 @@ fn furnace_point_light_at_the_centre() {
             },
             emission: None,
         });
-        scene.spheres.push(SphereObject { sphere: Sphere::new(Vec3::ZERO, 1.0), material: walls });
+        scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 1.0), walls));
         scene.emitters.push(EmitterDesc::Point { position: Vec3::ZERO, intensity: Vec3::splat(std::f32::consts::PI) });
         check(&render(scene, sampler), &format!("point light, {sampler:?}"));
     }

@@ -22,7 +22,7 @@ fn scene(sky: Option<f32>) -> Scene {
     mesh.push_quad(v(-e, 0.0, e), v(e, 0.0, e), v(e, 0.0, -e), v(-e, 0.0, -e));
     s.meshes.push(MeshObject { mesh, material: floor });
     let lamp = s.add_material(Material::emissive(Vec3::splat(20.0)));
-    s.spheres.push(SphereObject { sphere: Sphere::new(v(0.0, 1.0, 0.0), 0.3), material: lamp });
+    s.spheres.push(SphereObject::new(Sphere::new(v(0.0, 1.0, 0.0), 0.3), lamp));
     if let Some(l) = sky {
         s.emitters.push(EmitterDesc::Constant { radiance: Vec3::splat(l) });
     }

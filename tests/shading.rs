@@ -87,7 +87,7 @@ fn shadowed_point_gets_only_ambient() {
     let mut mesh = Mesh::default();
     mesh.push_quad(v(-10.0, 0.0, 10.0), v(10.0, 0.0, 10.0), v(10.0, 0.0, -10.0), v(-10.0, 0.0, -10.0));
     scene.meshes.push(MeshObject { mesh, material: m });
-    scene.spheres.push(SphereObject { sphere: Sphere::new(v(0.0, 1.0, 0.0), 0.2), material: m });
+    scene.spheres.push(SphereObject::new(Sphere::new(v(0.0, 1.0, 0.0), 0.2), m));
     scene.emitters.push(EmitterDesc::report_point(v(0.0, 3.0, 0.0), Vec3::splat(INTENSITY)));
     scene.phong_ambient = Some(Vec3::splat(0.1));
     let rs = RenderScene::build(scene, "bvh", &AccelParams::default()).unwrap();
@@ -136,7 +136,7 @@ fn rendered_diffuse_sphere_matches_the_analytic_value() {
     // the centre of the image faces the light, so it shows ρ I / (4 π d²) with d the distance to the surface.
     let mut scene = Scene::new("analytic");
     let m = scene.add_material(Material::diffuse(Vec3::splat(ALBEDO)));
-    scene.spheres.push(SphereObject { sphere: Sphere::new(Vec3::ZERO, 1.0), material: m });
+    scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 1.0), m));
     let eye = v(0.0, 0.0, 5.0);
     scene.emitters.push(EmitterDesc::report_point(eye, Vec3::splat(INTENSITY)));
     scene.camera = CameraDesc::looking_at(eye, Vec3::ZERO, Vec3::Y, 20.0);
@@ -177,7 +177,7 @@ fn the_whitted_ray_tree_is_bounded() {
         walls.push_quad(a, b, cc, d);
     }
     scene.meshes.push(MeshObject { mesh: walls, material: mirror });
-    scene.spheres.push(SphereObject { sphere: Sphere::new(Vec3::ZERO, 0.8), material: glass });
+    scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 0.8), glass));
     scene.emitters.push(EmitterDesc::report_point(v(0.0, 1.5, 0.0), Vec3::splat(INTENSITY)));
     scene.camera = CameraDesc::looking_at(v(0.0, 0.0, 1.9), Vec3::ZERO, Vec3::Y, 60.0);
     (scene.settings.width, scene.settings.height, scene.settings.samples_per_pixel) = (8, 6, 1);

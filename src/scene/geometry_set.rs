@@ -24,6 +24,9 @@ pub struct Geometry {
     pub sphere_lights: Vec<u32>,
     /// The light each mesh is, or [`crate::light::NO_LIGHT`].
     pub mesh_lights: Vec<u32>,
+    /// Each sphere's local frame ([`crate::scene::SphereObject::to_local`]), for its texture coordinates and
+    /// tangent; empty when every sphere's frame is the world's.
+    pub sphere_frames: Vec<glam::Mat3>,
 }
 
 /// What the physically based integrators need to know about a hit, in Mitsuba's terms: the geometric normal
@@ -166,6 +169,9 @@ impl Geometry {
         if !self.sphere_lights.is_empty() {
             self.sphere_lights = sphere_olds.par_iter().map(|&o| self.sphere_lights[o as usize]).collect();
         }
+        if !self.sphere_frames.is_empty() {
+            self.sphere_frames = sphere_olds.par_iter().map(|&o| self.sphere_frames[o as usize]).collect();
+        }
         self.triangles = triangle_olds.par_iter().map(|o| self.triangles[tri(o)]).collect();
         self.triangle_sources = triangle_olds.par_iter().map(|o| self.triangle_sources[tri(o)]).collect();
         new_id
@@ -179,17 +185,24 @@ impl Geometry {
             let i = hit.prim as usize;
             let s = &self.spheres[i];
             let n = (ray.at(hit.t) - s.center).normalize_or(Vec3::Z);
-            // Mitsuba's sphere parameterisation: u along the azimuth, v from the +z pole.
-            let phi = n.y.atan2(n.x);
+            // Mitsuba's sphere parameterisation, in the sphere's local frame: u along the azimuth about the
+            // local z axis, v from the local +z pole; the tangent is the local azimuthal direction taken back
+            // to the world.
+            let (l, frame) = match self.sphere_frames.get(i) {
+                Some(m) => (m.mul_vec3a(n).normalize_or(Vec3::Z), Some(m)),
+                None => (n, None),
+            };
+            let phi = l.y.atan2(l.x);
             let u =
                 if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi } * (0.5 * std::f32::consts::FRAC_1_PI);
-            let v = n.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI;
+            let v = l.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI;
+            let tangent = Vec3::new(-l.y, l.x, 0.0);
             return Interaction {
                 p: s.center + n * s.radius,
                 ng: n,
                 ns: n,
                 uv: Vec2::new(u, v),
-                dpdu: Vec3::new(-n.y, n.x, 0.0),
+                dpdu: frame.map_or(tangent, |m| m.inverse().mul_vec3a(tangent)),
                 material: self.sphere_materials[i],
                 light: self.sphere_lights.get(i).copied().unwrap_or(crate::light::NO_LIGHT),
                 primitive: hit.prim,

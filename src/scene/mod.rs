@@ -30,13 +30,25 @@ pub use sensor::{CameraDesc, FilterDesc, SamplerKind};
 use crate::geometry::{Aabb, Mesh, Sphere, Vec3};
 use crate::settings::Settings;
 
-/// A sphere in a scene, with its material.
+/// A sphere in a scene, with its material and its local frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SphereObject {
     /// The shape.
     pub sphere: Sphere,
     /// Index into [`Scene::materials`].
     pub material: u32,
+    /// The linear map taking an offset from the centre to the sphere's local frame (Mitsuba's `to_object`
+    /// without its translation, scaled by the radius), in which its texture coordinates and tangent are
+    /// defined: the inverse of the rotation (or reflection) of its `to_world`, the identity for a sphere that
+    /// was not rotated.
+    pub to_local: glam::Mat3,
+}
+
+impl SphereObject {
+    /// A sphere whose local frame is the world's.
+    pub fn new(sphere: Sphere, material: u32) -> Self {
+        Self { sphere, material, to_local: glam::Mat3::IDENTITY }
+    }
 }
 
 /// A mesh in a scene, with its material.

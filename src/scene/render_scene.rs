@@ -80,6 +80,11 @@ impl RenderScene {
             sphere_materials: scene.spheres.iter().map(|s| s.material).collect(),
             sphere_lights: if sphere_lights.iter().any(|&l| l != NO_LIGHT) { sphere_lights } else { Vec::new() },
             mesh_lights,
+            sphere_frames: if scene.spheres.iter().any(|s| s.to_local != glam::Mat3::IDENTITY) {
+                scene.spheres.iter().map(|s| s.to_local).collect()
+            } else {
+                Vec::new()
+            },
             ..Default::default()
         };
         for m in scene.meshes {

@@ -41,10 +41,8 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     scene.meshes.push(MeshObject { mesh: left, material: red });
     scene.meshes.push(MeshObject { mesh: right, material: green });
 
-    scene.spheres.push(SphereObject { sphere: Sphere::new(v(-0.45, -0.62, -0.35), 0.38), material: mirror });
-    scene.spheres.push(SphereObject { sphere: Sphere::new(v(0.45, -0.62, 0.25), 0.38), material: glass });
-    scene
-        .spheres
-        .push(SphereObject { sphere: Sphere::new(v(0.0, 0.98 - light_radius, 0.0), light_radius), material: lamp });
+    scene.spheres.push(SphereObject::new(Sphere::new(v(-0.45, -0.62, -0.35), 0.38), mirror));
+    scene.spheres.push(SphereObject::new(Sphere::new(v(0.45, -0.62, 0.25), 0.38), glass));
+    scene.spheres.push(SphereObject::new(Sphere::new(v(0.0, 0.98 - light_radius, 0.0), light_radius), lamp));
     Ok(scene)
 }

@@ -28,7 +28,7 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
         .map(|_| {
             let c = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - Vec3::ONE;
             let r = mean_r * (0.5 + rng.next_f32());
-            SphereObject { sphere: Sphere::new(c, r), material }
+            SphereObject::new(Sphere::new(c, r), material)
         })
         .collect();
     Ok(scene)

@@ -39,7 +39,7 @@ pub fn build(defines: &Defines) -> Result<Scene, DefineError> {
     let children = child_directions();
     let mut spheres = Vec::with_capacity(sphere_count(level));
     flake(&mut spheres, Vec3::ZERO, 0.5, Vec3::Z, level, &children);
-    scene.spheres = spheres.into_iter().map(|sphere| SphereObject { sphere, material: ball }).collect();
+    scene.spheres = spheres.into_iter().map(|sphere| SphereObject::new(sphere, ball)).collect();
     Ok(scene)
 }
 

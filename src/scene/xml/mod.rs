@@ -64,7 +64,11 @@
 //!
 //!   A `film`, `sampler` or `rfilter` may also be declared at the scene's top level with an id and
 //!   referenced from the sensor.
-//! - `shape`: `sphere` (`center`, `radius`; `to_world` must scale uniformly), `obj`, `ply` and `serialized`
+//! - `shape`: `sphere` (`center`, `radius`; `to_world` must scale uniformly, and its rotation turns the
+//!   texture coordinates and tangent as in Mitsuba; a non-uniform scale is an error, or when lenient a warning
+//!   and Mitsuba's sphere: the radius of the local x axis, texture coordinates through the full inverse;
+//!   a mirroring `to_world` mirrors the texture but, unlike Mitsuba, does not turn the normals inward),
+//!   `obj`, `ply` and `serialized`
 //!   (`filename`, `face_normals`; `flip_tex_coords` for OBJ and PLY (default true for OBJ, false for PLY, as
 //!   Mitsuba); `shape_index` for serialized (default 0), read through the file's dictionary of mesh offsets;
 //!   without normals in the file, angle-weighted vertex normals are computed as Mitsuba does), `rectangle`

@@ -86,19 +86,28 @@ impl Builder<'_> {
         let lin = Mat3::from_mat4(to_world);
         let scales = [lin.x_axis.length(), lin.y_axis.length(), lin.z_axis.length()];
         let (lo, hi) = scales.iter().fold((f32::INFINITY, 0f32), |(a, b), &s| (a.min(s), b.max(s)));
-        if hi - lo > 1e-3 * hi {
-            let e = node.error("a sphere's to_world must scale uniformly (lenient: using the mean scale)");
+        // Mitsuba warns about a non-uniform scale or a shear and renders a sphere of the radius its to_world
+        // gives the local x axis, its texture coordinates still taken through the full inverse (sphere.cpp).
+        let uniform = hi - lo <= 1e-3 * hi;
+        if !uniform {
+            let e = node.error("a sphere's to_world must scale uniformly (lenient: as Mitsuba, the x axis's scale)");
             self.unsupported(e)?;
         }
-        let scale = (scales[0] + scales[1] + scales[2]) / 3.0;
+        let scale = if uniform { (scales[0] + scales[1] + scales[2]) / 3.0 } else { scales[0] };
         let c = to_world.transform_point3(center.into());
         let material = self.material(bsdf, radiance)?;
         let sphere = Sphere::new(c.into(), radius * scale);
         if !sphere.center.is_finite() || !sphere.radius.is_finite() {
             return Err(node.error("the sphere is not finite"));
         }
+        // The local frame: the inverse of the linear part at unit scale (a rotation's transpose, up to
+        // rounding). A frame within rounding of the world's is the world's, so that such spheres shade as
+        // unrotated ones.
+        let to_local = (lin / scale).inverse();
+        let to_local =
+            if to_local.is_finite() && !to_local.abs_diff_eq(Mat3::IDENTITY, 1e-6) { to_local } else { Mat3::IDENTITY };
         self.add_geometry(node, std::mem::size_of::<SphereObject>() as u64)?;
-        self.scene.spheres.push(SphereObject { sphere, material });
+        self.scene.spheres.push(SphereObject { sphere, material, to_local });
         Ok(())
     }
 
@@ -155,7 +164,7 @@ impl Builder<'_> {
             let material = self.material(bsdf, None)?;
             self.add_geometry(node, (points.len() * std::mem::size_of::<SphereObject>()) as u64)?;
             let spheres = vertex_spheres(points, radius);
-            self.scene.spheres.extend(spheres.into_iter().map(|sphere| SphereObject { sphere, material }));
+            self.scene.spheres.extend(spheres.into_iter().map(|sphere| SphereObject::new(sphere, material)));
             return Ok(());
         }
         if mesh.indices.is_empty() {
