@@ -49,7 +49,12 @@ fn nearest_neighbour_work_grows_at_most_15_times_for_10_times_the_points() {
 
 /// The best of five timings of `f`, in seconds (the machine is shared: the best is the least disturbed).
 fn time(f: impl Fn()) -> f64 {
-    (0..5)
+    time_best_of(5, f)
+}
+
+/// The best of `runs` timings of `f`, in seconds.
+fn time_best_of(runs: usize, f: impl Fn()) -> f64 {
+    (0..runs)
         .map(|_| {
             let t = Instant::now();
             f();
@@ -155,16 +160,20 @@ fn loading_time_grows_at_most_15_times_for_10_times_the_input() {
             failures.push(format!("{name}: {:.1}x", b / a));
         }
     }
-    for ((name, small), (_, large)) in clouds(1_000_000).into_iter().zip(clouds(10_000_000)) {
+    // The search copies the points to sort them: at 3·10^6 points (36 MB) both sizes are past the system
+    // allocator's largest reused block (glibc's mmap threshold grows to at most 32 MiB), so both copies are
+    // fresh pages and the ratio is the algorithm's, not the allocator's (at 10^6, 12 MB, the small copy reused
+    // warm memory and the identical cloud's ratio read 25 for a linear pass).
+    for ((name, small), (_, large)) in clouds(3_000_000).into_iter().zip(clouds(30_000_000)) {
         let (a, b) = (
-            time(|| {
+            time_best_of(3, || {
                 black_box(mean_nearest_neighbour(&small));
             }),
-            time(|| {
+            time_best_of(3, || {
                 black_box(mean_nearest_neighbour(&large));
             }),
         );
-        println!("radius {name:9} n = 10^6: {a:.4} s, 10^7: {b:.4} s, ratio {:.1}", b / a);
+        println!("radius {name:9} n = 3·10^6: {a:.4} s, 3·10^7: {b:.4} s, ratio {:.1}", b / a);
         if b > 15.0 * a {
             failures.push(format!("radius {name}: {:.1}x", b / a));
         }
