@@ -210,7 +210,7 @@ impl Bvh {
         let mut t_hi = K::splat::<SIGNED>(t_max, true);
         let mut t_pop = WideRay::pop_limit::<SIGNED>(t_max);
         // Left uninitialised: zeroing the stack per query cost about 4 % of the render (perf, sphereflake level 5).
-        // Each level leaves at most WIDTH − 1 entries, and pushes WIDTH before popping one.
+        // Each level leaves at most WIDTH − 1 entries.
         let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; WIDTH * MAX_DEPTH];
         let mut sp = 0usize;
         // The node being visited: (wide node, 0) if interior, (first primitive, count) if a leaf.
@@ -242,38 +242,43 @@ impl Bvh {
                 if mask != 0 {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    if mask == 0 {
-                        (first, count) = (n.first[k], n.count[k]);
-                        continue;
-                    }
-                    // Two or more children hit: push them all, nearest last, then pop it. A valid traversal never
-                    // fills the stack (its depth bounds it); a ray with a NaN or infinite direction, outside the
-                    // supported range, would (its NaN slab parameters are ignored, so even unused slots, linked to
-                    // node 0, pass) and stops here instead. The check also spares the writes their bounds checks.
-                    if sp + WIDTH > stack.len() {
-                        c.nodes_visited += visited;
-                        c.intersection_tests += tests;
-                        return best.hit();
-                    }
-                    let base = sp;
-                    stack[sp].write((n.first[k], n.count[k], d[k]));
-                    sp += 1;
-                    while mask != 0 {
-                        let k = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let entry = (n.first[k], n.count[k], d[k]);
-                        // Insertion by distance, descending, among this node's entries (at most `WIDTH`).
-                        let mut j = sp;
-                        if !ANY {
-                            // SAFETY: entries base..sp were written above.
-                            while j > base && unsafe { stack[j - 1].assume_init().2 } < entry.2 {
-                                stack[j] = stack[j - 1];
-                                j -= 1;
-                            }
+                    // The child visited next, kept in registers: only the others are pushed.
+                    let mut near = (n.first[k], n.count[k], d[k]);
+                    if mask != 0 {
+                        // Two or more children hit: the nearest is visited next, the others pushed, farthest
+                        // deepest. A valid traversal never fills the stack (its depth bounds it); a ray with a NaN
+                        // or infinite direction, outside the supported range, would (its NaN slab parameters are
+                        // ignored, so even unused slots, linked to node 0, pass) and stops here instead. The check
+                        // also spares the writes their bounds checks.
+                        if sp + WIDTH > stack.len() {
+                            c.nodes_visited += visited;
+                            c.intersection_tests += tests;
+                            return best.hit();
                         }
-                        stack[j].write(entry);
-                        sp += 1;
+                        let base = sp;
+                        while mask != 0 {
+                            let k = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let mut entry = (n.first[k], n.count[k], d[k]);
+                            // Any-hit queries visit the last hit child (the largest) first, in slot order.
+                            if ANY || entry.2 <= near.2 {
+                                std::mem::swap(&mut entry, &mut near);
+                            }
+                            // Insertion by distance, descending, among this node's entries (at most `WIDTH` − 1).
+                            let mut j = sp;
+                            if !ANY {
+                                // SAFETY: entries base..sp were written above.
+                                while j > base && unsafe { stack[j - 1].assume_init().2 } < entry.2 {
+                                    stack[j] = stack[j - 1];
+                                    j -= 1;
+                                }
+                            }
+                            stack[j].write(entry);
+                            sp += 1;
+                        }
                     }
+                    (first, count) = (near.0, near.1);
+                    continue;
                 }
             }
             // Pop the next node that can still hold a hit as near as the best.
