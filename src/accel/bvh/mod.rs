@@ -38,6 +38,9 @@ use rayon::prelude::*;
 pub struct Bvh {
     pub(crate) nodes: NodeArray,
     pub(crate) prim_ids: Vec<u32>,
+    /// Whether `prim_ids[i] == i` for every `i` (as after the primitives are laid out in leaf order, see
+    /// [`Accelerator::remap_primitives`]): leaves then test their range directly, without the indirection.
+    pub(crate) identity_ids: bool,
     /// Cost constants the SAH figure of [`Bvh::stats`] is computed with.
     pub(crate) traversal_cost: f32,
     pub(crate) intersection_cost: f32,
@@ -82,6 +85,7 @@ impl Build for Bvh {
         Ok(Bvh {
             nodes,
             prim_ids,
+            identity_ids: false,
             traversal_cost: cfg.traversal_cost,
             intersection_cost: cfg.intersection_cost,
             name: Self::NAME,
@@ -116,5 +120,6 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Bvh {
 
     fn remap_primitives(&mut self, new_id: &[u32]) {
         self.prim_ids.par_iter_mut().for_each(|id| *id = new_id[*id as usize]);
+        self.identity_ids = self.prim_ids.par_iter().enumerate().all(|(i, &id)| id as usize == i);
     }
 }

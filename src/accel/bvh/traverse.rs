@@ -204,6 +204,7 @@ impl Bvh {
             root.bounds.intersect_ray(ray, t_min, t_max)?;
         }
         let wide = &self.nodes.wide[..];
+        let identity = self.identity_ids;
         let mut best = Nearest::new(t_max);
         // The interval's end as the boxes see it, and as popped entries are compared with: both widened, so that a
         // box holding a hit at exactly the best distance (a tie the rule may still prefer) is not culled.
@@ -220,8 +221,8 @@ impl Bvh {
         let (mut visited, mut tests) = (u64::from(root.count > 0), 0u64);
         loop {
             if count > 0 {
-                let start = first as usize;
-                for &id in &self.prim_ids[start..start + count as usize] {
+                for i in 0..count {
+                    let id = if identity { first + i } else { self.prim_ids[(first + i) as usize] };
                     tests += 1;
                     if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
                         if ANY {
