@@ -288,10 +288,8 @@ pub(crate) fn split_sah(
     let nbf = nb as f32;
     // Below the first levels, nodes are binned along their longest centroid axis only, as in Wald (2007); the
     // first levels try all three, where a large primitive (a floor) is best cut off along another axis.
-    // Binning every node of up to 4,096 primitives on all three axes as well found trees within 1 % of the
-    // same SAH cost and traversal work (sphereflake level 5: 4.47 against 4.49; the bunny's and Igea's
-    // triangles: 7.17 and 7.40 against 7.22 and 7.46), but took 30–55 % longer to build (the per-node sweeps of
-    // small nodes dominate): 1,000,000 random spheres in 590 ms against 425 ms of SAH build.
+    // Trying all three axes deeper down finds trees of nearly the same SAH cost and builds markedly slower (the
+    // per-node sweeps of small nodes dominate; figures in BENCHMARKS.md).
     let longest = cb.largest_axis();
     let all_axes = depth < ALL_AXES_ABOVE_DEPTH;
     let usable = |axis: usize, e: f32| e > 0.0 && e.is_finite() && (all_axes || axis == longest);

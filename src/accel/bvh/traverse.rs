@@ -210,7 +210,7 @@ impl Bvh {
         // box holding a hit at exactly the best distance (a tie the rule may still prefer) is not culled.
         let mut t_hi = K::splat::<SIGNED>(t_max, true);
         let mut t_pop = WideRay::pop_limit::<SIGNED>(t_max);
-        // Left uninitialised: zeroing the stack per query cost about 4 % of the render (perf, sphereflake level 5).
+        // Left uninitialised: zeroing the stack on every query is a visible share of a render.
         // Each level leaves at most WIDTH − 1 entries.
         let mut stack = [const { std::mem::MaybeUninit::<(u32, u32, f32)>::uninit() }; WIDTH * MAX_DEPTH];
         let mut sp = 0usize;
