@@ -47,7 +47,7 @@ fn param_values(structure: &str, key: &str) -> &'static [&'static str] {
         ("bvh", "bins") => &["2"],
         ("bvh", "max_leaf") => &["1", "64"],
         ("bvh", "traversal_cost") => &["0", "100"],
-        ("bvh", "intersection_cost") => &["100"],
+        ("bvh", "intersection_cost") => &["0.05", "100"],
         ("lbvh", "max_leaf") => &["1", "64"],
         _ => &[],
     }
@@ -189,30 +189,53 @@ struct Case {
     seed: u64,
     scale: i32,
     offset: i32,
+    /// The family's triangles alone: the set the BVHs hand whole leaves to, tested in packs.
+    triangles_only: bool,
     rays: Vec<RaySpec>,
 }
 
 fn case() -> impl Strategy<Value = Case> {
-    (0..FAMILIES.len(), 1usize..40, any::<u64>(), -60i32..=56, 0i32..4, prop::collection::vec(ray_spec(), 1..16))
-        .prop_map(|(family, n, seed, scale, offset, rays)| Case { family, n, seed, scale, offset, rays })
+    (
+        0..FAMILIES.len(),
+        1usize..40,
+        any::<u64>(),
+        -60i32..=56,
+        0i32..4,
+        any::<bool>(),
+        prop::collection::vec(ray_spec(), 1..16),
+    )
+        .prop_map(|(family, n, seed, scale, offset, triangles_only, rays)| Case {
+            family,
+            n,
+            seed,
+            scale,
+            offset,
+            triangles_only,
+            rays,
+        })
 }
 
 /// The scene of a case, or `None` outside the supported range.
 fn case_scene(c: &Case) -> Option<Geometry> {
     // Offsets of 0, a few sizes, and a thousand and a million sizes (where coordinates dwarf the features).
     let off = [0.0, 3.25, 1000.5, 1_048_576.0][c.offset as usize % 4];
-    let g = scaled(FAMILIES[c.family], c.n, c.seed, c.scale, v(off, -off * 0.5, off * 0.25));
+    let mut g = scaled(FAMILIES[c.family], c.n, c.seed, c.scale, v(off, -off * 0.5, off * 0.25));
+    if c.triangles_only {
+        g = geometry(Vec::new(), g.triangles);
+        g.pack_policy = raylab::scene::PackPolicy::Always;
+    }
     (g.primitive_count() > 0 && in_range(&g)).then_some(g)
 }
 
-/// Checks a case on the given configurations (and, for the defaults, in leaf order).
+/// Checks a case on the given configurations (and, for the defaults and for every configuration on triangles
+/// alone, in leaf order, where the BVHs test packs of triangles).
 fn check_case(c: &Case, configs: &[(&'static str, Vec<String>)]) -> Result<(), String> {
     let Some(g) = case_scene(c) else { return Ok(()) };
     let bb = g.bounds();
     let ps = planes(&g);
     let rays: Vec<(Ray, RaySpec)> = c.rays.iter().filter_map(|s| make_ray(&g, &bb, &ps, s).map(|r| (r, *s))).collect();
     for (name, params) in configs {
-        let variants: &[bool] = if params.is_empty() { &[false, true] } else { &[false] };
+        let variants: &[bool] = if params.is_empty() || c.triangles_only { &[false, true] } else { &[false] };
         for &remapped in variants {
             let sub = subject(&g, name, params, remapped)?;
             for (ray, spec) in &rays {
@@ -308,8 +331,9 @@ fn every_parameter_of_every_structure_on_every_family() {
         })
         .collect();
     for family in 0..FAMILIES.len() {
-        for (scale, offset) in [(0, 0), (-40, 1), (37, 2)] {
-            let c = Case { family, n: 9 + family, seed: family as u64 * 101 + 5, scale, offset, rays: rays.clone() };
+        for (scale, offset, triangles_only) in [(0, 0, false), (-40, 1, false), (37, 2, false), (0, 3, true)] {
+            let (n, seed) = (9 + family, family as u64 * 101 + 5);
+            let c = Case { family, n, seed, scale, offset, triangles_only, rays: rays.clone() };
             if let Err(e) = check_case(&c, &configs) {
                 panic!("{e}\n{c:?}");
             }
@@ -324,7 +348,15 @@ fn the_ends_of_the_supported_range() {
     let scale = prop_oneof![Just(-60i32), Just(-59), Just(55), Just(56)];
     let strategy =
         (0..FAMILIES.len(), 1usize..24, any::<u64>(), scale, 0i32..2, prop::collection::vec(ray_spec(), 1..12))
-            .prop_map(|(family, n, seed, scale, offset, rays)| Case { family, n, seed, scale, offset, rays });
+            .prop_map(|(family, n, seed, scale, offset, rays)| Case {
+                family,
+                n,
+                seed,
+                scale,
+                offset,
+                triangles_only: seed % 2 == 0,
+                rays,
+            });
     run("the_ends_of_the_supported_range", 24, strategy, |_| defaults());
 }
 
@@ -455,7 +487,15 @@ fn rays_outside_the_supported_range_do_not_panic() {
 #[test]
 fn zero_radius_sphere_at_the_small_end_of_the_range() {
     let ray = RaySpec { kind: 4, prim: 21181, feature: 14, a: 0.0, b: 0.5821558, c: -0.91991997, zero: 64, dir_exp: 0 };
-    let c = Case { family: 8, n: 23, seed: 3986674065438443, scale: -60, offset: 0, rays: vec![ray] };
+    let c = Case {
+        family: 8,
+        n: 23,
+        seed: 3986674065438443,
+        scale: -60,
+        offset: 0,
+        triangles_only: false,
+        rays: vec![ray],
+    };
     let configs: Vec<_> = configurations().into_iter().filter(|(_, p)| p.is_empty()).collect();
     if let Err(e) = check_case(&c, &configs) {
         panic!("{e}");

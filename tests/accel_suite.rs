@@ -349,3 +349,59 @@ fn leaf_order_and_remapping_round_trips() {
         }
     }
 }
+
+/// A scene of triangles only, laid out in each BVH's leaf order: the BVHs hand whole nodes' leaves to the
+/// triangle packs (`geometry::packs`). Peeling, origins on surfaces (with and without the primitive marked as
+/// left) and negative `t_min`, on every SIMD path, with the default leaves, leaves of one, and leaves of up to 64
+/// (wider than one mask).
+#[test]
+fn triangle_packs_agree_with_brute_force_on_every_simd_path() {
+    let tris = large_scene(41, 0, 6_000).triangles;
+    // A shared-edge grid too: rays through edges and vertices shared by packs.
+    let mut t = tris;
+    for y in 0..24 {
+        for x in 0..24 {
+            let p = |i: usize, j: usize| Vec3::new(i as f32 - 12.0, j as f32 - 12.0, 0.3);
+            t.push(Triangle::new(p(x, y), p(x + 1, y), p(x + 1, y + 1)));
+            t.push(Triangle::new(p(x, y), p(x + 1, y + 1), p(x, y + 1)));
+        }
+    }
+    let base = geometry(Vec::new(), t);
+    for params in [vec![], vec!["max_leaf=1".to_string()], vec!["max_leaf=64".into(), "intersection_cost=0.01".into()]]
+    {
+        for name in ["bvh", "lbvh"] {
+            if name == "lbvh" && params.len() > 1 {
+                continue;
+            }
+            let p = AccelParams::parse(&params).unwrap();
+            let mut g = base.clone();
+            let (a, _) = raylab::scene::build_accel(&mut g, name, &p).unwrap();
+            a.validate(&g).unwrap();
+            assert!(raylab::accel::PrimitiveSet::batches_leaves(&g), "the packs are not in use");
+            let bf_g = BruteForce::build(&g, &AccelParams::default()).unwrap();
+            for path in accel::simd::available() {
+                accel::simd::force(path).unwrap();
+                let structures: [(&str, &dyn Accelerator<Geometry>); 1] = [(name, a.as_ref())];
+                let mut r = Rng(42);
+                let mut c = TraversalCounters::default();
+                for _ in 0..120 {
+                    let o = r.point(-14.0, 14.0);
+                    let ray = Ray::new(o, (r.point(-9.0, 9.0) - o).normalize());
+                    agree_peeling(&structures, &bf_g, &g, &ray);
+                    agree(&structures, &bf_g, &g, &ray, -30.0, f32::INFINITY);
+                    let Some(h) = bf_g.closest_hit(&g, &ray, 0.0, f32::INFINITY, &mut c) else { continue };
+                    let q = ray.at(h.t);
+                    for _ in 0..3 {
+                        let d = r.dir();
+                        for ray in [Ray::new(q, d), Ray::leaving(q, d, h.prim)] {
+                            for t_min in [0.0, 1e-6] {
+                                agree(&structures, &bf_g, &g, &ray, t_min, f32::INFINITY);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    accel::simd::force(*accel::simd::available().last().expect("the baseline path")).unwrap();
+}

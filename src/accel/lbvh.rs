@@ -110,6 +110,7 @@ impl Build for Lbvh {
                 }
             }
         };
+        super::bvh::group_leaves(&mut bvh.nodes, &mut bvh.prim_ids);
         Ok(Self { bvh })
     }
 }

@@ -15,6 +15,7 @@
 pub mod bvh;
 mod grid;
 mod kdtree;
+pub mod lanes;
 pub mod lbvh;
 mod none;
 mod params;
@@ -77,6 +78,63 @@ pub trait PrimitiveSet: Sync {
     /// `|dᵢ|·|t|` (the absolute part of the error being in the bounds' padding). The spheres and triangles of
     /// [`crate::geometry`] meet both within [`crate::geometry::SupportedRange`].
     fn intersect(&self, i: u32, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)>;
+
+    /// The cost of testing one primitive relative to one traversal step, for a structure's cost model (the SAH's
+    /// intersection cost). The default, 1, is that of primitives tested one at a time.
+    fn relative_test_cost(&self) -> f32 {
+        1.0
+    }
+
+    /// Whether structures should hand this set the primitives of several leaves at once, through
+    /// [`PrimitiveSet::intersect_masked`], rather than one leaf at a time nearest first: true for sets that
+    /// test several primitives in one go (it is only asked while the primitives are in a structure's leaf
+    /// order). The default is false.
+    #[inline(always)]
+    fn batches_leaves(&self) -> bool {
+        false
+    }
+
+    /// Tests primitives `first + j` for the bits `j` set in `mask` (`first` a multiple of 8, so that sets may
+    /// keep their primitives in packs of eight), offering each hit to `best` in ascending order of `j` (each
+    /// tested below `best`'s limit at that moment); for `ANY`, stops at the first hit.
+    /// Returns whether a hit was taken. `L` is the SIMD width of the calling traversal path, for sets that
+    /// test several primitives at once; the answer must be that of [`PrimitiveSet::intersect`] on each. The
+    /// default tests them one by one.
+    #[inline(always)]
+    fn intersect_masked<L: lanes::Lanes, const ANY: bool>(
+        &self,
+        first: u32,
+        mask: u64,
+        ray: &Ray,
+        t_min: f32,
+        best: &mut Nearest,
+    ) -> bool {
+        intersect_each::<Self, ANY>(self, first, mask, ray, t_min, best)
+    }
+}
+
+/// [`PrimitiveSet::intersect_masked`] one primitive at a time.
+#[inline(always)]
+pub fn intersect_each<P: PrimitiveSet + ?Sized, const ANY: bool>(
+    prims: &P,
+    first: u32,
+    mut mask: u64,
+    ray: &Ray,
+    t_min: f32,
+    best: &mut Nearest,
+) -> bool {
+    let mut taken = false;
+    while mask != 0 {
+        let id = first + mask.trailing_zeros();
+        mask &= mask - 1;
+        if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
+            taken |= best.offer(id, h);
+            if ANY {
+                return true;
+            }
+        }
+    }
+    taken
 }
 
 /// A built acceleration structure over a primitive set `P`.

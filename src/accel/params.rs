@@ -85,12 +85,14 @@ impl AccelParams {
         Ok(())
     }
 
-    /// The value of `key` parsed as `T`, or `default`; values outside `[min, max]` are errors.
+    /// The value of `key` parsed as `T`, or `default` (also for the value `auto`); values outside `[min, max]` are
+    /// errors.
     pub fn get<T>(&self, key: &str, default: T, min: T, max: T) -> Result<T, ParamsError>
     where
         T: FromStr + PartialOrd + Copy + std::fmt::Display,
     {
-        let Some((_, v)) = self.pairs.iter().rev().find(|(k, _)| k == key) else {
+        // `auto` asks for the default explicitly (the structure's own choice, where it has one).
+        let Some((_, v)) = self.pairs.iter().rev().find(|(k, _)| k == key).filter(|(_, v)| v != "auto") else {
             return Ok(default);
         };
         crate::settings::parse_in_range(v, min, max).map_err(|reason| ParamsError::Value {

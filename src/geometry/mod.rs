@@ -6,6 +6,7 @@
 
 mod aabb;
 mod mesh;
+pub mod packs;
 mod ray;
 pub mod robust;
 mod sphere;

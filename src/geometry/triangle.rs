@@ -82,7 +82,16 @@ impl Triangle {
         if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
             return None;
         }
-        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        Self::finish([ax, ay, bx, by, cx, cy], [a[kz], b[kz], c[kz]], sz, t_min, t_max)
+    }
+
+    /// The exact part of [`Triangle::intersect`], for a ray that passed the single-precision filter: the edge
+    /// functions again in double precision from the sheared vertices `s` (`[ax, ay, bx, by, cx, cy]`), the
+    /// decision, and the distance from the vertices' offsets `z` from the origin along the dominant axis. The
+    /// packed test (`geometry::packs`) calls it with the same `f32` values, so both answer alike.
+    #[inline(always)]
+    pub(crate) fn finish(s: [f32; 6], z: [f32; 3], sz: f32, t_min: f32, t_max: f32) -> Option<TriangleHit> {
+        let [ax, ay, bx, by, cx, cy] = s.map(f64::from);
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
@@ -95,8 +104,8 @@ impl Triangle {
         }
         let inv_det = 1.0 / det;
         let (b0, b1, b2) = (u * inv_det, v * inv_det, w * inv_det);
-        let depth = |p: [f32; 3]| f64::from(sz * p[kz]);
-        let t = (b0 * depth(a) + b1 * depth(b) + b2 * depth(c)) as f32;
+        let depth = |p: f32| f64::from(sz * p);
+        let t = (b0 * depth(z[0]) + b1 * depth(z[1]) + b2 * depth(z[2])) as f32;
         if !(t > t_min && t < t_max) {
             return None;
         }

@@ -1,4 +1,7 @@
+use crate::accel::Nearest;
+use crate::accel::lanes::Lanes;
 use crate::accel::{Hit, PrimitiveSet};
+use crate::geometry::packs::{LaneSink, Packs};
 use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3, offset_ray_origin};
 use glam::Vec2;
 
@@ -27,7 +30,29 @@ pub struct Geometry {
     /// Each sphere's local frame ([`crate::scene::SphereObject::to_local`]), for its texture coordinates and
     /// tangent; empty when every sphere's frame is the world's.
     pub sphere_frames: Vec<glam::Mat3>,
+    /// The spheres and triangles again, eight to a pack, for the traversal to test a leaf's primitives at once;
+    /// made by [`Geometry::reorder`] (laying the primitives out in a structure's leaf order) and used only while
+    /// they match the primitives' counts. Whoever changes the primitives after that rebuilds them with
+    /// [`Geometry::pack`] (or reorders again), as they rebuild the structure.
+    pub packs: Packs,
+    /// When the triangles are tested in packs (see [`Geometry::packs_triangles`]).
+    pub pack_policy: PackPolicy,
 }
+
+/// When a [`Geometry`]'s triangles are tested in packs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PackPolicy {
+    /// For sets of triangles only, at least [`PACKED_MIN_TRIANGLES`] of them.
+    #[default]
+    Auto,
+    /// For every set of triangles only (the tests use it on small scenes).
+    Always,
+    /// Never.
+    Never,
+}
+
+/// Fewest triangles for which a set is tested in packs (see [`Geometry::packs_triangles`]).
+pub const PACKED_MIN_TRIANGLES: usize = 1024;
 
 /// What the physically based integrators need to know about a hit, in Mitsuba's terms: the geometric normal
 /// as the shape defines it (outward for spheres, by the winding for triangles), the shading normal, texture
@@ -174,7 +199,28 @@ impl Geometry {
         }
         self.triangles = triangle_olds.par_iter().map(|o| self.triangles[tri(o)]).collect();
         self.triangle_sources = triangle_olds.par_iter().map(|o| self.triangle_sources[tri(o)]).collect();
+        self.pack();
         new_id
+    }
+
+    /// Whether structures should test this set's triangles in packs, whole nodes' leaves at once: by default
+    /// ([`PackPolicy::Auto`]) for sets of triangles only, at least [`PACKED_MIN_TRIANGLES`] of them. A few
+    /// large triangles (a Cornell box) overlap along most rays, and there testing one leaf at a time, nearest
+    /// first, saves more tests than packs save time (BENCHMARKS.md, "Leaf packs").
+    #[inline(always)]
+    pub fn packs_triangles(&self) -> bool {
+        let enough = match self.pack_policy {
+            PackPolicy::Auto => self.triangles.len() >= PACKED_MIN_TRIANGLES,
+            PackPolicy::Always => !self.triangles.is_empty(),
+            PackPolicy::Never => false,
+        };
+        enough && self.spheres.is_empty()
+    }
+
+    /// Rebuilds [`Geometry::packs`] from the primitives (empty when [`Geometry::packs_triangles`] is false).
+    pub fn pack(&mut self) {
+        self.packs =
+            if self.packs_triangles() { Packs::new(self.spheres.len(), &self.triangles) } else { Packs::default() };
     }
 
     /// The surface at a hit, for the physically based integrators (see [`Interaction`]).
@@ -320,6 +366,74 @@ impl PrimitiveSet for Geometry {
         } else {
             self.triangles[(i - ns) as usize].intersect(ray, t_min, t_max).map(|h| (h.t, h.u, h.v))
         }
+    }
+
+    /// Triangles tested in packs cost less each (see [`Geometry::packs_triangles`]).
+    fn relative_test_cost(&self) -> f32 {
+        if self.packs_triangles() { crate::geometry::packs::PACKED_TRIANGLE_COST } else { 1.0 }
+    }
+
+    /// See [`Geometry::packs_triangles`].
+    #[inline(always)]
+    fn batches_leaves(&self) -> bool {
+        self.packs_triangles() && self.packs.matches(0, self.triangles.len())
+    }
+
+    /// Spheres one at a time, triangles through their packs ([`Packs::intersect`]) when more than one is asked
+    /// for.
+    #[inline(always)]
+    fn intersect_masked<L: Lanes, const ANY: bool>(
+        &self,
+        first: u32,
+        mut mask: u64,
+        ray: &Ray,
+        t_min: f32,
+        best: &mut Nearest,
+    ) -> bool {
+        let ns = self.spheres.len() as u32;
+        let mut taken = false;
+        if first < ns {
+            // The spheres' part of the range (spheres come first, so a range holds at most one boundary).
+            let below = ns - first;
+            let spheres = if below >= 64 { mask } else { mask & ((1u64 << below) - 1) };
+            taken = crate::accel::intersect_each::<Self, ANY>(self, first, spheres, ray, t_min, best);
+            if ANY && taken {
+                return true;
+            }
+            mask &= !spheres;
+        }
+        // A single triangle is tested on its own: a pack's test costs more than one scalar test.
+        if mask & mask.wrapping_sub(1) == 0 || !self.packs.matches(self.spheres.len(), self.triangles.len()) {
+            return crate::accel::intersect_each::<Self, ANY>(self, first, mask, ray, t_min, best) || taken;
+        }
+        let skip = ray.leaves_prim.wrapping_sub(first);
+        if skip < 64 {
+            mask &= !(1u64 << skip);
+        }
+        let mut sink = Offer::<ANY> { best, taken };
+        if self.packs.intersect::<L, _>(first, mask, ray, t_min, &mut sink) {
+            return true;
+        }
+        sink.taken
+    }
+}
+
+/// Hits of a pack offered to the nearest hit so far.
+struct Offer<'a, const ANY: bool> {
+    best: &'a mut Nearest,
+    taken: bool,
+}
+
+impl<const ANY: bool> LaneSink for Offer<'_, ANY> {
+    #[inline(always)]
+    fn limit(&self) -> f32 {
+        self.best.limit()
+    }
+
+    #[inline(always)]
+    fn hit(&mut self, id: u32, t: f32, u: f32, v: f32) -> bool {
+        self.taken |= self.best.offer(id, (t, u, v));
+        ANY
     }
 }
 

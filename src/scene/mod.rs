@@ -21,7 +21,7 @@ pub use crate::texture::Texture;
 pub use defines::{DefineError, Defines};
 pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
-pub use geometry_set::{Geometry, Interaction, SurfacePoint};
+pub use geometry_set::{Geometry, Interaction, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint};
 pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
 pub use render_scene::{RenderScene, build_accel};

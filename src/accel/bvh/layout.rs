@@ -368,3 +368,31 @@ pub(crate) fn place(tree: Subtree, rest: &mut [BvhNode], base: usize) -> BvhNode
         }
     }
 }
+
+/// Renumbers the leaves of the wide tree `nodes` over `ids` (the primitive indices in leaf order) so that the
+/// leaf children of every wide node hold adjacent ranges, in slot order: depth first, a node's leaves before its
+/// subtrees. The traversal then hands all the hit leaves of a node to the primitive set as one range, which it
+/// tests a pack at a time (`geometry::packs`). One serial pass: it reads each node once and copies each id once.
+pub(crate) fn group_leaves(nodes: &mut NodeArray, ids: &mut Vec<u32>) {
+    let Some(root) = nodes.root else { return };
+    if root.count > 0 || nodes.wide.is_empty() {
+        return;
+    }
+    let mut out = Vec::with_capacity(ids.len());
+    let mut stack = vec![root.first];
+    while let Some(i) = stack.pop() {
+        let n = &mut nodes.wide[i as usize];
+        let used = |n: &WideNode, k: usize| n.planes[0].0[k / LANES][k % LANES] <= n.planes[3].0[k / LANES][k % LANES];
+        for k in 0..WIDTH {
+            if used(n, k) && n.count[k] > 0 {
+                let (f, c) = (n.first[k] as usize, n.count[k] as usize);
+                n.first[k] = out.len() as u32;
+                out.extend_from_slice(&ids[f..f + c]);
+            }
+        }
+        // Pushed last to first, so the subtrees are laid out in slot order.
+        stack.extend((0..WIDTH).rev().filter(|&k| used(n, k) && n.count[k] == 0).map(|k| n.first[k]));
+    }
+    debug_assert_eq!(out.len(), ids.len());
+    *ids = out;
+}

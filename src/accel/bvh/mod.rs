@@ -15,7 +15,11 @@
 //! medians of 9 alternating runs) four wide rendered in 0.379 s against 0.441 s for the binary tree, 11
 //! instead of 22 levels deep; eight wide then took 0.350 s against 0.377 s on two threads (0.656 s against
 //! 0.726 s on one), 7 levels deep; sixteen wide was no faster than eight. Hit children are visited nearest
-//! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. The box test is the robust
+//! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. A primitive
+//! set that tests several primitives at once (triangles in packs of eight, `geometry::packs`) gets the hit
+//! leaves of a node in one call instead ([`PrimitiveSet::batches_leaves`]); for it the leaves of every wide node
+//! are laid out side by side in slot order (`group_leaves`) and the SAH's leaf cost is the set's own
+//! ([`PrimitiveSet::relative_test_cost`]). The box test is the robust
 //! slab test of `slab.rs` (exits and the best distance widened by `robust::T_SLACK`, NaN slab parameters ignored),
 //! with a second instantiation for queries with a negative `t_min`; ties go to the lowest primitive index
 //! ([`Nearest`]), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
@@ -63,7 +67,11 @@ const PARAMS: &[ParamSpec] = &[
         default: "1",
         help: "SAH cost of visiting a node, relative to a primitive test",
     },
-    ParamSpec { key: "intersection_cost", default: "1", help: "SAH cost of one primitive test" },
+    ParamSpec {
+        key: "intersection_cost",
+        default: "auto",
+        help: "SAH cost of one primitive test (auto: the primitives' own, 1, or 0.3 for triangles tested in packs)",
+    },
 ];
 
 /// Subtrees with more primitives than this are built as two parallel tasks.
@@ -79,9 +87,10 @@ impl Build for Bvh {
             bins: params.get("bins", 16usize, 2, build::MAX_BINS)?,
             max_leaf: params.get("max_leaf", 8usize, 1, 64)?,
             traversal_cost: params.get("traversal_cost", DEFAULT_TRAVERSAL_COST, 0.0, 1e6)?,
-            intersection_cost: params.get("intersection_cost", 1.0f32, 1e-6, 1e6)?,
+            intersection_cost: params.get("intersection_cost", prims.relative_test_cost(), 1e-6, 1e6)?,
         };
-        let (nodes, prim_ids) = build::build_tree(prims, &cfg);
+        let (mut nodes, mut prim_ids) = build::build_tree(prims, &cfg);
+        group_leaves(&mut nodes, &mut prim_ids);
         Ok(Bvh {
             nodes,
             prim_ids,

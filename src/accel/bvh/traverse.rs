@@ -13,6 +13,8 @@ pub(super) trait NodeTest {
     type Ray: Copy;
     /// An interval end, splat.
     type Splat: Copy;
+    /// The lanes the primitive packs are tested with on this path.
+    type Lanes: crate::accel::lanes::Lanes;
     /// The constants of `ray`.
     fn ray<const SIGNED: bool>(ray: &Ray) -> Self::Ray;
     /// The interval end `t` as the boxes see it (see [`WideRay::limit`]), or `t` itself when `widen` is false.
@@ -24,6 +26,11 @@ pub(super) trait NodeTest {
         t_lo: Self::Splat,
         t_hi: Self::Splat,
     ) -> (u32, [f32; WIDTH]);
+    /// The mask of `n`'s leaf children (bit `k` for slot `k`).
+    #[inline(always)]
+    fn leaves(n: &WideNode) -> u32 {
+        n.count.iter().enumerate().fold(0, |m, (k, &c)| m | u32::from(c != 0) << k)
+    }
 }
 
 /// The baseline path: SSE2, four boxes per operation.
@@ -32,6 +39,7 @@ pub(super) struct Sse;
 impl NodeTest for Sse {
     type Ray = WideRay;
     type Splat = glam::Vec4;
+    type Lanes = glam::Vec4;
 
     #[inline(always)]
     fn ray<const SIGNED: bool>(ray: &Ray) -> WideRay {
@@ -66,6 +74,7 @@ pub(super) struct Avx;
 impl NodeTest for Avx {
     type Ray = crate::accel::slab::avx::WideRay8;
     type Splat = std::arch::x86_64::__m256;
+    type Lanes = crate::accel::lanes::Avx8;
 
     #[inline(always)]
     fn ray<const SIGNED: bool>(ray: &Ray) -> Self::Ray {
@@ -95,6 +104,17 @@ impl NodeTest for Avx {
             mask
         };
         (mask, d)
+    }
+
+    #[inline(always)]
+    fn leaves(n: &WideNode) -> u32 {
+        use std::arch::x86_64::*;
+        // SAFETY: as above; `count` is eight `u32`.
+        unsafe {
+            let c = _mm256_loadu_si256(n.count.as_ptr().cast());
+            let interior = _mm256_cmpeq_epi32(c, _mm256_setzero_si256());
+            !(_mm256_movemask_ps(_mm256_castsi256_ps(interior)) as u32) & 0xff
+        }
     }
 }
 
@@ -168,7 +188,8 @@ impl Bvh {
         self.query_with::<Avx, P, ANY>(prims, ray, t_min, t_max, c)
     }
 
-    /// The query with node test `K`, with the box test for a non-negative or a negative `t_min`.
+    /// The query with node test `K`, with the box test for a non-negative or a negative `t_min`, and leaves
+    /// tested in batches where the primitive set asks for it ([`PrimitiveSet::batches_leaves`]).
     #[inline(always)]
     fn query_with<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
@@ -178,10 +199,11 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        if t_min >= 0.0 {
-            self.traverse::<K, P, ANY, false>(prims, ray, t_min, t_max, c)
-        } else {
-            self.traverse::<K, P, ANY, true>(prims, ray, t_min, t_max, c)
+        match (t_min >= 0.0, self.identity_ids && prims.batches_leaves()) {
+            (true, true) => self.traverse::<K, P, ANY, false, true>(prims, ray, t_min, t_max, c),
+            (true, false) => self.traverse::<K, P, ANY, false, false>(prims, ray, t_min, t_max, c),
+            (false, true) => self.traverse::<K, P, ANY, true, true>(prims, ray, t_min, t_max, c),
+            (false, false) => self.traverse::<K, P, ANY, true, false>(prims, ray, t_min, t_max, c),
         }
     }
 
@@ -189,8 +211,14 @@ impl Bvh {
     /// with a negative `t_min` (see `slab.rs`). The children of a wide node are tested together; the hit ones
     /// are visited nearest first (the others pushed, farthest deepest, with their entry distances, and skipped
     /// on pop if a closer hit was found). Shadow rays need any hit, not the nearest, and skip the sorting.
+    ///
+    /// With `BATCH`, the leaves among a node's hit children are not pushed but tested there and then, their
+    /// primitives together (they are adjacent, see `group_leaves`), so a primitive set that tests several at
+    /// once (triangle packs) gets them in one call. Without it every leaf goes through the stack like a node,
+    /// which culls the leaves behind a hit found in a nearer one: the better order for primitives tested one
+    /// at a time, and for overlapping ones (spheres).
     #[inline(always)]
-    fn traverse<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool, const SIGNED: bool>(
+    fn traverse<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool, const SIGNED: bool, const BATCH: bool>(
         &self,
         prims: &P,
         ray: &Ray,
@@ -204,7 +232,6 @@ impl Bvh {
             root.bounds.intersect_ray(ray, t_min, t_max)?;
         }
         let wide = &self.nodes.wide[..];
-        let identity = self.identity_ids;
         let mut best = Nearest::new(t_max);
         // The interval's end as the boxes see it, and as popped entries are compared with: both widened, so that a
         // box holding a hit at exactly the best distance (a tie the rule may still prefer) is not culled.
@@ -219,27 +246,49 @@ impl Bvh {
         let slab = K::ray::<SIGNED>(ray);
         let t_lo = K::splat::<SIGNED>(t_min, false);
         let (mut visited, mut tests) = (u64::from(root.count > 0), 0u64);
-        loop {
+        'visit: loop {
             if count > 0 {
-                for i in 0..count {
-                    let id = if identity { first + i } else { self.prim_ids[(first + i) as usize] };
-                    tests += 1;
-                    if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
-                        if ANY {
-                            c.nodes_visited += visited;
-                            c.intersection_tests += tests;
-                            return Some(Hit { t: h.0, prim: id, u: h.1, v: h.2 });
-                        }
-                        if best.offer(id, h) {
-                            t_hi = K::splat::<SIGNED>(best.t, true);
-                            t_pop = WideRay::pop_limit::<SIGNED>(best.t);
-                        }
+                tests += u64::from(count);
+                let taken = if BATCH {
+                    self.test_range::<K, P, ANY>(prims, first, count, ray, t_min, &mut best)
+                } else {
+                    self.test_each::<P, ANY>(prims, first, count, ray, t_min, &mut best)
+                };
+                if taken {
+                    if ANY {
+                        break;
                     }
+                    t_hi = K::splat::<SIGNED>(best.t, true);
+                    t_pop = WideRay::pop_limit::<SIGNED>(best.t);
                 }
             } else {
                 let n = &wide[first as usize];
                 visited += WIDTH as u64;
                 let (mut mask, d) = K::test::<SIGNED>(&slab, n, t_lo, t_hi);
+                if BATCH {
+                    let leaves = mask & K::leaves(n);
+                    if leaves != 0 {
+                        mask &= !leaves;
+                        let (count, taken) = self.test_leaves::<K, P, ANY>(prims, n, leaves, ray, t_min, &mut best);
+                        tests += count;
+                        if taken {
+                            if ANY {
+                                break;
+                            }
+                            t_hi = K::splat::<SIGNED>(best.t, true);
+                            t_pop = WideRay::pop_limit::<SIGNED>(best.t);
+                            // Children entered beyond the new best are not visited.
+                            let mut m = mask;
+                            while m != 0 {
+                                let k = m.trailing_zeros() as usize;
+                                m &= m - 1;
+                                if d[k] > t_pop {
+                                    mask &= !(1 << k);
+                                }
+                            }
+                        }
+                    }
+                }
                 if mask != 0 {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
@@ -252,9 +301,7 @@ impl Bvh {
                         // ignored, so even unused slots, linked to node 0, pass) and stops here instead. The check
                         // also spares the writes their bounds checks.
                         if sp + WIDTH > stack.len() {
-                            c.nodes_visited += visited;
-                            c.intersection_tests += tests;
-                            return best.hit();
+                            break;
                         }
                         let base = sp;
                         while mask != 0 {
@@ -283,20 +330,149 @@ impl Bvh {
                 }
             }
             // Pop the next node that can still hold a hit as near as the best.
-            loop {
-                if sp == 0 {
-                    c.nodes_visited += visited;
-                    c.intersection_tests += tests;
-                    return best.hit();
-                }
+            while sp > 0 {
                 sp -= 1;
                 // SAFETY: entries below `sp` were written by the pushes above before `sp` was raised past them.
                 let (f, n, t_enter) = unsafe { stack[sp].assume_init() };
                 if t_enter <= t_pop {
                     (first, count) = (f, n);
-                    break;
+                    continue 'visit;
+                }
+            }
+            break;
+        }
+        c.nodes_visited += visited;
+        c.intersection_tests += tests;
+        best.hit()
+    }
+
+    /// Tests the primitives at leaf positions `first..first + count` one at a time; returns whether a hit was
+    /// taken.
+    #[inline(always)]
+    fn test_each<P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        first: u32,
+        count: u32,
+        ray: &Ray,
+        t_min: f32,
+        best: &mut Nearest,
+    ) -> bool {
+        let mut taken = false;
+        for i in first..first + count {
+            let id = if self.identity_ids { i } else { self.prim_ids[i as usize] };
+            if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
+                taken |= best.offer(id, h);
+                if ANY {
+                    return true;
                 }
             }
         }
+        taken
+    }
+
+    /// Tests the primitives of the leaf children of `n` in `leaves`; returns the number of primitive tests and
+    /// whether a hit was taken. A wide node's leaves hold adjacent ranges in slot order, so their primitives go
+    /// to the primitive set together, as one mask over 64 positions from a multiple of 8 (leaves beyond that
+    /// start another mask).
+    #[inline(always)]
+    fn test_leaves<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        n: &WideNode,
+        mut leaves: u32,
+        ray: &Ray,
+        t_min: f32,
+        best: &mut Nearest,
+    ) -> (u64, bool) {
+        let (mut tests, mut taken) = (0u64, false);
+        let mut base = n.first[leaves.trailing_zeros() as usize] & !7;
+        let mut bits = 0u64;
+        while leaves != 0 {
+            let k = leaves.trailing_zeros() as usize;
+            leaves &= leaves - 1;
+            let (first, count) = (n.first[k], n.count[k]);
+            tests += u64::from(count);
+            let mut offset = first.wrapping_sub(base);
+            if offset >= 64 || offset + count > 64 {
+                if bits != 0 {
+                    taken |= self.test_mask::<K, P, ANY>(prims, base, bits, ray, t_min, best);
+                    if ANY && taken {
+                        return (tests, taken);
+                    }
+                }
+                (base, bits) = (first & !7, 0);
+                offset = first - base;
+                if offset + count > 64 {
+                    // A leaf of more than 56 primitives (only with a large `max_leaf`): on its own.
+                    taken |= self.test_range::<K, P, ANY>(prims, first, count, ray, t_min, best);
+                    if ANY && taken {
+                        return (tests, taken);
+                    }
+                    continue;
+                }
+            }
+            bits |= (u64::MAX >> (64 - count)) << offset;
+        }
+        if bits != 0 {
+            taken |= self.test_mask::<K, P, ANY>(prims, base, bits, ray, t_min, best);
+        }
+        (tests, taken)
+    }
+
+    /// Tests the primitives at leaf positions `first..first + count`; returns whether a hit was taken.
+    #[inline(always)]
+    fn test_range<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        first: u32,
+        count: u32,
+        ray: &Ray,
+        t_min: f32,
+        best: &mut Nearest,
+    ) -> bool {
+        let (end, mut taken) = (first + count, false);
+        let mut start = first & !7;
+        while start < end {
+            // Positions max(first, start)..min(end, start + 64), as bits from `start`.
+            let lo = first.saturating_sub(start);
+            let hi = (end - start).min(64);
+            let bits = (u64::MAX >> (64 - (hi - lo))) << lo;
+            taken |= self.test_mask::<K, P, ANY>(prims, start, bits, ray, t_min, best);
+            if ANY && taken {
+                break;
+            }
+            start += 64;
+        }
+        taken
+    }
+
+    /// Tests the primitives at leaf positions `first + j` for the bits `j` of `bits`: through the primitive set's
+    /// packed tests when the leaf order is the primitives' own, one by one through the index array otherwise.
+    #[inline(always)]
+    fn test_mask<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        first: u32,
+        mut bits: u64,
+        ray: &Ray,
+        t_min: f32,
+        best: &mut Nearest,
+    ) -> bool {
+        if self.identity_ids {
+            return prims.intersect_masked::<K::Lanes, ANY>(first, bits, ray, t_min, best);
+        }
+        let mut taken = false;
+        while bits != 0 {
+            let id = self.prim_ids[(first + bits.trailing_zeros()) as usize];
+            bits &= bits - 1;
+            if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
+                taken |= best.offer(id, h);
+                if ANY {
+                    return true;
+                }
+            }
+        }
+        taken
     }
 }
