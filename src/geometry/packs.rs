@@ -96,7 +96,8 @@ impl TrianglePack {
                 x.store(out);
             }
             while pass != 0 {
-                let k = pass.trailing_zeros() as usize;
+                // Masked so that the compiler knows the index is in the lanes' range.
+                let k = pass.trailing_zeros() as usize & (PACK - 1);
                 pass &= pass - 1;
                 let sheared = [s[0][k], s[1][k], s[2][k], s[3][k], s[4][k], s[5][k]];
                 if let Some(h) = Triangle::finish(sheared, [s[6][k], s[7][k], s[8][k]], sz, t_min, sink.limit()) {

@@ -118,6 +118,14 @@ impl NodeTest for Avx {
     }
 }
 
+/// The lowest slot set in a non-empty child mask, as an index the compiler knows is below `WIDTH` (so the reads
+/// of the node's arrays it indexes need no bounds checks).
+#[inline(always)]
+fn slot(mask: u32) -> usize {
+    const _: () = assert!(WIDTH.is_power_of_two());
+    mask.trailing_zeros() as usize & (WIDTH - 1)
+}
+
 impl Bvh {
     /// A query (`ANY`: any hit, else the closest) on the SIMD path [`simd::active`] chooses.
     #[inline(always)]
@@ -280,7 +288,7 @@ impl Bvh {
                             // Children entered beyond the new best are not visited.
                             let mut m = mask;
                             while m != 0 {
-                                let k = m.trailing_zeros() as usize;
+                                let k = slot(m);
                                 m &= m - 1;
                                 if d[k] > t_pop {
                                     mask &= !(1 << k);
@@ -290,7 +298,7 @@ impl Bvh {
                     }
                 }
                 if mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
+                    let k = slot(mask);
                     mask &= mask - 1;
                     // The child visited next, kept in registers: only the others are pushed.
                     let mut near = (n.first[k], n.count[k], d[k]);
@@ -305,7 +313,7 @@ impl Bvh {
                         }
                         let base = sp;
                         while mask != 0 {
-                            let k = mask.trailing_zeros() as usize;
+                            let k = slot(mask);
                             mask &= mask - 1;
                             let mut entry = (n.first[k], n.count[k], d[k]);
                             // Any-hit queries visit the last hit child (the largest) first, in slot order.
@@ -386,10 +394,10 @@ impl Bvh {
         best: &mut Nearest,
     ) -> (u64, bool) {
         let (mut tests, mut taken) = (0u64, false);
-        let mut base = n.first[leaves.trailing_zeros() as usize] & !7;
+        let mut base = n.first[slot(leaves)] & !7;
         let mut bits = 0u64;
         while leaves != 0 {
-            let k = leaves.trailing_zeros() as usize;
+            let k = slot(leaves);
             leaves &= leaves - 1;
             let (first, count) = (n.first[k], n.count[k]);
             tests += u64::from(count);
