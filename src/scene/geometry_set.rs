@@ -35,7 +35,7 @@ pub struct Geometry {
     /// they match the primitives' counts. Whoever changes the primitives after that rebuilds them with
     /// [`Geometry::pack`] (or reorders again), as they rebuild the structure.
     pub packs: Packs,
-    /// When the triangles are tested in packs (see [`Geometry::packs_triangles`]).
+    /// When the triangles are tested in packs (see [`Geometry::packs_triangles`]); applied when they are packed.
     pub pack_policy: PackPolicy,
 }
 
@@ -373,10 +373,11 @@ impl PrimitiveSet for Geometry {
         if self.packs_triangles() { crate::geometry::packs::PACKED_TRIANGLE_COST } else { 1.0 }
     }
 
-    /// See [`Geometry::packs_triangles`].
+    /// When the triangles are packed ([`Geometry::pack`] packs them only if [`Geometry::packs_triangles`] said so
+    /// then) and the packs still match the primitives. Asked once per query, so the cheapest test comes first.
     #[inline(always)]
     fn batches_leaves(&self) -> bool {
-        self.packs_triangles() && self.packs.matches(0, self.triangles.len())
+        !self.packs.triangles.is_empty() && self.spheres.is_empty() && self.packs.matches(0, self.triangles.len())
     }
 
     /// Spheres one at a time, triangles through their packs ([`Packs::intersect`]) when more than one is asked
