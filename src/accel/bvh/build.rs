@@ -201,6 +201,54 @@ impl Scratch {
     }
 }
 
+/// Largest range split by a full sweep instead of binning ([`split_small`]).
+const SWEEP_MAX: usize = 8;
+
+/// The SAH split of a small range (`n ≤ SWEEP_MAX`) by a full sweep: its primitives sorted by centroid along
+/// the longest centroid axis, and every one of the n − 1 boundaries evaluated (Goldsmith and Salmon 1987;
+/// MacDonald and Booth 1990), as Wald's binned builder does for small nodes (Wald 2007, §4). With a handful of
+/// primitives, binning's fixed costs (clearing and sweeping the bins) were most of a call, and the sweep finds
+/// every split binning could.
+fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -> Option<(Range, Range)> {
+    let n = range.len();
+    let key = |p: &BuildRef| p.centroid()[axis];
+    // Insertion sort: n is at most SWEEP_MAX, and equal keys keep their order (the result is deterministic).
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && key(&range[j]) < key(&range[j - 1]) {
+            range.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    // Bounds and centroid bounds of the suffixes, then a sweep of the prefixes.
+    let mut right = [(Aabb::EMPTY, Aabb::EMPTY); SWEEP_MAX + 1];
+    for i in (0..n).rev() {
+        right[i] = (right[i + 1].0.union(&range[i].bounds()), right[i + 1].1.grow(range[i].centroid()));
+    }
+    let area = r.bounds.surface_area().max(f32::MIN_POSITIVE);
+    let (mut left, mut left_c) = (Aabb::EMPTY, Aabb::EMPTY);
+    let mut best: Option<(f32, usize, Aabb, Aabb)> = None;
+    for k in 1..n {
+        left = left.union(&range[k - 1].bounds());
+        left_c = left_c.grow(range[k - 1].centroid());
+        let cost = cfg.traversal_cost
+            + cfg.intersection_cost * (left.surface_area() * k as f32 + right[k].0.surface_area() * (n - k) as f32)
+                / area;
+        if best.is_none_or(|(c, ..)| cost < c) {
+            best = Some((cost, k, left, left_c));
+        }
+    }
+    let (cost, k, lb, lc) = best?;
+    if !(cost < cfg.intersection_cost * n as f32 || n > cfg.max_leaf) {
+        return None;
+    }
+    let (s, e) = (r.start, r.end);
+    Some((
+        Range { start: s, end: s + k, bounds: lb, centroids: lc },
+        Range { start: s + k, end: e, bounds: right[k].0, centroids: right[k].1 },
+    ))
+}
+
 /// Smallest range binned into two sets of bins (see [`bin_prims`]).
 const TWO_SETS_FROM: usize = 64;
 
@@ -284,6 +332,9 @@ pub(crate) fn split_sah(
     }
     let cb = r.centroids;
     let extent = cb.extent();
+    if n <= SWEEP_MAX {
+        return split_small(&mut refs[r.start..r.end], r, cfg, cb.largest_axis());
+    }
     let nb = cfg.bins.min(n.max(4));
     let nbf = nb as f32;
     // Below the first levels, nodes are binned along their longest centroid axis only, as in Wald (2007); the
