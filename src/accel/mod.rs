@@ -100,8 +100,12 @@ pub trait PrimitiveSet: Sync {
     /// Returns whether a hit was taken. `L` is the SIMD width of the calling traversal path, for sets that
     /// test several primitives at once; the answer must be that of [`PrimitiveSet::intersect`] on each. The
     /// default tests them one by one.
+    ///
+    /// # Safety
+    /// The processor must support the instruction set of `L` (see [`lanes::Lanes`]): the traversal calls it only
+    /// from the entry point of the SIMD path `L` belongs to.
     #[inline(always)]
-    fn intersect_masked<L: lanes::Lanes, const ANY: bool>(
+    unsafe fn intersect_masked<L: lanes::Lanes, const ANY: bool>(
         &self,
         first: u32,
         mask: u64,

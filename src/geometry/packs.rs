@@ -60,8 +60,18 @@ impl TrianglePack {
     /// Tests the lanes set in `lanes` (bit `k` for lane `k`, primitive `base + k`) in ascending order, each with the `t_max` the sink
     /// gives at that moment, and reports every hit to it; stops when the sink says so.
     /// Returns whether it stopped.
+    ///
+    /// # Safety
+    /// The processor must support the instruction set of `L` (see [`Lanes`]).
     #[inline(always)]
-    pub fn intersect<L: Lanes>(&self, ray: &Ray, t_min: f32, lanes: u32, base: u32, sink: &mut impl LaneSink) -> bool {
+    pub unsafe fn intersect<L: Lanes>(
+        &self,
+        ray: &Ray,
+        t_min: f32,
+        lanes: u32,
+        base: u32,
+        sink: &mut impl LaneSink,
+    ) -> bool {
         let [kx, ky, kz] = ray.axes.map(usize::from);
         let [sx, sy, sz] = ray.shear;
         let o = ray.origin.to_array();
@@ -70,16 +80,21 @@ impl TrianglePack {
             if want == 0 {
                 continue;
             }
-            // SAFETY: the lanes' instruction set is the caller's (see `Lanes`).
+            // SAFETY: the lanes' instruction set is the caller's (see the function's contract).
             let (ox, oy, oz, sx, sy) =
                 unsafe { (L::splat(o[kx]), L::splat(o[ky]), L::splat(o[kz]), L::splat(sx), L::splat(sy)) };
             // Vertex j as the scalar test shears it: (x, y) and its offset from the origin along kz. (Functions,
             // not closures: a closure is compiled without the caller's target features, so its intrinsics would
             // not be inlined.)
             let at = chunk * L::N;
-            let (ax, ay, az) = self.shear::<L>(0, at, [kx, ky, kz], [ox, oy, oz], sx, sy);
-            let (bx, by, bz) = self.shear::<L>(1, at, [kx, ky, kz], [ox, oy, oz], sx, sy);
-            let (cx, cy, cz) = self.shear::<L>(2, at, [kx, ky, kz], [ox, oy, oz], sx, sy);
+            // SAFETY: as above.
+            let ((ax, ay, az), (bx, by, bz), (cx, cy, cz)) = unsafe {
+                (
+                    self.shear::<L>(0, at, [kx, ky, kz], [ox, oy, oz], sx, sy),
+                    self.shear::<L>(1, at, [kx, ky, kz], [ox, oy, oz], sx, sy),
+                    self.shear::<L>(2, at, [kx, ky, kz], [ox, oy, oz], sx, sy),
+                )
+            };
             let u = cx.mul(by).sub(cy.mul(bx));
             let v = ax.mul(cy).sub(ay.mul(cx));
             let w = bx.mul(ay).sub(by.mul(ax));
@@ -112,17 +127,25 @@ impl TrianglePack {
 
     /// Lanes `at..at + N` of vertex `j`, sheared: `(x − sx·z, y − sy·z, z)` relative to the origin `o`, on the
     /// axes `k` (`[kx, ky, kz]`).
+    ///
+    /// # Safety
+    /// The processor must support the instruction set of `L`.
     #[inline(always)]
-    fn shear<L: Lanes>(&self, j: usize, at: usize, k: [usize; 3], o: [L; 3], sx: L, sy: L) -> (L, L, L) {
-        let pz = self.row::<L>(3 * j + k[2], at).sub(o[2]);
-        let x = self.row::<L>(3 * j + k[0], at).sub(o[0]).sub(sx.mul(pz));
-        let y = self.row::<L>(3 * j + k[1], at).sub(o[1]).sub(sy.mul(pz));
-        (x, y, pz)
+    unsafe fn shear<L: Lanes>(&self, j: usize, at: usize, k: [usize; 3], o: [L; 3], sx: L, sy: L) -> (L, L, L) {
+        // SAFETY: the caller's.
+        let (rz, rx, ry) = unsafe {
+            (self.row::<L>(3 * j + k[2], at), self.row::<L>(3 * j + k[0], at), self.row::<L>(3 * j + k[1], at))
+        };
+        let pz = rz.sub(o[2]);
+        (rx.sub(o[0]).sub(sx.mul(pz)), ry.sub(o[1]).sub(sy.mul(pz)), pz)
     }
 
     /// Lanes `at..at + N` of row `r`.
+    ///
+    /// # Safety
+    /// The processor must support the instruction set of `L`.
     #[inline(always)]
-    fn row<L: Lanes>(&self, r: usize, at: usize) -> L {
+    unsafe fn row<L: Lanes>(&self, r: usize, at: usize) -> L {
         debug_assert!(at + L::N <= PACK && at % L::N == 0);
         // SAFETY: a row holds PACK floats and is 32-byte aligned, so lanes `at..at + N` (`at` a multiple of N,
         // N = 4 or 8) are in bounds and aligned to 4·N bytes; the instruction set is the caller's.
@@ -157,8 +180,11 @@ impl Packs {
 
     /// Tests the triangles `first + j` for the bits `j` of `mask` (`first` a multiple of [`PACK`], every bit a
     /// triangle), a pack at a time, reporting to `sink`; stops when the sink says so and returns whether it did.
+    ///
+    /// # Safety
+    /// The processor must support the instruction set of `L` (see [`Lanes`]).
     #[inline(always)]
-    pub fn intersect<L: Lanes, S: LaneSink>(
+    pub unsafe fn intersect<L: Lanes, S: LaneSink>(
         &self,
         first: u32,
         mut mask: u64,
@@ -172,7 +198,10 @@ impl Packs {
         while mask != 0 {
             let lanes = (mask & 0xff) as u32;
             mask >>= PACK;
-            if lanes != 0 && self.triangles[p - offset].intersect::<L>(ray, t_min, lanes, (p * PACK) as u32, sink) {
+            // SAFETY: the caller's.
+            if lanes != 0
+                && unsafe { self.triangles[p - offset].intersect::<L>(ray, t_min, lanes, (p * PACK) as u32, sink) }
+            {
                 return true;
             }
             p += 1;
@@ -208,7 +237,8 @@ mod tests {
                 let mut got = Collect(t_max, Vec::new());
                 for (p, pack) in packs.iter().enumerate() {
                     let lanes = if p == 0 { 0xf8 } else { 0xff };
-                    pack.intersect::<L>(ray, t_min, lanes, (p * PACK) as u32, &mut got);
+                    // SAFETY: `agrees` runs with lanes the processor has (SSE, or AVX under `agrees_avx`).
+                    unsafe { pack.intersect::<L>(ray, t_min, lanes, (p * PACK) as u32, &mut got) };
                 }
                 let want: Vec<_> = tris
                     .iter()

@@ -383,7 +383,7 @@ impl PrimitiveSet for Geometry {
     /// Spheres one at a time, triangles through their packs ([`Packs::intersect`]) when more than one is asked
     /// for.
     #[inline(always)]
-    fn intersect_masked<L: Lanes, const ANY: bool>(
+    unsafe fn intersect_masked<L: Lanes, const ANY: bool>(
         &self,
         first: u32,
         mut mask: u64,
@@ -412,7 +412,8 @@ impl PrimitiveSet for Geometry {
             mask &= !(1u64 << skip);
         }
         let mut sink = Offer::<ANY> { best, taken };
-        if self.packs.intersect::<L, _>(first, mask, ray, t_min, &mut sink) {
+        // SAFETY: the caller's (the processor has `L`'s instruction set).
+        if unsafe { self.packs.intersect::<L, _>(first, mask, ray, t_min, &mut sink) } {
             return true;
         }
         sink.taken

@@ -468,7 +468,9 @@ impl Bvh {
         best: &mut Nearest,
     ) -> bool {
         if self.identity_ids {
-            return prims.intersect_masked::<K::Lanes, ANY>(first, bits, ray, t_min, best);
+            // SAFETY: `K::Lanes` is the lanes type of the SIMD path whose entry point runs this traversal, and
+            // `simd::active` chose that path only where the processor has it.
+            return unsafe { prims.intersect_masked::<K::Lanes, ANY>(first, bits, ray, t_min, best) };
         }
         let mut taken = false;
         while bits != 0 {
