@@ -131,14 +131,28 @@ pub fn intersect_each<P: PrimitiveSet + ?Sized, const ANY: bool>(
     while mask != 0 {
         let id = first + mask.trailing_zeros();
         mask &= mask - 1;
-        if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
-            taken |= best.offer(id, h);
-            if ANY {
-                return true;
-            }
+        taken |= test_primitive::<P, ANY>(prims, id, ray, t_min, best);
+        if ANY && taken {
+            return true;
         }
     }
     taken
+}
+
+/// Tests primitive `id` below `best`'s limit and offers its hit to `best`; returns whether the hit was taken
+/// (for `ANY`, whether there was one: the query can stop).
+#[inline(always)]
+pub fn test_primitive<P: PrimitiveSet + ?Sized, const ANY: bool>(
+    prims: &P,
+    id: u32,
+    ray: &Ray,
+    t_min: f32,
+    best: &mut Nearest,
+) -> bool {
+    match prims.intersect(id, ray, t_min, best.limit()) {
+        Some(h) => best.offer(id, h) || ANY,
+        None => false,
+    }
 }
 
 /// A built acceleration structure over a primitive set `P`.

@@ -1,9 +1,9 @@
 //! The one traversal loop, shared by closest-hit and any-hit queries, and its SIMD paths.
 
 use super::*;
-use crate::accel::Nearest;
 use crate::accel::simd::{self, SimdPath};
 use crate::accel::slab::WideRay;
+use crate::accel::{Nearest, test_primitive};
 use crate::geometry::Ray;
 
 /// How a wide node's eight child boxes are tested: two SSE operations, or one AVX operation. Both compute the
@@ -369,11 +369,9 @@ impl Bvh {
         let mut taken = false;
         for i in first..first + count {
             let id = if self.identity_ids { i } else { self.prim_ids[i as usize] };
-            if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
-                taken |= best.offer(id, h);
-                if ANY {
-                    return true;
-                }
+            taken |= test_primitive::<P, ANY>(prims, id, ray, t_min, best);
+            if ANY && taken {
+                return true;
             }
         }
         taken
@@ -476,11 +474,9 @@ impl Bvh {
         while bits != 0 {
             let id = self.prim_ids[(first + bits.trailing_zeros()) as usize];
             bits &= bits - 1;
-            if let Some(h) = prims.intersect(id, ray, t_min, best.limit()) {
-                taken |= best.offer(id, h);
-                if ANY {
-                    return true;
-                }
+            taken |= test_primitive::<P, ANY>(prims, id, ray, t_min, best);
+            if ANY && taken {
+                return true;
             }
         }
         taken
