@@ -15,8 +15,8 @@ use crate::accel::lanes::Lanes;
 pub const PACK: usize = 8;
 
 /// The cost of a triangle tested in a pack relative to a traversal step, for the SAH: a pack's test costs
-/// about as much as one scalar test and takes up to eight, so leaves may grow. Of the costs measured (1, 0.5,
-/// 0.3; BENCHMARKS.md, "Leaf packs") the lowest was fastest on every kind of ray.
+/// about as much as one scalar test and takes up to eight, so leaves may grow (the value chosen by
+/// measurement: BENCHMARKS.md, "Leaf packs").
 pub const PACKED_TRIANGLE_COST: f32 = 0.3;
 
 /// Eight triangles, vertex `j` coordinate `axis` of every lane in row `3·j + axis`. Unused lanes hold zeros
