@@ -3,6 +3,7 @@
 
 use super::{
     AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, Nearest, ParamSpec, PrimitiveSet, TraversalCounters,
+    test_primitive,
 };
 use crate::geometry::Ray;
 
@@ -32,9 +33,7 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for BruteForce {
         // `Nearest` states it once for every structure.
         let mut best = Nearest::new(t_max);
         for i in 0..self.count {
-            if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
-                best.offer(i, h);
-            }
+            test_primitive::<P, false>(prims, i, ray, t_min, &mut best);
         }
         c.intersection_tests += u64::from(self.count);
         best.hit()

@@ -207,7 +207,7 @@ const SWEEP_MAX: usize = 8;
 /// The SAH split of a small range (`n ≤ SWEEP_MAX`) by a full sweep: its primitives sorted by centroid along
 /// the longest centroid axis, and every one of the n − 1 boundaries evaluated (Goldsmith and Salmon 1987;
 /// MacDonald and Booth 1990), as Wald's binned builder does for small nodes (Wald 2007, §4). With a handful of
-/// primitives, binning's fixed costs (clearing and sweeping the bins) were most of a call, and the sweep finds
+/// primitives, binning's fixed costs (clearing and sweeping the bins) dominate a call, and the sweep finds
 /// every split binning could.
 fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -> Option<(Range, Range)> {
     let n = range.len();

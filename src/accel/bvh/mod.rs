@@ -11,10 +11,8 @@
 //! Traversal: the binary tree is collapsed eight wide (`NodeArray`): each node's children, up to eight, are
 //! stored together, transposed, still 32 bytes a child, and tested with two 4-wide SSE slab tests per step, or one
 //! 8-wide AVX test on the AVX2 and AVX-512 paths chosen at run time (`accel::simd`; Dammertz et al. 2008; Ernst and
-//! Greiner 2008; Embree's BVH8). On sphereflake level 5 (640×480, 2 spp,
-//! medians of 9 alternating runs) four wide rendered in 0.379 s against 0.441 s for the binary tree, 11
-//! instead of 22 levels deep; eight wide then took 0.350 s against 0.377 s on two threads (0.656 s against
-//! 0.726 s on one), 7 levels deep; sixteen wide was no faster than eight. Hit children are visited nearest
+//! Greiner 2008; Embree's BVH8). Eight wide halves the depth of the binary
+//! tree and was the fastest width (BENCHMARKS.md, "Sphereflake level 5"). Hit children are visited nearest
 //! first from a fixed stack, in one loop shared by closest-hit and early-exit any-hit queries. A primitive
 //! set that tests several primitives at once (triangles in packs of eight, `geometry::packs`) gets the hit
 //! leaves of a node in one call instead ([`PrimitiveSet::batches_leaves`]); for it the leaves of every wide node

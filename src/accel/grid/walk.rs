@@ -13,7 +13,7 @@
 //! more) take the thick walk instead.
 
 use super::UniformGrid;
-use crate::accel::{Hit, Nearest, PrimitiveSet, TraversalCounters};
+use crate::accel::{Hit, Nearest, PrimitiveSet, TraversalCounters, test_primitive};
 use crate::geometry::robust::{PRIMITIVE_T_ERROR, UNIT_ROUNDOFF, gamma};
 use crate::geometry::{Ray, Vec3};
 use glam::Vec3Swizzles;
@@ -83,9 +83,7 @@ impl<P: PrimitiveSet + ?Sized> CellVisitor for Closest<'_, P> {
                 continue;
             }
             c.intersection_tests += 1;
-            if let Some(h) = self.prims.intersect(i, self.ray, self.t_min, self.best.limit()) {
-                self.best.offer(i, h);
-            }
+            test_primitive::<P, false>(self.prims, i, self.ray, self.t_min, &mut self.best);
         }
         self.done(t_next)
     }
@@ -165,9 +163,7 @@ impl UniformGrid {
         let mut best = Nearest::new(t_max);
         for &i in &self.side {
             c.intersection_tests += 1;
-            if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
-                best.offer(i, h);
-            }
+            test_primitive::<P, false>(prims, i, ray, t_min, &mut best);
         }
         let t_walk = best.t;
         let mut v = Closest { prims, ray, t_min, best, mailbox: Mailbox::new() };

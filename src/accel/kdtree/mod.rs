@@ -158,35 +158,11 @@ pub struct KdTree {
 impl Build for KdTree {
     const NAME: &'static str = "kdtree";
     const SUMMARY: &'static str = "SAH kd-tree: Wald-Havran O(N log N) build, perfect splits, 8-byte nodes";
-    // The defaults were measured on the benchmark scene, the sphereflake at level 5 (66,432 primitives), 640×480,
-    // 2 spp: its 3.1 M rays of all kinds, recorded from a render, replayed on one thread through the kd-tree and
-    // through a plain binned-SAH BVH (16 bins, leaves of at most 4, ordered traversal) in turns; the last column
-    // is the median over 3–7 runs of kd-tree time / BVH time (run-to-run spread ±0.03 on the shared machine).
-    //
-    //   K_T/K_I  bonus  nodes    refs/prim  depth  nodes/ray  tests/ray  kd/BVH
-    //   0.33     0.2    358,677  3.25       29     30.9       2.69       1.25
-    //   0.67     0.2    244,165  2.53       29     29.5       3.33       1.24
-    //   1.33     0.2    121,853  1.95       29     27.1       4.71       1.21
-    //   2.0      0.2     76,459  1.69       29     25.9       6.16       1.18
-    //   2.5      0.0     45,005  1.60       23     25.5       8.22       1.19
-    //   2.5      0.1     50,557  1.57       24     25.3       7.30       1.19
-    //   2.5      0.2     59,779  1.56       28     25.4       6.97       1.17   <- defaults
-    //   2.5      0.3     68,521  1.56       29     26.2       6.81       1.23
-    //   2.67     0.2     56,185  1.53       26     25.2       7.19       1.18
-    //   2.67     0.4     64,013  1.53       29     27.3       7.09       1.25
-    //   4.0      0.2     37,421  1.42       25     23.8      10.40       1.22
-    //   6.0      0.2     23,443  1.34       23     22.9      13.58       1.26
-    //
-    // The optimum is flat. A node step (about 9 ns: a dependent load and an unpredictable branch) costs somewhat
-    // more than a sphere test (about 7 ns of independent work that the processor overlaps), and the greedy SAH
-    // does best with interior nodes priced at about 2.5 tests; past that, leaves grow faster than paths shorten.
-    // At these costs no node of two primitives is worth splitting, so `leaf_size` 1 and 2 give the same tree, and
-    // the automatic depth cap (29 here) does not bind.
-    //
-    // End to end, `raylab render -D level=5 --width 640 --height 480 --spp 2 --accel kdtree` on the two cores
-    // when they were otherwise idle: build 0.16 s, render 0.68 s, 4.6 M rays/s, 25.4 nodes visited and 7.0
-    // primitive tests per ray (59,779 nodes, 866 KiB). A later rerun of the replay puts the kd-tree at 1.09–1.10
-    // times the simple BVH's time at K_I 0.4 and 0.6, and 1.13 at 0.25 and 1.0.
+    // The defaults come from a sweep of the costs on the sphereflake (BENCHMARKS.md, "The kd-tree's cost
+    // constants"). The optimum is flat: a node step (a dependent load and an unpredictable branch) costs somewhat
+    // more than a sphere test (independent work the processor overlaps), and the greedy SAH does best with
+    // interior nodes priced at about 2.5 tests; past that, leaves grow faster than paths shorten. At these costs
+    // no node of two primitives is worth splitting, so `leaf_size` 1 and 2 give the same tree.
     const PARAMS: &'static [ParamSpec] = &[
         ParamSpec { key: "traversal_cost", default: "1", help: "SAH cost of visiting an interior node (K_T)" },
         ParamSpec {

@@ -1,6 +1,7 @@
 //! Queries: pbrt's front-to-back walk with a fixed stack.
 
 use super::*;
+use crate::accel::test_primitive;
 
 impl KdTree {
     /// The split planes of the interior nodes, as `(axis, position)`: where rays lying in a plane or grazing one
@@ -24,12 +25,9 @@ impl KdTree {
         let mut visited = 0u64;
         for &i in &self.unbounded {
             tests += 1;
-            if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
-                if ANY {
-                    counters.intersection_tests += tests;
-                    return Some(Hit { t: h.0, prim: i, u: h.1, v: h.2 });
-                }
-                best.offer(i, h);
+            if test_primitive::<P, ANY>(prims, i, ray, t_min, &mut best) && ANY {
+                counters.intersection_tests += tests;
+                return best.hit();
             }
         }
         // The best distance as cells are compared with it: widened, so that rounding in the split distances cannot
@@ -46,8 +44,8 @@ impl KdTree {
             // Per-axis ray constants as arrays: indexing a SIMD vector by a run-time axis goes through memory.
             let org = ray.origin.to_array();
             let inv = ray.inv_dir.to_array();
-            // Far children with their intervals. Left uninitialised: zeroing 768 bytes per ray cost 7 % of the
-            // render time on the sphereflake, and only entries below `sp`, all written before, are ever read.
+            // Far children with their intervals. Left uninitialised: zeroing the stack on every ray is a visible
+            // share of a render, and only entries below `sp`, all written before, are ever read.
             let mut stack = [MaybeUninit::<(u32, f32, f32)>::uninit(); STACK];
             let mut sp = 0usize;
             let mut node = 0usize;
@@ -116,15 +114,13 @@ impl KdTree {
                     }
                     mailbox[tests as usize % MAILBOX] = i;
                     tests += 1;
-                    if let Some(h) = prims.intersect(i, ray, t_min, best.limit()) {
+                    if test_primitive::<P, ANY>(prims, i, ray, t_min, &mut best) {
                         if ANY {
                             counters.intersection_tests += tests;
                             counters.nodes_visited += visited;
-                            return Some(Hit { t: h.0, prim: i, u: h.1, v: h.2 });
+                            return best.hit();
                         }
-                        if best.offer(i, h) {
-                            t_pop = widen_up(best.t);
-                        }
+                        t_pop = widen_up(best.t);
                     }
                 }
 
