@@ -5,19 +5,11 @@
 
 use proptest::prelude::*;
 use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, PrimitiveSet, TraversalCounters};
-use raylab::geometry::{Mesh, Ray, Sphere, Triangle, Vec3};
+use raylab::geometry::{Ray, Sphere, Triangle, Vec3};
 use raylab::scene::Geometry;
 
 fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
-    Geometry {
-        sphere_materials: vec![0; spheres.len()],
-        spheres,
-        triangle_sources: (0..triangles.len() as u32).map(|i| (0, i)).collect(),
-        triangles,
-        meshes: vec![Mesh::default()],
-        mesh_materials: vec![0],
-        ..Default::default()
-    }
+    Geometry::from_primitives(spheres, triangles)
 }
 
 /// Checks every registered structure against brute force on `rays`; returns the first disagreement.

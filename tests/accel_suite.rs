@@ -14,7 +14,7 @@
 //! The small adversarial scenes of every family and scale are in `accel_adversarial.rs`.
 
 use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, TraversalCounters};
-use raylab::geometry::{Mesh, Ray, Sphere, Triangle, Vec3};
+use raylab::geometry::{Ray, Sphere, Triangle, Vec3};
 use raylab::scene::Geometry;
 
 /// A small reproducible generator (SplitMix64).
@@ -56,15 +56,7 @@ impl Rng {
 }
 
 fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
-    Geometry {
-        sphere_materials: vec![0; spheres.len()],
-        spheres,
-        triangle_sources: (0..triangles.len() as u32).map(|i| (0, i)).collect(),
-        triangles,
-        meshes: vec![Mesh::default()],
-        mesh_materials: vec![0],
-        ..Default::default()
-    }
+    Geometry::from_primitives(spheres, triangles)
 }
 
 /// Random spheres and triangles of mixed sizes in a cube: past the structures' parallel-build thresholds.

@@ -134,22 +134,16 @@ fn offset_origin_leaves_the_surface() {
 #[test]
 fn a_ray_leaving_a_primitive_outward_never_hits_it_again() {
     use raylab::accel::{Hit, PrimitiveSet};
-    use raylab::geometry::Mesh;
     use raylab::scene::Geometry;
     let mut state = 7u64;
     let mut rnd = || {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
     };
-    let g = Geometry {
-        spheres: vec![Sphere::new(v(0.3, -0.2, 0.1), 0.7), Sphere::new(v(40.0, 10.0, -5.0), 0.01)],
-        sphere_materials: vec![0, 0],
-        triangles: vec![Triangle::new(v(-3.0, -1.0, -3.0), v(3.0, -1.2, -3.0), v(0.0, -0.9, 4.0))],
-        triangle_sources: vec![(0, 0)],
-        meshes: vec![Mesh::default()],
-        mesh_materials: vec![0],
-        ..Default::default()
-    };
+    let g = Geometry::from_primitives(
+        vec![Sphere::new(v(0.3, -0.2, 0.1), 0.7), Sphere::new(v(40.0, 10.0, -5.0), 0.01)],
+        vec![Triangle::new(v(-3.0, -1.0, -3.0), v(3.0, -1.2, -3.0), v(0.0, -0.9, 4.0))],
+    );
     let mut checked = 0;
     for _ in 0..20_000 {
         let prim = (rnd().abs() * 2.999) as u32;

@@ -146,6 +146,20 @@ impl SurfacePoint {
 }
 
 impl Geometry {
+    /// A set of bare primitives, as structures and their tests take them: every sphere and triangle of material
+    /// 0, the triangles belonging to one mesh without normals, nothing emitting.
+    pub fn from_primitives(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Self {
+        Geometry {
+            sphere_materials: vec![0; spheres.len()],
+            spheres,
+            triangle_sources: (0..triangles.len() as u32).map(|f| (0, f)).collect(),
+            triangles,
+            meshes: vec![Mesh::default()],
+            mesh_materials: vec![0],
+            ..Default::default()
+        }
+    }
+
     /// Number of primitives.
     pub fn primitive_count(&self) -> usize {
         self.spheres.len() + self.triangles.len()

@@ -2,7 +2,7 @@
 //! power-of-two scale.
 
 use raylab::geometry::robust::{next_down, next_up};
-use raylab::geometry::{Mesh, Sphere, SupportedRange, Triangle, Vec3};
+use raylab::geometry::{Sphere, SupportedRange, Triangle, Vec3};
 use raylab::scene::Geometry;
 
 /// SplitMix64: the scene families are generated from a seed, so a case is its few parameters.
@@ -209,15 +209,7 @@ pub fn unit_scene(family: Family, n: usize, seed: u64) -> (Vec<Sphere>, Vec<Tria
 }
 
 pub fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
-    Geometry {
-        sphere_materials: vec![0; spheres.len()],
-        spheres,
-        triangle_sources: (0..triangles.len() as u32).map(|i| (0, i)).collect(),
-        triangles,
-        meshes: vec![Mesh::default()],
-        mesh_materials: vec![0],
-        ..Default::default()
-    }
+    Geometry::from_primitives(spheres, triangles)
 }
 
 /// The unit scene scaled by `2^scale` and shifted by `offset · 2^scale`.

@@ -7,16 +7,7 @@ use crate::render::Rng;
 use crate::scene::Geometry;
 
 fn scene(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
-    let nt = triangles.len() as u32;
-    Geometry {
-        sphere_materials: vec![0; spheres.len()],
-        spheres,
-        triangle_sources: (0..nt).map(|f| (0, f)).collect(),
-        triangles,
-        meshes: vec![Mesh::default()],
-        mesh_materials: vec![0],
-        ..Default::default()
-    }
+    Geometry::from_primitives(spheres, triangles)
 }
 
 fn rng(seed: u64) -> Rng {
