@@ -17,7 +17,9 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
-use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, KdTree, TraversalCounters, UniformGrid};
+use raylab::accel::{
+    self, AccelParams, Accelerator, BruteForce, Build, KdTree, RayQuery, TraversalCounters, UniformGrid,
+};
 use raylab::geometry::robust::{next_down, next_up};
 use raylab::geometry::{Ray, Sphere, Triangle, Vec3};
 use raylab::scene::Geometry;
@@ -169,6 +171,73 @@ fn compare(sub: &Subject, rays: &[(Ray, RaySpec)], span: f32) -> Result<(), Stri
     Ok(())
 }
 
+/// Rays in a packet of [`packet_of`].
+const PACKET_RAYS: usize = 16;
+
+/// Sixteen queries around `ray`, for the structures' group queries (the BVHs' packets): the ray itself and rays
+/// a few floats away from it in origin and direction (so still in its split plane, grazing its silhouette, on its
+/// surface; a zero component stepped to a subnormal), each with one of `intervals` in turn.
+fn packet_of(ray: &Ray, intervals: &[(f32, f32)]) -> Vec<RayQuery> {
+    let step = |x: f32, k: usize| {
+        let mut y = x;
+        for _ in 0..k % 3 {
+            y = if k & 4 == 0 { next_up(y) } else { next_down(y) };
+        }
+        y
+    };
+    (0..PACKET_RAYS)
+        .map(|j| {
+            let d = Vec3::new(step(ray.dir.x, j), step(ray.dir.y, j >> 1), step(ray.dir.z, j >> 2));
+            let o = if j < 8 {
+                ray.origin
+            } else {
+                Vec3::new(step(ray.origin.x, j >> 1), ray.origin.y, step(ray.origin.z, j))
+            };
+            let (t_min, t_max) = intervals[j % intervals.len()];
+            RayQuery { ray: Ray::leaving(o, d, ray.leaves_prim), t_min, t_max }
+        })
+        .collect()
+}
+
+/// The queries of [`packet_of`] each ray, through the structure's group queries, against brute force ray by ray.
+fn compare_packets(sub: &Subject, rays: &[(Ray, RaySpec)], span: f32) -> Result<(), String> {
+    let mut c = TraversalCounters::default();
+    for (ray, spec) in rays {
+        let iv = intervals(&sub.reference, &sub.g, ray, span, spec);
+        if iv.is_empty() {
+            continue;
+        }
+        let queries = packet_of(ray, &iv);
+        let mut closest = vec![None; queries.len()];
+        let mut any = vec![false; queries.len()];
+        sub.accel.closest_hits(&sub.g, &queries, &mut closest, &mut c);
+        sub.accel.any_hits(&sub.g, &queries, &mut any, &mut c);
+        for (q, (got, hit)) in queries.iter().zip(closest.iter().zip(&any)) {
+            let want = sub.reference.closest_hit(&sub.g, &q.ray, q.t_min, q.t_max, &mut c);
+            let describe = || {
+                format!(
+                    "origin {:?} dir {:?} (bits {:?} / {:?}), interval ({:e}, {:e})",
+                    q.ray.origin,
+                    q.ray.dir,
+                    q.ray.origin.to_array().map(f32::to_bits),
+                    q.ray.dir.to_array().map(f32::to_bits),
+                    q.t_min,
+                    q.t_max
+                )
+            };
+            if want != *got {
+                return Err(format!("{}: packet closest hit {got:?}, brute force {want:?}; {}", sub.label, describe()));
+            }
+            let w = sub.reference.any_hit(&sub.g, &q.ray, q.t_min, q.t_max, &mut c);
+            if w != *hit {
+                return Err(format!("{}: packet any hit {hit}, brute force {w}; {}", sub.label, describe()));
+            }
+            QUERIES.fetch_add(2, Ordering::Relaxed);
+        }
+    }
+    Ok(())
+}
+
 /// The planes rays are laid in: the kd-tree's splits and the grid's cell planes (default parameters).
 fn planes(g: &Geometry) -> Vec<(usize, f32)> {
     let p = AccelParams::default();
@@ -227,6 +296,9 @@ fn case_scene(c: &Case) -> Option<Geometry> {
     (g.primitive_count() > 0 && in_range(&g)).then_some(g)
 }
 
+/// The structures with their own group queries (packets); the others answer them ray by ray.
+const PACKET_STRUCTURES: &[&str] = &["bvh", "lbvh"];
+
 /// Checks a case on the given configurations (and, for the defaults and for every configuration on triangles
 /// alone, in leaf order, where the BVHs test packs of triangles).
 fn check_case(c: &Case, configs: &[(&'static str, Vec<String>)]) -> Result<(), String> {
@@ -241,6 +313,9 @@ fn check_case(c: &Case, configs: &[(&'static str, Vec<String>)]) -> Result<(), S
             for (ray, spec) in &rays {
                 let span = bb.extent().length() / ray.dir.length();
                 compare(&sub, &[(*ray, *spec)], span)?;
+                if PACKET_STRUCTURES.contains(name) {
+                    compare_packets(&sub, &[(*ray, *spec)], span)?;
+                }
             }
         }
     }

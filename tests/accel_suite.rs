@@ -397,3 +397,134 @@ fn triangle_packs_agree_with_brute_force_on_every_simd_path() {
     }
     accel::simd::force(*accel::simd::available().last().expect("the baseline path")).unwrap();
 }
+
+/// Group queries (`closest_hits`, `any_hits`), which the BVHs trace as packets where the rays are coherent,
+/// answer every query as brute force does, on every SIMD path: camera-like packets (one origin, a small grid of
+/// directions, from a pixel's width to a quarter of the view wide), shadow-like packets (nearby hit points
+/// towards one point, `t_max` just short of it, origins on surfaces with and without the primitive marked as
+/// left), intervals differing within a packet (peeling from each ray's own hit, ending at or just before it),
+/// packets of mixed direction signs, and a last partial packet. On spheres alone (leaves tested one by one),
+/// triangles alone in leaf order (the packs) and both, for every structure.
+#[test]
+fn group_queries_agree_with_brute_force_on_every_simd_path() {
+    use raylab::accel::RayQuery;
+    let mixed = large_scene(51, 3_000, 3_000);
+    let scenes = [
+        ("spheres", geometry(mixed.spheres.clone(), Vec::new())),
+        ("triangles", geometry(Vec::new(), large_scene(52, 0, 6_000).triangles)),
+        ("mixed", mixed),
+        ("lattice", lattice(12, 6)),
+    ];
+    for (label, base) in scenes {
+        let mut g = base.clone();
+        let (bvh, _) = raylab::scene::build_accel(&mut g, "bvh", &AccelParams::default()).unwrap();
+        let bf = BruteForce::build(&g, &AccelParams::default()).unwrap();
+        let mut structures = build_all(&g);
+        structures.push(("bvh (leaf order)", bvh));
+        let mut r = Rng(53);
+        let mut c = TraversalCounters::default();
+        let mut packets: Vec<Vec<RayQuery>> = Vec::new();
+        let q = |ray: Ray, t_min: f32, t_max: f32| RayQuery { ray, t_min, t_max };
+        for p in 0..40 {
+            let o = r.point(-16.0, 16.0);
+            let fwd = (r.point(-6.0, 6.0) - o).normalize();
+            let (s, t) = (fwd.any_orthonormal_vector(), fwd.cross(fwd.any_orthonormal_vector()));
+            let width = [1e-3, 1e-2, 0.1, 0.5][p % 4];
+            let n = if p % 7 == 6 { 11 } else { 16 };
+            let camera: Vec<RayQuery> = (0..n)
+                .map(|i| {
+                    let (x, y) = ((i % 4) as f32 / 3.0 - 0.5, (i / 4) as f32 / 3.0 - 0.5);
+                    q(Ray::new(o, (fwd + (s * x + t * y) * width).normalize()), 0.0, f32::INFINITY)
+                })
+                .collect();
+            // Each ray's first hit, for the shadow and peeling packets.
+            let hits: Vec<_> =
+                camera.iter().map(|cq| bf.closest_hit(&g, &cq.ray, 0.0, f32::INFINITY, &mut c)).collect();
+            let light = r.point(-20.0, 20.0);
+            let mut shadow = Vec::new();
+            let mut peel = Vec::new();
+            for (cq, h) in camera.iter().zip(&hits) {
+                let Some(h) = h else { continue };
+                let at = cq.ray.at(h.t);
+                let d = light - at;
+                let ray = if p % 2 == 0 { Ray::leaving(at, d, h.prim) } else { Ray::new(at, d) };
+                shadow.push(q(ray, if p % 3 == 0 { 1e-4 } else { 0.0 }, 1.0 - 1e-6));
+                peel.push(q(cq.ray, h.t, f32::INFINITY));
+                peel.push(q(cq.ray, 0.0, h.t));
+                peel.push(q(cq.ray, 0.0, h.t * (1.0 - 1e-6)));
+            }
+            let mut mixed_signs = camera.clone();
+            mixed_signs[n / 2] = q(Ray::new(o, -fwd), 0.0, f32::INFINITY);
+            packets.extend([camera, shadow, peel, mixed_signs]);
+        }
+        for path in accel::simd::available() {
+            accel::simd::force(path).unwrap();
+            for queries in &packets {
+                let want: Vec<_> =
+                    queries.iter().map(|q| bf.closest_hit(&g, &q.ray, q.t_min, q.t_max, &mut c)).collect();
+                let want_any: Vec<_> =
+                    queries.iter().map(|q| bf.any_hit(&g, &q.ray, q.t_min, q.t_max, &mut c)).collect();
+                for (name, a) in &structures {
+                    let mut got = vec![None; queries.len()];
+                    let mut any = vec![false; queries.len()];
+                    a.closest_hits(&g, queries, &mut got, &mut c);
+                    a.any_hits(&g, queries, &mut any, &mut c);
+                    for i in 0..queries.len() {
+                        let qi = &queries[i];
+                        let what = || {
+                            format!(
+                                "{label}, {name}, {}: query {i} {:?} [{:e}, {:e}]",
+                                path.name(),
+                                qi.ray,
+                                qi.t_min,
+                                qi.t_max
+                            )
+                        };
+                        assert_eq!(got[i], want[i], "closest hit: {}", what());
+                        assert_eq!(any[i], want_any[i], "any hit: {}", what());
+                    }
+                }
+            }
+        }
+    }
+    accel::simd::force(*accel::simd::available().last().expect("the baseline path")).unwrap();
+}
+
+/// The BVHs trace a coherent group as packets: camera rays of neighbouring pixels cost fewer box tests together
+/// than one by one, on spheres and on packed triangles, and a group of mixed direction signs costs what its rays
+/// cost alone (it is traced ray by ray).
+#[test]
+fn coherent_groups_share_their_node_tests() {
+    use raylab::accel::RayQuery;
+    for g in [
+        geometry(large_scene(61, 4_000, 0).spheres, Vec::new()),
+        geometry(Vec::new(), large_scene(62, 0, 4_000).triangles),
+    ] {
+        let mut g = g;
+        let (a, _) = raylab::scene::build_accel(&mut g, "bvh", &AccelParams::default()).unwrap();
+        let o = Vec3::new(0.0, 0.0, -30.0);
+        let camera: Vec<RayQuery> = (0..64)
+            .map(|i| {
+                let (x, y) = ((i % 8) as f32 * 0.01 + 0.003, (i / 8) as f32 * 0.01 + 0.002);
+                RayQuery { ray: Ray::new(o, Vec3::new(x, y, 1.0).normalize()), t_min: 0.0, t_max: f32::INFINITY }
+            })
+            .collect();
+        let mut flipped = camera.clone();
+        for q in flipped.iter_mut().step_by(2) {
+            q.ray = Ray::new(Vec3::new(0.0, 0.0, 30.0), -q.ray.dir);
+        }
+        for (queries, shared) in [(&camera, true), (&flipped, false)] {
+            let (mut one, mut group) = (TraversalCounters::default(), TraversalCounters::default());
+            let mut out = vec![None; queries.len()];
+            for q in queries.iter() {
+                a.closest_hit(&g, &q.ray, q.t_min, q.t_max, &mut one);
+            }
+            a.closest_hits(&g, queries, &mut out, &mut group);
+            if shared {
+                assert!(group.nodes_visited * 2 < one.nodes_visited, "{group:?} together, {one:?} one by one");
+            } else {
+                assert_eq!(group, one);
+            }
+        }
+    }
+}

@@ -29,6 +29,12 @@ pub trait Lanes: Copy {
     fn sub(self, o: Self) -> Self;
     /// Lane-wise `self · o`.
     fn mul(self, o: Self) -> Self;
+    /// Lane-wise minimum (SSE's `minps` rule: `o` where either is NaN).
+    fn min(self, o: Self) -> Self;
+    /// Lane-wise maximum (SSE's `maxps` rule: `o` where either is NaN).
+    fn max(self, o: Self) -> Self;
+    /// Lane-wise `self ≤ o` (false for NaN).
+    fn le(self, o: Self) -> Self;
     /// Lane-wise `self < o` (false for NaN).
     fn lt(self, o: Self) -> Self;
     /// Lane-wise `self > o` (false for NaN).
@@ -65,6 +71,18 @@ impl Lanes for glam::Vec4 {
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
         self * o
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        glam::Vec4::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        glam::Vec4::max(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> Self {
+        bitwise::mask(self.cmple(o))
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Self {
@@ -177,6 +195,18 @@ mod avx_impl {
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
             unsafe { Avx8(_mm256_mul_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            unsafe { Avx8(_mm256_min_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            unsafe { Avx8(_mm256_max_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> Self {
+            unsafe { Avx8(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0)) }
         }
         #[inline(always)]
         fn lt(self, o: Self) -> Self {

@@ -18,6 +18,7 @@ mod kdtree;
 pub mod lanes;
 pub mod lbvh;
 mod none;
+mod packet_slab;
 mod params;
 pub mod simd;
 mod slab;
@@ -43,6 +44,18 @@ pub struct Hit {
     pub u: f32,
     /// Second surface parameter (barycentric weight of the third vertex for triangles; 0 for spheres).
     pub v: f32,
+}
+
+/// One query of a group traced together ([`Accelerator::closest_hits`], [`Accelerator::any_hits`]): a ray and
+/// its interval `(t_min, t_max)`.
+#[derive(Clone, Copy, Debug)]
+pub struct RayQuery {
+    /// The ray.
+    pub ray: Ray,
+    /// Start of the interval.
+    pub t_min: f32,
+    /// End of the interval.
+    pub t_max: f32,
 }
 
 /// What an acceleration structure may know about the primitives it indexes.
@@ -184,6 +197,24 @@ pub trait Accelerator<P: PrimitiveSet + ?Sized>: Send + Sync {
 
     /// Whether any primitive is hit with `t` in `(t_min, t_max)`; may stop at the first one found.
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, counters: &mut TraversalCounters) -> bool;
+
+    /// The nearest hits of a group of queries, `out[i]` for `queries[i]`, each exactly what
+    /// [`Accelerator::closest_hit`] answers. Meant for coherent rays (camera rays of neighbouring pixels, shadow
+    /// rays towards one light), which a structure may trace together as packets; the default traces them one
+    /// by one.
+    fn closest_hits(&self, prims: &P, queries: &[RayQuery], out: &mut [Option<Hit>], counters: &mut TraversalCounters) {
+        for (q, o) in queries.iter().zip(out) {
+            *o = self.closest_hit(prims, &q.ray, q.t_min, q.t_max, counters);
+        }
+    }
+
+    /// Whether each query of a group hits anything, `out[i]` for `queries[i]`, each exactly what
+    /// [`Accelerator::any_hit`] answers (see [`Accelerator::closest_hits`]).
+    fn any_hits(&self, prims: &P, queries: &[RayQuery], out: &mut [bool], counters: &mut TraversalCounters) {
+        for (q, o) in queries.iter().zip(out) {
+            *o = self.any_hit(prims, &q.ray, q.t_min, q.t_max, counters);
+        }
+    }
 
     /// Build-time statistics of the structure (size, shape, cost).
     fn stats(&self) -> AccelStats;

@@ -75,7 +75,7 @@ pub struct KernelRow {
 pub fn ray_sets(scene: &TraceScene) -> Result<Vec<(RayKind, Vec<RayRecord>)>, BenchError> {
     let primary = scene.view.primary_rays();
     let built = kernels::build_timed(&scene.geometry, "bvh", &AccelParams::default(), 1)?;
-    let once = KernelConfig { builds: 1, warmup: 0, runs: 1 };
+    let once = KernelConfig { builds: 1, warmup: 0, runs: 1, grouped: true };
     let m = kernels::time_passes(&built, &primary, Query::Closest, once)?;
     let n = scene.view.pixels();
     let mut sets = vec![];

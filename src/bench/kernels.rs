@@ -12,7 +12,7 @@
 use super::rayfile::RayRecord;
 use super::raysets::View;
 use super::timing::Timing;
-use crate::accel::{AccelError, AccelParams, AccelStats, Accelerator, TraversalCounters};
+use crate::accel::{AccelError, AccelParams, AccelStats, Accelerator, RayQuery, TraversalCounters};
 use crate::geometry::{Aabb, Ray};
 use crate::scene::mesh_io::LoadedMesh;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
@@ -160,12 +160,15 @@ pub struct Pass {
 const ANY_HIT: f32 = 0.0;
 
 /// Traces every ray of `rays` once with `query` on the current rayon pool, storing into `out[i]` ray `i`'s hit
-/// distance (closest hit), or [`ANY_HIT`]'s 0 for a hit of the any-hit query, and `+inf` for a miss.
+/// distance (closest hit), or [`ANY_HIT`]'s 0 for a hit of the any-hit query, and `+inf` for a miss. With
+/// `grouped`, the rays go to the structure [`GROUP`] at a time ([`Accelerator::closest_hits`], which the BVHs
+/// trace as packets where the rays are coherent), else one at a time.
 pub fn trace_pass(
     accel: &dyn Accelerator<Geometry>,
     g: &Geometry,
     rays: &[RayRecord],
     query: Query,
+    grouped: bool,
     out: &mut [f32],
 ) -> Pass {
     assert_eq!(rays.len(), out.len(), "one result per ray");
@@ -175,24 +178,26 @@ pub fn trace_pass(
         .zip(out.par_chunks_mut(CHUNK))
         .map(|(rs, ts)| {
             let mut c = TraversalCounters::default();
-            let mut hits = 0u64;
-            for (r, t) in rs.iter().zip(ts.iter_mut()) {
-                let ray = Ray::new(r.origin.into(), r.dir.into());
-                *t = match query {
-                    Query::Closest => {
-                        accel.closest_hit(g, &ray, r.t_min, r.t_max, &mut c).map_or(f32::INFINITY, |h| h.t)
-                    }
-                    Query::Any => {
-                        if accel.any_hit(g, &ray, r.t_min, r.t_max, &mut c) {
-                            ANY_HIT
-                        } else {
-                            f32::INFINITY
+            if grouped {
+                trace_grouped(accel, g, rs, query, ts, &mut c);
+            } else {
+                for (r, t) in rs.iter().zip(ts.iter_mut()) {
+                    let ray = Ray::new(r.origin.into(), r.dir.into());
+                    *t = match query {
+                        Query::Closest => {
+                            accel.closest_hit(g, &ray, r.t_min, r.t_max, &mut c).map_or(f32::INFINITY, |h| h.t)
                         }
-                    }
-                };
-                hits += u64::from(*t != f32::INFINITY);
+                        Query::Any => {
+                            if accel.any_hit(g, &ray, r.t_min, r.t_max, &mut c) {
+                                ANY_HIT
+                            } else {
+                                f32::INFINITY
+                            }
+                        }
+                    };
+                }
             }
-            (hits, c)
+            (ts.iter().filter(|t| **t != f32::INFINITY).count() as u64, c)
         })
         .reduce(
             || (0, TraversalCounters::default()),
@@ -202,6 +207,46 @@ pub fn trace_pass(
             },
         );
     Pass { seconds: start.elapsed().as_secs_f64(), hits, counters }
+}
+
+/// Rays handed to a structure at a time by a grouped pass: a few packets' worth, so that the queries are built
+/// on the stack.
+pub const GROUP: usize = 64;
+
+/// The rays `rs` through the group queries, [`GROUP`] at a time (see [`trace_pass`]).
+fn trace_grouped(
+    accel: &dyn Accelerator<Geometry>,
+    g: &Geometry,
+    rs: &[RayRecord],
+    query: Query,
+    ts: &mut [f32],
+    c: &mut TraversalCounters,
+) {
+    let blank =
+        RayQuery { ray: Ray::new(crate::geometry::Vec3::ZERO, crate::geometry::Vec3::X), t_min: 0.0, t_max: 0.0 };
+    let mut queries = [blank; GROUP];
+    let mut closest = [None; GROUP];
+    let mut any = [false; GROUP];
+    for (rs, ts) in rs.chunks(GROUP).zip(ts.chunks_mut(GROUP)) {
+        let n = rs.len();
+        for (q, r) in queries.iter_mut().zip(rs) {
+            *q = RayQuery { ray: Ray::new(r.origin.into(), r.dir.into()), t_min: r.t_min, t_max: r.t_max };
+        }
+        match query {
+            Query::Closest => {
+                accel.closest_hits(g, &queries[..n], &mut closest[..n], c);
+                for (t, h) in ts.iter_mut().zip(&closest) {
+                    *t = h.map_or(f32::INFINITY, |h| h.t);
+                }
+            }
+            Query::Any => {
+                accel.any_hits(g, &queries[..n], &mut any[..n], c);
+                for (t, &h) in ts.iter_mut().zip(&any) {
+                    *t = if h { ANY_HIT } else { f32::INFINITY };
+                }
+            }
+        }
+    }
 }
 
 /// Replaces the any-hit marks of `out` (from [`trace_pass`] with [`Query::Any`]) by the closest hit's distance,
@@ -240,6 +285,8 @@ pub struct KernelConfig {
     pub warmup: usize,
     /// Timed passes (at least one).
     pub runs: usize,
+    /// Hand the rays to the structure in groups (see [`trace_pass`]) rather than one at a time.
+    pub grouped: bool,
 }
 
 /// A structure built and timed, over its own copy of the primitives (in the structure's leaf order).
@@ -321,7 +368,7 @@ pub fn time_passes(
     let mut first: Option<Pass> = None;
     let mut runs = Vec::new();
     for i in 0..cfg.warmup + cfg.runs.max(1) {
-        let p = trace_pass(built.accel.as_ref(), &built.geometry, rays, query, &mut t);
+        let p = trace_pass(built.accel.as_ref(), &built.geometry, rays, query, cfg.grouped, &mut t);
         let f = *first.get_or_insert(p);
         if p.hits != f.hits {
             return Err(AccelError::Invalid {

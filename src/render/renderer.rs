@@ -2,7 +2,10 @@
 //! tiles merged in band order.
 
 use super::film_tile::{Film, FilmTile, Filter};
+use super::integrator::TracedRay;
 use super::{Camera, Image, Integrator, RayCounters, Sampler, Strata};
+use crate::accel::{Hit, RayQuery, TraversalCounters};
+use crate::geometry::{Ray, Vec3};
 use crate::scene::{FilterDesc, RenderScene};
 use crate::settings::Settings;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -97,6 +100,25 @@ pub fn render(
     let mut film = Film::new(settings.width, settings.height, options.variance);
     let mut counters = RayCounters::default();
     let mut nonfinite = 0u64;
+    // A sample's position on the film and its camera ray, from the sample's own random stream (started here, and
+    // left where the integrator goes on).
+    let camera_sample = |sampler: &mut Sampler, pixel: u64, s: u32, x: usize, y: usize| {
+        sampler.start(pixel, s);
+        let (ox, oy) = if report {
+            let rng = sampler.rng();
+            strata.offset(s, rng.next_f32(), rng.next_f32())
+        } else {
+            let u = sampler.next_2d();
+            (u.x, u.y)
+        };
+        let (px, py) = (x as f32 + ox, y as f32 + oy);
+        let (ray, t_max) = if report {
+            (camera.ray(px * inv_w, py * inv_h), f32::INFINITY)
+        } else {
+            camera.clipped_ray(px * inv_w, py * inv_h)
+        };
+        (px, py, ray, t_max)
+    };
     let render_band = |band: usize| {
         let mut c = RayCounters::default();
         let mut bad = 0u64;
@@ -105,6 +127,26 @@ pub fn render(
         let b = border as i64;
         let mut tile = FilmTile::new(-b, y0 as i64 - b, w + 2 * border, band_h + 2 * border, options.variance);
         let mut sampler = Sampler::new(scene.sampler, spp, seed);
+        let mut group = CameraGroup::new(&sampler);
+        // Traces the group's camera rays together, then shades each sample, with its random stream where the
+        // camera left it.
+        let flush = |group: &mut CameraGroup, c: &mut RayCounters, tile: &mut FilmTile| {
+            let mut bad = 0u64;
+            let n = group.trace(scene, &mut c.traversal);
+            for i in 0..n {
+                let (px, py) = group.positions[i];
+                let q = &group.queries[i];
+                let traced = TracedRay { ray: q.ray, t_max: q.t_max, hit: group.hits[i] };
+                let value = integrator.radiance_traced(scene, &traced, &mut group.samplers[i], c);
+                if !value.is_finite() {
+                    bad += 1;
+                    continue;
+                }
+                tile.splat(&filter, px, py, value);
+            }
+            group.len = 0;
+            bad
+        };
         for x0 in (0..w).step_by(BLOCK_COLS) {
             for dy in 0..band_h {
                 for x in x0..(x0 + BLOCK_COLS).min(w) {
@@ -114,31 +156,16 @@ pub fn render(
                     }
                     let pixel = (y * w + x) as u64;
                     for s in 0..spp {
-                        sampler.start(pixel, s);
-                        let (ox, oy) = if report {
-                            let rng = sampler.rng();
-                            strata.offset(s, rng.next_f32(), rng.next_f32())
-                        } else {
-                            let u = sampler.next_2d();
-                            (u.x, u.y)
-                        };
-                        let (px, py) = (x as f32 + ox, y as f32 + oy);
-                        let (ray, t_max) = if report {
-                            (camera.ray(px * inv_w, py * inv_h), f32::INFINITY)
-                        } else {
-                            camera.clipped_ray(px * inv_w, py * inv_h)
-                        };
+                        let (px, py, ray, t_max) = camera_sample(&mut sampler, pixel, s, x, y);
                         c.camera += 1;
-                        let value = integrator.radiance(scene, &ray, t_max, &mut sampler, &mut c);
-                        if !value.is_finite() {
-                            bad += 1;
-                            continue;
+                        if group.push((px, py), &sampler, ray, t_max) {
+                            bad += flush(&mut group, &mut c, &mut tile);
                         }
-                        tile.splat(&filter, px, py, value);
                     }
                 }
             }
         }
+        bad += flush(&mut group, &mut c, &mut tile);
         if start.elapsed() >= PROGRESS_DELAY && bar.is_hidden() && options.progress {
             bar.set_draw_target(ProgressDrawTarget::stderr());
         }
@@ -166,6 +193,50 @@ pub fn render(
         nonfinite_samples: nonfinite,
         samples_per_pixel: spp,
     })
+}
+
+/// Camera samples whose rays are traced together: enough for one packet of the BVHs.
+const CAMERA_GROUP: usize = 16;
+
+/// Camera samples gathered in render order (neighbouring pixels, a pixel's samples in turn), their rays traced
+/// together ([`Accelerator::closest_hits`]): each sample's film position, camera ray and random stream as the
+/// camera left it.
+struct CameraGroup {
+    positions: [(f32, f32); CAMERA_GROUP],
+    samplers: [Sampler; CAMERA_GROUP],
+    queries: [RayQuery; CAMERA_GROUP],
+    hits: [Option<Hit>; CAMERA_GROUP],
+    len: usize,
+}
+
+impl CameraGroup {
+    /// An empty group, for samples drawn by samplers like `sampler`.
+    fn new(sampler: &Sampler) -> Self {
+        let ray = Ray::new(Vec3::ZERO, Vec3::Z);
+        CameraGroup {
+            positions: [(0.0, 0.0); CAMERA_GROUP],
+            samplers: std::array::from_fn(|_| sampler.clone()),
+            queries: [RayQuery { ray, t_min: 0.0, t_max: 0.0 }; CAMERA_GROUP],
+            hits: [None; CAMERA_GROUP],
+            len: 0,
+        }
+    }
+
+    /// Adds a sample at film position `at`, with its camera ray and stream; true when the group is full.
+    fn push(&mut self, at: (f32, f32), sampler: &Sampler, ray: Ray, t_max: f32) -> bool {
+        self.positions[self.len] = at;
+        self.samplers[self.len].clone_from(sampler);
+        self.queries[self.len] = RayQuery { ray, t_min: 0.0, t_max };
+        self.len += 1;
+        self.len == CAMERA_GROUP
+    }
+
+    /// Traces the rays; returns how many there are.
+    fn trace(&mut self, scene: &RenderScene, c: &mut TraversalCounters) -> usize {
+        let n = self.len;
+        scene.accel.closest_hits(&scene.geometry, &self.queries[..n], &mut self.hits[..n], c);
+        n
+    }
 }
 
 /// A bar that stays hidden until the render has run for [`PROGRESS_DELAY`] (then drawn on stderr), or always

@@ -26,12 +26,15 @@
 mod build;
 mod check;
 mod layout;
+mod packet;
 mod traverse;
 
 pub(crate) use build::SahConfig;
 pub(crate) use layout::*;
 
-use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
+use super::{
+    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, RayQuery, TraversalCounters,
+};
 use crate::geometry::Ray;
 use rayon::prelude::*;
 
@@ -111,6 +114,20 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Bvh {
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
         self.query::<P, true>(prims, ray, t_min, t_max, c).is_some()
+    }
+
+    fn closest_hits(&self, prims: &P, queries: &[RayQuery], out: &mut [Option<Hit>], c: &mut TraversalCounters) {
+        self.packets::<P, false>(prims, queries, out, c);
+    }
+
+    fn any_hits(&self, prims: &P, queries: &[RayQuery], out: &mut [bool], c: &mut TraversalCounters) {
+        let mut hits = [None; packet::PACKET];
+        for (qs, os) in queries.chunks(packet::PACKET).zip(out.chunks_mut(packet::PACKET)) {
+            self.packets::<P, true>(prims, qs, &mut hits[..qs.len()], c);
+            for (o, h) in os.iter_mut().zip(&hits) {
+                *o = h.is_some();
+            }
+        }
     }
 
     fn stats(&self) -> AccelStats {

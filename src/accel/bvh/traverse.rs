@@ -1,6 +1,7 @@
 //! The one traversal loop, shared by closest-hit and any-hit queries, and its SIMD paths.
 
 use super::*;
+use crate::accel::packet_slab::PacketSlab;
 use crate::accel::simd::{self, SimdPath};
 use crate::accel::slab::WideRay;
 use crate::accel::{Nearest, test_primitive};
@@ -26,6 +27,13 @@ pub(super) trait NodeTest {
         t_lo: Self::Splat,
         t_hi: Self::Splat,
     ) -> (u32, [f32; WIDTH]);
+    /// Interval constants of a packet of rays (see `packet_slab.rs`).
+    type Packet: Copy;
+    /// The packet constants of `s`.
+    fn packet(s: &PacketSlab) -> Self::Packet;
+    /// The packet's hit mask (bit `k` unless every ray misses child `k`) and lower bounds of the rays' entry
+    /// distances.
+    fn test_packet(p: &Self::Packet, n: &WideNode, t_lo: Self::Splat, t_hi: Self::Splat) -> (u32, [f32; WIDTH]);
     /// The mask of `n`'s leaf children (bit `k` for slot `k`).
     #[inline(always)]
     fn leaves(n: &WideNode) -> u32 {
@@ -40,10 +48,28 @@ impl NodeTest for Sse {
     type Ray = WideRay;
     type Splat = glam::Vec4;
     type Lanes = glam::Vec4;
+    type Packet = PacketSlab;
 
     #[inline(always)]
     fn ray<const SIGNED: bool>(ray: &Ray) -> WideRay {
         WideRay::new::<SIGNED>(ray)
+    }
+
+    #[inline(always)]
+    fn packet(s: &PacketSlab) -> PacketSlab {
+        *s
+    }
+
+    #[inline(always)]
+    fn test_packet(p: &PacketSlab, n: &WideNode, t_lo: glam::Vec4, t_hi: glam::Vec4) -> (u32, [f32; WIDTH]) {
+        let mut mask = 0u32;
+        let mut d = [0f32; WIDTH];
+        for g in 0..GROUPS {
+            let (enter, hit) = p.test4(&n.planes, g, t_lo, t_hi);
+            mask |= hit << (g * LANES);
+            d[g * LANES..][..LANES].copy_from_slice(&enter.to_array());
+        }
+        (mask, d)
     }
 
     #[inline(always)]
@@ -75,11 +101,30 @@ impl NodeTest for Avx {
     type Ray = crate::accel::slab::avx::WideRay8;
     type Splat = std::arch::x86_64::__m256;
     type Lanes = crate::accel::lanes::Avx8;
+    type Packet = crate::accel::packet_slab::avx::PacketSlab8;
 
     #[inline(always)]
     fn ray<const SIGNED: bool>(ray: &Ray) -> Self::Ray {
         // SAFETY: reached only from the AVX entry points (see the type's documentation).
         unsafe { Self::Ray::new::<SIGNED>(ray) }
+    }
+
+    #[inline(always)]
+    fn packet(s: &PacketSlab) -> Self::Packet {
+        // SAFETY: as above.
+        unsafe { Self::Packet::new(s) }
+    }
+
+    #[inline(always)]
+    fn test_packet(p: &Self::Packet, n: &WideNode, t_lo: Self::Splat, t_hi: Self::Splat) -> (u32, [f32; WIDTH]) {
+        let mut d = [0f32; WIDTH];
+        // SAFETY: as above; `d` holds eight floats.
+        let mask = unsafe {
+            let (enter, mask) = p.test8(&n.planes, t_lo, t_hi);
+            std::arch::x86_64::_mm256_storeu_ps(d.as_mut_ptr(), enter);
+            mask
+        };
+        (mask, d)
     }
 
     #[inline(always)]
@@ -121,7 +166,7 @@ impl NodeTest for Avx {
 /// The lowest slot set in a non-empty child mask, as an index the compiler knows is below `WIDTH` (so the reads
 /// of the node's arrays it indexes need no bounds checks).
 #[inline(always)]
-fn slot(mask: u32) -> usize {
+pub(super) fn slot(mask: u32) -> usize {
     const _: () = assert!(WIDTH.is_power_of_two());
     mask.trailing_zeros() as usize & (WIDTH - 1)
 }
@@ -199,7 +244,7 @@ impl Bvh {
     /// The query with node test `K`, with the box test for a non-negative or a negative `t_min`, and leaves
     /// tested in batches where the primitive set asks for it ([`PrimitiveSet::batches_leaves`]).
     #[inline(always)]
-    fn query_with<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
+    pub(super) fn query_with<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
         prims: &P,
         ray: &Ray,
@@ -357,7 +402,7 @@ impl Bvh {
     /// Tests the primitives at leaf positions `first..first + count` one at a time; returns whether a hit was
     /// taken.
     #[inline(always)]
-    fn test_each<P: PrimitiveSet + ?Sized, const ANY: bool>(
+    pub(super) fn test_each<P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
         prims: &P,
         first: u32,
@@ -382,7 +427,7 @@ impl Bvh {
     /// to the primitive set together, as one mask over 64 positions from a multiple of 8 (leaves beyond that
     /// start another mask).
     #[inline(always)]
-    fn test_leaves<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
+    pub(super) fn test_leaves<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
         prims: &P,
         n: &WideNode,

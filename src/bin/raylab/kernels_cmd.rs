@@ -79,7 +79,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
     }
     sources.push(Source::Builtin(scene_name.clone()));
 
-    let config = KernelConfig { builds: runs, warmup, runs };
+    let config = KernelConfig { builds: runs, warmup, runs, grouped: true };
     let budget = if args.quick { NONE_BUDGET / 10.0 } else { NONE_BUDGET };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().map_err(runtime)?;
     let threads = pool.current_num_threads();

@@ -75,6 +75,11 @@ pub struct TraceArgs {
     #[arg(long, value_name = "N", default_value_t = 5, conflicts_with = "write_rays")]
     pub runs: usize,
 
+    /// Hand the structures one ray at a time, instead of 64 consecutive rays at a time (which the BVHs trace
+    /// in packets of 16 where the rays are coherent: same direction signs, as camera and shadow rays).
+    #[arg(long, conflicts_with = "write_rays")]
+    pub single_rays: bool,
+
     /// Untimed passes before the timed ones.
     #[arg(long, value_name = "N", default_value_t = 1, conflicts_with = "write_rays")]
     pub warmup: usize,
@@ -226,7 +231,7 @@ fn plan(args: &TraceArgs) -> Result<Plan, CmdError> {
     let mut inputs = vec![args.input.as_path()];
     inputs.extend(args.rays.as_deref());
     crate::outputs::check_outputs(&outputs, &inputs).map_err(usage)?;
-    let config = KernelConfig { builds, warmup: args.warmup, runs: args.runs };
+    let config = KernelConfig { builds, warmup: args.warmup, runs: args.runs, grouped: !args.single_rays };
     Ok(Plan { accels, threads: args.threads, config })
 }
 
@@ -303,7 +308,7 @@ fn write_rays(args: &TraceArgs, plan: &Plan, mut scene: TraceScene, out: &Path) 
         primary
     } else {
         let (name, params) = &plan.accels[0];
-        let cfg = KernelConfig { builds: 1, warmup: 0, runs: 1 };
+        let cfg = KernelConfig { builds: 1, warmup: 0, runs: 1, grouped: true };
         let m = pool(plan.threads)?
             .install(|| {
                 let built = kernels::build_timed(&scene.geometry, name, params, 1)?;

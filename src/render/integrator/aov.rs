@@ -1,8 +1,8 @@
 //! Debugging views of the first hit (Mitsuba's `depth` and `aov` integrators): its distance, or its shading
 //! normal as a colour.
 
-use super::{Integrator, RayCounters};
-use crate::geometry::{Ray, Vec3};
+use super::{Integrator, RayCounters, TracedRay};
+use crate::geometry::Vec3;
 use crate::render::Sampler;
 use crate::scene::RenderScene;
 
@@ -23,8 +23,8 @@ pub struct AovIntegrator {
 }
 
 impl Integrator for AovIntegrator {
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, _s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
-        let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, t_max, &mut c.traversal) else {
+    fn radiance_traced(&self, scene: &RenderScene, camera: &TracedRay, _s: &mut Sampler, _c: &mut RayCounters) -> Vec3 {
+        let (ray, Some(hit)) = (&camera.ray, camera.hit) else {
             return Vec3::ZERO;
         };
         match self.aov {

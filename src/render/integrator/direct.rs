@@ -8,9 +8,9 @@
 //! | `hide_emitters` | false | hide emitters seen directly from the camera |
 
 use super::shading::{Frame, emitted, mis_weight, sample_light};
-use super::{Integrator, RayCounters};
+use super::{Integrator, RayCounters, TracedRay};
 use crate::bsdf::Lobes;
-use crate::geometry::{Ray, Vec3};
+use crate::geometry::Vec3;
 use crate::light::NO_LIGHT;
 use crate::render::Sampler;
 use crate::scene::RenderScene;
@@ -27,10 +27,16 @@ pub struct DirectIntegrator {
 }
 
 impl Integrator for DirectIntegrator {
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, sampler: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+    fn radiance_traced(
+        &self,
+        scene: &RenderScene,
+        camera: &TracedRay,
+        sampler: &mut Sampler,
+        c: &mut RayCounters,
+    ) -> Vec3 {
         let lights = &scene.lights;
-        let mut ray = *ray;
-        let mut hit = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, t_max, &mut c.traversal);
+        let mut ray = camera.ray;
+        let mut hit = camera.hit;
         let mut result = Vec3::ZERO;
         if self.hide_emitters {
             let mut skips = 0;

@@ -13,7 +13,7 @@ pub use path::PathIntegrator;
 pub use phong::{PhongIntegrator, fresnel_dielectric, reflect, refract};
 
 use super::Sampler;
-use crate::accel::TraversalCounters;
+use crate::accel::{Hit, TraversalCounters};
 use crate::geometry::{Ray, Vec3};
 use crate::scene::{IntegratorDesc, RenderScene};
 use crate::settings::Settings;
@@ -55,12 +55,37 @@ impl std::ops::AddAssign for RayCounters {
     }
 }
 
+/// A camera ray and its closest hit in `(0, t_max)`, traced already: the renderer traces the camera rays of
+/// neighbouring samples together ([`crate::accel::Accelerator::closest_hits`], packets in the BVHs).
+#[derive(Clone, Copy, Debug)]
+pub struct TracedRay {
+    /// The ray.
+    pub ray: Ray,
+    /// The end of its interval (the far clip).
+    pub t_max: f32,
+    /// Its closest hit.
+    pub hit: Option<Hit>,
+}
+
 /// Computes the radiance arriving along a camera ray: one call per camera sample, the extension point of the
 /// renderer (one dynamic call per sample; everything inside is monomorphic).
 pub trait Integrator: Sync {
-    /// Radiance (linear RGB) arriving along `ray` from distances up to `t_max` (the far clip), drawing its
-    /// random numbers from `sampler`.
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, sampler: &mut Sampler, c: &mut RayCounters) -> Vec3;
+    /// Radiance (linear RGB) arriving along the camera ray of `camera`, whose first hit is traced already,
+    /// drawing its random numbers from `sampler`.
+    fn radiance_traced(
+        &self,
+        scene: &RenderScene,
+        camera: &TracedRay,
+        sampler: &mut Sampler,
+        c: &mut RayCounters,
+    ) -> Vec3;
+
+    /// Radiance (linear RGB) arriving along `ray` from distances up to `t_max` (the far clip): traces its first
+    /// hit, then [`Integrator::radiance_traced`].
+    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, sampler: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+        let hit = scene.accel.closest_hit(&scene.geometry, ray, 0.0, t_max, &mut c.traversal);
+        self.radiance_traced(scene, &TracedRay { ray: *ray, t_max, hit }, sampler, c)
+    }
 
     /// True for the report's integrator, which keeps the report's stratified pixel pattern and random stream
     /// (so its images do not change).

@@ -13,9 +13,9 @@
 //! path with probability `min(max(throughput) η², 0.95)` from `rr_depth` on.
 
 use super::shading::{Frame, emitted, mis_weight, sample_light};
-use super::{Integrator, RayCounters};
+use super::{Integrator, RayCounters, TracedRay};
 use crate::bsdf::Lobes;
-use crate::geometry::{Ray, Vec3};
+use crate::geometry::Vec3;
 use crate::light::NO_LIGHT;
 use crate::render::Sampler;
 use crate::scene::RenderScene;
@@ -43,13 +43,19 @@ impl PathIntegrator {
 }
 
 impl Integrator for PathIntegrator {
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, sampler: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+    fn radiance_traced(
+        &self,
+        scene: &RenderScene,
+        camera: &TracedRay,
+        sampler: &mut Sampler,
+        c: &mut RayCounters,
+    ) -> Vec3 {
         if self.max_depth == 0 {
             return Vec3::ZERO;
         }
         let lights = &scene.lights;
-        let mut ray = *ray;
-        let mut t_max = t_max;
+        let mut ray = camera.ray;
+        let mut next = camera.hit;
         let mut throughput = Vec3::ONE;
         let mut result = Vec3::ZERO;
         let mut eta = 1.0f32;
@@ -60,25 +66,24 @@ impl Integrator for PathIntegrator {
         let mut prev_p = ray.origin;
         let mut prev_pdf = 1.0f32;
         let mut prev_delta = true;
-        loop {
-            let mut hit = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, t_max, &mut c.traversal);
-            if self.hide_emitters && depth == 0 {
-                let mut skips = 0;
-                while let Some(h) = hit {
-                    let si = scene.geometry.interaction(&ray, &h);
-                    if si.light == NO_LIGHT || skips == MAX_EMITTER_SKIPS {
-                        break;
-                    }
-                    skips += 1;
-                    ray = si.spawn_ray(ray.dir);
-                    t_max = f32::INFINITY;
-                    hit = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, t_max, &mut c.traversal);
+        if self.hide_emitters {
+            // The camera ray passes through emitters.
+            let mut skips = 0;
+            while let Some(h) = next {
+                let si = scene.geometry.interaction(&ray, &h);
+                if si.light == NO_LIGHT || skips == MAX_EMITTER_SKIPS {
+                    break;
                 }
+                skips += 1;
+                ray = si.spawn_ray(ray.dir);
+                next = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, f32::INFINITY, &mut c.traversal);
             }
+        }
+        loop {
             // Unit already: camera rays are normalised, and BSDF-sampled directions are unit in an orthonormal
             // frame.
             let dir = ray.dir;
-            let Some(hit) = hit else {
+            let Some(hit) = next else {
                 // The ray escaped: the environment's radiance.
                 if !lights.environment.is_empty() {
                     let l = lights.environment_radiance(dir);
@@ -110,7 +115,6 @@ impl Integrator for PathIntegrator {
             let Some(bs) = bsdf.sample(wi, u1, u2) else { break };
             let wo = frame.to_world(bs.wo);
             ray = si.spawn_ray(wo);
-            t_max = f32::INFINITY;
             c.bsdf += 1;
             throughput *= bs.weight;
             eta *= bs.eta;
@@ -130,6 +134,7 @@ impl Integrator for PathIntegrator {
                 }
                 throughput /= q;
             }
+            next = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, f32::INFINITY, &mut c.traversal);
         }
         if valid { result } else { Vec3::ZERO }
     }

@@ -3,7 +3,8 @@
 //! `k_s (n·l) (r·v)^m` scaled by the light's irradiance — shadow rays, and recursive mirror reflection and
 //! Fresnel-weighted refraction up to the maximum depth (the report's eqs. 6–9).
 
-use super::{Integrator, RayCounters};
+use super::{Integrator, RayCounters, TracedRay};
+use crate::accel::{Hit, RayQuery};
 use crate::geometry::{Ray, Sphere, Vec3};
 use crate::render::{Rng, Sampler};
 use crate::scene::phong::{PhongKind, PhongMaterial};
@@ -79,9 +80,10 @@ impl Tree<'_> {
 }
 
 impl Integrator for PhongIntegrator {
-    fn radiance(&self, scene: &RenderScene, ray: &Ray, _t_max: f32, s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+    /// The report's camera rays have no far clip: the renderer traces them on `(0, ∞)`.
+    fn radiance_traced(&self, scene: &RenderScene, camera: &TracedRay, s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
         let mut tree = Tree { rng: s.rng(), budget: RAY_TREE_BUDGET };
-        self.trace(scene, ray, 1, 1.0, &mut tree, c)
+        self.shade(scene, &camera.ray, camera.hit, 1, 1.0, &mut tree, c)
     }
 
     fn report_pattern(&self) -> bool {
@@ -111,7 +113,23 @@ impl PhongIntegrator {
         tree: &mut Tree,
         c: &mut RayCounters,
     ) -> Vec3 {
-        let Some(hit) = scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal) else {
+        let hit = scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal);
+        self.shade(scene, ray, hit, depth, weight, tree, c)
+    }
+
+    /// Radiance along `ray`, whose closest hit is `hit`, at recursion `depth` (see [`PhongIntegrator::trace`]).
+    #[allow(clippy::too_many_arguments)]
+    fn shade(
+        &self,
+        scene: &RenderScene,
+        ray: &Ray,
+        hit: Option<Hit>,
+        depth: u32,
+        weight: f32,
+        tree: &mut Tree,
+        c: &mut RayCounters,
+    ) -> Vec3 {
+        let Some(hit) = hit else {
             return scene.background;
         };
         let sp = scene.geometry.surface(ray, &hit);
@@ -242,6 +260,13 @@ impl PhongIntegrator {
         let n = sp.shading_normal;
         let count = self.light_samples;
         let mut acc = Vec3::ZERO;
+        // The shadow rays go to the structure together (one origin, directions within the light's cone: a
+        // packet for the BVHs), and their contributions are summed in sample order as they pass.
+        let blank = RayQuery { ray: Ray::new(origin, w), t_min: 0.0, t_max: 0.0 };
+        let mut queries = [blank; SHADOW_GROUP];
+        let mut lit = [(Vec3::ZERO, 0.0f32); SHADOW_GROUP];
+        let mut blocked = [false; SHADOW_GROUP];
+        let mut pending = 0;
         for k in 0..count {
             let (u1, u2) = crate::render::stratified_offset(k, count, rng.next_f32(), rng.next_f32());
             let cos_t = 1.0 - u1 * (1.0 - cos_max);
@@ -258,12 +283,41 @@ impl PhongIntegrator {
             };
             c.shadow += 1;
             // Stop just short of the light itself, which is part of the scene.
-            if scene.accel.any_hit(&scene.geometry, &ray, 0.0, t_light * (1.0 - 1e-4), &mut c.traversal) {
-                continue;
+            queries[pending] = RayQuery { ray, t_min: 0.0, t_max: t_light * (1.0 - 1e-4) };
+            lit[pending] = (l, n_dot_l);
+            pending += 1;
+            if pending == SHADOW_GROUP {
+                add_unblocked(&mut acc, scene, &queries, &lit, &mut blocked, phong, c);
+                pending = 0;
             }
-            acc += phong(l, n_dot_l);
         }
+        add_unblocked(&mut acc, scene, &queries[..pending], &lit[..pending], &mut blocked[..pending], phong, c);
         let solid_angle = 2.0 * PI * (1.0 - cos_max);
         acc * (solid_angle / count as f32)
+    }
+}
+
+/// Shadow rays traced together ([`crate::accel::Accelerator::any_hits`]): one spherical light's samples at a
+/// shading point, which share their origin.
+const SHADOW_GROUP: usize = 16;
+
+/// Adds to `acc`, in order, `phong(l, n·l)` for the light samples `lit` whose shadow rays `queries` nothing
+/// blocks.
+#[allow(clippy::too_many_arguments)]
+fn add_unblocked(
+    acc: &mut Vec3,
+    scene: &RenderScene,
+    queries: &[RayQuery],
+    lit: &[(Vec3, f32)],
+    blocked: &mut [bool],
+    phong: &dyn Fn(Vec3, f32) -> Vec3,
+    c: &mut RayCounters,
+) {
+    if queries.is_empty() {
+        return;
+    }
+    scene.accel.any_hits(&scene.geometry, queries, blocked, &mut c.traversal);
+    for (&(l, n_dot_l), _) in lit.iter().zip(blocked.iter()).filter(|(_, b)| !**b) {
+        *acc += phong(l, n_dot_l);
     }
 }

@@ -1,0 +1,325 @@
+//! Packet traversal: up to [`PACKET`] coherent rays (camera rays of neighbouring pixels, shadow rays towards
+//! one light) through the tree together. Interior nodes are tested once for the whole packet, with the
+//! conservative interval test of `packet_slab.rs` (Boulos et al. 2006); only where a node has leaf children does
+//! each ray take its own exact slab test, and then its own primitive tests, as the single-ray traversal would.
+//! The packet's interval ends at the farthest of its rays' best distances.
+//!
+//! The answers are the single-ray traversal's exactly: the packet test never culls a box one of its rays would
+//! enter, every ray tests the leaves it enters itself, and ties are settled by [`Nearest`]'s rule whatever the
+//! order. Packets the interval test cannot bound (direction signs differing within the packet, a zero or
+//! non-normal reciprocal, a negative `t_min`), trees whose root is a leaf, and any-hit queries from several
+//! origins over primitives not tested in batches are traced ray by ray.
+
+use super::traverse::{NodeTest, Sse, slot};
+use super::*;
+pub(crate) use crate::accel::packet_slab::PACKET;
+use crate::accel::packet_slab::{PacketRays, PacketSlab, PerRay};
+use crate::accel::simd::{self, SimdPath};
+use crate::accel::slab::WideRay;
+use crate::accel::{Nearest, RayQuery};
+use std::mem::MaybeUninit;
+
+impl Bvh {
+    /// The queries `queries` (`ANY`: any hit, else the closest) in packets of [`PACKET`], on the SIMD path
+    /// [`simd::active`] chooses; `out[i]` is the answer to `queries[i]` (for any-hit queries, `Some` when there
+    /// is a hit).
+    pub(super) fn packets<P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        queries: &[RayQuery],
+        out: &mut [Option<Hit>],
+        c: &mut TraversalCounters,
+    ) {
+        match simd::active() {
+            // SAFETY: `simd::active` returns only paths the processor supports.
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx2 => unsafe { self.packets_avx2::<P, ANY>(prims, queries, out, c) },
+            #[cfg(target_arch = "x86_64")]
+            SimdPath::Avx512 => unsafe { self.packets_avx512::<P, ANY>(prims, queries, out, c) },
+            _ => self.packets_baseline::<P, ANY>(prims, queries, out, c),
+        }
+    }
+
+    #[inline(never)]
+    fn packets_baseline<P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        queries: &[RayQuery],
+        out: &mut [Option<Hit>],
+        c: &mut TraversalCounters,
+    ) {
+        self.packets_with::<Sse, P, ANY>(prims, queries, out, c);
+    }
+
+    /// # Safety
+    /// The processor must support [`SimdPath::Avx2`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt")]
+    unsafe fn packets_avx2<P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        queries: &[RayQuery],
+        out: &mut [Option<Hit>],
+        c: &mut TraversalCounters,
+    ) {
+        self.packets_with::<super::traverse::Avx, P, ANY>(prims, queries, out, c);
+    }
+
+    /// # Safety
+    /// The processor must support [`SimdPath::Avx512`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,avx512f,avx512vl")]
+    unsafe fn packets_avx512<P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        queries: &[RayQuery],
+        out: &mut [Option<Hit>],
+        c: &mut TraversalCounters,
+    ) {
+        self.packets_with::<super::traverse::Avx, P, ANY>(prims, queries, out, c);
+    }
+
+    /// Each packet through [`Bvh::traverse_packet`] when the interval test can bound it, else ray by ray.
+    #[inline(always)]
+    fn packets_with<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        queries: &[RayQuery],
+        out: &mut [Option<Hit>],
+        c: &mut TraversalCounters,
+    ) {
+        let batch = self.identity_ids && prims.batches_leaves();
+        let root = self.nodes.root.filter(|r| r.count == 0);
+        for (qs, os) in queries.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            let slab = match root {
+                Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) => {
+                    PacketSlab::new(qs.iter().map(|q| &q.ray))
+                }
+                _ => None,
+            };
+            // Any-hit queries over primitives tested one at a time (spheres), from different origins (the
+            // shadow rays of neighbouring hit points), are faster ray by ray: their rays stop early and
+            // cheaply, and the packet's looser bound costs more leaf tests than it shares (BENCHMARKS.md,
+            // "Packets").
+            let slab = slab.filter(|s| !ANY || batch || s.one_origin);
+            match (root, slab) {
+                (Some(root), Some(slab)) => {
+                    let packet = K::packet(&slab);
+                    if batch {
+                        self.traverse_packet::<K, P, ANY, true>(prims, root.first, qs, &packet, os, c);
+                    } else {
+                        self.traverse_packet::<K, P, ANY, false>(prims, root.first, qs, &packet, os, c);
+                    }
+                }
+                _ => {
+                    for (q, o) in qs.iter().zip(os.iter_mut()) {
+                        *o = self.query_with::<K, P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The packet loop (`2..=PACKET` queries with non-negative `t_min`, from the wide node `root`): the hit
+    /// interior children of a node are visited nearest first by their entry bound (the others pushed, skipped on
+    /// pop once every ray's best is nearer), and each leaf child the packet enters takes the exact box test of
+    /// every active ray at once (`PacketRays`); then each ray tests the primitives of the leaves it enters, in
+    /// one batch with `BATCH` (see `traverse.rs`), else nearest first. Any-hit queries retire a ray at its first
+    /// hit, and the packet when all are retired.
+    #[inline(always)]
+    fn traverse_packet<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool, const BATCH: bool>(
+        &self,
+        prims: &P,
+        root: u32,
+        qs: &[RayQuery],
+        packet: &K::Packet,
+        out: &mut [Option<Hit>],
+        c: &mut TraversalCounters,
+    ) {
+        let wide = &self.nodes.wide[..];
+        let n = qs.len().min(PACKET);
+        let mut best = [Nearest::new(f32::INFINITY); PACKET];
+        let (mut t_far, mut t_near) = (f32::NEG_INFINITY, f32::INFINITY);
+        for i in 0..n {
+            best[i] = Nearest::new(qs[i].t_max);
+            t_far = t_far.max(qs[i].t_max);
+            t_near = t_near.min(qs[i].t_min);
+        }
+        let mut rays = PacketRays::new(qs);
+        // Per leaf slot, the rays entering it and (for the nearest-first order) their entry distances.
+        let mut entered = [0u32; WIDTH];
+        let mut enter = [PerRay([0.0; PACKET]); WIDTH];
+        let mut active = u32::MAX >> (32 - n);
+        let t_lo = K::splat::<false>(t_near, false);
+        let mut t_hi = K::splat::<false>(t_far, true);
+        let mut t_pop = WideRay::pop_limit::<false>(t_far);
+        let mut stack = [const { MaybeUninit::<(u32, f32)>::uninit() }; WIDTH * MAX_DEPTH];
+        let mut sp = 0usize;
+        let mut node = root;
+        let (mut visited, mut tests) = (0u64, 0u64);
+        'visit: loop {
+            let nd = &wide[node as usize];
+            visited += WIDTH as u64;
+            let (mut mask, d) = K::test_packet(packet, nd, t_lo, t_hi);
+            let leaves = mask & K::leaves(nd);
+            if leaves != 0 {
+                mask &= !leaves;
+                // Each leaf against every ray, then each ray's leaves.
+                let mut union = 0u32;
+                let mut m = leaves;
+                while m != 0 {
+                    let k = slot(m);
+                    m &= m - 1;
+                    // SAFETY: `K::Lanes` is the lanes type of the SIMD path whose entry point runs this
+                    // traversal, chosen only where the processor has it.
+                    entered[k] = unsafe { rays.test::<K::Lanes>(&nd.planes, k, &mut enter[k]) } & active;
+                    union |= entered[k];
+                    visited += u64::from(active.count_ones());
+                }
+                while union != 0 {
+                    let i = union.trailing_zeros() as usize % PACKET;
+                    union &= union - 1;
+                    let (mut mine, mut di) = (0u32, [0f32; WIDTH]);
+                    let mut m = leaves;
+                    while m != 0 {
+                        let k = slot(m);
+                        m &= m - 1;
+                        mine |= (entered[k] >> i & 1) << k;
+                        di[k] = enter[k].0[i];
+                    }
+                    let q = &qs[i];
+                    let taken = if BATCH {
+                        let (count, taken) =
+                            self.test_leaves::<K, P, ANY>(prims, nd, mine, &q.ray, q.t_min, &mut best[i]);
+                        tests += count;
+                        taken
+                    } else {
+                        self.test_nearest::<P, ANY>(prims, nd, mine, &di, q, &mut best[i], &mut tests)
+                    };
+                    if taken {
+                        if ANY {
+                            active &= !(1 << i);
+                            rays.t_hi.0[i] = f32::NEG_INFINITY;
+                        } else {
+                            rays.t_hi.0[i] = WideRay::limit::<false>(best[i].t).x;
+                        }
+                    }
+                }
+                if ANY && active == 0 {
+                    break;
+                }
+                let far = farthest(&best, active);
+                if far < t_far {
+                    t_far = far;
+                    t_hi = K::splat::<false>(t_far, true);
+                    t_pop = WideRay::pop_limit::<false>(t_far);
+                    let mut m = mask;
+                    while m != 0 {
+                        let k = slot(m);
+                        m &= m - 1;
+                        if d[k] > t_pop {
+                            mask &= !(1 << k);
+                        }
+                    }
+                }
+            }
+            if mask != 0 {
+                let k = slot(mask);
+                mask &= mask - 1;
+                let mut near = (nd.first[k], d[k]);
+                if mask != 0 {
+                    // The rays are finite with normal reciprocals, so the tree's depth bounds the stack; the
+                    // check spares the writes their bounds checks.
+                    if sp + WIDTH > stack.len() {
+                        break;
+                    }
+                    let base = sp;
+                    while mask != 0 {
+                        let k = slot(mask);
+                        mask &= mask - 1;
+                        let mut entry = (nd.first[k], d[k]);
+                        if ANY || entry.1 <= near.1 {
+                            std::mem::swap(&mut entry, &mut near);
+                        }
+                        let mut j = sp;
+                        if !ANY {
+                            // SAFETY: entries base..sp were written above.
+                            while j > base && unsafe { stack[j - 1].assume_init().1 } < entry.1 {
+                                stack[j] = stack[j - 1];
+                                j -= 1;
+                            }
+                        }
+                        stack[j].write(entry);
+                        sp += 1;
+                    }
+                }
+                node = near.0;
+                continue;
+            }
+            while sp > 0 {
+                sp -= 1;
+                // SAFETY: entries below `sp` were written by the pushes above before `sp` was raised past them.
+                let (f, t_enter) = unsafe { stack[sp].assume_init() };
+                if t_enter <= t_pop {
+                    node = f;
+                    continue 'visit;
+                }
+            }
+            break;
+        }
+        c.nodes_visited += visited;
+        c.intersection_tests += tests;
+        for (o, b) in out.iter_mut().zip(&best[..n]) {
+            *o = b.hit();
+        }
+    }
+
+    /// Tests the leaf children of `n` in `leaves` for one ray, nearest first by its entry distances `d`,
+    /// stopping at the first leaf entered beyond its best distance; returns whether a hit was taken.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn test_nearest<P: PrimitiveSet + ?Sized, const ANY: bool>(
+        &self,
+        prims: &P,
+        n: &WideNode,
+        mut leaves: u32,
+        d: &[f32; WIDTH],
+        q: &RayQuery,
+        best: &mut Nearest,
+        tests: &mut u64,
+    ) -> bool {
+        let mut taken = false;
+        while leaves != 0 {
+            let mut k = slot(leaves);
+            let mut rest = leaves & (leaves - 1);
+            while rest != 0 {
+                let j = slot(rest);
+                rest &= rest - 1;
+                if d[j] < d[k] {
+                    k = j;
+                }
+            }
+            leaves &= !(1 << k);
+            if d[k] > WideRay::pop_limit::<false>(best.t) {
+                break;
+            }
+            *tests += u64::from(n.count[k]);
+            taken |= self.test_each::<P, ANY>(prims, n.first[k], n.count[k], &q.ray, q.t_min, best);
+            if ANY && taken {
+                return true;
+            }
+        }
+        taken
+    }
+}
+
+/// The farthest best distance among the rays in `active`.
+#[inline(always)]
+fn farthest(best: &[Nearest; PACKET], mut active: u32) -> f32 {
+    let mut far = f32::NEG_INFINITY;
+    while active != 0 {
+        far = far.max(best[active.trailing_zeros() as usize % PACKET].t);
+        active &= active - 1;
+    }
+    far
+}
