@@ -199,21 +199,27 @@ fn packet_of(ray: &Ray, intervals: &[(f32, f32)]) -> Vec<RayQuery> {
         .collect()
 }
 
-/// The queries of [`packet_of`] each ray, through the structure's group queries, against brute force ray by ray.
+/// The queries of [`packet_of`] each ray, with the intervals that start at or after the origin (packets of
+/// rays with a negative `t_min` are traced ray by ray), through the structure's group queries, against brute
+/// force ray by ray. Packets traced together (their traversal work not the sum of their rays' alone) are counted
+/// in [`PACKETS`].
 fn compare_packets(sub: &Subject, rays: &[(Ray, RaySpec)], span: f32) -> Result<(), String> {
     let mut c = TraversalCounters::default();
     for (ray, spec) in rays {
-        let iv = intervals(&sub.reference, &sub.g, ray, span, spec);
+        let iv: Vec<_> =
+            intervals(&sub.reference, &sub.g, ray, span, spec).into_iter().filter(|iv| iv.0 >= 0.0).collect();
         if iv.is_empty() {
             continue;
         }
         let queries = packet_of(ray, &iv);
         let mut closest = vec![None; queries.len()];
         let mut any = vec![false; queries.len()];
-        sub.accel.closest_hits(&sub.g, &queries, &mut closest, &mut c);
+        let (mut together, mut alone) = (TraversalCounters::default(), TraversalCounters::default());
+        sub.accel.closest_hits(&sub.g, &queries, &mut closest, &mut together);
         sub.accel.any_hits(&sub.g, &queries, &mut any, &mut c);
         for (q, (got, hit)) in queries.iter().zip(closest.iter().zip(&any)) {
             let want = sub.reference.closest_hit(&sub.g, &q.ray, q.t_min, q.t_max, &mut c);
+            sub.accel.closest_hit(&sub.g, &q.ray, q.t_min, q.t_max, &mut alone);
             let describe = || {
                 format!(
                     "origin {:?} dir {:?} (bits {:?} / {:?}), interval ({:e}, {:e})",
@@ -234,8 +240,16 @@ fn compare_packets(sub: &Subject, rays: &[(Ray, RaySpec)], span: f32) -> Result<
             }
             QUERIES.fetch_add(2, Ordering::Relaxed);
         }
+        if together != alone {
+            PACKETS.set(PACKETS.get() + 1);
+        }
     }
     Ok(())
+}
+
+thread_local! {
+    /// Packets of [`compare_packets`] the structures traced together, on this test's thread.
+    static PACKETS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
 /// The planes rays are laid in: the kd-tree's splits and the grid's cell planes (default parameters).
@@ -330,7 +344,7 @@ fn run<S: Strategy<Value = Case>>(
     default_cases: u32,
     strategy: S,
     configs: impl Fn(&Case) -> Vec<(&'static str, Vec<String>)>,
-) {
+) -> u64 {
     let cases = std::env::var("RAYLAB_ACCEL_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default_cases);
     let seed: u64 = std::env::var("RAYLAB_ACCEL_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(13);
     let mut key = [0u8; 32];
@@ -339,12 +353,17 @@ fn run<S: Strategy<Value = Case>>(
     key[8..8 + tag.len()].copy_from_slice(tag);
     let config = Config { cases, failure_persistence: None, ..Config::default() };
     let mut runner = TestRunner::new_with_rng(config, TestRng::from_seed(RngAlgorithm::ChaCha, &key));
-    let before = QUERIES.load(Ordering::Relaxed);
+    let (before, packets) = (QUERIES.load(Ordering::Relaxed), PACKETS.get());
     let result = runner.run(&strategy, |c| check_case(&c, &configs(&c)).map_err(TestCaseError::fail));
-    eprintln!("{name}: {cases} cases, {} queries compared", QUERIES.load(Ordering::Relaxed) - before);
+    let packets = PACKETS.get() - packets;
+    eprintln!(
+        "{name}: {cases} cases, {} queries compared, {packets} packets traced together",
+        QUERIES.load(Ordering::Relaxed) - before
+    );
     if let Err(e) = result {
         panic!("{name}: {e}");
     }
+    packets
 }
 
 /// Defaults of every structure, plus one variation of each structure's parameters, picked by the case.
@@ -363,7 +382,8 @@ fn rotating_configs(seed: u64) -> Vec<(&'static str, Vec<String>)> {
 /// The configurations rotate with the case's seed, so a failure shrinks with the configuration it needs.
 #[test]
 fn adversarial_scenes_and_rays_agree_with_brute_force() {
-    run("adversarial_scenes_and_rays_agree_with_brute_force", 48, case(), |c| rotating_configs(c.seed));
+    let packets = run("adversarial_scenes_and_rays_agree_with_brute_force", 48, case(), |c| rotating_configs(c.seed));
+    assert!(packets > 0, "no packet was traced as one");
 }
 
 /// The structures with SIMD paths (the BVHs) on the same adversarial cases under every path this processor has.
@@ -375,7 +395,7 @@ fn every_simd_path_agrees_with_brute_force() {
     for path in accel::simd::available() {
         accel::simd::force(path).unwrap();
         eprintln!("SIMD path {}", path.name());
-        run("every_simd_path_agrees_with_brute_force", 24, case(), |c| {
+        let packets = run("every_simd_path_agrees_with_brute_force", 24, case(), |c| {
             let mut v: Vec<_> = configs.iter().filter(|(_, p)| p.is_empty()).cloned().collect();
             let varied: Vec<_> = configs.iter().filter(|(_, p)| !p.is_empty()).collect();
             if !varied.is_empty() {
@@ -383,6 +403,7 @@ fn every_simd_path_agrees_with_brute_force() {
             }
             v
         });
+        assert!(packets > 0, "{}: no packet was traced as one", path.name());
     }
 }
 

@@ -22,7 +22,9 @@
 use super::bvh::{
     Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, add_root_child, join_wide,
 };
-use super::{AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, TraversalCounters};
+use super::{
+    AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, RayQuery, TraversalCounters,
+};
 use crate::geometry::{Aabb, Ray, Vec3};
 use rayon::prelude::*;
 
@@ -375,6 +377,14 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for Lbvh {
 
     fn any_hit(&self, prims: &P, ray: &Ray, t_min: f32, t_max: f32, c: &mut TraversalCounters) -> bool {
         self.bvh.any_hit(prims, ray, t_min, t_max, c)
+    }
+
+    fn closest_hits(&self, prims: &P, queries: &[RayQuery], out: &mut [Option<Hit>], c: &mut TraversalCounters) {
+        self.bvh.closest_hits(prims, queries, out, c)
+    }
+
+    fn any_hits(&self, prims: &P, queries: &[RayQuery], out: &mut [bool], c: &mut TraversalCounters) {
+        self.bvh.any_hits(prims, queries, out, c)
     }
 
     fn stats(&self) -> AccelStats {

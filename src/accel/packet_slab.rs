@@ -13,10 +13,10 @@
 //!   leaves with (scaled by `1 + T_SLACK`, each rounded as it rounds them): an upper bound of every ray's exit.
 //!
 //! `max` and `min` are monotone too, so the packet's entry is at most each ray's and its exit at least each
-//! ray's: a box one ray enters, the packet enters. This needs every reciprocal finite and normal and of one
-//! sign per axis across the packet (no NaN slab parameters, no interval straddling zero), and non-negative
-//! `t_min` (the single-ray test's unsigned form); [`PacketSlab::new`] refuses other packets, which are traced
-//! ray by ray.
+//! ray's: a box one ray enters, the packet enters. This needs every reciprocal finite and normal, and finite
+//! once scaled for the far planes, and of one sign per axis across the packet (no NaN slab parameters, no
+//! interval straddling zero), and non-negative `t_min` (the single-ray test's unsigned form);
+//! [`PacketSlab::new`] refuses other packets, which are traced ray by ray.
 
 use crate::accel::RayQuery;
 use crate::accel::bvh::{GROUPS, LANES, Plane8};
@@ -99,11 +99,12 @@ impl PacketRays {
             unsafe {
                 let e = slab::<L>(n[2], &self.o[2], &self.inv[2], at).max(
                     slab::<L>(n[1], &self.o[1], &self.inv[1], at)
-                        .max(slab::<L>(n[0], &self.o[0], &self.inv[0], at).max(L::load(&self.t_lo.0[at]))),
+                        .max(slab::<L>(n[0], &self.o[0], &self.inv[0], at).max(L::load(self.t_lo.0.as_ptr().add(at)))),
                 );
                 let x = slab::<L>(f[2], &self.o[2], &self.inv_far[2], at).min(
-                    slab::<L>(f[1], &self.o[1], &self.inv_far[1], at)
-                        .min(slab::<L>(f[0], &self.o[0], &self.inv_far[0], at).min(L::load(&self.t_hi.0[at]))),
+                    slab::<L>(f[1], &self.o[1], &self.inv_far[1], at).min(
+                        slab::<L>(f[0], &self.o[0], &self.inv_far[0], at).min(L::load(self.t_hi.0.as_ptr().add(at))),
+                    ),
                 );
                 mask |= e.le(x).bits() << at;
                 e.store(&mut enter.0[at..]);
@@ -120,7 +121,7 @@ impl PacketRays {
 #[inline(always)]
 unsafe fn slab<L: Lanes>(q: f32, o: &PerRay, r: &PerRay, at: usize) -> L {
     // SAFETY: the caller's.
-    unsafe { L::splat(q).sub(L::load(&o.0[at])).mul(L::load(&r.0[at])) }
+    unsafe { L::splat(q).sub(L::load(o.0.as_ptr().add(at))).mul(L::load(r.0.as_ptr().add(at))) }
 }
 
 /// Interval constants of a packet of rays for the four-box test.
@@ -160,12 +161,14 @@ impl PacketSlab {
             (o_lo, o_hi) = (o_lo.min(r.origin), o_hi.max(r.origin));
             (inv_lo, inv_hi) = (inv_lo.min(r.inv_dir), inv_hi.max(r.inv_dir));
         }
-        if !usable {
-            return None;
-        }
-        // Rounding is monotone, so the scaled reciprocals' extremes are the extremes' scaled.
+        // Rounding is monotone, so the scaled reciprocals' extremes are the extremes' scaled. A reciprocal within
+        // `T_SLACK` of the largest float scales to infinity, where an origin on a far plane would give the
+        // single-ray test a NaN exit: such packets go ray by ray too.
         let far_scale = 1.0 + T_SLACK;
         let (far_lo, far_hi) = (inv_lo * far_scale, inv_hi * far_scale);
+        if !usable || !(far_lo.is_finite() && far_hi.is_finite()) {
+            return None;
+        }
         let neg = [0, 1, 2].map(|a| signs & 1 << a != 0);
         let pick = |lo: Vec3, hi: Vec3, a: usize, low: bool| Vec4::splat(if low { lo[a] } else { hi[a] });
         Some(PacketSlab {

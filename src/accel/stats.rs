@@ -27,8 +27,9 @@ pub struct AccelStats {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct TraversalCounters {
     /// Nodes (or cells) visited: for the BVHs, child boxes tested (eight per wide node, including its unused
-    /// slots; the root's own box is tested only when the root is a leaf); for the kd-tree, nodes entered; for the
-    /// grid, cells stepped through.
+    /// slots; the root's own box is tested only when the root is a leaf), a packet's test of a node counting its
+    /// eight boxes once for all the packet's rays, and its leaf boxes once per ray tested against them; for the
+    /// kd-tree, nodes entered; for the grid, cells stepped through.
     pub nodes_visited: u64,
     /// Primitive intersection tests the structure asked for (including the test of the primitive a ray
     /// leaves, [`crate::geometry::Ray::leaves_prim`], which the primitive set answers without computing).

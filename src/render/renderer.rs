@@ -136,7 +136,7 @@ pub fn render(
             for i in 0..n {
                 let (px, py) = group.positions[i];
                 let q = &group.queries[i];
-                let traced = TracedRay { ray: q.ray, t_max: q.t_max, hit: group.hits[i] };
+                let traced = TracedRay { ray: q.ray, hit: group.hits[i] };
                 let value = integrator.radiance_traced(scene, &traced, &mut group.samplers[i], c);
                 if !value.is_finite() {
                     bad += 1;

@@ -10,7 +10,7 @@
 //! non-normal reciprocal, a negative `t_min`), trees whose root is a leaf, and any-hit queries from several
 //! origins over primitives not tested in batches are traced ray by ray.
 
-use super::traverse::{NodeTest, Sse, slot};
+use super::traverse::{NodeTest, Sse, push_hit_children, slot};
 use super::*;
 pub(crate) use crate::accel::packet_slab::PACKET;
 use crate::accel::packet_slab::{PacketRays, PacketSlab, PerRay};
@@ -138,18 +138,19 @@ impl Bvh {
     ) {
         let wide = &self.nodes.wide[..];
         let n = qs.len().min(PACKET);
-        let mut best = [Nearest::new(f32::INFINITY); PACKET];
+        let mut state = PacketState {
+            best: [Nearest::new(f32::INFINITY); PACKET],
+            rays: PacketRays::new(qs),
+            active: u32::MAX >> (32 - n),
+            entered: [0; WIDTH],
+            enter: [PerRay([0.0; PACKET]); WIDTH],
+        };
         let (mut t_far, mut t_near) = (f32::NEG_INFINITY, f32::INFINITY);
         for i in 0..n {
-            best[i] = Nearest::new(qs[i].t_max);
+            state.best[i] = Nearest::new(qs[i].t_max);
             t_far = t_far.max(qs[i].t_max);
             t_near = t_near.min(qs[i].t_min);
         }
-        let mut rays = PacketRays::new(qs);
-        // Per leaf slot, the rays entering it and (for the nearest-first order) their entry distances.
-        let mut entered = [0u32; WIDTH];
-        let mut enter = [PerRay([0.0; PACKET]); WIDTH];
-        let mut active = u32::MAX >> (32 - n);
         let t_lo = K::splat::<false>(t_near, false);
         let mut t_hi = K::splat::<false>(t_far, true);
         let mut t_pop = WideRay::pop_limit::<false>(t_far);
@@ -164,55 +165,17 @@ impl Bvh {
             let leaves = mask & K::leaves(nd);
             if leaves != 0 {
                 mask &= !leaves;
-                // Each leaf against every ray, then each ray's leaves.
-                let mut union = 0u32;
-                let mut m = leaves;
-                while m != 0 {
-                    let k = slot(m);
-                    m &= m - 1;
-                    // SAFETY: `K::Lanes` is the lanes type of the SIMD path whose entry point runs this
-                    // traversal, chosen only where the processor has it.
-                    entered[k] = unsafe { rays.test::<K::Lanes>(&nd.planes, k, &mut enter[k]) } & active;
-                    union |= entered[k];
-                    visited += u64::from(active.count_ones());
-                }
-                while union != 0 {
-                    let i = union.trailing_zeros() as usize % PACKET;
-                    union &= union - 1;
-                    let (mut mine, mut di) = (0u32, [0f32; WIDTH]);
-                    let mut m = leaves;
-                    while m != 0 {
-                        let k = slot(m);
-                        m &= m - 1;
-                        mine |= (entered[k] >> i & 1) << k;
-                        di[k] = enter[k].0[i];
-                    }
-                    let q = &qs[i];
-                    let taken = if BATCH {
-                        let (count, taken) =
-                            self.test_leaves::<K, P, ANY>(prims, nd, mine, &q.ray, q.t_min, &mut best[i]);
-                        tests += count;
-                        taken
-                    } else {
-                        self.test_nearest::<P, ANY>(prims, nd, mine, &di, q, &mut best[i], &mut tests)
-                    };
-                    if taken {
-                        if ANY {
-                            active &= !(1 << i);
-                            rays.t_hi.0[i] = f32::NEG_INFINITY;
-                        } else {
-                            rays.t_hi.0[i] = WideRay::limit::<false>(best[i].t).x;
-                        }
-                    }
-                }
-                if ANY && active == 0 {
+                let (v, t) = self.packet_leaves::<K, P, ANY, BATCH>(prims, nd, leaves, qs, &mut state);
+                (visited, tests) = (visited + v, tests + t);
+                if ANY && state.active == 0 {
                     break;
                 }
-                let far = farthest(&best, active);
+                let far = farthest(&state.best, state.active);
                 if far < t_far {
                     t_far = far;
                     t_hi = K::splat::<false>(t_far, true);
                     t_pop = WideRay::pop_limit::<false>(t_far);
+                    // Children entered beyond every ray's new best are not visited.
                     let mut m = mask;
                     while m != 0 {
                         let k = slot(m);
@@ -224,35 +187,11 @@ impl Bvh {
                 }
             }
             if mask != 0 {
-                let k = slot(mask);
-                mask &= mask - 1;
-                let mut near = (nd.first[k], d[k]);
-                if mask != 0 {
-                    // The rays are finite with normal reciprocals, so the tree's depth bounds the stack; the
-                    // check spares the writes their bounds checks.
-                    if sp + WIDTH > stack.len() {
-                        break;
-                    }
-                    let base = sp;
-                    while mask != 0 {
-                        let k = slot(mask);
-                        mask &= mask - 1;
-                        let mut entry = (nd.first[k], d[k]);
-                        if ANY || entry.1 <= near.1 {
-                            std::mem::swap(&mut entry, &mut near);
-                        }
-                        let mut j = sp;
-                        if !ANY {
-                            // SAFETY: entries base..sp were written above.
-                            while j > base && unsafe { stack[j - 1].assume_init().1 } < entry.1 {
-                                stack[j] = stack[j - 1];
-                                j -= 1;
-                            }
-                        }
-                        stack[j].write(entry);
-                        sp += 1;
-                    }
-                }
+                // The rays are finite with normal reciprocals, so the tree's depth bounds the stack.
+                let entry = |k: usize| (nd.first[k], d[k]);
+                let Some(near) = push_hit_children::<_, ANY>(&mut stack, &mut sp, mask, entry, |e| e.1) else {
+                    break;
+                };
                 node = near.0;
                 continue;
             }
@@ -269,9 +208,66 @@ impl Bvh {
         }
         c.nodes_visited += visited;
         c.intersection_tests += tests;
-        for (o, b) in out.iter_mut().zip(&best[..n]) {
+        for (o, b) in out.iter_mut().zip(&state.best[..n]) {
             *o = b.hit();
         }
+    }
+
+    /// The leaf children `leaves` of `nd`, for the packet's active rays: each leaf's box against every active
+    /// ray at once, then each ray's primitives in the leaves it enters (in one batch with `BATCH`, else nearest
+    /// first), its best, interval end and (any-hit queries retiring at their first hit) activity updated.
+    /// Returns the boxes and primitives tested.
+    #[inline(always)]
+    fn packet_leaves<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool, const BATCH: bool>(
+        &self,
+        prims: &P,
+        nd: &WideNode,
+        leaves: u32,
+        qs: &[RayQuery],
+        st: &mut PacketState,
+    ) -> (u64, u64) {
+        let (mut visited, mut tests) = (0u64, 0u64);
+        let mut union = 0u32;
+        let mut m = leaves;
+        while m != 0 {
+            let k = slot(m);
+            m &= m - 1;
+            // SAFETY: `K::Lanes` is the lanes type of the SIMD path whose entry point runs this traversal, chosen
+            // only where the processor has it.
+            st.entered[k] = unsafe { st.rays.test::<K::Lanes>(&nd.planes, k, &mut st.enter[k]) } & st.active;
+            union |= st.entered[k];
+            visited += u64::from(st.active.count_ones());
+        }
+        while union != 0 {
+            let i = union.trailing_zeros() as usize % PACKET;
+            union &= union - 1;
+            // The leaves ray `i` enters, and its entry distances.
+            let (mut mine, mut di) = (0u32, [0f32; WIDTH]);
+            let mut m = leaves;
+            while m != 0 {
+                let k = slot(m);
+                m &= m - 1;
+                mine |= (st.entered[k] >> i & 1) << k;
+                di[k] = st.enter[k].0[i];
+            }
+            let q = &qs[i];
+            let taken = if BATCH {
+                let (count, taken) = self.test_leaves::<K, P, ANY>(prims, nd, mine, &q.ray, q.t_min, &mut st.best[i]);
+                tests += count;
+                taken
+            } else {
+                self.test_nearest::<P, ANY>(prims, nd, mine, &di, q, &mut st.best[i], &mut tests)
+            };
+            if taken {
+                if ANY {
+                    st.active &= !(1 << i);
+                    st.rays.t_hi.0[i] = f32::NEG_INFINITY;
+                } else {
+                    st.rays.t_hi.0[i] = WideRay::limit::<false>(st.best[i].t).x;
+                }
+            }
+        }
+        (visited, tests)
     }
 
     /// Tests the leaf children of `n` in `leaves` for one ray, nearest first by its entry distances `d`,
@@ -311,6 +307,19 @@ impl Bvh {
         }
         taken
     }
+}
+
+/// The rays of a packet during its traversal.
+struct PacketState {
+    /// Each ray's best hit so far.
+    best: [Nearest; PACKET],
+    /// The rays side by side, with their interval ends.
+    rays: PacketRays,
+    /// The rays still searching (bit `i` for ray `i`).
+    active: u32,
+    /// Per leaf slot of the node at hand, the rays entering it and their entry distances.
+    entered: [u32; WIDTH],
+    enter: [PerRay; WIDTH],
 }
 
 /// The farthest best distance among the rays in `active`.

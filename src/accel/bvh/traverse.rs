@@ -91,8 +91,8 @@ impl NodeTest for Sse {
 }
 
 /// The AVX2 and AVX-512 paths: eight boxes per operation. Only the entry points compiled with those features
-/// (`query_avx2`, `query_avx512`) instantiate the traversal with it, and they run only where the processor has
-/// them ([`simd::active`]).
+/// (`query_avx2`, `query_avx512`, and the packet traversal's `packets_avx2`, `packets_avx512`) instantiate the
+/// traversals with it, and they run only where the processor has them ([`simd::active`]).
 #[cfg(target_arch = "x86_64")]
 pub(super) struct Avx;
 
@@ -169,6 +169,52 @@ impl NodeTest for Avx {
 pub(super) fn slot(mask: u32) -> usize {
     const _: () = assert!(WIDTH.is_power_of_two());
     mask.trailing_zeros() as usize & (WIDTH - 1)
+}
+
+/// Of the hit children `mask` (not empty) of a node, as entries made by `entry`, returns the one to visit next
+/// and pushes the others on `stack` above `sp`: the nearest by `key` is visited next and the others pushed
+/// farthest deepest, so they pop nearest first; any-hit queries, which need no order, visit the last and push
+/// the others in slot order. Returns `None`, pushing nothing, when the stack has no room for a node's children.
+#[inline(always)]
+pub(super) fn push_hit_children<E: Copy, const ANY: bool>(
+    stack: &mut [std::mem::MaybeUninit<E>],
+    sp: &mut usize,
+    mut mask: u32,
+    entry: impl Fn(usize) -> E,
+    key: impl Fn(&E) -> f32,
+) -> Option<E> {
+    let k = slot(mask);
+    mask &= mask - 1;
+    // The child visited next, kept in registers: only the others are pushed.
+    let mut near = entry(k);
+    if mask == 0 {
+        return Some(near);
+    }
+    // The check also spares the writes below their bounds checks.
+    if *sp + WIDTH > stack.len() {
+        return None;
+    }
+    let base = *sp;
+    while mask != 0 {
+        let k = slot(mask);
+        mask &= mask - 1;
+        let mut e = entry(k);
+        if ANY || key(&e) <= key(&near) {
+            std::mem::swap(&mut e, &mut near);
+        }
+        // Insertion by distance, descending, among this node's entries (at most `WIDTH` − 1).
+        let mut j = *sp;
+        if !ANY {
+            // SAFETY: entries base..sp were written above.
+            while j > base && key(unsafe { stack[j - 1].assume_init_ref() }) < key(&e) {
+                stack[j] = stack[j - 1];
+                j -= 1;
+            }
+        }
+        stack[j].write(e);
+        *sp += 1;
+    }
+    Some(near)
 }
 
 impl Bvh {
@@ -343,41 +389,13 @@ impl Bvh {
                     }
                 }
                 if mask != 0 {
-                    let k = slot(mask);
-                    mask &= mask - 1;
-                    // The child visited next, kept in registers: only the others are pushed.
-                    let mut near = (n.first[k], n.count[k], d[k]);
-                    if mask != 0 {
-                        // Two or more children hit: the nearest is visited next, the others pushed, farthest
-                        // deepest. A valid traversal never fills the stack (its depth bounds it); a ray with a NaN
-                        // or infinite direction, outside the supported range, would (its NaN slab parameters are
-                        // ignored, so even unused slots, linked to node 0, pass) and stops here instead. The check
-                        // also spares the writes their bounds checks.
-                        if sp + WIDTH > stack.len() {
-                            break;
-                        }
-                        let base = sp;
-                        while mask != 0 {
-                            let k = slot(mask);
-                            mask &= mask - 1;
-                            let mut entry = (n.first[k], n.count[k], d[k]);
-                            // Any-hit queries visit the last hit child (the largest) first, in slot order.
-                            if ANY || entry.2 <= near.2 {
-                                std::mem::swap(&mut entry, &mut near);
-                            }
-                            // Insertion by distance, descending, among this node's entries (at most `WIDTH` − 1).
-                            let mut j = sp;
-                            if !ANY {
-                                // SAFETY: entries base..sp were written above.
-                                while j > base && unsafe { stack[j - 1].assume_init().2 } < entry.2 {
-                                    stack[j] = stack[j - 1];
-                                    j -= 1;
-                                }
-                            }
-                            stack[j].write(entry);
-                            sp += 1;
-                        }
-                    }
+                    // A valid traversal never fills the stack (its depth bounds it); a ray with a NaN or infinite
+                    // direction, outside the supported range, would (its NaN slab parameters are ignored, so even
+                    // unused slots, linked to node 0, pass) and stops here instead.
+                    let entry = |k: usize| (n.first[k], n.count[k], d[k]);
+                    let Some(near) = push_hit_children::<_, ANY>(&mut stack, &mut sp, mask, entry, |e| e.2) else {
+                        break;
+                    };
                     (first, count) = (near.0, near.1);
                     continue;
                 }

@@ -55,14 +55,12 @@ impl std::ops::AddAssign for RayCounters {
     }
 }
 
-/// A camera ray and its closest hit in `(0, t_max)`, traced already: the renderer traces the camera rays of
+/// A camera ray and its closest hit before the far clip, traced already: the renderer traces the camera rays of
 /// neighbouring samples together ([`crate::accel::Accelerator::closest_hits`], packets in the BVHs).
 #[derive(Clone, Copy, Debug)]
 pub struct TracedRay {
     /// The ray.
     pub ray: Ray,
-    /// The end of its interval (the far clip).
-    pub t_max: f32,
     /// Its closest hit.
     pub hit: Option<Hit>,
 }
@@ -80,11 +78,11 @@ pub trait Integrator: Sync {
         c: &mut RayCounters,
     ) -> Vec3;
 
-    /// Radiance (linear RGB) arriving along `ray` from distances up to `t_max` (the far clip): traces its first
-    /// hit, then [`Integrator::radiance_traced`].
+    /// Radiance (linear RGB) arriving along `ray` from distances up to `t_max` (the far clip; the report's
+    /// camera has none, and its renders pass `∞`): traces its first hit, then [`Integrator::radiance_traced`].
     fn radiance(&self, scene: &RenderScene, ray: &Ray, t_max: f32, sampler: &mut Sampler, c: &mut RayCounters) -> Vec3 {
         let hit = scene.accel.closest_hit(&scene.geometry, ray, 0.0, t_max, &mut c.traversal);
-        self.radiance_traced(scene, &TracedRay { ray: *ray, t_max, hit }, sampler, c)
+        self.radiance_traced(scene, &TracedRay { ray: *ray, hit }, sampler, c)
     }
 
     /// True for the report's integrator, which keeps the report's stratified pixel pattern and random stream
