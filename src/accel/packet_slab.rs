@@ -166,7 +166,7 @@ impl PacketSlab {
         // single-ray test a NaN exit: such packets go ray by ray too.
         let far_scale = 1.0 + T_SLACK;
         let (far_lo, far_hi) = (inv_lo * far_scale, inv_hi * far_scale);
-        if !usable || !(far_lo.is_finite() && far_hi.is_finite()) {
+        if !(usable && far_lo.is_finite() && far_hi.is_finite()) {
             return None;
         }
         let neg = [0, 1, 2].map(|a| signs & 1 << a != 0);

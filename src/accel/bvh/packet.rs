@@ -146,10 +146,10 @@ impl Bvh {
             enter: [PerRay([0.0; PACKET]); WIDTH],
         };
         let (mut t_far, mut t_near) = (f32::NEG_INFINITY, f32::INFINITY);
-        for i in 0..n {
-            state.best[i] = Nearest::new(qs[i].t_max);
-            t_far = t_far.max(qs[i].t_max);
-            t_near = t_near.min(qs[i].t_min);
+        for (b, q) in state.best.iter_mut().zip(&qs[..n]) {
+            *b = Nearest::new(q.t_max);
+            t_far = t_far.max(q.t_max);
+            t_near = t_near.min(q.t_min);
         }
         let t_lo = K::splat::<false>(t_near, false);
         let mut t_hi = K::splat::<false>(t_far, true);
