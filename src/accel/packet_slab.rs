@@ -139,8 +139,6 @@ pub(crate) struct PacketSlab {
     inv: [[Vec4; 2]; 3],
     /// Least and greatest reciprocal for the far planes (each ray's scaled by `1 + T_SLACK`).
     inv_far: [[Vec4; 2]; 3],
-    /// Whether every ray starts at the same point (camera rays, a shading point's shadow rays to one light).
-    pub(crate) one_origin: bool,
 }
 
 impl PacketSlab {
@@ -178,7 +176,6 @@ impl PacketSlab {
             o_far: [0, 1, 2].map(|a| pick(o_lo, o_hi, a, !neg[a])),
             inv: [0, 1, 2].map(|a| [Vec4::splat(inv_lo[a]), Vec4::splat(inv_hi[a])]),
             inv_far: [0, 1, 2].map(|a| [Vec4::splat(far_lo[a]), Vec4::splat(far_hi[a])]),
-            one_origin: o_lo == o_hi,
         })
     }
 

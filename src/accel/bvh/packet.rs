@@ -91,17 +91,16 @@ impl Bvh {
         let batch = self.identity_ids && prims.batches_leaves();
         let root = self.nodes.root.filter(|r| r.count == 0);
         for (qs, os) in queries.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
+            // Any-hit queries over primitives tested one at a time (spheres) from different origins (the shadow
+            // rays of neighbouring hit points) are faster ray by ray: their rays stop early and cheaply, and the
+            // packet's looser bound costs more leaf tests than it shares (BENCHMARKS.md, "Packets").
+            let one_origin = || qs.iter().all(|q| q.ray.origin == qs[0].ray.origin);
             let slab = match root {
-                Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) => {
+                Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) && (!ANY || batch || one_origin()) => {
                     PacketSlab::new(qs.iter().map(|q| &q.ray))
                 }
                 _ => None,
             };
-            // Any-hit queries over primitives tested one at a time (spheres), from different origins (the
-            // shadow rays of neighbouring hit points), are faster ray by ray: their rays stop early and
-            // cheaply, and the packet's looser bound costs more leaf tests than it shares (BENCHMARKS.md,
-            // "Packets").
-            let slab = slab.filter(|s| !ANY || batch || s.one_origin);
             match (root, slab) {
                 (Some(root), Some(slab)) => {
                     let packet = K::packet(&slab);
@@ -112,8 +111,9 @@ impl Bvh {
                     }
                 }
                 _ => {
+                    // Through the single-ray entry points, whose code is then exactly a single query's.
                     for (q, o) in qs.iter().zip(os.iter_mut()) {
-                        *o = self.query_with::<K, P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
+                        *o = self.query::<P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
                     }
                 }
             }
