@@ -111,9 +111,8 @@ impl Bvh {
                     }
                 }
                 _ => {
-                    // Through the single-ray entry points, whose code is then exactly a single query's.
                     for (q, o) in qs.iter().zip(os.iter_mut()) {
-                        *o = self.query::<P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
+                        *o = self.query_with::<K, P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
                     }
                 }
             }
@@ -138,15 +137,11 @@ impl Bvh {
     ) {
         let wide = &self.nodes.wide[..];
         let n = qs.len().min(PACKET);
-        let mut state = PacketState {
-            best: [Nearest::new(f32::INFINITY); PACKET],
-            rays: PacketRays::new(qs),
-            active: u32::MAX >> (32 - n),
-            entered: [0; WIDTH],
-            enter: [PerRay([0.0; PACKET]); WIDTH],
-        };
+        let mut best = [Nearest::new(f32::INFINITY); PACKET];
+        let mut rays = PacketRays::new(qs);
+        let mut active = u32::MAX >> (32 - n);
         let (mut t_far, mut t_near) = (f32::NEG_INFINITY, f32::INFINITY);
-        for (b, q) in state.best.iter_mut().zip(&qs[..n]) {
+        for (b, q) in best.iter_mut().zip(&qs[..n]) {
             *b = Nearest::new(q.t_max);
             t_far = t_far.max(q.t_max);
             t_near = t_near.min(q.t_min);
@@ -165,12 +160,13 @@ impl Bvh {
             let leaves = mask & K::leaves(nd);
             if leaves != 0 {
                 mask &= !leaves;
-                let (v, t) = self.packet_leaves::<K, P, ANY, BATCH>(prims, nd, leaves, qs, &mut state);
+                let (v, t) =
+                    self.packet_leaves::<K, P, ANY, BATCH>(prims, nd, leaves, qs, &mut best, &mut rays, &mut active);
                 (visited, tests) = (visited + v, tests + t);
-                if ANY && state.active == 0 {
+                if ANY && active == 0 {
                     break;
                 }
-                let far = farthest(&state.best, state.active);
+                let far = farthest(&best, active);
                 if far < t_far {
                     t_far = far;
                     t_hi = K::splat::<false>(t_far, true);
@@ -208,15 +204,16 @@ impl Bvh {
         }
         c.nodes_visited += visited;
         c.intersection_tests += tests;
-        for (o, b) in out.iter_mut().zip(&state.best[..n]) {
+        for (o, b) in out.iter_mut().zip(&best[..n]) {
             *o = b.hit();
         }
     }
 
-    /// The leaf children `leaves` of `nd`, for the packet's active rays: each leaf's box against every active
+    /// The leaf children `leaves` of `nd`, for the packet's rays in `active`: each leaf's box against every active
     /// ray at once, then each ray's primitives in the leaves it enters (in one batch with `BATCH`, else nearest
     /// first), its best, interval end and (any-hit queries retiring at their first hit) activity updated.
     /// Returns the boxes and primitives tested.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn packet_leaves<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool, const BATCH: bool>(
         &self,
@@ -224,8 +221,13 @@ impl Bvh {
         nd: &WideNode,
         leaves: u32,
         qs: &[RayQuery],
-        st: &mut PacketState,
+        best: &mut [Nearest; PACKET],
+        rays: &mut PacketRays,
+        active: &mut u32,
     ) -> (u64, u64) {
+        // Per leaf slot, the rays entering it and their entry distances.
+        let mut entered = [0u32; WIDTH];
+        let mut enter = [PerRay([0.0; PACKET]); WIDTH];
         let (mut visited, mut tests) = (0u64, 0u64);
         let mut union = 0u32;
         let mut m = leaves;
@@ -234,9 +236,9 @@ impl Bvh {
             m &= m - 1;
             // SAFETY: `K::Lanes` is the lanes type of the SIMD path whose entry point runs this traversal, chosen
             // only where the processor has it.
-            st.entered[k] = unsafe { st.rays.test::<K::Lanes>(&nd.planes, k, &mut st.enter[k]) } & st.active;
-            union |= st.entered[k];
-            visited += u64::from(st.active.count_ones());
+            entered[k] = unsafe { rays.test::<K::Lanes>(&nd.planes, k, &mut enter[k]) } & *active;
+            union |= entered[k];
+            visited += u64::from(active.count_ones());
         }
         while union != 0 {
             let i = union.trailing_zeros() as usize % PACKET;
@@ -247,23 +249,23 @@ impl Bvh {
             while m != 0 {
                 let k = slot(m);
                 m &= m - 1;
-                mine |= (st.entered[k] >> i & 1) << k;
-                di[k] = st.enter[k].0[i];
+                mine |= (entered[k] >> i & 1) << k;
+                di[k] = enter[k].0[i];
             }
             let q = &qs[i];
             let taken = if BATCH {
-                let (count, taken) = self.test_leaves::<K, P, ANY>(prims, nd, mine, &q.ray, q.t_min, &mut st.best[i]);
+                let (count, taken) = self.test_leaves::<K, P, ANY>(prims, nd, mine, &q.ray, q.t_min, &mut best[i]);
                 tests += count;
                 taken
             } else {
-                self.test_nearest::<P, ANY>(prims, nd, mine, &di, q, &mut st.best[i], &mut tests)
+                self.test_nearest::<P, ANY>(prims, nd, mine, &di, q, &mut best[i], &mut tests)
             };
             if taken {
                 if ANY {
-                    st.active &= !(1 << i);
-                    st.rays.t_hi.0[i] = f32::NEG_INFINITY;
+                    *active &= !(1 << i);
+                    rays.t_hi.0[i] = f32::NEG_INFINITY;
                 } else {
-                    st.rays.t_hi.0[i] = WideRay::limit::<false>(st.best[i].t).x;
+                    rays.t_hi.0[i] = WideRay::limit::<false>(best[i].t).x;
                 }
             }
         }
@@ -307,19 +309,6 @@ impl Bvh {
         }
         taken
     }
-}
-
-/// The rays of a packet during its traversal.
-struct PacketState {
-    /// Each ray's best hit so far.
-    best: [Nearest; PACKET],
-    /// The rays side by side, with their interval ends.
-    rays: PacketRays,
-    /// The rays still searching (bit `i` for ray `i`).
-    active: u32,
-    /// Per leaf slot of the node at hand, the rays entering it and their entry distances.
-    entered: [u32; WIDTH],
-    enter: [PerRay; WIDTH],
 }
 
 /// The farthest best distance among the rays in `active`.
