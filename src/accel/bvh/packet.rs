@@ -112,7 +112,7 @@ impl Bvh {
                 }
                 _ => {
                     for (q, o) in qs.iter().zip(os.iter_mut()) {
-                        *o = self.query_with::<K, P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
+                        *o = self.query::<P, ANY>(prims, &q.ray, q.t_min, q.t_max, c);
                     }
                 }
             }
