@@ -209,9 +209,9 @@ pub fn trace_pass(
     Pass { seconds: start.elapsed().as_secs_f64(), hits, counters }
 }
 
-/// Rays handed to a structure at a time by a grouped pass: a few packets' worth, so that the queries are built
-/// on the stack.
-pub const GROUP: usize = 64;
+/// Rays handed to a structure at a time by a grouped pass: one packet's worth, built on the stack (larger groups
+/// measured slower: BENCHMARKS.md, "Packets").
+pub const GROUP: usize = 16;
 
 /// The rays `rs` through the group queries, [`GROUP`] at a time (see [`trace_pass`]).
 fn trace_grouped(

@@ -75,8 +75,8 @@ pub struct TraceArgs {
     #[arg(long, value_name = "N", default_value_t = 5, conflicts_with = "write_rays")]
     pub runs: usize,
 
-    /// Hand the structures one ray at a time, instead of 64 consecutive rays at a time (which the BVHs trace
-    /// in packets of 16 where the rays share their direction signs, as camera and shadow rays do; any-hit
+    /// Hand the structures one ray at a time, instead of 16 consecutive rays at a time (which the BVHs trace
+    /// as packets where the rays share their direction signs, as camera and shadow rays do; any-hit
     /// queries over spheres from different origins still go one by one).
     #[arg(long, conflicts_with = "write_rays")]
     pub single_rays: bool,
