@@ -10,7 +10,7 @@
 //! non-normal reciprocal, a negative `t_min`), trees whose root is a leaf, and any-hit queries from several
 //! origins over primitives not tested in batches are traced ray by ray.
 
-use super::traverse::{NodeTest, Sse, push_hit_children, slot};
+use super::traverse::{NodeTest, Sse, entered_by, push_hit_children, slot};
 use super::*;
 pub(crate) use crate::accel::packet_slab::PACKET;
 use crate::accel::packet_slab::{PacketRays, PacketSlab, PerRay};
@@ -172,14 +172,7 @@ impl Bvh {
                     t_hi = K::splat::<false>(t_far, true);
                     t_pop = WideRay::pop_limit::<false>(t_far);
                     // Children entered beyond every ray's new best are not visited.
-                    let mut m = mask;
-                    while m != 0 {
-                        let k = slot(m);
-                        m &= m - 1;
-                        if d[k] > t_pop {
-                            mask &= !(1 << k);
-                        }
-                    }
+                    mask = entered_by(mask, &d, t_pop);
                 }
             }
             if mask != 0 {

@@ -171,6 +171,21 @@ pub(super) fn slot(mask: u32) -> usize {
     mask.trailing_zeros() as usize & (WIDTH - 1)
 }
 
+/// The children of `mask` entered at `d` no later than `t`.
+#[inline(always)]
+pub(super) fn entered_by(mask: u32, d: &[f32; WIDTH], t: f32) -> u32 {
+    let mut kept = mask;
+    let mut m = mask;
+    while m != 0 {
+        let k = slot(m);
+        m &= m - 1;
+        if d[k] > t {
+            kept &= !(1 << k);
+        }
+    }
+    kept
+}
+
 /// Of the hit children `mask` (not empty) of a node, as entries made by `entry`, returns the one to visit next
 /// and pushes the others on `stack` above `sp`: the nearest by `key` is visited next and the others pushed
 /// farthest deepest, so they pop nearest first; any-hit queries, which need no order, visit the last and push
@@ -377,14 +392,7 @@ impl Bvh {
                             t_hi = K::splat::<SIGNED>(best.t, true);
                             t_pop = WideRay::pop_limit::<SIGNED>(best.t);
                             // Children entered beyond the new best are not visited.
-                            let mut m = mask;
-                            while m != 0 {
-                                let k = slot(m);
-                                m &= m - 1;
-                                if d[k] > t_pop {
-                                    mask &= !(1 << k);
-                                }
-                            }
+                            mask = entered_by(mask, &d, t_pop);
                         }
                     }
                 }
