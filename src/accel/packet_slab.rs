@@ -143,7 +143,8 @@ pub(crate) struct PacketSlab {
 
 impl PacketSlab {
     /// The constants of the packet `rays` (each with a non-negative `t_min`), or `None` when it is empty or
-    /// does not share the direction signs with finite, normal reciprocals (see the module's documentation).
+    /// does not share the direction signs with finite, normal reciprocals, finite once scaled for the far planes
+    /// (see the module's documentation).
     pub(crate) fn new<'a>(rays: impl IntoIterator<Item = &'a Ray>) -> Option<Self> {
         let mut rays = rays.into_iter();
         let first = rays.next()?;

@@ -1,8 +1,9 @@
 //! Packet traversal: up to [`PACKET`] coherent rays (camera rays of neighbouring pixels, shadow rays towards
 //! one light) through the tree together. Interior nodes are tested once for the whole packet, with the
-//! conservative interval test of `packet_slab.rs` (Boulos et al. 2006); only where a node has leaf children does
-//! each ray take its own exact slab test, and then its own primitive tests, as the single-ray traversal would.
-//! The packet's interval ends at the farthest of its rays' best distances.
+//! conservative interval test of `packet_slab.rs` (Boulos et al. 2006); each leaf box the packet enters is
+//! tested against every ray with the single-ray slab test (all rays at once, one lane each), and each ray then
+//! tests the primitives of the leaves it enters itself, as the single-ray traversal would. The packet's
+//! interval ends at the farthest of its rays' best distances.
 //!
 //! The answers are the single-ray traversal's exactly: the packet test never culls a box one of its rays would
 //! enter, every ray tests the leaves it enters itself, and ties are settled by [`Nearest`]'s rule whatever the
@@ -40,6 +41,7 @@ impl Bvh {
         }
     }
 
+    /// The baseline entry point (SSE2), out of line like the single-ray ones.
     #[inline(never)]
     fn packets_baseline<P: PrimitiveSet + ?Sized, const ANY: bool>(
         &self,
@@ -51,6 +53,8 @@ impl Bvh {
         self.packets_with::<Sse, P, ANY>(prims, queries, out, c);
     }
 
+    /// The AVX2 entry point: the packet traversal, primitive tests included, compiled with AVX2 and FMA.
+    ///
     /// # Safety
     /// The processor must support [`SimdPath::Avx2`].
     #[cfg(target_arch = "x86_64")]
@@ -65,6 +69,8 @@ impl Bvh {
         self.packets_with::<super::traverse::Avx, P, ANY>(prims, queries, out, c);
     }
 
+    /// The AVX-512 entry point: the AVX2 kernels compiled with AVX-512 F and VL as well.
+    ///
     /// # Safety
     /// The processor must support [`SimdPath::Avx512`].
     #[cfg(target_arch = "x86_64")]
