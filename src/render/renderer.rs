@@ -126,8 +126,7 @@ pub fn render(
         let band_h = BAND_ROWS.min(h - y0);
         let b = border as i64;
         let mut tile = FilmTile::new(-b, y0 as i64 - b, w + 2 * border, band_h + 2 * border, options.variance);
-        let mut sampler = Sampler::new(scene.sampler, spp, seed);
-        let mut group = CameraGroup::new(&sampler);
+        let mut group = CameraGroup::new(&Sampler::new(scene.sampler, spp, seed));
         // Traces the group's camera rays together, then shades each sample, with its random stream where the
         // camera left it.
         let flush = |group: &mut CameraGroup, c: &mut RayCounters, tile: &mut FilmTile| {
@@ -156,9 +155,9 @@ pub fn render(
                     }
                     let pixel = (y * w + x) as u64;
                     for s in 0..spp {
-                        let (px, py, ray, t_max) = camera_sample(&mut sampler, pixel, s, x, y);
+                        let (px, py, ray, t_max) = camera_sample(group.next_sampler(), pixel, s, x, y);
                         c.camera += 1;
-                        if group.push((px, py), &sampler, ray, t_max) {
+                        if group.push((px, py), ray, t_max) {
                             bad += flush(&mut group, &mut c, &mut tile);
                         }
                     }
@@ -222,10 +221,15 @@ impl CameraGroup {
         }
     }
 
-    /// Adds a sample at film position `at`, with its camera ray and stream; true when the group is full.
-    fn push(&mut self, at: (f32, f32), sampler: &Sampler, ray: Ray, t_max: f32) -> bool {
+    /// The sampler of the next sample, to start and draw its camera ray from.
+    fn next_sampler(&mut self) -> &mut Sampler {
+        &mut self.samplers[self.len]
+    }
+
+    /// Adds the next sample (its sampler drawn from, see [`CameraGroup::next_sampler`]), at film position `at`,
+    /// with its camera ray; true when the group is full.
+    fn push(&mut self, at: (f32, f32), ray: Ray, t_max: f32) -> bool {
         self.positions[self.len] = at;
-        self.samplers[self.len].clone_from(sampler);
         self.queries[self.len] = RayQuery { ray, t_min: 0.0, t_max };
         self.len += 1;
         self.len == CAMERA_GROUP

@@ -166,13 +166,14 @@ impl Bvh {
             let leaves = mask & K::leaves(nd);
             if leaves != 0 {
                 mask &= !leaves;
-                let (v, t) =
+                let (v, t, taken) =
                     self.packet_leaves::<K, P, ANY, BATCH>(prims, nd, leaves, qs, &mut best, &mut rays, &mut active);
                 (visited, tests) = (visited + v, tests + t);
                 if ANY && active == 0 {
                     break;
                 }
-                let far = farthest(&best, active);
+                // The packet's interval can only have shrunk if a ray took a hit.
+                let far = if taken { farthest(&best, active) } else { t_far };
                 if far < t_far {
                     t_far = far;
                     t_hi = K::splat::<false>(t_far, true);
@@ -211,7 +212,7 @@ impl Bvh {
     /// The leaf children `leaves` of `nd`, for the packet's rays in `active`: each leaf's box against every active
     /// ray at once, then each ray's primitives in the leaves it enters (in one batch with `BATCH`, else nearest
     /// first), its best, interval end and (any-hit queries retiring at their first hit) activity updated.
-    /// Returns the boxes and primitives tested.
+    /// Returns the boxes and primitives tested, and whether any ray took a hit.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn packet_leaves<K: NodeTest, P: PrimitiveSet + ?Sized, const ANY: bool, const BATCH: bool>(
@@ -223,11 +224,11 @@ impl Bvh {
         best: &mut [Nearest; PACKET],
         rays: &mut PacketRays,
         active: &mut u32,
-    ) -> (u64, u64) {
+    ) -> (u64, u64, bool) {
         // Per leaf slot, the rays entering it and their entry distances.
         let mut entered = [0u32; WIDTH];
         let mut enter = [PerRay([0.0; PACKET]); WIDTH];
-        let (mut visited, mut tests) = (0u64, 0u64);
+        let (mut visited, mut tests, mut any_taken) = (0u64, 0u64, false);
         let mut union = 0u32;
         let mut m = leaves;
         while m != 0 {
@@ -249,7 +250,9 @@ impl Bvh {
                 let k = slot(m);
                 m &= m - 1;
                 mine |= (entered[k] >> i & 1) << k;
-                di[k] = enter[k].0[i];
+                if !BATCH {
+                    di[k] = enter[k].0[i];
+                }
             }
             let q = &qs[i];
             let taken = if BATCH {
@@ -259,6 +262,7 @@ impl Bvh {
             } else {
                 self.test_nearest::<P, ANY>(prims, nd, mine, &di, q, &mut best[i], &mut tests)
             };
+            any_taken |= taken;
             if taken {
                 if ANY {
                     *active &= !(1 << i);
@@ -268,7 +272,7 @@ impl Bvh {
                 }
             }
         }
-        (visited, tests)
+        (visited, tests, any_taken)
     }
 
     /// Tests the leaf children of `n` in `leaves` for one ray, nearest first by its entry distances `d`,
