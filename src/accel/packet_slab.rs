@@ -97,15 +97,13 @@ impl PacketRays {
             // SAFETY: the caller's (the instruction set); each `PerRay` holds PACKET floats aligned to 64 bytes,
             // and `at` is a multiple of `L::N`, which divides PACKET.
             unsafe {
-                let e = slab::<L>(n[2], &self.o[2], &self.inv[2], at).max(
-                    slab::<L>(n[1], &self.o[1], &self.inv[1], at)
-                        .max(slab::<L>(n[0], &self.o[0], &self.inv[0], at).max(L::load(self.t_lo.0.as_ptr().add(at)))),
-                );
-                let x = slab::<L>(f[2], &self.o[2], &self.inv_far[2], at).min(
-                    slab::<L>(f[1], &self.o[1], &self.inv_far[1], at).min(
-                        slab::<L>(f[0], &self.o[0], &self.inv_far[0], at).min(L::load(self.t_hi.0.as_ptr().add(at))),
-                    ),
-                );
+                // The single-ray test's operations in its order (`slab.rs`).
+                let e = slab::<L>(n[1], &self.o[1], &self.inv[1], at)
+                    .max(slab::<L>(n[2], &self.o[2], &self.inv[2], at))
+                    .max(slab::<L>(n[0], &self.o[0], &self.inv[0], at).max(L::load(self.t_lo.0.as_ptr().add(at))));
+                let x = slab::<L>(f[1], &self.o[1], &self.inv_far[1], at)
+                    .min(slab::<L>(f[2], &self.o[2], &self.inv_far[2], at))
+                    .min(slab::<L>(f[0], &self.o[0], &self.inv_far[0], at).min(L::load(self.t_hi.0.as_ptr().add(at))));
                 mask |= e.le(x).bits() << at;
                 e.store(&mut enter.0[at..]);
             }
@@ -153,10 +151,13 @@ impl PacketSlab {
         let (mut inv_lo, mut inv_hi) = (first.inv_dir, first.inv_dir);
         let mut usable = true;
         for r in std::iter::once(first).chain(rays) {
+            // Incoherent rays differ in sign within a ray or two: they leave at once.
+            if r.inv_dir.cmplt(Vec3::ZERO).bitmask() != signs {
+                return None;
+            }
             // Finite and normal: |r| in [MIN_POSITIVE, ∞), which also rules out NaN.
             let a = r.inv_dir.abs();
-            usable &= (a.cmpge(Vec3::splat(f32::MIN_POSITIVE)) & a.cmplt(Vec3::INFINITY)).all()
-                && r.inv_dir.cmplt(Vec3::ZERO).bitmask() == signs;
+            usable &= (a.cmpge(Vec3::splat(f32::MIN_POSITIVE)) & a.cmplt(Vec3::INFINITY)).all();
             (o_lo, o_hi) = (o_lo.min(r.origin), o_hi.max(r.origin));
             (inv_lo, inv_hi) = (inv_lo.min(r.inv_dir), inv_hi.max(r.inv_dir));
         }
@@ -194,8 +195,9 @@ impl PacketSlab {
             let d = q(self.far[a]) - self.o_far[a];
             (d * self.inv_far[a][0]).max(d * self.inv_far[a][1])
         };
-        let enter = enter(2).max(enter(1).max(enter(0).max(t_lo)));
-        let exit = exit(2).min(exit(1).min(exit(0).min(t_hi)));
+        // Two levels of `max` and `min` (the reciprocals are finite, so no slab parameter is NaN).
+        let enter = enter(1).max(enter(2)).max(enter(0).max(t_lo));
+        let exit = exit(1).min(exit(2)).min(exit(0).min(t_hi));
         (enter, enter.cmple(exit).bitmask())
     }
 }
@@ -272,8 +274,8 @@ pub(crate) mod avx {
                 let x0 = self.exit(p, 0);
                 let x1 = self.exit(p, 1);
                 let x2 = self.exit(p, 2);
-                let enter = _mm256_max_ps(e2, _mm256_max_ps(e1, _mm256_max_ps(e0, t_lo)));
-                let exit = _mm256_min_ps(x2, _mm256_min_ps(x1, _mm256_min_ps(x0, t_hi)));
+                let enter = _mm256_max_ps(_mm256_max_ps(e1, e2), _mm256_max_ps(e0, t_lo));
+                let exit = _mm256_min_ps(_mm256_min_ps(x1, x2), _mm256_min_ps(x0, t_hi));
                 (enter, _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(enter, exit)) as u32)
             }
         }

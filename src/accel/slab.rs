@@ -6,9 +6,12 @@
 //! [`crate::geometry::robust`]):
 //! - each slab is entered at the plane facing the ray, chosen once per ray by the sign of the reciprocal
 //!   direction, so no per-box min/max is needed;
-//! - a zero direction component with the origin on a slab plane gives `0 · ∞ = NaN`, which must not constrain
-//!   the interval: the possibly-NaN operand comes first in every `max`/`min` (SSE's `maxps`/`minps` and Rust's
-//!   `f32::max`/`min` then return the other operand), so a ray lying in a box face still enters the box;
+//! - a zero direction component with the origin on a slab plane gives `0 · ∞ = NaN`, which must not cull the
+//!   box: the interval is `max(max(y, z), max(x, t_min))` (and `min` likewise for the exits), two levels instead
+//!   of a chain of three on the path from one node to the next, with a possibly-NaN operand first in every
+//!   `max`/`min` (SSE's `maxps`/`minps` then return the other operand). A NaN `x` or `y` is ignored; a NaN `z`
+//!   drops `y` with it, which only widens the interval: the test stays conservative, and a ray lying in a box
+//!   face still enters the box;
 //! - every exit, and the end of the interval, is widened by [`T_SLACK`] of its magnitude. For queries with
 //!   `t_min ≥ 0` a negative exit culls the box whatever its widening, so the widening is a plain factor
 //!   `1 + T_SLACK`, folded into the reciprocals used for the far planes (no multiplication on the path from one
@@ -71,10 +74,12 @@ impl WideRay {
     pub(crate) fn test4<const SIGNED: bool>(&self, p: &[Plane8; 6], g: usize, t_lo: Vec4, t_hi: Vec4) -> (Vec4, u32) {
         let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
         let q = |i: usize| p[i].0[g];
-        let enter = ((q(near[2]) - o[2]) * inv[2])
-            .max(((q(near[1]) - o[1]) * inv[1]).max(((q(near[0]) - o[0]) * inv[0]).max(t_lo)));
-        let mut exit = ((q(far[2]) - o[2]) * inv_far[2])
-            .min(((q(far[1]) - o[1]) * inv_far[1]).min(((q(far[0]) - o[0]) * inv_far[0]).min(t_hi)));
+        let enter = ((q(near[1]) - o[1]) * inv[1])
+            .max((q(near[2]) - o[2]) * inv[2])
+            .max(((q(near[0]) - o[0]) * inv[0]).max(t_lo));
+        let mut exit = ((q(far[1]) - o[1]) * inv_far[1])
+            .min((q(far[2]) - o[2]) * inv_far[2])
+            .min(((q(far[0]) - o[0]) * inv_far[0]).min(t_hi));
         if SIGNED {
             // t + |t|·T_SLACK; an exit of −∞ (an unused slot) becomes NaN and, compared below, culls as it should.
             exit += exit.abs() * T_SLACK;
@@ -131,15 +136,15 @@ pub(crate) mod avx {
             unsafe {
                 let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
                 let q = |i: usize| _mm256_load_ps(p[i].0.as_ptr().cast::<f32>());
-                // The possibly-NaN slab parameter first, as in `test4`: `vmaxps`/`vminps` then return the other operand.
+                // The operands in `test4`'s order: `vmaxps`/`vminps` return the second when either is NaN.
                 let slab = |i: usize, a: usize, r: &[__m256; 3]| _mm256_mul_ps(_mm256_sub_ps(q(i), o[a]), r[a]);
                 let enter = _mm256_max_ps(
-                    slab(near[2], 2, inv),
-                    _mm256_max_ps(slab(near[1], 1, inv), _mm256_max_ps(slab(near[0], 0, inv), t_lo)),
+                    _mm256_max_ps(slab(near[1], 1, inv), slab(near[2], 2, inv)),
+                    _mm256_max_ps(slab(near[0], 0, inv), t_lo),
                 );
                 let mut exit = _mm256_min_ps(
-                    slab(far[2], 2, inv_far),
-                    _mm256_min_ps(slab(far[1], 1, inv_far), _mm256_min_ps(slab(far[0], 0, inv_far), t_hi)),
+                    _mm256_min_ps(slab(far[1], 1, inv_far), slab(far[2], 2, inv_far)),
+                    _mm256_min_ps(slab(far[0], 0, inv_far), t_hi),
                 );
                 if SIGNED {
                     let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), exit);
@@ -195,6 +200,27 @@ mod tests {
             }
             let outside = Ray::new(Vec3::new(1.5, 0.5, -1.0), Vec3::new(zero, 0.0, 1.0));
             assert!(!hit::<false>(&outside, min, max, 0.0, f32::INFINITY));
+        }
+    }
+
+    #[test]
+    fn rays_in_a_face_plane_of_any_axis_enter_the_box() {
+        // Origin on a face plane of `axis`, direction along the next axis with a (signed) zero on `axis`: the
+        // slab of `axis` gives NaN, whichever position it takes in the test's two levels of max and min.
+        let (min, max) = (Vec3::ZERO, Vec3::ONE);
+        for axis in 0..3 {
+            let along = (axis + 1) % 3;
+            for zero in [0.0f32, -0.0] {
+                for face in [0.0f32, 1.0] {
+                    let mut o = Vec3::splat(0.5);
+                    (o[axis], o[along]) = (face, -1.0);
+                    let mut d = Vec3::ZERO;
+                    (d[axis], d[along]) = (zero, 1.0);
+                    let ray = Ray::new(o, d);
+                    assert!(hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "axis {axis}, face {face}, {zero}");
+                    assert!(hit::<true>(&ray, min, max, -5.0, f32::INFINITY), "axis {axis}, face {face}, {zero}");
+                }
+            }
         }
     }
 
