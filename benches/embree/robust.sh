@@ -6,8 +6,8 @@
 #
 # Usage, from the checkout, after the kit's setup.sh has prepared OUT and `cargo build --release`:
 #   bash benches/embree/robust.sh [OUT] [MODEL...]     (OUT: $PEERS_OUT, else ./target/peers)
-# Same environment as compare.sh (MODELS, THREADS, ROUNDS, REPS, ACCEL, RAYLAB). Writes OUT-robust/compare.md
-# (OUT-robust links to OUT's data and holds the robust harness and its runs).
+# Same environment as compare.sh (MODELS, THREADS, ROUNDS, REPS, IDLE_WAIT, ACCEL, RAYLAB). Writes
+# OUT-robust/compare.md (OUT-robust links to OUT's data and holds the robust harness and its runs).
 set -euo pipefail
 KIT=$(cd "${EMBREE_KIT:-$(dirname "$0")/../../../shared/peers/embree}" && pwd)
 OUT=${1:-${PEERS_OUT:-./target/peers}}
@@ -19,10 +19,12 @@ OUT=${1:-${PEERS_OUT:-./target/peers}}
 OUT=$(cd "$OUT" && pwd)
 ROBUST=$OUT-robust
 mkdir -p "$ROBUST/bin"
+# Links from an earlier run go first (OUT may have changed); -T refuses to link into a real directory.
+find "$ROBUST" -maxdepth 1 -type l -delete
 for f in "$OUT"/*; do
   case $(basename "$f") in
     bin | runs | compare.md | compare.jsonl) ;;
-    *) ln -sfn "$f" "$ROBUST/$(basename "$f")" ;;
+    *) ln -sfnT "$f" "$ROBUST/$(basename "$f")" ;;
   esac
 done
 LIB=$("$OUT/venv/bin/python" - <<'PY'
@@ -34,7 +36,7 @@ PY
 [ -n "$LIB" ] || { echo "robust.sh: libembree4 not found in $OUT/venv" >&2; exit 1; }
 SRC=$ROBUST/bin/embree_rays_robust.c
 sed 's/^\( *\)scene = rtcNewScene(dev);/&\n\1rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);/' "$KIT/embree_rays.c" >"$SRC"
-grep -q "RTC_SCENE_FLAG_ROBUST" "$SRC" || {
+grep -q "rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);" "$SRC" || {
   echo "robust.sh: $KIT/embree_rays.c no longer creates its scene as expected; nothing patched" >&2
   exit 1
 }
