@@ -98,8 +98,9 @@ impl Bvh {
         let root = self.nodes.root.filter(|r| r.count == 0);
         for (qs, os) in queries.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
             // Any-hit queries over primitives tested one at a time (spheres) from different origins (the shadow
-            // rays of neighbouring hit points) are faster ray by ray: their rays stop early and cheaply, and the
-            // packet's looser bound costs more leaf tests than it shares (BENCHMARKS.md, "Packets").
+            // rays of neighbouring hit points) go ray by ray: along rays that graze a surface of small spheres,
+            // the interval bound of origins even a few radii apart enters several times the boxes the rays do
+            // (BENCHMARKS.md, "Packets" and "Against Embree's robust mode").
             let one_origin = || qs.iter().all(|q| q.ray.origin == qs[0].ray.origin);
             let slab = match root {
                 Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) && (!ANY || batch || one_origin()) => {
