@@ -27,6 +27,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    disable_transparent_huge_pages();
     // Temporary files being written are removed if the run is interrupted (SIGINT, SIGTERM, SIGHUP).
     if let Err(e) = raylab::atomic::install_signal_cleanup() {
         eprintln!("raylab: warning: cannot watch for signals ({e}); an interrupted write may leave a .part file");
@@ -61,6 +62,20 @@ fn main() -> ExitCode {
             eprintln!("raylab: error: {}", raylab::text::one_line(e.message()));
             ExitCode::from(e.exit_code())
         }
+    }
+}
+
+/// Turns transparent huge pages off for this process (Linux). mimalloc asks for them on its arenas; on a virtual
+/// machine the first touch of a fresh 2 MiB page is slow (the host backs and zeroes it), and a build writes
+/// fresh memory, so with huge pages a process's first builds ran several times slower than later ones and a
+/// render, which builds once, paid that every time. The cost is a few per cent on incoherent rays over the
+/// largest scenes (more TLB misses); BENCHMARKS.md has both figures.
+fn disable_transparent_huge_pages() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl with integer arguments; it changes only this process's memory policy, and a kernel
+    // without the option refuses it harmlessly (the result is ignored: huge pages then stay as they were).
+    unsafe {
+        libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0);
     }
 }
 
