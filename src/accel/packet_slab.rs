@@ -90,8 +90,12 @@ impl PacketRays {
     #[inline(always)]
     pub(crate) unsafe fn test<L: Lanes>(&self, p: &[Plane8; 6], k: usize, enter: &mut PerRay) -> u32 {
         let (g, lane) = (k / LANES % GROUPS, k % LANES);
-        let plane = |i: usize| p[i].0[g][lane];
-        let (n, f) = ([0, 1, 2].map(|a| plane(self.near[a])), [0, 1, 2].map(|a| plane(self.far[a])));
+        // Indexed directly rather than through `array::map`, whose closure the compiler may leave out of line,
+        // compiled without the caller's instruction set.
+        let (mut n, mut f) = ([0.0; 3], [0.0; 3]);
+        for a in 0..3 {
+            (n[a], f[a]) = (p[self.near[a]].0[g][lane], p[self.far[a]].0[g][lane]);
+        }
         let mut mask = 0u32;
         for at in (0..PACKET).step_by(L::N) {
             // SAFETY: the caller's (the instruction set); each `PerRay` holds PACKET floats aligned to 64 bytes,
@@ -122,6 +126,33 @@ unsafe fn slab<L: Lanes>(q: f32, o: &PerRay, r: &PerRay, at: usize) -> L {
     unsafe { L::splat(q).sub(L::load(o.0.as_ptr().add(at))).mul(L::load(r.0.as_ptr().add(at))) }
 }
 
+/// How close together a packet's rays must be for [`PacketSlab::new`] to take them. The interval bound is exact
+/// for rays of one origin and one direction and loosens with their spread: a packet of rays that share their
+/// direction signs but point up to ninety degrees apart, or start across the scene, enters many times the
+/// boxes its rays do, and traced ray by ray it runs several times faster (BENCHMARKS.md, "Packets of
+/// incoherent rays").
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Coherence {
+    /// Least cosine of the angle between the first ray's direction and any other's.
+    pub(crate) min_cos: f32,
+    /// Largest extent of the origins' bounding box on any axis.
+    pub(crate) max_spread: f32,
+}
+
+impl Coherence {
+    /// No limit (the interval test is conservative for any spread), for the tests of the bound itself.
+    #[cfg(test)]
+    pub(crate) const ANY: Coherence = Coherence { min_cos: f32::NEG_INFINITY, max_spread: f32::INFINITY };
+
+    /// The packets worth tracing together in a scene whose largest extent is `extent`: directions within
+    /// about 6 degrees of the first ray's (a 16-pixel row of camera rays spans about 1.3 degrees at the
+    /// kit's 40-degree field of view), origins within a twentieth of the extent (shadow rays of neighbouring
+    /// hit points, but not of a row that runs off a silhouette onto a distant background).
+    pub(crate) fn within(extent: f32) -> Coherence {
+        Coherence { min_cos: 0.995, max_spread: extent * 0.05 }
+    }
+}
+
 /// Interval constants of a packet of rays for the four-box test.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PacketSlab {
@@ -140,16 +171,19 @@ pub(crate) struct PacketSlab {
 }
 
 impl PacketSlab {
-    /// The constants of the packet `rays` (each with a non-negative `t_min`), or `None` when it is empty or
-    /// does not share the direction signs with finite, normal reciprocals, finite once scaled for the far planes
-    /// (see the module's documentation).
-    pub(crate) fn new<'a>(rays: impl IntoIterator<Item = &'a Ray>) -> Option<Self> {
+    /// The constants of the packet `rays` (each with a non-negative `t_min`), or `None` when it is empty, does
+    /// not share the direction signs with finite, normal reciprocals, finite once scaled for the far planes (see
+    /// the module's documentation), or spreads further than `limits`. (Inlined, so that it is compiled with its
+    /// caller's instruction set.)
+    #[inline(always)]
+    pub(crate) fn new<'a>(rays: impl IntoIterator<Item = &'a Ray>, limits: Coherence) -> Option<Self> {
         let mut rays = rays.into_iter();
         let first = rays.next()?;
         let signs = first.inv_dir.cmplt(Vec3::ZERO).bitmask();
         let (mut o_lo, mut o_hi) = (first.origin, first.origin);
         let (mut inv_lo, mut inv_hi) = (first.inv_dir, first.inv_dir);
         let mut usable = true;
+        let min_dot = limits.min_cos * first.len;
         for r in std::iter::once(first).chain(rays) {
             // Incoherent rays differ in sign within a ray or two: they leave at once.
             if r.inv_dir.cmplt(Vec3::ZERO).bitmask() != signs {
@@ -158,8 +192,12 @@ impl PacketSlab {
             // Finite and normal: |r| in [MIN_POSITIVE, ∞), which also rules out NaN.
             let a = r.inv_dir.abs();
             usable &= (a.cmpge(Vec3::splat(f32::MIN_POSITIVE)) & a.cmplt(Vec3::INFINITY)).all();
+            usable &= r.dir.dot(first.dir) >= min_dot * r.len;
             (o_lo, o_hi) = (o_lo.min(r.origin), o_hi.max(r.origin));
             (inv_lo, inv_hi) = (inv_lo.min(r.inv_dir), inv_hi.max(r.inv_dir));
+        }
+        if (o_hi - o_lo).max_element() > limits.max_spread {
+            return None;
         }
         // Rounding is monotone, so the scaled reciprocals' extremes are the extremes' scaled. A reciprocal within
         // `T_SLACK` of the largest float scales to infinity, where an origin on a far plane would give the
@@ -169,16 +207,26 @@ impl PacketSlab {
         if !(usable && far_lo.is_finite() && far_hi.is_finite()) {
             return None;
         }
-        let neg = [0, 1, 2].map(|a| signs & 1 << a != 0);
-        let pick = |lo: Vec3, hi: Vec3, a: usize, low: bool| Vec4::splat(if low { lo[a] } else { hi[a] });
-        Some(PacketSlab {
-            near: [0, 1, 2].map(|a| if neg[a] { a + 3 } else { a }),
-            far: [0, 1, 2].map(|a| if neg[a] { a } else { a + 3 }),
-            o_near: [0, 1, 2].map(|a| pick(o_lo, o_hi, a, neg[a])),
-            o_far: [0, 1, 2].map(|a| pick(o_lo, o_hi, a, !neg[a])),
-            inv: [0, 1, 2].map(|a| [Vec4::splat(inv_lo[a]), Vec4::splat(inv_hi[a])]),
-            inv_far: [0, 1, 2].map(|a| [Vec4::splat(far_lo[a]), Vec4::splat(far_hi[a])]),
-        })
+        // Plain loops rather than `array::map`, whose closures the compiler may leave out of line, compiled
+        // without the caller's instruction set.
+        let mut p = PacketSlab {
+            near: [0; 3],
+            far: [0; 3],
+            o_near: [Vec4::ZERO; 3],
+            o_far: [Vec4::ZERO; 3],
+            inv: [[Vec4::ZERO; 2]; 3],
+            inv_far: [[Vec4::ZERO; 2]; 3],
+        };
+        for a in 0..3 {
+            let neg = signs & 1 << a != 0;
+            (p.near[a], p.far[a]) = if neg { (a + 3, a) } else { (a, a + 3) };
+            let (lo, hi) = (Vec4::splat(o_lo[a]), Vec4::splat(o_hi[a]));
+            // The origin that makes `q − o` least enters first (the greatest, for a positive direction).
+            (p.o_near[a], p.o_far[a]) = if neg { (lo, hi) } else { (hi, lo) };
+            p.inv[a] = [Vec4::splat(inv_lo[a]), Vec4::splat(inv_hi[a])];
+            p.inv_far[a] = [Vec4::splat(far_lo[a]), Vec4::splat(far_hi[a])];
+        }
+        Some(p)
     }
 
     /// Tests boxes `4g..4g + 4` of `p` against the interval from `t_lo` (the packet's least `t_min`, splat) to
@@ -346,7 +394,7 @@ mod tests {
                     Ray::new(o + jitter(&mut s), d + jitter(&mut s))
                 })
                 .collect();
-            let Some(packet) = PacketSlab::new(&rays) else { continue };
+            let Some(packet) = PacketSlab::new(&rays, Coherence::ANY) else { continue };
             let boxes: [(Vec3, Vec3); 4] = std::array::from_fn(|_| {
                 let c = o + d * (next(&mut s) * 6.0) + Vec3::new(next(&mut s), next(&mut s), next(&mut s)) - 0.5;
                 let h = Vec3::new(next(&mut s), next(&mut s), next(&mut s)) * [0.0, 1e-4, 0.3][checked % 3];
@@ -375,15 +423,39 @@ mod tests {
     fn packets_with_mixed_signs_or_zero_components_are_refused() {
         let o = Vec3::ZERO;
         assert!(
-            PacketSlab::new(&[Ray::new(o, Vec3::new(1.0, 1.0, 1.0)), Ray::new(o, Vec3::new(-1.0, 1.0, 1.0))]).is_none()
+            PacketSlab::new(
+                &[Ray::new(o, Vec3::new(1.0, 1.0, 1.0)), Ray::new(o, Vec3::new(-1.0, 1.0, 1.0))],
+                Coherence::ANY
+            )
+            .is_none()
         );
-        assert!(PacketSlab::new(&[Ray::new(o, Vec3::new(1.0, 0.0, 1.0))]).is_none());
-        assert!(PacketSlab::new(&[Ray::new(o, Vec3::new(1.0, -0.0, 1.0))]).is_none());
-        assert!(PacketSlab::new(&[] as &[Ray]).is_none());
+        assert!(PacketSlab::new(&[Ray::new(o, Vec3::new(1.0, 0.0, 1.0))], Coherence::ANY).is_none());
+        assert!(PacketSlab::new(&[Ray::new(o, Vec3::new(1.0, -0.0, 1.0))], Coherence::ANY).is_none());
+        assert!(PacketSlab::new(&[] as &[Ray], Coherence::ANY).is_none());
         assert!(
-            PacketSlab::new(&[Ray::new(o, Vec3::new(1.0, -1.0, 1.0)), Ray::new(o, Vec3::new(2.0, -1.0, 3.0))])
-                .is_some()
+            PacketSlab::new(
+                &[Ray::new(o, Vec3::new(1.0, -1.0, 1.0)), Ray::new(o, Vec3::new(2.0, -1.0, 3.0))],
+                Coherence::ANY
+            )
+            .is_some()
         );
+    }
+
+    #[test]
+    fn packets_spread_wide_in_direction_or_origin_are_refused() {
+        // Origins within 0.5 of each other on every axis, directions within about six degrees.
+        let limits = Coherence::within(10.0);
+        let o = Vec3::ZERO;
+        let tight = [Ray::new(o, Vec3::new(1.0, 0.5, 0.25)), Ray::new(Vec3::splat(0.1), Vec3::new(3.0, 1.56, 0.75))];
+        assert!(PacketSlab::new(&tight, limits).is_some());
+        // The same signs, 25 degrees apart.
+        let wide = [Ray::new(o, Vec3::new(1.0, 0.1, 0.1)), Ray::new(o, Vec3::new(1.0, 0.6, 0.1))];
+        assert!(PacketSlab::new(&wide, limits).is_none());
+        assert!(PacketSlab::new(&wide, Coherence::ANY).is_some());
+        // Parallel, a fifth of the extent apart.
+        let apart = [Ray::new(o, Vec3::ONE), Ray::new(Vec3::new(0.0, 2.0, 0.0), Vec3::ONE)];
+        assert!(PacketSlab::new(&apart, limits).is_none());
+        assert!(PacketSlab::new(&apart, Coherence::ANY).is_some());
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -395,7 +467,7 @@ mod tests {
         use std::arch::x86_64::*;
         let rays =
             [Ray::new(Vec3::ZERO, Vec3::new(1.0, -0.5, 0.25)), Ray::new(Vec3::splat(0.01), Vec3::new(1.0, -0.4, 0.3))];
-        let packet = PacketSlab::new(&rays).unwrap();
+        let packet = PacketSlab::new(&rays, Coherence::ANY).unwrap();
         let boxes = [
             (Vec3::new(1.0, -1.0, 0.0), Vec3::new(2.0, 0.0, 1.0)),
             (Vec3::new(-2.0, -1.0, -1.0), Vec3::new(-1.0, 1.0, 1.0)),
