@@ -9,8 +9,7 @@
 //! enter, every ray tests the leaves it enters itself, and ties are settled by [`Nearest`]'s rule whatever the
 //! order. Packets the interval test cannot bound (direction signs differing within the packet, a zero or
 //! non-normal reciprocal, a negative `t_min`), packets whose rays spread too far in direction or origin for
-//! the bound to pay ([`Coherence`]), trees whose root is a leaf, and any-hit queries from several origins over
-//! primitives not tested in batches are traced ray by ray.
+//! the bound to pay ([`Coherence`]), and trees whose root is a leaf are traced ray by ray.
 
 use super::traverse::{NodeTest, Sse, entered_by, push_hit_children, slot};
 use super::*;
@@ -99,13 +98,8 @@ impl Bvh {
         let root = self.nodes.root.filter(|r| r.count == 0);
         let limits = Coherence::within(root.map_or(0.0, |r| r.bounds.extent().max_element()));
         for (qs, os) in queries.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
-            // Any-hit queries over primitives tested one at a time (spheres) from different origins (the shadow
-            // rays of neighbouring hit points) go ray by ray: along rays that graze a surface of small spheres,
-            // the interval bound of origins even a few radii apart enters several times the boxes the rays do
-            // (BENCHMARKS.md, "Packets" and "Against Embree's robust mode").
-            let one_origin = || qs.iter().all(|q| q.ray.origin == qs[0].ray.origin);
             let slab = match root {
-                Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) && (!ANY || batch || one_origin()) => {
+                Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) => {
                     PacketSlab::new(qs.iter().map(|q| &q.ray), limits)
                 }
                 _ => None,
