@@ -50,6 +50,9 @@ fn param_values(structure: &str, key: &str) -> &'static [&'static str] {
         ("bvh", "max_leaf") => &["1", "64"],
         ("bvh", "traversal_cost") => &["0", "100"],
         ("bvh", "intersection_cost") => &["0.05", "100"],
+        // Every packet traced together whatever its spread, or only packets of one direction, or of one origin.
+        ("bvh", "packet_cos") => &["-1", "1"],
+        ("bvh", "packet_spread") => &["1e30", "0"],
         ("lbvh", "max_leaf") => &["1", "64"],
         _ => &[],
     }

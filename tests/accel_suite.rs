@@ -421,6 +421,10 @@ fn group_queries_agree_with_brute_force_on_every_simd_path() {
         let bf = BruteForce::build(&g, &AccelParams::default()).unwrap();
         let mut structures = build_all(&g);
         structures.push(("bvh (leaf order)", bvh));
+        // Packets however spread (the defaults trace the wider ones below ray by ray).
+        let every = AccelParams::parse(&["packet_cos=-1", "packet_spread=1e30"]).unwrap();
+        let (bvh_every, _) = raylab::scene::build_accel(&mut g.clone(), "bvh", &every).unwrap();
+        structures.push(("bvh (every packet)", bvh_every));
         let mut r = Rng(53);
         let mut c = TraversalCounters::default();
         let mut packets: Vec<Vec<RayQuery>> = Vec::new();
@@ -491,8 +495,9 @@ fn group_queries_agree_with_brute_force_on_every_simd_path() {
 }
 
 /// The BVHs trace a coherent group as packets: camera rays of neighbouring pixels cost fewer box tests together
-/// than one by one, on spheres and on packed triangles, and a group of mixed direction signs costs what its rays
-/// cost alone (it is traced ray by ray).
+/// than one by one, on spheres and on packed triangles, and so do shadow rays from their hit points towards one
+/// point (any hit, several origins); a group of mixed direction signs costs what its rays cost alone (it is
+/// traced ray by ray).
 #[test]
 fn coherent_groups_share_their_node_tests() {
     use raylab::accel::RayQuery;
@@ -526,5 +531,26 @@ fn coherent_groups_share_their_node_tests() {
                 assert_eq!(group, one);
             }
         }
+        // Shadow rays from the hits of a fine grid of camera rays aimed at a primitive, towards a point behind the
+        // camera: several origins, close together.
+        let mut c = TraversalCounters::default();
+        let light = Vec3::new(3.0, 4.0, -40.0);
+        let target = if g.spheres.is_empty() { g.triangles[0].v[0] } else { g.spheres[0].center };
+        let aim = (target - o).normalize();
+        let (s, t) = (aim.any_orthonormal_vector(), aim.cross(aim.any_orthonormal_vector()));
+        let shadow: Vec<RayQuery> = (0..64)
+            .map(|i| Ray::new(o, (aim + (s * (i % 8) as f32 + t * (i / 8) as f32) * 1e-4).normalize()))
+            .filter_map(|ray| a.closest_hit(&g, &ray, 0.0, f32::INFINITY, &mut c).map(|h| (ray.at(h.t), h.prim)))
+            .map(|(p, prim)| RayQuery { ray: Ray::leaving(p, light - p, prim), t_min: 0.0, t_max: 1.0 - 1e-6 })
+            .collect();
+        assert!(shadow.len() >= 16, "only {} camera rays hit", shadow.len());
+        let (mut one, mut group) = (TraversalCounters::default(), TraversalCounters::default());
+        let (mut alone, mut together) = (vec![false; shadow.len()], vec![false; shadow.len()]);
+        for (q, o) in shadow.iter().zip(&mut alone) {
+            *o = a.any_hit(&g, &q.ray, q.t_min, q.t_max, &mut one);
+        }
+        a.any_hits(&g, &shadow, &mut together, &mut group);
+        assert_eq!(alone, together);
+        assert!(group.nodes_visited < one.nodes_visited, "{group:?} together, {one:?} one by one");
     }
 }

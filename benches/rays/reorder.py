@@ -9,11 +9,19 @@ direction's octant, then the origin's code; `direction-origin`, the Morton code 
 origin's; `coarse-direction-origin`, the direction code's top 9 bits, then the origin's. Ties keep file order.
 """
 import argparse
+import os
+
 import numpy as np
+
+from common import read_rays
 
 
 def morton(p):
-    lo, hi = p.min(0), p.max(0)
+    """Morton codes over the box of the finite points (a non-finite coordinate is clamped into it)."""
+    finite = np.isfinite(p).all(axis=1)
+    box = p[finite] if finite.any() else np.zeros((1, 3), dtype=p.dtype)
+    lo, hi = box.min(0), box.max(0)
+    p = np.clip(np.nan_to_num(p, nan=0.0), lo, hi)
     q = ((p - lo) / np.where(hi > lo, hi - lo, 1.0) * 1023).astype(np.uint64)
 
     def spread(x):
@@ -33,21 +41,28 @@ def main():
     ap.add_argument("--key", required=True,
                     choices=["origin", "octant-origin", "direction-origin", "coarse-direction-origin"])
     a = ap.parse_args()
-    data = open(a.input, "rb").read()
-    rays = np.frombuffer(data[16:], dtype="<f4").reshape(-1, 8)
+    header, rays = read_rays(a.input)
     o, d = rays[:, 0:3], rays[:, 4:7]
     mo, md = morton(o), morton(d / np.linalg.norm(d, axis=1, keepdims=True))
-    octant = sum((d[:, k] < 0).astype(np.uint64) << k for k in range(3))
+    # Signs as raylab takes them: -0.0 is negative.
+    octant = sum(np.signbit(d[:, k]).astype(np.uint64) << k for k in range(3))
     order = {
         "origin": lambda: np.argsort(mo, kind="stable"),
         "octant-origin": lambda: np.lexsort((mo, octant)),
         "direction-origin": lambda: np.lexsort((mo, md)),
         "coarse-direction-origin": lambda: np.argsort(((md >> 21) << 30) | mo, kind="stable"),
     }[a.key]()
-    with open(a.output + ".part", "wb") as f:
-        f.write(data[:16] + rays[order].tobytes())
-    import os
-    os.replace(a.output + ".part", a.output)
+    part = a.output + ".part"
+    try:
+        with open(part, "wb") as f:
+            f.write(header + rays[order].tobytes())
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(part, a.output)
+    except BaseException:
+        if os.path.exists(part):
+            os.remove(part)
+        raise
 
 
 if __name__ == "__main__":

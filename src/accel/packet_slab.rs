@@ -130,27 +130,21 @@ unsafe fn slab<L: Lanes>(q: f32, o: &PerRay, r: &PerRay, at: usize) -> L {
 /// for rays of one origin and one direction and loosens with their spread: a packet of rays that share their
 /// direction signs but point up to ninety degrees apart, or start across the scene, enters many times the
 /// boxes its rays do, and traced ray by ray it runs several times faster (BENCHMARKS.md, "Packets of
-/// incoherent rays").
+/// incoherent rays"). Rays of one origin are not limited in direction: their bound is exact in the origin,
+/// and the samples of an area light from one shading point, which spread widely, pay as a packet.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Coherence {
-    /// Least cosine of the angle between the first ray's direction and any other's.
+    /// Least cosine of the angle between the first ray's direction and any other's, for rays of several
+    /// origins.
     pub(crate) min_cos: f32,
     /// Largest extent of the origins' bounding box on any axis.
     pub(crate) max_spread: f32,
 }
 
+#[cfg(test)]
 impl Coherence {
     /// No limit (the interval test is conservative for any spread), for the tests of the bound itself.
-    #[cfg(test)]
     pub(crate) const ANY: Coherence = Coherence { min_cos: f32::NEG_INFINITY, max_spread: f32::INFINITY };
-
-    /// The packets worth tracing together in a scene whose largest extent is `extent`: directions within
-    /// about 6 degrees of the first ray's (a 16-pixel row of camera rays spans about 1.3 degrees at the
-    /// kit's 40-degree field of view), origins within a twentieth of the extent (shadow rays of neighbouring
-    /// hit points, but not of a row that runs off a silhouette onto a distant background).
-    pub(crate) fn within(extent: f32) -> Coherence {
-        Coherence { min_cos: 0.995, max_spread: extent * 0.05 }
-    }
 }
 
 /// Interval constants of a packet of rays for the four-box test.
@@ -184,6 +178,7 @@ impl PacketSlab {
         let (mut inv_lo, mut inv_hi) = (first.inv_dir, first.inv_dir);
         let mut usable = true;
         let min_dot = limits.min_cos * first.len;
+        let mut cone = true;
         for r in std::iter::once(first).chain(rays) {
             // Incoherent rays differ in sign within a ray or two: they leave at once.
             if r.inv_dir.cmplt(Vec3::ZERO).bitmask() != signs {
@@ -192,11 +187,11 @@ impl PacketSlab {
             // Finite and normal: |r| in [MIN_POSITIVE, ∞), which also rules out NaN.
             let a = r.inv_dir.abs();
             usable &= (a.cmpge(Vec3::splat(f32::MIN_POSITIVE)) & a.cmplt(Vec3::INFINITY)).all();
-            usable &= r.dir.dot(first.dir) >= min_dot * r.len;
+            cone &= r.dir.dot(first.dir) >= min_dot * r.len;
             (o_lo, o_hi) = (o_lo.min(r.origin), o_hi.max(r.origin));
             (inv_lo, inv_hi) = (inv_lo.min(r.inv_dir), inv_hi.max(r.inv_dir));
         }
-        if (o_hi - o_lo).max_element() > limits.max_spread {
+        if (o_hi - o_lo).max_element() > limits.max_spread || !(cone || o_lo == o_hi) {
             return None;
         }
         // Rounding is monotone, so the scaled reciprocals' extremes are the extremes' scaled. A reciprocal within
@@ -221,7 +216,8 @@ impl PacketSlab {
             let neg = signs & 1 << a != 0;
             (p.near[a], p.far[a]) = if neg { (a + 3, a) } else { (a, a + 3) };
             let (lo, hi) = (Vec4::splat(o_lo[a]), Vec4::splat(o_hi[a]));
-            // The origin that makes `q − o` least enters first (the greatest, for a positive direction).
+            // The origin that makes `q − o` least enters first: the greatest origin for a positive direction, the
+            // least for a negative one.
             (p.o_near[a], p.o_far[a]) = if neg { (lo, hi) } else { (hi, lo) };
             p.inv[a] = [Vec4::splat(inv_lo[a]), Vec4::splat(inv_hi[a])];
             p.inv_far[a] = [Vec4::splat(far_lo[a]), Vec4::splat(far_hi[a])];
@@ -444,14 +440,17 @@ mod tests {
     #[test]
     fn packets_spread_wide_in_direction_or_origin_are_refused() {
         // Origins within 0.5 of each other on every axis, directions within about six degrees.
-        let limits = Coherence::within(10.0);
+        let limits = Coherence { min_cos: 0.995, max_spread: 0.5 };
         let o = Vec3::ZERO;
         let tight = [Ray::new(o, Vec3::new(1.0, 0.5, 0.25)), Ray::new(Vec3::splat(0.1), Vec3::new(3.0, 1.56, 0.75))];
         assert!(PacketSlab::new(&tight, limits).is_some());
         // The same signs, 25 degrees apart.
-        let wide = [Ray::new(o, Vec3::new(1.0, 0.1, 0.1)), Ray::new(o, Vec3::new(1.0, 0.6, 0.1))];
+        let wide = [Ray::new(o, Vec3::new(1.0, 0.1, 0.1)), Ray::new(Vec3::splat(0.1), Vec3::new(1.0, 0.6, 0.1))];
         assert!(PacketSlab::new(&wide, limits).is_none());
         assert!(PacketSlab::new(&wide, Coherence::ANY).is_some());
+        // From one origin, any spread of directions.
+        let one_origin = [wide[0], Ray::new(o, wide[1].dir)];
+        assert!(PacketSlab::new(&one_origin, limits).is_some());
         // Parallel, a fifth of the extent apart.
         let apart = [Ray::new(o, Vec3::ONE), Ray::new(Vec3::new(0.0, 2.0, 0.0), Vec3::ONE)];
         assert!(PacketSlab::new(&apart, limits).is_none());

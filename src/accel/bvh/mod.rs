@@ -49,6 +49,8 @@ pub struct Bvh {
     /// Cost constants the SAH figure of [`Bvh::stats`] is computed with.
     pub(crate) traversal_cost: f32,
     pub(crate) intersection_cost: f32,
+    /// Which groups of rays are traced as packets.
+    pub(crate) packets: packet::PacketLimits,
     pub(crate) name: &'static str,
 }
 
@@ -73,6 +75,16 @@ const PARAMS: &[ParamSpec] = &[
         default: "auto",
         help: "SAH cost of one primitive test (auto: the primitives' own, 1, or 0.3 for triangles tested in packs)",
     },
+    ParamSpec {
+        key: "packet_cos",
+        default: "0.995",
+        help: "rays of several origins go as one packet only within this cosine of the first ray's direction (-1 to 1)",
+    },
+    ParamSpec {
+        key: "packet_spread",
+        default: "0.05",
+        help: "rays of several origins go as one packet only with origins within this fraction of the tree's largest extent (0 to 1e30)",
+    },
 ];
 
 /// Subtrees with more primitives than this are built as two parallel tasks.
@@ -92,12 +104,17 @@ impl Build for Bvh {
         };
         let (mut nodes, mut prim_ids) = build::build_tree(prims, &cfg);
         group_leaves(&mut nodes, &mut prim_ids);
+        let packets = packet::PacketLimits {
+            min_cos: params.get("packet_cos", packet::DEFAULT_PACKET_COS, -1.0, 1.0)?,
+            spread: params.get("packet_spread", packet::DEFAULT_PACKET_SPREAD, 0.0, 1e30)?,
+        };
         Ok(Bvh {
             nodes,
             prim_ids,
             identity_ids: false,
             traversal_cost: cfg.traversal_cost,
             intersection_cost: cfg.intersection_cost,
+            packets,
             name: Self::NAME,
         })
     }

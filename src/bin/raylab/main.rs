@@ -65,17 +65,19 @@ fn main() -> ExitCode {
     }
 }
 
-/// Turns transparent huge pages off for this process (Linux). mimalloc asks for them on its arenas; on a virtual
-/// machine the first touch of a fresh 2 MiB page is slow (the host backs and zeroes it), and a build writes
-/// fresh memory, so with huge pages a process's first builds ran several times slower than later ones and a
-/// render, which builds once, paid that every time. The cost is a few per cent on incoherent rays over the
-/// largest scenes (more TLB misses); BENCHMARKS.md has both figures.
+/// Turns transparent huge pages off for this process (Linux). mimalloc asks for them on its arenas, and on the
+/// virtual machines measured the first touch of a fresh 2 MiB page is slow (the kernel's page clearing takes
+/// most of a cold build); a build writes fresh memory, so with huge pages a process's first builds run several
+/// times slower than later ones, and a render builds once. The cost is a few per cent on incoherent rays over
+/// the largest scenes (more TLB misses); BENCHMARKS.md has both figures.
 fn disable_transparent_huge_pages() {
     #[cfg(target_os = "linux")]
-    // SAFETY: prctl with integer arguments; it changes only this process's memory policy, and a kernel
-    // without the option refuses it harmlessly (the result is ignored: huge pages then stay as they were).
+    // SAFETY: prctl with integer arguments (passed as the `unsigned long`s the kernel reads); it changes only
+    // this process's memory policy, and a kernel without the option refuses it harmlessly (the result is
+    // ignored: huge pages then stay as they were).
     unsafe {
-        libc::prctl(libc::PR_SET_THP_DISABLE, 1, 0, 0, 0);
+        let (on, unused) = (1 as libc::c_ulong, 0 as libc::c_ulong);
+        libc::prctl(libc::PR_SET_THP_DISABLE, on, unused, unused, unused);
     }
 }
 
