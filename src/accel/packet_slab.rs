@@ -170,15 +170,18 @@ impl PacketSlab {
     /// the module's documentation), or spreads further than `limits`. (Inlined, so that it is compiled with its
     /// caller's instruction set.)
     #[inline(always)]
-    pub(crate) fn new<'a>(rays: impl IntoIterator<Item = &'a Ray>, limits: Coherence) -> Option<Self> {
+    pub(crate) fn new<'a, I>(rays: I, limits: Coherence) -> Option<Self>
+    where
+        I: IntoIterator<Item = &'a Ray>,
+        I::IntoIter: Clone,
+    {
         let mut rays = rays.into_iter();
+        let all = rays.clone();
         let first = rays.next()?;
         let signs = first.inv_dir.cmplt(Vec3::ZERO).bitmask();
         let (mut o_lo, mut o_hi) = (first.origin, first.origin);
         let (mut inv_lo, mut inv_hi) = (first.inv_dir, first.inv_dir);
         let mut usable = true;
-        let min_dot = limits.min_cos * first.len;
-        let mut cone = true;
         for r in std::iter::once(first).chain(rays) {
             // Incoherent rays differ in sign within a ray or two: they leave at once.
             if r.inv_dir.cmplt(Vec3::ZERO).bitmask() != signs {
@@ -187,11 +190,16 @@ impl PacketSlab {
             // Finite and normal: |r| in [MIN_POSITIVE, ∞), which also rules out NaN.
             let a = r.inv_dir.abs();
             usable &= (a.cmpge(Vec3::splat(f32::MIN_POSITIVE)) & a.cmplt(Vec3::INFINITY)).all();
-            cone &= r.dir.dot(first.dir) >= min_dot * r.len;
             (o_lo, o_hi) = (o_lo.min(r.origin), o_hi.max(r.origin));
             (inv_lo, inv_hi) = (inv_lo.min(r.inv_dir), inv_hi.max(r.inv_dir));
         }
-        if (o_hi - o_lo).max_element() > limits.max_spread || !(cone || o_lo == o_hi) {
+        if (o_hi - o_lo).max_element() > limits.max_spread {
+            return None;
+        }
+        // The direction limit, for rays of several origins only: a second pass, which packets of one origin
+        // (camera rays, most packets) skip.
+        let min_dot = limits.min_cos * first.len;
+        if o_lo != o_hi && !all.into_iter().all(|r| r.dir.dot(first.dir) >= min_dot * r.len) {
             return None;
         }
         // Rounding is monotone, so the scaled reciprocals' extremes are the extremes' scaled. A reciprocal within
