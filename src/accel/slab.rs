@@ -21,7 +21,7 @@
 //!   for far ones): since rounding is monotonic, the result is at or below the exact `(q − o) · inv` for a near
 //!   plane and at or above it for a far one, the bounds the proof of the unfused form rests on, so the test
 //!   stays conservative; the subtraction leaves the path from one node to the next. Rays whose constants are
-//!   not finite (a zero direction component) take the signed test instead ([`avx::WideRay8::unsigned`]).
+//!   not finite (a zero direction component) take the signed test instead ([`avx::WideRay8::fusable`]).
 
 use crate::accel::bvh::Plane8;
 use crate::geometry::robust::{T_SLACK, widen_up};
@@ -102,29 +102,13 @@ pub(crate) mod avx {
     use super::*;
     use std::arch::x86_64::*;
 
-    /// One slab parameter for the eight planes at `q` (32-byte aligned): `(q − c) · r` for signed queries,
-    /// `fma(q, r, c)` with `c` the negated outward constant for non-negative ones (see the module's rules).
-    ///
-    /// # Safety
-    /// As [`WideRay8::test8`]. A function, not a closure: always inlined, so the intrinsics it calls are compiled
-    /// with its caller's AVX and FMA (a closure the compiler keeps out of line has neither, and calls each
-    /// intrinsic as a function).
-    #[inline(always)]
-    unsafe fn slab8<const SIGNED: bool>(q: *const f32, r: __m256, c: __m256) -> __m256 {
-        // SAFETY: the caller's.
-        unsafe {
-            let q = _mm256_load_ps(q);
-            if SIGNED { _mm256_mul_ps(_mm256_sub_ps(q, c), r) } else { _mm256_fmadd_ps(q, r, c) }
-        }
-    }
-
     /// Per-ray constants of the eight-box slab test.
     #[derive(Clone, Copy, Debug)]
     pub(crate) struct WideRay8 {
         near: [usize; 3],
         far: [usize; 3],
         /// Signed queries: the origin. Non-negative ones: `−c` with `c` at or above the exact `o · inv`, so that
-        /// `fma(q, inv, −c)` is at or below the exact `(q − o) · inv` (see [`WideRay8::unsigned`]).
+        /// `fma(q, inv, −c)` is at or below the exact `(q − o) · inv` (see [`WideRay8::fusable`]).
         o: [__m256; 3],
         /// Non-negative queries: `−c` with `c` at or below the exact `o · inv_far`, for the far planes.
         o_far: [__m256; 3],
@@ -140,67 +124,39 @@ pub(crate) mod avx {
         /// are: a call to it would pass its vectors through memory), it must only be called from them.
         #[inline(always)]
         pub(crate) unsafe fn new<const SIGNED: bool>(ray: &Ray) -> Self {
-            if !SIGNED {
-                // SAFETY: the caller's.
-                return unsafe { Self::fused(ray).0 };
-            }
             let w = WideRay::new::<SIGNED>(ray);
             // SAFETY: the caller's (AVX is available).
             let wide = |v: [Vec4; 3]| v.map(|x| unsafe { _mm256_set_m128(x.into(), x.into()) });
-            WideRay8 {
-                near: w.near,
-                far: w.far,
-                o: wide(w.o),
-                o_far: wide(w.o),
-                inv: wide(w.inv),
-                inv_far: wide(w.inv_far),
-            }
-        }
-
-        /// The constants of the fused test of non-negative queries, if it applies to `ray`: the negated
-        /// products `o · inv` and `o · inv_far`, each moved outwards (up for the near planes, down for the far
-        /// ones) by at least an ulp of the rounded product (`|p|·2⁻²³`, or `2⁻¹²⁶` where `p` is subnormal), so
-        /// that it bounds the exact product from the conservative side. Each slab parameter is then one rounding
-        /// of `q · inv − c`, at or below the exact `(q − o) · inv` for a near plane and at or above it for a far
-        /// plane (rounding is monotonic): the bounds the unfused `(q − o) · inv` is proved with, so the test
-        /// stays conservative. A zero direction component (infinite reciprocal, and an infinite or NaN product)
-        /// leaves no finite constant: `None`, and such rays take the signed test, which handles it.
-        ///
-        /// # Safety
-        /// As [`WideRay8::new`].
-        #[inline(always)]
-        pub(crate) unsafe fn unsigned(ray: &Ray) -> Option<Self> {
-            // SAFETY: the caller's.
-            let (r, finite) = unsafe { Self::fused(ray) };
-            finite.then_some(r)
-        }
-
-        /// The constants of the fused test (see [`WideRay8::unsigned`]), and whether they are finite. Where they
-        /// are not, the test stays conservative (an infinite reciprocal leaves that axis's parameters NaN or
-        /// infinite, and the NaN rule ignores them) but loose.
-        ///
-        /// # Safety
-        /// As [`WideRay8::new`].
-        #[inline(always)]
-        unsafe fn fused(ray: &Ray) -> (Self, bool) {
-            let w = WideRay::new::<false>(ray);
-            let ulp = |p: Vec3| p.abs() * f32::EPSILON + Vec3::splat(f32::MIN_POSITIVE);
-            let (near, far) = (ray.origin * ray.inv_dir, ray.origin * (ray.inv_dir * (1.0 + T_SLACK)));
-            let (near, far) = (-(near + ulp(near)), ulp(far) - far);
-            // Non-finite if either is (an infinite reciprocal makes its product infinite or NaN).
-            let finite = (near + far).is_finite();
-            // SAFETY: the caller's (AVX is available).
-            let wide = |v: Vec3| v.to_array().map(|x| unsafe { _mm256_set1_ps(x) });
-            let splat = |v: [Vec4; 3]| v.map(|x| unsafe { _mm256_set_m128(x.into(), x.into()) });
-            let r = WideRay8 {
-                near: w.near,
-                far: w.far,
-                o: wide(near),
-                o_far: wide(far),
-                inv: splat(w.inv),
-                inv_far: splat(w.inv_far),
+            let (o, o_far) = if SIGNED {
+                (wide(w.o), wide(w.o))
+            } else {
+                let (near, far) = Self::fused_constants(ray);
+                (wide(near.to_array().map(Vec4::splat)), wide(far.to_array().map(Vec4::splat)))
             };
-            (r, finite)
+            WideRay8 { near: w.near, far: w.far, o, o_far, inv: wide(w.inv), inv_far: wide(w.inv_far) }
+        }
+
+        /// The negated products `o · inv` and `o · inv_far` of the fused test, each moved outwards (up for the
+        /// near planes, down for the far ones) by at least an ulp of the rounded product (`|p|·2⁻²³`, or `2⁻¹²⁶`
+        /// where `p` is subnormal), so that it bounds the exact product from the conservative side.
+        #[inline(always)]
+        fn fused_constants(ray: &Ray) -> (Vec3, Vec3) {
+            let ulp = |p: Vec3| p.abs() * f32::EPSILON + Vec3::splat(f32::MIN_POSITIVE);
+            let near = ray.origin * ray.inv_dir;
+            let far = ray.origin * (ray.inv_dir * (1.0 + T_SLACK));
+            (-(near + ulp(near)), ulp(far) - far)
+        }
+
+        /// Whether the fused test of non-negative queries applies to `ray`: every reciprocal and constant
+        /// finite. Then each slab parameter is one rounding of `q · inv − c`, at or below the exact
+        /// `(q − o) · inv` for a near plane and at or above it for a far plane (rounding is monotonic), so it
+        /// keeps the bounds the unfused `(q − o) · inv` is proved with and the test stays conservative. A zero
+        /// direction component (infinite reciprocal) leaves no finite constant: such rays take the signed
+        /// test, which handles it.
+        #[inline(always)]
+        pub(crate) fn fusable(ray: &Ray) -> bool {
+            let (near, far) = Self::fused_constants(ray);
+            (ray.inv_dir * (1.0 + T_SLACK)).is_finite() && near.is_finite() && far.is_finite()
         }
 
         /// Tests the eight boxes of `p` against the interval from `t_lo` to `t_hi` (both splat; `t_hi` from
@@ -220,24 +176,24 @@ pub(crate) mod avx {
             unsafe {
                 let (near, far, inv, inv_far) = (&self.near, &self.far, &self.inv, &self.inv_far);
                 let (o, o_far) = (&self.o, &self.o_far);
-                // Plane `i` of the six: `near` and `far` hold axis indices below 3 plus 0 or 3 (`WideRay::new`),
-                // so the offsets stay inside `p` and need no bounds checks.
-                let base = p.as_ptr().cast::<f32>();
-                let q = |i: usize| {
-                    debug_assert!(i < 6);
-                    base.add(i * 8)
+                let q = |i: usize| _mm256_load_ps(p[i].0.as_ptr().cast::<f32>());
+                // Non-negative queries: one fused multiply-add a plane, off the path from one node to the next
+                // by the subtraction's latency; signed ones as `test4`.
+                let slab = |i: usize, a: usize, r: &[__m256; 3], c: &[__m256; 3]| {
+                    if SIGNED {
+                        _mm256_mul_ps(_mm256_sub_ps(q(i), c[a]), r[a])
+                    } else {
+                        _mm256_fmadd_ps(q(i), r[a], c[a])
+                    }
                 };
                 // The operands in `test4`'s order: `vmaxps`/`vminps` return the second when either is NaN.
                 let enter = _mm256_max_ps(
-                    _mm256_max_ps(slab8::<SIGNED>(q(near[1]), inv[1], o[1]), slab8::<SIGNED>(q(near[2]), inv[2], o[2])),
-                    _mm256_max_ps(slab8::<SIGNED>(q(near[0]), inv[0], o[0]), t_lo),
+                    _mm256_max_ps(slab(near[1], 1, inv, o), slab(near[2], 2, inv, o)),
+                    _mm256_max_ps(slab(near[0], 0, inv, o), t_lo),
                 );
                 let mut exit = _mm256_min_ps(
-                    _mm256_min_ps(
-                        slab8::<SIGNED>(q(far[1]), inv_far[1], o_far[1]),
-                        slab8::<SIGNED>(q(far[2]), inv_far[2], o_far[2]),
-                    ),
-                    _mm256_min_ps(slab8::<SIGNED>(q(far[0]), inv_far[0], o_far[0]), t_hi),
+                    _mm256_min_ps(slab(far[1], 1, inv_far, o_far), slab(far[2], 2, inv_far, o_far)),
+                    _mm256_min_ps(slab(far[0], 0, inv_far, o_far), t_hi),
                 );
                 if SIGNED {
                     let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), exit);
@@ -266,7 +222,7 @@ mod tests {
         // The AVX paths: the same test for signed queries; the fused one for non-negative queries where it
         // applies (the traversal gives the other rays the signed test).
         #[cfg(target_arch = "x86_64")]
-        if crate::accel::simd::SimdPath::Avx2.is_available() && (SIGNED || fusable(ray)) {
+        if crate::accel::simd::SimdPath::Avx2.is_available() && (SIGNED || avx::WideRay8::fusable(ray)) {
             let (e, m8) = hit8::<SIGNED>(ray, &p, t_min, t_max);
             assert_eq!(m8, mask | mask << 4);
             if SIGNED {
@@ -274,13 +230,6 @@ mod tests {
             }
         }
         mask == 0b1111
-    }
-
-    /// Whether the AVX paths give `ray` the fused test (the processor must have AVX2 and FMA).
-    #[cfg(target_arch = "x86_64")]
-    fn fusable(ray: &Ray) -> bool {
-        // SAFETY: the tests call it only where AVX2 and FMA are available.
-        unsafe { avx::WideRay8::unsigned(ray).is_some() }
     }
 
     /// The AVX test's entries and mask (the processor must have AVX2 and FMA).
@@ -335,7 +284,7 @@ mod tests {
                 continue;
             }
             let ray = Ray::new(o, d);
-            if !fusable(&ray) {
+            if !avx::WideRay8::fusable(&ray) {
                 continue;
             }
             // The plane at a float near the ray's point at t = s, and the box's other axes wide around it.

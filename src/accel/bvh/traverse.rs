@@ -19,11 +19,11 @@ pub(super) trait NodeTest {
     type Lanes: crate::accel::lanes::Lanes;
     /// The constants of `ray`.
     fn ray<const SIGNED: bool>(ray: &Ray) -> Self::Ray;
-    /// The constants of `ray` for the unsigned test (`SIGNED == false`, a non-negative `t_min`), or `None` where
-    /// that test does not apply to it and the signed one, which applies to every ray, is to be used.
+    /// Whether the unsigned test (`SIGNED == false`) applies to `ray` (given a non-negative `t_min`); if not,
+    /// the signed one, which applies to every ray, is used.
     #[inline(always)]
-    fn ray_unsigned(ray: &Ray) -> Option<Self::Ray> {
-        Some(Self::ray::<false>(ray))
+    fn unsigned_applies(_ray: &Ray) -> bool {
+        true
     }
     /// The interval end `t` as the boxes see it (see [`WideRay::limit`]), or `t` itself when `widen` is false.
     fn splat<const SIGNED: bool>(t: f32, widen: bool) -> Self::Splat;
@@ -117,9 +117,8 @@ impl NodeTest for Avx {
     }
 
     #[inline(always)]
-    fn ray_unsigned(ray: &Ray) -> Option<Self::Ray> {
-        // SAFETY: as above.
-        unsafe { Self::Ray::unsigned(ray) }
+    fn unsigned_applies(ray: &Ray) -> bool {
+        Self::Ray::fusable(ray)
     }
 
     #[inline(always)]
@@ -326,19 +325,11 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        let batch = self.identity_ids && prims.batches_leaves();
-        if let Some(slab) = (t_min >= 0.0).then(|| K::ray_unsigned(ray)).flatten() {
-            return if batch {
-                self.traverse::<K, P, ANY, false, true>(prims, ray, &slab, t_min, t_max, c)
-            } else {
-                self.traverse::<K, P, ANY, false, false>(prims, ray, &slab, t_min, t_max, c)
-            };
-        }
-        let slab = K::ray::<true>(ray);
-        if batch {
-            self.traverse::<K, P, ANY, true, true>(prims, ray, &slab, t_min, t_max, c)
-        } else {
-            self.traverse::<K, P, ANY, true, false>(prims, ray, &slab, t_min, t_max, c)
+        match (t_min >= 0.0 && K::unsigned_applies(ray), self.identity_ids && prims.batches_leaves()) {
+            (true, true) => self.traverse::<K, P, ANY, false, true>(prims, ray, t_min, t_max, c),
+            (true, false) => self.traverse::<K, P, ANY, false, false>(prims, ray, t_min, t_max, c),
+            (false, true) => self.traverse::<K, P, ANY, true, true>(prims, ray, t_min, t_max, c),
+            (false, false) => self.traverse::<K, P, ANY, true, false>(prims, ray, t_min, t_max, c),
         }
     }
 
@@ -357,7 +348,6 @@ impl Bvh {
         &self,
         prims: &P,
         ray: &Ray,
-        slab: &K::Ray,
         t_min: f32,
         t_max: f32,
         c: &mut TraversalCounters,
@@ -379,6 +369,7 @@ impl Bvh {
         let mut sp = 0usize;
         // The node being visited: (wide node, 0) if interior, (first primitive, count) if a leaf.
         let (mut first, mut count) = (root.first, root.count);
+        let slab = K::ray::<SIGNED>(ray);
         let t_lo = K::splat::<SIGNED>(t_min, false);
         let (mut visited, mut tests) = (u64::from(root.count > 0), 0u64);
         'visit: loop {
@@ -399,7 +390,7 @@ impl Bvh {
             } else {
                 let n = &wide[first as usize];
                 visited += WIDTH as u64;
-                let (mut mask, d) = K::test::<SIGNED>(slab, n, t_lo, t_hi);
+                let (mut mask, d) = K::test::<SIGNED>(&slab, n, t_lo, t_hi);
                 if BATCH {
                     let leaves = mask & K::leaves(n);
                     if leaves != 0 {
