@@ -2,13 +2,9 @@
 //!
 //! raylab is compiled for baseline x86-64 (SSE2), so that one binary runs everywhere; the hot kernels are
 //! compiled a second and third time inside `#[target_feature]` entry points (AVX2 + FMA, and AVX-512 F/VL on
-//! top), and each query takes the path chosen here. They answer every query identically; only their speed
-//! differs. The primitive tests compute the same floating-point operations in the same order on every path (no
-//! fused multiply-adds: Rust never contracts `a * b + c`, and they call no `mul_add`), so their hits agree bit
-//! for bit. The box tests of the AVX paths fuse, where the baseline cannot: each slab parameter is one
-//! multiply-add with constants rounded outwards (`slab.rs`), as conservative as the baseline's subtraction and
-//! product but not equal to it, so a box touched within rounding can be entered on one path and not another:
-//! the nodes visited (and the statistics counting them) may differ by a few, never the answer.
+//! top), and each query takes the path chosen here. The paths compute the same floating-point operations in the
+//! same order (no fused multiply-adds: Rust never contracts `a * b + c`, and the kernels call no `mul_add`), so
+//! they answer every query identically; only their speed differs.
 //!
 //! `RAYLAB_SIMD=baseline|avx2|avx512` forces a path; unset, empty or `auto`, the best the processor supports is
 //! taken. The variable is read once, at the first query. A path the processor lacks, or an unknown value, is

@@ -7,9 +7,8 @@ use crate::accel::slab::WideRay;
 use crate::accel::{Nearest, test_primitive};
 use crate::geometry::Ray;
 
-/// How a wide node's eight child boxes are tested: two SSE operations, or one AVX operation (fused for
-/// non-negative queries, `slab.rs`). Both are conservative, so the answers are the same on every path; the
-/// nodes visited can differ where a box is touched within rounding.
+/// How a wide node's eight child boxes are tested: two SSE operations, or one AVX operation. Both compute the
+/// same operations in the same order (`slab.rs`), so the traversal visits the same nodes on every path.
 pub(super) trait NodeTest {
     /// Per-ray constants.
     type Ray: Copy;
@@ -19,12 +18,6 @@ pub(super) trait NodeTest {
     type Lanes: crate::accel::lanes::Lanes;
     /// The constants of `ray`.
     fn ray<const SIGNED: bool>(ray: &Ray) -> Self::Ray;
-    /// Whether the unsigned test (`SIGNED == false`) applies to `ray` (given a non-negative `t_min`); if not,
-    /// the signed one, which applies to every ray, is used.
-    #[inline(always)]
-    fn unsigned_applies(_ray: &Ray) -> bool {
-        true
-    }
     /// The interval end `t` as the boxes see it (see [`WideRay::limit`]), or `t` itself when `widen` is false.
     fn splat<const SIGNED: bool>(t: f32, widen: bool) -> Self::Splat;
     /// The hit mask (bit `k` for child `k`) and the children's entry distances.
@@ -114,11 +107,6 @@ impl NodeTest for Avx {
     fn ray<const SIGNED: bool>(ray: &Ray) -> Self::Ray {
         // SAFETY: reached only from the AVX entry points (see the type's documentation).
         unsafe { Self::Ray::new::<SIGNED>(ray) }
-    }
-
-    #[inline(always)]
-    fn unsigned_applies(ray: &Ray) -> bool {
-        Self::Ray::fusable(ray)
     }
 
     #[inline(always)]
@@ -279,8 +267,8 @@ impl Bvh {
         self.query_with::<Sse, P, ANY>(prims, ray, t_min, t_max, c)
     }
 
-    /// The AVX2 entry point: the whole traversal, primitive tests included, compiled with AVX2 and FMA (only the
-    /// box test fuses: see [`simd`]).
+    /// The AVX2 entry point: the whole traversal, primitive tests included, compiled with AVX2 and FMA (no
+    /// operation is fused: see [`simd`]).
     ///
     /// # Safety
     /// The processor must support [`SimdPath::Avx2`].
@@ -325,7 +313,7 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        match (t_min >= 0.0 && K::unsigned_applies(ray), self.identity_ids && prims.batches_leaves()) {
+        match (t_min >= 0.0, self.identity_ids && prims.batches_leaves()) {
             (true, true) => self.traverse::<K, P, ANY, false, true>(prims, ray, t_min, t_max, c),
             (true, false) => self.traverse::<K, P, ANY, false, false>(prims, ray, t_min, t_max, c),
             (false, true) => self.traverse::<K, P, ANY, true, true>(prims, ray, t_min, t_max, c),
