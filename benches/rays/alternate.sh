@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Alternating rounds of `raylab trace` on one of the Embree kit's ray sets, for two or more builds of raylab: each
-# round runs every binary once (the best of --runs 9 passes) and the median over the rounds is printed per binary.
+# round runs every binary once (the best of --runs 9 passes), in forward order on odd rounds and reverse order on
+# even ones, after one untimed warm-up round; the median over the rounds is printed per binary.
 # On a shared machine only alternating runs compare; read the difference against the spread of the rounds.
 #
 #   bash benches/rays/alternate.sh ROUNDS "MODEL tri|sphere primary|diffuse|shadow [trace args]" BINARY...
@@ -8,8 +9,14 @@
 # env: PEERS (./target/peers), RAYLAB_MODELS (../shared/models).
 # Example: bash benches/rays/alternate.sh 5 "bunny tri diffuse --threads 1" /tmp/before target/release/raylab
 set -euo pipefail
-if [ $# -lt 3 ]; then sed -n 2,9p "$0" >&2; exit 2; fi
-rounds=$1; read -r model geom set_ extra <<<"$2"; shift 2
+if [ $# -lt 3 ]; then sed -n 2,10p "$0" >&2; exit 2; fi
+rounds=$1; read -r -a spec <<<"$2"; shift 2
+[[ $rounds =~ ^[1-9][0-9]*$ ]] || { echo "alternate.sh: ROUNDS must be a positive integer, not '$rounds'" >&2; exit 2; }
+[ ${#spec[@]} -ge 3 ] || { echo "alternate.sh: the case must be \"MODEL tri|sphere primary|diffuse|shadow [args]\"" >&2; exit 2; }
+model=${spec[0]}; geom=${spec[1]}; set_=${spec[2]}; extra=("${spec[@]:3}")
+case $model in bunny|armadillo|igea) ;; *) echo "alternate.sh: model must be bunny, armadillo or igea, not '$model'" >&2; exit 2;; esac
+case $geom in tri|sphere) ;; *) echo "alternate.sh: geometry must be tri or sphere, not '$geom'" >&2; exit 2;; esac
+case $set_ in primary|diffuse|shadow) ;; *) echo "alternate.sh: set must be primary, diffuse or shadow, not '$set_'" >&2; exit 2;; esac
 PEERS=${PEERS:-./target/peers}; MODELS=${RAYLAB_MODELS:-../shared/models}
 [ -f "$PEERS/cases.json" ] || { echo "alternate.sh: $PEERS/cases.json missing; run ../shared/peers/embree/setup.sh $PEERS" >&2; exit 1; }
 radius=$(python3 -c "import json,sys;print(repr(json.load(open(sys.argv[1]))[sys.argv[2]]['radius']))" "$PEERS/cases.json" "$model")
@@ -17,19 +24,23 @@ rays=$PEERS/$model-$set_.rays; [ "$set_" != primary ] && rays=$PEERS/$model-$set
 query=closest; [ "$set_" = shadow ] && query=any
 mesh=$MODELS/$model.obj; [ "$model" = igea ] && mesh=$MODELS/igea.ply
 spheres=(); [ "$geom" = sphere ] && spheres=(--spheres --radius "$radius")
+bins=("$@")
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-for _ in $(seq "$rounds"); do
-    i=0
-    for bin in "$@"; do
-        # shellcheck disable=SC2086
-        "$bin" trace "$mesh" "${spheres[@]}" --rays "$rays" --query $query --runs 9 $extra --json "$tmp/run.json" >/dev/null 2>"$tmp/err" ||
-            { cat "$tmp/err" >&2; exit 1; }
-        python3 -c "import json,sys;print(json.load(open(sys.argv[1]))['structures'][0]['Mrays_per_s']['max'])" "$tmp/run.json" >>"$tmp/$i"
-        i=$((i + 1))
-    done
+# One run of binary number $1, its best pass appended to $tmp/$1 unless $2 is "warm-up".
+run() {
+    "${bins[$1]}" trace "$mesh" "${spheres[@]}" --rays "$rays" --query $query --runs 9 --builds 1 "${extra[@]}" \
+        --json "$tmp/run.json" >/dev/null 2>"$tmp/err" || { cat "$tmp/err" >&2; exit 1; }
+    [ "${2:-}" = warm-up ] && return
+    python3 -c "import json,sys;print(json.load(open(sys.argv[1]))['structures'][0]['Mrays_per_s']['max'])" \
+        "$tmp/run.json" >>"$tmp/$1"
+}
+for i in "${!bins[@]}"; do run "$i" warm-up; done
+for r in $(seq "$rounds"); do
+    order=("${!bins[@]}"); [ $((r % 2)) -eq 0 ] && order=($(printf '%s\n' "${!bins[@]}" | sort -rn))
+    for i in "${order[@]}"; do run "$i"; done
 done
-i=0
-for bin in "$@"; do
-    sort -g "$tmp/$i" | awk -v b="$bin" '{a[NR] = $1} END {printf "%s: median %.3f Mrays/s (min %.3f, max %.3f, %d rounds)\n", b, a[int((NR + 1) / 2)], a[1], a[NR], NR}'
-    i=$((i + 1))
+for i in "${!bins[@]}"; do
+    sort -g "$tmp/$i" | awk -v b="${bins[$i]}" '{a[NR] = $1}
+        END {m = NR % 2 ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2;
+             printf "%s: median %.3f Mrays/s (min %.3f, max %.3f, %d rounds)\n", b, m, a[1], a[NR], NR}'
 done
