@@ -37,6 +37,11 @@ pub struct Geometry {
     pub packs: Packs,
     /// When the triangles are tested in packs (see [`Geometry::packs_triangles`]); applied when they are packed.
     pub pack_policy: PackPolicy,
+    /// Each triangle's unit geometric normal ([`Triangle::normal`]), made with the packs and used while it
+    /// matches the triangles' count: a hit's interaction then loads it instead of computing it, and the next
+    /// ray, whose frame and origin wait on it, starts that much sooner (a cross product, a square root and a
+    /// division on the path from one bounce to the next).
+    pub triangle_normals: Vec<Vec3>,
 }
 
 /// When a [`Geometry`]'s triangles are tested in packs.
@@ -233,8 +238,10 @@ impl Geometry {
 
     /// Rebuilds [`Geometry::packs`] from the primitives (empty when [`Geometry::packs_triangles`] is false).
     pub fn pack(&mut self) {
+        use rayon::prelude::*;
         self.packs =
             if self.packs_triangles() { Packs::new(self.spheres.len(), &self.triangles) } else { Packs::default() };
+        self.triangle_normals = self.triangles.par_iter().map(Triangle::normal).collect();
     }
 
     /// The surface at a hit, for the physically based integrators (see [`Interaction`]).
@@ -277,7 +284,10 @@ impl Geometry {
         let (b1, b2) = (hit.u, hit.v);
         let b0 = 1.0 - b1 - b2;
         let p = tri.v[0] * b0 + tri.v[1] * b1 + tri.v[2] * b2;
-        let ng = tri.normal();
+        let ng = match self.triangle_normals.get(i) {
+            Some(&n) if self.triangle_normals.len() == self.triangles.len() => n,
+            _ => tri.normal(),
+        };
         let ns = mesh.shading_normal(face as usize, b1, b2).unwrap_or(ng);
         let (e1, e2) = (tri.v[1] - tri.v[0], tri.v[2] - tri.v[0]);
         let (uv, dpdu) = match &mesh.uvs {
