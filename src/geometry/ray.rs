@@ -45,12 +45,14 @@ impl Ray {
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let sz = 1.0 / d[kz];
+        // The reciprocal of the dominant component is the reciprocal direction's: one division fewer.
+        let inv_dir = dir.recip();
+        let sz = inv_dir.to_array()[kz];
         let len2 = dir.length_squared();
         Ray {
             origin,
             dir,
-            inv_dir: dir.recip(),
+            inv_dir,
             inv_len2: 1.0 / len2,
             len: len2.sqrt(),
             shear: [d[kx] * sz, d[ky] * sz, sz],

@@ -23,7 +23,11 @@ impl Frame {
         let n = si.ns;
         let s = si.dpdu - n * n.dot(si.dpdu);
         let len2 = s.length_squared();
-        if len2 > 1e-12 * si.dpdu.length_squared().max(1e-30) && len2 > 0.0 {
+        // `s` is kept unless it is degenerate, under 10⁻⁶ of dp/du's length (a tangent along the normal, or no
+        // dp/du at all). Compared as `len2 · 10¹²` against a floor of 10⁻³⁰, not `len2` against `10⁻¹² · 10⁻³⁰`:
+        // that product is subnormal, and x86 cores take a microcode assist of about a hundred cycles for each
+        // operation on one, here on every hit of a surface without texture coordinates.
+        if len2 * 1e12 > si.dpdu.length_squared().max(1e-30) && len2 > 0.0 {
             let s = s / len2.sqrt();
             return Frame { s, t: n.cross(s), n };
         }
