@@ -10,18 +10,12 @@
 set -euo pipefail
 if [ $# -lt 3 ]; then sed -n 2,9p "$0" >&2; exit 2; fi
 model=$1; geom=$2; set_=$3; shift 3
-PEERS=${PEERS:-./target/peers}; RAYLAB=${RAYLAB:-./target/release/raylab}; MODELS=${RAYLAB_MODELS:-../shared/models}
-case $model in bunny|armadillo|igea) ;; *) echo "rays.sh: model must be bunny, armadillo or igea, not '$model'" >&2; exit 2;; esac
-case $geom in tri|sphere) ;; *) echo "rays.sh: geometry must be tri or sphere, not '$geom'" >&2; exit 2;; esac
-case $set_ in primary|diffuse|shadow) ;; *) echo "rays.sh: set must be primary, diffuse or shadow, not '$set_'" >&2; exit 2;; esac
-[ -f "$PEERS/cases.json" ] || { echo "rays.sh: $PEERS/cases.json missing; run ../shared/peers/embree/setup.sh $PEERS" >&2; exit 1; }
+RAYLAB=${RAYLAB:-./target/release/raylab}
+# shellcheck source=../rays/case.sh
+. "$(dirname "$0")/../rays/case.sh"
+kit_case rays.sh "$model" "$geom" "$set_"
 [ -x "$RAYLAB" ] || { echo "rays.sh: $RAYLAB is not an executable (cargo build --release, or set RAYLAB)" >&2; exit 1; }
 command -v valgrind >/dev/null || { echo "rays.sh: valgrind is not installed" >&2; exit 1; }
-radius=$(python3 -c "import json,sys;print(repr(json.load(open(sys.argv[1]))[sys.argv[2]]['radius']))" "$PEERS/cases.json" "$model")
-rays=$PEERS/$model-$set_.rays; [ "$set_" != primary ] && rays=$PEERS/$model-$set_-$geom.rays
-query=closest; [ "$set_" = shadow ] && query=any
-mesh=$MODELS/$model.obj; [ "$model" = igea ] && mesh=$MODELS/igea.ply
-spheres=(); [ "$geom" = sphere ] && spheres=(--spheres --radius "$radius")
 count=$(python3 -c "import os,sys;print((os.path.getsize(sys.argv[1]) - 16) // 32)" "$rays")
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 # One structure: a repeated --accel would count two passes a ray.

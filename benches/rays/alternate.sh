@@ -14,16 +14,9 @@ rounds=$1; read -r -a spec <<<"$2"; shift 2
 [[ $rounds =~ ^[1-9][0-9]*$ ]] || { echo "alternate.sh: ROUNDS must be a positive integer, not '$rounds'" >&2; exit 2; }
 [ ${#spec[@]} -ge 3 ] || { echo "alternate.sh: the case must be \"MODEL tri|sphere primary|diffuse|shadow [args]\"" >&2; exit 2; }
 model=${spec[0]}; geom=${spec[1]}; set_=${spec[2]}; extra=("${spec[@]:3}")
-case $model in bunny|armadillo|igea) ;; *) echo "alternate.sh: model must be bunny, armadillo or igea, not '$model'" >&2; exit 2;; esac
-case $geom in tri|sphere) ;; *) echo "alternate.sh: geometry must be tri or sphere, not '$geom'" >&2; exit 2;; esac
-case $set_ in primary|diffuse|shadow) ;; *) echo "alternate.sh: set must be primary, diffuse or shadow, not '$set_'" >&2; exit 2;; esac
-PEERS=${PEERS:-./target/peers}; MODELS=${RAYLAB_MODELS:-../shared/models}
-[ -f "$PEERS/cases.json" ] || { echo "alternate.sh: $PEERS/cases.json missing; run ../shared/peers/embree/setup.sh $PEERS" >&2; exit 1; }
-radius=$(python3 -c "import json,sys;print(repr(json.load(open(sys.argv[1]))[sys.argv[2]]['radius']))" "$PEERS/cases.json" "$model")
-rays=$PEERS/$model-$set_.rays; [ "$set_" != primary ] && rays=$PEERS/$model-$set_-$geom.rays
-query=closest; [ "$set_" = shadow ] && query=any
-mesh=$MODELS/$model.obj; [ "$model" = igea ] && mesh=$MODELS/igea.ply
-spheres=(); [ "$geom" = sphere ] && spheres=(--spheres --radius "$radius")
+# shellcheck source=case.sh
+. "$(dirname "$0")/case.sh"
+kit_case alternate.sh "$model" "$geom" "$set_"
 bins=("$@")
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 # One run of binary number $1, its best pass appended to $tmp/$1 unless $2 is "warm-up".

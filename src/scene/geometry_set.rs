@@ -37,7 +37,8 @@ pub struct Geometry {
     pub packs: Packs,
     /// When the triangles are tested in packs (see [`Geometry::packs_triangles`]); applied when they are packed.
     pub pack_policy: PackPolicy,
-    /// Each triangle's unit geometric normal ([`Triangle::normal`]), made with the packs and used while it
+    /// Each triangle's unit geometric normal ([`Triangle::normal`]), made by [`Geometry::store_normals`] for
+    /// the renderers (not part of a structure's build) and dropped by [`Geometry::reorder`]; used while it
     /// matches the triangles' count: a hit's interaction then loads it instead of computing it, and the next
     /// ray, whose frame and origin wait on it, starts that much sooner (a cross product, a square root and a
     /// division on the path from one bounce to the next).
@@ -218,6 +219,7 @@ impl Geometry {
         }
         self.triangles = triangle_olds.par_iter().map(|o| self.triangles[tri(o)]).collect();
         self.triangle_sources = triangle_olds.par_iter().map(|o| self.triangle_sources[tri(o)]).collect();
+        self.triangle_normals.clear();
         self.pack();
         new_id
     }
@@ -238,9 +240,13 @@ impl Geometry {
 
     /// Rebuilds [`Geometry::packs`] from the primitives (empty when [`Geometry::packs_triangles`] is false).
     pub fn pack(&mut self) {
-        use rayon::prelude::*;
         self.packs =
             if self.packs_triangles() { Packs::new(self.spheres.len(), &self.triangles) } else { Packs::default() };
+    }
+
+    /// Fills [`Geometry::triangle_normals`] from the triangles as they now are.
+    pub fn store_normals(&mut self) {
+        use rayon::prelude::*;
         self.triangle_normals = self.triangles.par_iter().map(Triangle::normal).collect();
     }
 

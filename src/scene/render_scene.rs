@@ -102,6 +102,8 @@ impl RenderScene {
             .collect();
         SupportedRange::check(&g.spheres, &g.triangles, &points).map_err(AccelError::OutOfRange)?;
         let (accel, accel_stats) = build_accel(&mut g, accel_name, params)?;
+        // After the build, which lays the triangles out in its leaf order.
+        g.store_normals();
         Ok(Self {
             geometry: g,
             accel,
