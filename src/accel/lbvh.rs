@@ -113,6 +113,7 @@ impl Build for Lbvh {
             }
         };
         super::bvh::group_leaves(&mut bvh.nodes, &mut bvh.prim_ids);
+        bvh.limit_packets(super::bvh::DEFAULT_PACKET_COS, super::bvh::DEFAULT_PACKET_SPREAD);
         Ok(Self { bvh })
     }
 }

@@ -34,7 +34,11 @@ use crate::geometry::{Aabb, Ray, Vec3};
 
 /// A primitive hit: distance, primitive index and two surface parameters (barycentrics for triangles).
 /// Sixteen bytes, as in tinybvh; everything else about the surface is reconstructed for the winner only.
+/// Aligned to sixteen and written whole ([`Nearest::hit`]), so that a caller reading it as one 16-byte value
+/// gets it forwarded from the store (four 4-byte stores cannot forward to one 16-byte load, and the load
+/// waits until they reach the cache, on the path from one bounce of a path to the next).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
 pub struct Hit {
     /// Ray parameter of the hit.
     pub t: f32,
@@ -268,7 +272,9 @@ impl Nearest {
     /// The best hit, if any.
     #[inline(always)]
     pub fn hit(&self) -> Option<Hit> {
-        (self.prim != u32::MAX).then_some(Hit { t: self.t, prim: self.prim, u: self.u, v: self.v })
+        let lanes = glam::Vec4::new(self.t, f32::from_bits(self.prim), self.u, self.v);
+        // SAFETY: `Hit` is `repr(C)`, four 4-byte fields (each bit pattern valid) in 16 aligned bytes, as `Vec4`.
+        (self.prim != u32::MAX).then_some(unsafe { std::mem::transmute::<glam::Vec4, Hit>(lanes) })
     }
 
     /// Offers a hit of primitive `prim` at `(t, u, v)`, with `t < self.limit()`; returns whether it became the

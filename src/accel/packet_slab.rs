@@ -132,6 +132,8 @@ unsafe fn slab<L: Lanes>(q: f32, o: &PerRay, r: &PerRay, at: usize) -> L {
 /// boxes its rays do, and traced ray by ray it runs several times faster (BENCHMARKS.md, "Packets of
 /// incoherent rays"). Rays of one origin are not limited in direction: their bound is exact in the origin,
 /// and the samples of an area light from one shading point, which spread widely, pay as a packet.
+/// The default takes packets of one origin only (a spread of zero): the limits of a tree that has not set its
+/// own (`Bvh::limit_packets`).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Coherence {
     /// Least cosine of the angle between the first ray's direction and any other's, for rays of several
@@ -139,6 +141,12 @@ pub(crate) struct Coherence {
     pub(crate) min_cos: f32,
     /// Largest extent of the origins' bounding box on any axis.
     pub(crate) max_spread: f32,
+}
+
+impl Default for Coherence {
+    fn default() -> Self {
+        Coherence { min_cos: 1.0, max_spread: 0.0 }
+    }
 }
 
 #[cfg(test)]

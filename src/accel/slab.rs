@@ -12,6 +12,16 @@
 //!   `max`/`min` (SSE's `maxps`/`minps` then return the other operand). A NaN `x` or `y` is ignored; a NaN `z`
 //!   drops `y` with it, which only widens the interval: the test stays conservative, and a ray lying in a box
 //!   face still enters the box;
+//! - a query with `t_min ≥ 0` and a finite reciprocal direction (every component non-zero: no `0 · ∞`, so no
+//!   NaN) takes the maxima and minima on the parameters' bits as signed integers, a one-cycle operation where
+//!   the floating-point one takes four, on the path from one node to the next (the trick of Embree's
+//!   `maxi`/`mini`). For non-negative floats the order of the bits is the order of the numbers, and every
+//!   negative float is below every non-negative one; so the entry, a maximum that includes `t_min ≥ +0`, is
+//!   exactly the floating-point maximum, and the exit, a minimum, is exact whenever it is non-negative and
+//!   negative whenever the true minimum is (the comparison of entry and exit, in floating point, then culls
+//!   as before). Where the two differ they only widen the interval, which is conservative: an exit of `−0`
+//!   where the true minimum is below zero, and a `t_min` of `−0` (the least bits of all) with every entry
+//!   negative. Every other query takes the signed test below;
 //! - every exit, and the end of the interval, is widened by [`T_SLACK`] of its magnitude. For queries with
 //!   `t_min ≥ 0` a negative exit culls the box whatever its widening, so the widening is a plain factor
 //!   `1 + T_SLACK`, folded into the reciprocals used for the far planes (no multiplication on the path from one
@@ -74,17 +84,63 @@ impl WideRay {
     pub(crate) fn test4<const SIGNED: bool>(&self, p: &[Plane8; 6], g: usize, t_lo: Vec4, t_hi: Vec4) -> (Vec4, u32) {
         let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
         let q = |i: usize| p[i].0[g];
-        let enter = ((q(near[1]) - o[1]) * inv[1])
-            .max((q(near[2]) - o[2]) * inv[2])
-            .max(((q(near[0]) - o[0]) * inv[0]).max(t_lo));
-        let mut exit = ((q(far[1]) - o[1]) * inv_far[1])
-            .min((q(far[2]) - o[2]) * inv_far[2])
-            .min(((q(far[0]) - o[0]) * inv_far[0]).min(t_hi));
-        if SIGNED {
-            // t + |t|·T_SLACK; an exit of −∞ (an unused slot) becomes NaN and, compared below, culls as it should.
-            exit += exit.abs() * T_SLACK;
+        let (n0, n1, n2) = ((q(near[0]) - o[0]) * inv[0], (q(near[1]) - o[1]) * inv[1], (q(near[2]) - o[2]) * inv[2]);
+        let (f0, f1, f2) =
+            ((q(far[0]) - o[0]) * inv_far[0], (q(far[1]) - o[1]) * inv_far[1], (q(far[2]) - o[2]) * inv_far[2]);
+        if !SIGNED {
+            let enter = bits::max(bits::max(n1, n2), bits::max(n0, t_lo));
+            let exit = bits::min(bits::min(f1, f2), bits::min(f0, t_hi));
+            return (enter, enter.cmple(exit).bitmask());
         }
+        let enter = n1.max(n2).max(n0.max(t_lo));
+        let mut exit = f1.min(f2).min(f0.min(t_hi));
+        // t + |t|·T_SLACK; an exit of −∞ (an unused slot) becomes NaN and, compared below, culls as it should.
+        exit += exit.abs() * T_SLACK;
         (enter, enter.cmple(exit).bitmask())
+    }
+}
+
+/// Maxima and minima of four floats taken on their bits as signed integers (see the module's rules for when
+/// that is the floating-point answer). SSE2 has no 32-bit integer maximum, so it is a comparison and a select.
+mod bits {
+    use glam::Vec4;
+
+    /// The lanes of `a` and `b` whose bits, as `i32`, are larger.
+    #[inline(always)]
+    pub(super) fn max(a: Vec4, b: Vec4) -> Vec4 {
+        select(a, b, true)
+    }
+
+    /// The lanes of `a` and `b` whose bits, as `i32`, are smaller.
+    #[inline(always)]
+    pub(super) fn min(a: Vec4, b: Vec4) -> Vec4 {
+        select(a, b, false)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn select(a: Vec4, b: Vec4, larger: bool) -> Vec4 {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64.
+        unsafe {
+            let (a, b) = (_mm_castps_si128(a.into()), _mm_castps_si128(b.into()));
+            let a_wins = if larger { _mm_cmpgt_epi32(a, b) } else { _mm_cmplt_epi32(a, b) };
+            _mm_castsi128_ps(_mm_or_si128(_mm_and_si128(a_wins, a), _mm_andnot_si128(a_wins, b))).into()
+        }
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn select(a: Vec4, b: Vec4, larger: bool) -> Vec4 {
+        let pick = |x: f32, y: f32| {
+            let x_wins = if larger {
+                x.to_bits() as i32 > y.to_bits() as i32
+            } else {
+                (x.to_bits() as i32) < y.to_bits() as i32
+            };
+            if x_wins { x } else { y }
+        };
+        Vec4::new(pick(a.x, b.x), pick(a.y, b.y), pick(a.z, b.z), pick(a.w, b.w))
     }
 }
 
@@ -135,21 +191,38 @@ pub(crate) mod avx {
             // SAFETY: the caller's (AVX is available); a `Plane8` is 32 bytes, 32-byte aligned.
             unsafe {
                 let (near, far, o, inv, inv_far) = (&self.near, &self.far, &self.o, &self.inv, &self.inv_far);
-                let q = |i: usize| _mm256_load_ps(p[i].0.as_ptr().cast::<f32>());
-                // The operands in `test4`'s order: `vmaxps`/`vminps` return the second when either is NaN.
-                let slab = |i: usize, a: usize, r: &[__m256; 3]| _mm256_mul_ps(_mm256_sub_ps(q(i), o[a]), r[a]);
-                let enter = _mm256_max_ps(
-                    _mm256_max_ps(slab(near[1], 1, inv), slab(near[2], 2, inv)),
-                    _mm256_max_ps(slab(near[0], 0, inv), t_lo),
-                );
-                let mut exit = _mm256_min_ps(
-                    _mm256_min_ps(slab(far[1], 1, inv_far), slab(far[2], 2, inv_far)),
-                    _mm256_min_ps(slab(far[0], 0, inv_far), t_hi),
-                );
-                if SIGNED {
-                    let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), exit);
-                    exit = _mm256_add_ps(exit, _mm256_mul_ps(abs, _mm256_set1_ps(T_SLACK)));
+                // A macro, not a closure: a closure is compiled without the caller's target features, so out of
+                // line it would call each intrinsic as a function.
+                macro_rules! slab {
+                    ($i:expr, $a:expr, $r:expr) => {
+                        _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(p[$i].0.as_ptr().cast::<f32>()), o[$a]), $r[$a])
+                    };
                 }
+                let (enter, exit) = if SIGNED {
+                    // The operands in `test4`'s order: `vmaxps`/`vminps` return the second when either is NaN.
+                    let enter = _mm256_max_ps(
+                        _mm256_max_ps(slab!(near[1], 1, inv), slab!(near[2], 2, inv)),
+                        _mm256_max_ps(slab!(near[0], 0, inv), t_lo),
+                    );
+                    let exit = _mm256_min_ps(
+                        _mm256_min_ps(slab!(far[1], 1, inv_far), slab!(far[2], 2, inv_far)),
+                        _mm256_min_ps(slab!(far[0], 0, inv_far), t_hi),
+                    );
+                    let abs = _mm256_andnot_ps(_mm256_set1_ps(-0.0), exit);
+                    (enter, _mm256_add_ps(exit, _mm256_mul_ps(abs, _mm256_set1_ps(T_SLACK))))
+                } else {
+                    // The integer maxima and minima of `test4`'s fast test, in its order.
+                    use _mm256_castps_si256 as int;
+                    let enter = _mm256_max_epi32(
+                        _mm256_max_epi32(int(slab!(near[1], 1, inv)), int(slab!(near[2], 2, inv))),
+                        _mm256_max_epi32(int(slab!(near[0], 0, inv)), int(t_lo)),
+                    );
+                    let exit = _mm256_min_epi32(
+                        _mm256_min_epi32(int(slab!(far[1], 1, inv_far)), int(slab!(far[2], 2, inv_far))),
+                        _mm256_min_epi32(int(slab!(far[0], 0, inv_far)), int(t_hi)),
+                    );
+                    (_mm256_castsi256_ps(enter), _mm256_castsi256_ps(exit))
+                };
                 (enter, _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(enter, exit)) as u32)
             }
         }
@@ -189,17 +262,69 @@ mod tests {
         mask == 0b1111
     }
 
+    /// [`hit`] with the test the traversal takes for this query: the fast one for `t_min ≥ 0` and a finite
+    /// reciprocal direction, else the signed one.
+    fn hit_query(ray: &Ray, min: Vec3, max: Vec3, t_min: f32, t_max: f32) -> bool {
+        if t_min >= 0.0 && ray.inv_dir.is_finite() {
+            hit::<false>(ray, min, max, t_min, t_max)
+        } else {
+            hit::<true>(ray, min, max, t_min, t_max)
+        }
+    }
+
+    /// The fast test's entries are the floating-point test's, bit for bit, and it keeps every box that test
+    /// keeps (it may keep more only where its exit is −0).
+    #[test]
+    fn the_integer_extrema_agree_with_the_floating_point_test() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let mut kept = 0;
+        for _ in 0..100_000 {
+            let o = Vec3::new(next(), next(), next()) * 4.0;
+            let c = Vec3::new(next(), next(), next()) * 3.0;
+            let h = Vec3::new(next(), next(), next()).abs();
+            // Aimed near the box, so that about half the rays enter it.
+            let d = c + Vec3::new(next(), next(), next()) * h * 2.0 - o;
+            let (ray, t_min, t_max) = (Ray::new(o, d), next().abs() * 2.0, 1.0 + next().abs() * 8.0);
+            if !ray.inv_dir.is_finite() {
+                continue;
+            }
+            let w = WideRay::new::<false>(&ray);
+            let p = planes(c - h, c + h);
+            let (enter, mask) = w.test4::<false>(&p, 0, Vec4::splat(t_min), WideRay::limit::<false>(t_max));
+            let q = |i: usize| p[i].0[0];
+            let slab = |i: usize, a: usize, r: &[Vec4; 3]| (q(i) - w.o[a]) * r[a];
+            let float_enter = slab(w.near[1], 1, &w.inv)
+                .max(slab(w.near[2], 2, &w.inv))
+                .max(slab(w.near[0], 0, &w.inv).max(Vec4::splat(t_min)));
+            let float_exit = slab(w.far[1], 1, &w.inv_far)
+                .min(slab(w.far[2], 2, &w.inv_far))
+                .min(slab(w.far[0], 0, &w.inv_far).min(WideRay::limit::<false>(t_max)));
+            let float_mask = float_enter.cmple(float_exit).bitmask();
+            assert_eq!(enter.x.to_bits(), float_enter.x.to_bits(), "{ray:?}");
+            assert_eq!(mask & float_mask, float_mask, "{ray:?}");
+            assert_eq!(mask, float_mask, "only an exit of -0 may differ: {ray:?}");
+            kept += usize::from(mask != 0);
+        }
+        assert!(kept > 10_000, "the cases hit boxes: {kept}");
+    }
+
     #[test]
     fn rays_in_a_face_plane_enter_the_box_for_either_sign_of_zero() {
         let (min, max) = (Vec3::ZERO, Vec3::ONE);
         for zero in [0.0f32, -0.0] {
             for x in [0.0f32, 1.0] {
                 let ray = Ray::new(Vec3::new(x, 0.5, -1.0), Vec3::new(zero, 0.0, 1.0));
-                assert!(hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "x = {x}, zero = {zero}");
+                assert!(hit_query(&ray, min, max, 0.0, f32::INFINITY), "x = {x}, zero = {zero}");
                 assert!(hit::<true>(&ray, min, max, -5.0, f32::INFINITY), "x = {x}, zero = {zero}");
             }
             let outside = Ray::new(Vec3::new(1.5, 0.5, -1.0), Vec3::new(zero, 0.0, 1.0));
-            assert!(!hit::<false>(&outside, min, max, 0.0, f32::INFINITY));
+            assert!(!hit_query(&outside, min, max, 0.0, f32::INFINITY));
         }
     }
 
@@ -217,7 +342,7 @@ mod tests {
                     let mut d = Vec3::ZERO;
                     (d[axis], d[along]) = (zero, 1.0);
                     let ray = Ray::new(o, d);
-                    assert!(hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "axis {axis}, face {face}, {zero}");
+                    assert!(hit_query(&ray, min, max, 0.0, f32::INFINITY), "axis {axis}, face {face}, {zero}");
                     assert!(hit::<true>(&ray, min, max, -5.0, f32::INFINITY), "axis {axis}, face {face}, {zero}");
                 }
             }
@@ -228,7 +353,7 @@ mod tests {
     fn boxes_behind_the_origin_are_found_by_signed_queries_only() {
         let (min, max) = (Vec3::new(-1.0, -1.0, -3.0), Vec3::new(1.0, 1.0, -2.0));
         let ray = Ray::new(Vec3::ZERO, Vec3::Z);
-        assert!(!hit::<false>(&ray, min, max, 0.0, f32::INFINITY));
+        assert!(!hit_query(&ray, min, max, 0.0, f32::INFINITY));
         assert!(hit::<true>(&ray, min, max, -10.0, f32::INFINITY));
         assert!(!hit::<true>(&ray, min, max, -1.0, f32::INFINITY));
         // The exit at t = -2 is widened towards the origin, so an interval starting just after it keeps the box.
@@ -240,7 +365,7 @@ mod tests {
         let (min, max) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for d in [Vec3::ONE, -Vec3::ONE, Vec3::X, Vec3::new(-0.0, 1.0, 0.0)] {
             let ray = Ray::new(Vec3::ZERO, d);
-            assert!(!hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "{d}");
+            assert!(!hit_query(&ray, min, max, 0.0, f32::INFINITY), "{d}");
             assert!(!hit::<true>(&ray, min, max, f32::NEG_INFINITY, f32::INFINITY), "{d}");
         }
     }

@@ -98,7 +98,7 @@ impl Interaction {
 
     /// A ray leaving the surface along `dir` (from [`Interaction::spawn_origin`]), marked as leaving its
     /// primitive when it cannot hit it again (a triangle, or a sphere left outward).
-    #[inline]
+    #[inline(always)]
     pub fn spawn_ray(&self, dir: Vec3) -> Ray {
         let origin = self.spawn_origin(dir);
         if !self.sphere || dir.dot(self.ng) > 0.0 {

@@ -31,6 +31,7 @@ mod traverse;
 
 pub(crate) use build::SahConfig;
 pub(crate) use layout::*;
+pub(crate) use packet::{DEFAULT_PACKET_COS, DEFAULT_PACKET_SPREAD};
 
 use super::{
     AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, RayQuery, TraversalCounters,
@@ -49,8 +50,8 @@ pub struct Bvh {
     /// Cost constants the SAH figure of [`Bvh::stats`] is computed with.
     pub(crate) traversal_cost: f32,
     pub(crate) intersection_cost: f32,
-    /// Which groups of rays are traced as packets.
-    pub(crate) packets: packet::PacketLimits,
+    /// Which groups of rays of several origins are traced as packets (see [`Bvh::limit_packets`]).
+    pub(crate) packets: crate::accel::packet_slab::Coherence,
     pub(crate) name: &'static str,
 }
 
@@ -104,19 +105,19 @@ impl Build for Bvh {
         };
         let (mut nodes, mut prim_ids) = build::build_tree(prims, &cfg);
         group_leaves(&mut nodes, &mut prim_ids);
-        let packets = packet::PacketLimits {
-            min_cos: params.get("packet_cos", packet::DEFAULT_PACKET_COS, -1.0, 1.0)?,
-            spread: params.get("packet_spread", packet::DEFAULT_PACKET_SPREAD, 0.0, 1e30)?,
-        };
-        Ok(Bvh {
+        let min_cos = params.get("packet_cos", DEFAULT_PACKET_COS, -1.0, 1.0)?;
+        let spread = params.get("packet_spread", DEFAULT_PACKET_SPREAD, 0.0, 1e30)?;
+        let mut bvh = Bvh {
             nodes,
             prim_ids,
             identity_ids: false,
             traversal_cost: cfg.traversal_cost,
             intersection_cost: cfg.intersection_cost,
-            packets,
+            packets: Default::default(),
             name: Self::NAME,
-        })
+        };
+        bvh.limit_packets(min_cos, spread);
+        Ok(bvh)
     }
 }
 

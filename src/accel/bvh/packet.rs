@@ -20,37 +20,24 @@ use crate::accel::slab::WideRay;
 use crate::accel::{Nearest, RayQuery};
 use std::mem::MaybeUninit;
 
-/// Which packets the BVH traces together (its parameters `packet_cos` and `packet_spread`): rays of several
-/// origins within an angle of the first ray's direction (a least cosine) and with origins within a fraction of
-/// the tree's largest extent on every axis ([`Coherence`]).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct PacketLimits {
-    pub(crate) min_cos: f32,
-    pub(crate) spread: f32,
-}
-
-/// Default least cosine: directions within about 6 degrees of the first ray's (a 16-pixel row of camera rays at
-/// a 40-degree field of view spans about 1.3 degrees).
+/// Default least cosine for packets of several origins: directions within about 6 degrees of the first ray's
+/// (a 16-pixel row of camera rays at a 40-degree field of view spans about 1.3 degrees).
 pub(crate) const DEFAULT_PACKET_COS: f32 = 0.995;
-/// Default origin spread: a twentieth of the tree's extent (shadow rays of neighbouring hit points, but not of a
-/// row that runs off a silhouette onto what lies behind). Both chosen by measurement: BENCHMARKS.md, "Packets
-/// of incoherent rays".
+/// Default origin spread, as a fraction of the tree's largest extent: a twentieth (shadow rays of neighbouring
+/// hit points, but not of a row that runs off a silhouette onto what lies behind). Both chosen by
+/// measurement: BENCHMARKS.md, "Packets of incoherent rays".
 pub(crate) const DEFAULT_PACKET_SPREAD: f32 = 0.05;
 
-impl Default for PacketLimits {
-    fn default() -> Self {
-        PacketLimits { min_cos: DEFAULT_PACKET_COS, spread: DEFAULT_PACKET_SPREAD }
-    }
-}
-
-impl PacketLimits {
-    /// The limits for a tree whose largest extent is `extent`.
-    fn within(&self, extent: f32) -> Coherence {
-        Coherence { min_cos: self.min_cos, max_spread: self.spread * extent }
-    }
-}
-
 impl Bvh {
+    /// Sets which packets of several origins this tree traces together (its parameters `packet_cos` and
+    /// `packet_spread`): rays within an angle of the first ray's direction (the least cosine `min_cos`) and with
+    /// origins within `spread` of the tree's largest extent on every axis ([`Coherence`]). Called by the
+    /// builders once the tree is complete.
+    pub(crate) fn limit_packets(&mut self, min_cos: f32, spread: f32) {
+        let extent = self.nodes.root.filter(|r| r.count == 0).map_or(0.0, |r| r.bounds.extent().max_element());
+        self.packets = Coherence { min_cos, max_spread: spread * extent };
+    }
+
     /// The queries `queries` (`ANY`: any hit, else the closest) in packets of [`PACKET`], on the SIMD path
     /// [`simd::active`] chooses; `out[i]` is the answer to `queries[i]` (for any-hit queries, `Some` when there
     /// is a hit).
@@ -126,11 +113,10 @@ impl Bvh {
     ) {
         let batch = self.identity_ids && prims.batches_leaves();
         let root = self.nodes.root.filter(|r| r.count == 0);
-        let limits = self.packets.within(root.map_or(0.0, |r| r.bounds.extent().max_element()));
         for (qs, os) in queries.chunks(PACKET).zip(out.chunks_mut(PACKET)) {
             let slab = match root {
                 Some(_) if qs.len() > 1 && qs.iter().all(|q| q.t_min >= 0.0) => {
-                    PacketSlab::new(qs.iter().map(|q| &q.ray), limits)
+                    PacketSlab::new(qs.iter().map(|q| &q.ray), self.packets)
                 }
                 _ => None,
             };

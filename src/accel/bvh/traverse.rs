@@ -313,7 +313,9 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        match (t_min >= 0.0, self.identity_ids && prims.batches_leaves()) {
+        // The fast box test needs `t_min ≥ 0` and no `0 · ∞` (see `slab.rs`); other queries take the signed one.
+        let fast = t_min >= 0.0 && ray.inv_dir.is_finite();
+        match (fast, self.identity_ids && prims.batches_leaves()) {
             (true, true) => self.traverse::<K, P, ANY, false, true>(prims, ray, t_min, t_max, c),
             (true, false) => self.traverse::<K, P, ANY, false, false>(prims, ray, t_min, t_max, c),
             (false, true) => self.traverse::<K, P, ANY, true, true>(prims, ray, t_min, t_max, c),
@@ -322,7 +324,7 @@ impl Bvh {
     }
 
     /// The one traversal loop. `ANY` selects the early-exit occlusion query, `SIGNED` the box test for queries
-    /// with a negative `t_min` (see `slab.rs`). The children of a wide node are tested together; the hit ones
+    /// with a negative `t_min` or a direction with a zero component (see `slab.rs`). The children of a wide node are tested together; the hit ones
     /// are visited nearest first (the others pushed, farthest deepest, with their entry distances, and skipped
     /// on pop if a closer hit was found). Shadow rays need any hit, not the nearest, and skip the sorting.
     ///
