@@ -51,17 +51,20 @@ impl WideRay {
     /// The constants of `ray`, for queries with a non-negative `t_min` (`SIGNED == false`) or any `t_min`.
     #[inline(always)]
     pub(crate) fn new<const SIGNED: bool>(ray: &Ray) -> Self {
+        // Written out rather than with `array::map` and closures, which the compiler may keep out of line in the
+        // traversals (this runs at the start of every query).
         let neg = ray.inv_dir.cmplt(crate::geometry::Vec3::ZERO);
-        let near = [0, 1, 2].map(|a| if neg.test(a) { a + 3 } else { a });
-        let far = [0, 1, 2].map(|a| if neg.test(a) { a } else { a + 3 });
+        let (nx, ny, nz) = (neg.test(0), neg.test(1), neg.test(2));
+        let near = [if nx { 3 } else { 0 }, if ny { 4 } else { 1 }, if nz { 5 } else { 2 }];
+        let far = [if nx { 0 } else { 3 }, if ny { 1 } else { 4 }, if nz { 2 } else { 5 }];
         let far_scale = if SIGNED { 1.0 } else { 1.0 + T_SLACK };
-        WideRay {
-            near,
-            far,
-            o: ray.origin.to_array().map(Vec4::splat),
-            inv: ray.inv_dir.to_array().map(Vec4::splat),
-            inv_far: (ray.inv_dir * far_scale).to_array().map(Vec4::splat),
+        let (o, inv, inv_far) = (ray.origin, ray.inv_dir, ray.inv_dir * far_scale);
+        macro_rules! splat {
+            ($v:expr) => {
+                [Vec4::splat($v.x), Vec4::splat($v.y), Vec4::splat($v.z)]
+            };
         }
+        WideRay { near, far, o: splat!(o), inv: splat!(inv), inv_far: splat!(inv_far) }
     }
 
     /// The end of the interval boxes are compared with, for the best distance `t_best`: widened here for
@@ -170,9 +173,20 @@ pub(crate) mod avx {
         #[inline(always)]
         pub(crate) unsafe fn new<const SIGNED: bool>(ray: &Ray) -> Self {
             let w = WideRay::new::<SIGNED>(ray);
-            // SAFETY: the caller's (AVX is available).
-            let wide = |v: [Vec4; 3]| v.map(|x| unsafe { _mm256_set_m128(x.into(), x.into()) });
-            WideRay8 { near: w.near, far: w.far, o: wide(w.o), inv: wide(w.inv), inv_far: wide(w.inv_far) }
+            // A macro, not a closure (see `test8`).
+            macro_rules! wide {
+                ($v:expr) => {
+                    // SAFETY: the caller's (AVX is available).
+                    unsafe {
+                        [
+                            _mm256_set_m128($v[0].into(), $v[0].into()),
+                            _mm256_set_m128($v[1].into(), $v[1].into()),
+                            _mm256_set_m128($v[2].into(), $v[2].into()),
+                        ]
+                    }
+                };
+            }
+            WideRay8 { near: w.near, far: w.far, o: wide!(w.o), inv: wide!(w.inv), inv_far: wide!(w.inv_far) }
         }
 
         /// Tests the eight boxes of `p` against the interval from `t_lo` to `t_hi` (both splat; `t_hi` from

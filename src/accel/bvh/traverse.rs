@@ -347,8 +347,16 @@ impl Bvh {
         if root.count > 0 {
             root.bounds.intersect_ray(ray, t_min, t_max)?;
         }
-        let wide = &self.nodes.wide[..];
         let mut best = Nearest::new(t_max);
+        if BATCH && root.count > 0 {
+            // A root that is a leaf. Otherwise a batching traversal visits interior nodes only (it tests their leaf
+            // children there), so its loop has no leaf case: less code, and one value fewer live in it.
+            self.test_range::<K, P, ANY>(prims, root.first, root.count, ray, t_min, &mut best);
+            c.nodes_visited += 1;
+            c.intersection_tests += u64::from(root.count);
+            return best.hit();
+        }
+        let wide = &self.nodes.wide[..];
         // The interval's end as the boxes see it, and as popped entries are compared with: both widened, so that a
         // box holding a hit at exactly the best distance (a tie the rule may still prefer) is not culled.
         let mut t_hi = K::splat::<SIGNED>(t_max, true);
@@ -363,14 +371,9 @@ impl Bvh {
         let t_lo = K::splat::<SIGNED>(t_min, false);
         let (mut visited, mut tests) = (u64::from(root.count > 0), 0u64);
         'visit: loop {
-            if count > 0 {
+            if !BATCH && count > 0 {
                 tests += u64::from(count);
-                let taken = if BATCH {
-                    self.test_range::<K, P, ANY>(prims, first, count, ray, t_min, &mut best)
-                } else {
-                    self.test_each::<P, ANY>(prims, first, count, ray, t_min, &mut best)
-                };
-                if taken {
+                if self.test_each::<P, ANY>(prims, first, count, ray, t_min, &mut best) {
                     if ANY {
                         break;
                     }
