@@ -190,13 +190,15 @@ pub(crate) mod avx {
         }
 
         /// Tests the eight boxes of `p` against the interval from `t_lo` to `t_hi` (both splat; `t_hi` from
-        /// [`WideRay::limit`]): the entry distances, and a mask with bit `k` set when box `k` is hit.
+        /// [`WideRay::limit`]): the entry distances, and a mask with bit `k` set when box `k` is hit, compared into
+        /// an AVX-512 mask register with `MASKS`.
         ///
         /// # Safety
-        /// The processor must support AVX. Not itself compiled with AVX enabled (it is inlined into the callers that
-        /// are: a call to it would pass its vectors through memory), it must only be called from them.
+        /// The processor must support AVX, and AVX-512 F and VL with `MASKS`. Not itself compiled with those
+        /// features (it is inlined into the callers that are: a call to it would pass its vectors through memory),
+        /// it must only be called from them.
         #[inline(always)]
-        pub(crate) unsafe fn test8<const SIGNED: bool>(
+        pub(crate) unsafe fn test8<const SIGNED: bool, const MASKS: bool>(
             &self,
             p: &[Plane8; 6],
             t_lo: __m256,
@@ -237,6 +239,9 @@ pub(crate) mod avx {
                     );
                     (_mm256_castsi256_ps(enter), _mm256_castsi256_ps(exit))
                 };
+                if MASKS {
+                    return (enter, u32::from(_mm256_cmp_ps_mask::<_CMP_LE_OQ>(enter, exit)));
+                }
                 (enter, _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(enter, exit)) as u32)
             }
         }
@@ -265,13 +270,22 @@ mod tests {
             let (e8, m8) = unsafe {
                 let w8 = avx::WideRay8::new::<SIGNED>(ray);
                 let limit = WideRay::limit::<SIGNED>(t_max).into();
-                w8.test8::<SIGNED>(&p, _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
+                w8.test8::<SIGNED, false>(&p, _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
             };
             let mut e = [0f32; 8];
             // SAFETY: `e` holds eight floats.
             unsafe { _mm256_storeu_ps(e.as_mut_ptr(), e8) };
             assert_eq!(m8, mask | mask << 4);
             assert!(e.iter().all(|x| x.to_bits() == enter.x.to_bits()));
+            if crate::accel::simd::SimdPath::Avx512.is_available() {
+                // SAFETY: AVX-512 F and VL are available.
+                let (_, k8) = unsafe {
+                    let w8 = avx::WideRay8::new::<SIGNED>(ray);
+                    let limit = WideRay::limit::<SIGNED>(t_max).into();
+                    w8.test8::<SIGNED, true>(&p, _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
+                };
+                assert_eq!(k8, m8);
+            }
         }
         mask == 0b1111
     }

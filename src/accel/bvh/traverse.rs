@@ -92,12 +92,14 @@ impl NodeTest for Sse {
 
 /// The AVX2 and AVX-512 paths: eight boxes per operation. Only the entry points compiled with those features
 /// (`query_avx2`, `query_avx512`, and the packet traversal's `packets_avx2`, `packets_avx512`) instantiate the
-/// traversals with it, and they run only where the processor has them ([`simd::active`]).
+/// traversals with it, and they run only where the processor has them ([`simd::active`]). `MASKS`, for
+/// `query_avx512` only, compares the boxes' entries and exits straight into an AVX-512 mask register: one step
+/// fewer than a comparison and a `movemask` on the path from one node to the next.
 #[cfg(target_arch = "x86_64")]
-pub(super) struct Avx;
+pub(super) struct Avx<const MASKS: bool = false>;
 
 #[cfg(target_arch = "x86_64")]
-impl NodeTest for Avx {
+impl<const MASKS: bool> NodeTest for Avx<MASKS> {
     type Ray = crate::accel::slab::avx::WideRay8;
     type Splat = std::arch::x86_64::__m256;
     type Lanes = crate::accel::lanes::Avx8;
@@ -144,7 +146,7 @@ impl NodeTest for Avx {
         let mut d = [0f32; WIDTH];
         // SAFETY: as above; `d` holds eight floats.
         let mask = unsafe {
-            let (enter, mask) = r.test8::<SIGNED>(&n.planes, t_lo, t_hi);
+            let (enter, mask) = r.test8::<SIGNED, MASKS>(&n.planes, t_lo, t_hi);
             std::arch::x86_64::_mm256_storeu_ps(d.as_mut_ptr(), enter);
             mask
         };
@@ -299,7 +301,7 @@ impl Bvh {
         t_max: f32,
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
-        self.query_with::<Avx, P, ANY>(prims, ray, t_min, t_max, c)
+        self.query_with::<Avx<true>, P, ANY>(prims, ray, t_min, t_max, c)
     }
 
     /// The query with node test `K`, with the box test for a non-negative or a negative `t_min`, and leaves
