@@ -84,11 +84,9 @@ fn subject(g: &Geometry, name: &str, params: &[String], remapped: bool) -> Resul
     let p = AccelParams::parse(params).map_err(|e| e.to_string())?;
     let mut g = g.clone();
     let mut a = accel::build(name, &g, &p).map_err(|e| format!("{name} {params:?}: build failed: {e}"))?;
-    if remapped {
-        if let Some(order) = a.leaf_order().filter(|o| o.len() == g.primitive_count()) {
-            let new_id = g.reorder(&order);
-            a.remap_primitives(&new_id);
-        }
+    if remapped && let Some(order) = a.leaf_order().filter(|o| o.len() == g.primitive_count()) {
+        let new_id = g.reorder(&order);
+        a.remap_primitives(&new_id);
     }
     a.validate(&g).map_err(|e| format!("{name} {params:?}: invalid after build: {e}"))?;
     let reference = BruteForce::build(&g, &AccelParams::default()).map_err(|e| e.to_string())?;

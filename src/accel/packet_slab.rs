@@ -28,7 +28,7 @@ use glam::Vec4;
 
 /// Most rays in a packet (at most 32: the packet traversal keeps its rays as `u32` masks).
 pub(crate) const PACKET: usize = 16;
-const _: () = assert!(PACKET <= 32 && PACKET % 8 == 0);
+const _: () = assert!(PACKET <= 32 && PACKET.is_multiple_of(8));
 
 /// One float per ray of a packet, aligned for the widest lanes.
 #[derive(Clone, Copy, Debug)]

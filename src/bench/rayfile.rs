@@ -248,7 +248,7 @@ mod tests {
             origin: Vec3::new(i as f32, 0.5, -0.25),
             t_min: 0.0,
             dir: d,
-            t_max: if i % 2 == 0 { f32::INFINITY } else { 3.5 },
+            t_max: if i.is_multiple_of(2) { f32::INFINITY } else { 3.5 },
         }
     }
 

@@ -115,10 +115,10 @@ impl TrianglePack {
                 let k = pass.trailing_zeros() as usize & (PACK - 1);
                 pass &= pass - 1;
                 let sheared = [s[0][k], s[1][k], s[2][k], s[3][k], s[4][k], s[5][k]];
-                if let Some(h) = Triangle::finish(sheared, [s[6][k], s[7][k], s[8][k]], sz, t_min, sink.limit()) {
-                    if sink.hit(base + (chunk * L::N + k) as u32, h.t, h.u, h.v) {
-                        return true;
-                    }
+                if let Some(h) = Triangle::finish(sheared, [s[6][k], s[7][k], s[8][k]], sz, t_min, sink.limit())
+                    && sink.hit(base + (chunk * L::N + k) as u32, h.t, h.u, h.v)
+                {
+                    return true;
                 }
             }
         }
@@ -146,7 +146,7 @@ impl TrianglePack {
     /// The processor must support the instruction set of `L`.
     #[inline(always)]
     unsafe fn row<L: Lanes>(&self, r: usize, at: usize) -> L {
-        debug_assert!(at + L::N <= PACK && at % L::N == 0);
+        debug_assert!(at + L::N <= PACK && at.is_multiple_of(L::N));
         // SAFETY: a row holds PACK floats and is 32-byte aligned, so lanes `at..at + N` (`at` a multiple of N,
         // N = 4 or 8) are in bounds and aligned to 4·N bytes; the instruction set is the caller's.
         unsafe { L::load(self.rows[r].as_ptr().add(at)) }

@@ -123,7 +123,8 @@ pub fn make_ray(g: &Geometry, bb: &Aabb, planes: &[(usize, f32)], s: &RaySpec) -
         // Starting inside a sphere (at its centre or off it).
         5 => {
             let sp = *g.spheres.get(i % g.spheres.len().max(1))?;
-            let o = if s.feature % 2 == 0 { sp.center } else { sp.center + u * (sp.radius * 0.999 * s.a.abs()) };
+            let o =
+                if s.feature.is_multiple_of(2) { sp.center } else { sp.center + u * (sp.radius * 0.999 * s.a.abs()) };
             (o, unit(s.b, s.c, s.a))
         }
         // Tiny and subnormal direction components.

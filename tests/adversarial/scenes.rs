@@ -130,7 +130,7 @@ pub fn unit_scene(family: Family, n: usize, seed: u64) -> (Vec<Sphere>, Vec<Tria
                 let hi = v((i + 1) as f32 * step - 1.0, 0.5, (j + 1) as f32 * step - 1.0);
                 box_mesh(lo, hi, (i + j) % 2 == 1, &mut t);
             }
-            if n % 2 == 0 {
+            if n.is_multiple_of(2) {
                 s.push(Sphere::new(v(0.0, 0.5 + step / 4.0, 0.0), step / 4.0)); // resting on the top faces
             }
         }

@@ -98,17 +98,18 @@ impl Range {
 /// Builds the subtree over `refs` (which it reorders into leaf order; `offset` is their position in the whole
 /// array).
 pub(crate) fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Subtree {
-    if r.len() > PARALLEL_THRESHOLD && depth + 1 < MAX_DEPTH {
-        if let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new()) {
-            let mid = left.len();
-            let (left_refs, right_refs) = refs.split_at_mut(mid);
-            let right = Range { start: right.start - mid, end: right.end - mid, ..right };
-            let (l, rt) = rayon::join(
-                || build_sah(left_refs, offset, left, cfg, depth + 1),
-                || build_sah(right_refs, offset + mid, right, cfg, depth + 1),
-            );
-            return Subtree::join(BvhNode::interior(&r.bounds, 0), l, rt);
-        }
+    if r.len() > PARALLEL_THRESHOLD
+        && depth + 1 < MAX_DEPTH
+        && let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new())
+    {
+        let mid = left.len();
+        let (left_refs, right_refs) = refs.split_at_mut(mid);
+        let right = Range { start: right.start - mid, end: right.end - mid, ..right };
+        let (l, rt) = rayon::join(
+            || build_sah(left_refs, offset, left, cfg, depth + 1),
+            || build_sah(right_refs, offset + mid, right, cfg, depth + 1),
+        );
+        return Subtree::join(BvhNode::interior(&r.bounds, 0), l, rt);
     }
     Subtree::Nodes(build_serial(refs, offset, r, cfg, depth))
 }

@@ -78,7 +78,7 @@ pub(crate) const LANES: usize = 4;
 pub(crate) const GROUPS: usize = WIDTH / LANES;
 
 // Whole groups, and one bit per child in the traversal's `u32` hit mask.
-const _: () = assert!(WIDTH % LANES == 0 && WIDTH <= 32);
+const _: () = assert!(WIDTH.is_multiple_of(LANES) && WIDTH <= 32);
 
 /// One coordinate of the eight children's boxes, one lane per child: two SSE vectors (children `0..4` and
 /// `4..8`), or, being 32-byte aligned, one AVX vector.

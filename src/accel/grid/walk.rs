@@ -260,7 +260,7 @@ impl UniformGrid {
                 if !before(t_exit, span) {
                     break;
                 }
-            } else if visited % RESYNC_STEPS == 0 {
+            } else if visited.is_multiple_of(RESYNC_STEPS) {
                 // Empty cells need neither the exit parameter nor the end test on every step: stepping past
                 // the end through empty cells only costs steps, and the grid's faces stop the walk anyway.
                 next = exact(plane);

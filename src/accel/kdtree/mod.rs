@@ -331,10 +331,10 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for KdTree {
             return Err(format!("primitive {i} is not reachable"));
         }
         for (i, b) in padded.iter().enumerate() {
-            if let Some(b) = b {
-                if !self.bounds.contains_box(b, 0.0) {
-                    return Err(format!("primitive {i} sticks out of the root cell"));
-                }
+            if let Some(b) = b
+                && !self.bounds.contains_box(b, 0.0)
+            {
+                return Err(format!("primitive {i} sticks out of the root cell"));
             }
         }
         Ok(())
@@ -344,10 +344,10 @@ impl<P: PrimitiveSet + ?Sized> Accelerator<P> for KdTree {
         let mut seen = vec![false; self.count as usize];
         let mut order = Vec::with_capacity(self.count as usize);
         let mut take = |p: u32| {
-            if let Some(s) = seen.get_mut(p as usize) {
-                if !std::mem::replace(s, true) {
-                    order.push(p);
-                }
+            if let Some(s) = seen.get_mut(p as usize)
+                && !std::mem::replace(s, true)
+            {
+                order.push(p);
             }
         };
         // Leaves in array order, which is depth-first: nearby cells get nearby primitives.

@@ -128,7 +128,7 @@ fn queries(g: &Geometry, kd: &KdTree, seed: u64, count: usize) -> Vec<Query> {
             5 if !g.spheres.is_empty() => {
                 let s = g.spheres[(r.next_u32() as usize) % g.spheres.len()];
                 let dir = direction(&mut r);
-                let o = if r.next_u32() % 2 == 0 {
+                let o = if r.next_u32().is_multiple_of(2) {
                     s.center + dir * s.radius * r.next_f32()
                 } else {
                     s.center + dir * s.radius
@@ -147,7 +147,7 @@ fn queries(g: &Geometry, kd: &KdTree, seed: u64, count: usize) -> Vec<Query> {
             6 | 7 if !g.triangles.is_empty() => {
                 let t = g.triangles[(r.next_u32() as usize) % g.triangles.len()];
                 let (a, bb) = (t.v[(r.next_u32() % 3) as usize], t.v[(r.next_u32() % 3) as usize]);
-                let p = if r.next_u32() % 2 == 0 { a } else { (a + bb) * 0.5 };
+                let p = if r.next_u32().is_multiple_of(2) { a } else { (a + bb) * 0.5 };
                 let o = center + direction(&mut r) * size * 2.0;
                 (o, p - o)
             }
@@ -156,7 +156,8 @@ fn queries(g: &Geometry, kd: &KdTree, seed: u64, count: usize) -> Vec<Query> {
                 let (axis, pos) = splits[(r.next_u32() as usize) % splits.len()];
                 let mut t = target(&mut r);
                 t[axis] = pos;
-                let mut d = if r.next_u32() % 3 == 0 { axes[(r.next_u32() % 6) as usize] } else { direction(&mut r) };
+                let mut d =
+                    if r.next_u32().is_multiple_of(3) { axes[(r.next_u32() % 6) as usize] } else { direction(&mut r) };
                 if kind == 8 {
                     d[axis] = 0.0;
                     if d == Vec3::ZERO {
@@ -351,7 +352,7 @@ fn touching_grid_spheres_and_rays_in_split_planes() {
             (r.next_u32() % 14) as f32 * 0.5 - 1.0,
             (r.next_u32() % 8) as f32 * 0.5 - 1.0,
         );
-        o[axis] = if r.next_u32() % 2 == 0 { -3.0 } else { 9.0 };
+        o[axis] = if r.next_u32().is_multiple_of(2) { -3.0 } else { 9.0 };
         let mut d = Vec3::ZERO;
         d[axis] = if o[axis] < 0.0 { 1.0 } else { -1.0 };
         q.push((Ray::new(o, d), 0.0, f32::INFINITY));
