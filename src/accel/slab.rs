@@ -12,8 +12,9 @@
 //!   `max`/`min` (SSE's `maxps`/`minps` then return the other operand). A NaN `x` or `y` is ignored; a NaN `z`
 //!   drops `y` with it, which only widens the interval: the test stays conservative, and a ray lying in a box
 //!   face still enters the box;
-//! - a query with `t_min ≥ 0` and a finite reciprocal direction (every component non-zero: no `0 · ∞`, so no
-//!   NaN) takes the maxima and minima on the parameters' bits as signed integers, a one-cycle operation where
+//! - a query with `t_min ≥ 0` whose reciprocals, the far planes' widened ones included, are all finite (no
+//!   `0 · ∞`, so no NaN: [`WideRay::fast_applies`]) takes the maxima and minima on the parameters' bits as
+//!   signed integers, a one-cycle operation where
 //!   the floating-point one takes four, on the path from one node to the next (the trick of Embree's
 //!   `maxi`/`mini`). For non-negative floats the order of the bits is the order of the numbers, and every
 //!   negative float is below every non-negative one; so the entry, a maximum that includes `t_min ≥ +0`, is
@@ -21,7 +22,8 @@
 //!   negative whenever the true minimum is (the comparison of entry and exit, in floating point, then culls
 //!   as before). Where the two differ they only widen the interval, which is conservative: an exit of `−0`
 //!   where the true minimum is below zero, and a `t_min` of `−0` (the least bits of all) with every entry
-//!   negative. Every other query takes the signed test below;
+//!   negative. Every other query (a negative `t_min`, a zero direction component, or one so small that its
+//!   widened reciprocal overflows) takes the signed test below;
 //! - every exit, and the end of the interval, is widened by [`T_SLACK`] of its magnitude. For queries with
 //!   `t_min ≥ 0` a negative exit culls the box whatever its widening, so the widening is a plain factor
 //!   `1 + T_SLACK`, folded into the reciprocals used for the far planes (no multiplication on the path from one
@@ -65,6 +67,14 @@ impl WideRay {
             };
         }
         WideRay { near, far, o: splat!(o), inv: splat!(inv), inv_far: splat!(inv_far) }
+    }
+
+    /// Whether a query from `t_min` along `ray` takes the fast test (see the module's rules): `t_min ≥ 0` and every
+    /// reciprocal the test multiplies by finite, the far planes' `inv · (1 + T_SLACK)` included (it overflows for
+    /// a few subnormal direction components whose `inv` does not), so that no slab parameter is `0 · ∞`.
+    #[inline(always)]
+    pub(crate) fn fast_applies(ray: &Ray, t_min: f32) -> bool {
+        t_min >= 0.0 && (ray.inv_dir * (1.0 + T_SLACK)).is_finite()
     }
 
     /// The end of the interval boxes are compared with, for the best distance `t_best`: widened here for
@@ -194,7 +204,8 @@ pub(crate) mod avx {
         /// an AVX-512 mask register with `MASKS`.
         ///
         /// # Safety
-        /// The processor must support AVX, and AVX-512 F and VL with `MASKS`. Not itself compiled with those
+        /// The processor must support AVX2 (the integer extrema), and AVX-512 F and VL with `MASKS`. Not itself
+        /// compiled with those
         /// features (it is inlined into the callers that are: a call to it would pass its vectors through memory),
         /// it must only be called from them.
         #[inline(always)]
@@ -278,7 +289,8 @@ mod tests {
             assert_eq!(m8, mask | mask << 4);
             assert!(e.iter().all(|x| x.to_bits() == enter.x.to_bits()));
             if crate::accel::simd::SimdPath::Avx512.is_available() {
-                // SAFETY: AVX-512 F and VL are available.
+                // SAFETY: AVX-512 F and VL are available. (Called from a function compiled without them, unlike
+                // the traversal, so not inlined: slower, with the same answer, which is all a test needs.)
                 let (_, k8) = unsafe {
                     let w8 = avx::WideRay8::new::<SIGNED>(ray);
                     let limit = WideRay::limit::<SIGNED>(t_max).into();
@@ -290,10 +302,9 @@ mod tests {
         mask == 0b1111
     }
 
-    /// [`hit`] with the test the traversal takes for this query: the fast one for `t_min ≥ 0` and a finite
-    /// reciprocal direction, else the signed one.
+    /// [`hit`] with the test the traversal takes for this query ([`WideRay::fast_applies`]).
     fn hit_query(ray: &Ray, min: Vec3, max: Vec3, t_min: f32, t_max: f32) -> bool {
-        if t_min >= 0.0 && ray.inv_dir.is_finite() {
+        if WideRay::fast_applies(ray, t_min) {
             hit::<false>(ray, min, max, t_min, t_max)
         } else {
             hit::<true>(ray, min, max, t_min, t_max)
@@ -301,7 +312,7 @@ mod tests {
     }
 
     /// The fast test's entries are the floating-point test's, bit for bit, and it keeps every box that test
-    /// keeps (it may keep more only where its exit is −0).
+    /// keeps; it keeps more only where its exit is −0.
     #[test]
     fn the_integer_extrema_agree_with_the_floating_point_test() {
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
@@ -319,7 +330,7 @@ mod tests {
             // Aimed near the box, so that about half the rays enter it.
             let d = c + Vec3::new(next(), next(), next()) * h * 2.0 - o;
             let (ray, t_min, t_max) = (Ray::new(o, d), next().abs() * 2.0, 1.0 + next().abs() * 8.0);
-            if !ray.inv_dir.is_finite() {
+            if !WideRay::fast_applies(&ray, t_min) {
                 continue;
             }
             let w = WideRay::new::<false>(&ray);
@@ -330,16 +341,45 @@ mod tests {
             let float_enter = slab(w.near[1], 1, &w.inv)
                 .max(slab(w.near[2], 2, &w.inv))
                 .max(slab(w.near[0], 0, &w.inv).max(Vec4::splat(t_min)));
-            let float_exit = slab(w.far[1], 1, &w.inv_far)
-                .min(slab(w.far[2], 2, &w.inv_far))
-                .min(slab(w.far[0], 0, &w.inv_far).min(WideRay::limit::<false>(t_max)));
+            let exits = [slab(w.far[1], 1, &w.inv_far), slab(w.far[2], 2, &w.inv_far), slab(w.far[0], 0, &w.inv_far)];
+            let t_hi = WideRay::limit::<false>(t_max);
+            let float_exit = exits[0].min(exits[1]).min(exits[2].min(t_hi));
+            let int_exit = bits::min(bits::min(exits[0], exits[1]), bits::min(exits[2], t_hi));
             let float_mask = float_enter.cmple(float_exit).bitmask();
             assert_eq!(enter.x.to_bits(), float_enter.x.to_bits(), "{ray:?}");
             assert_eq!(mask & float_mask, float_mask, "{ray:?}");
-            assert_eq!(mask, float_mask, "only an exit of -0 may differ: {ray:?}");
+            assert!(mask == float_mask || int_exit.x.to_bits() == (-0.0f32).to_bits(), "{ray:?}");
             kept += usize::from(mask != 0);
         }
         assert!(kept > 10_000, "the cases hit boxes: {kept}");
+    }
+
+    #[test]
+    fn the_fast_test_keeps_its_corner_cases() {
+        let (min, max) = (Vec3::ZERO, Vec3::ONE);
+        // Origins on a far plane, leaving through it: an exit of +0 or −0, a touch at t = 0 the box must keep.
+        for axis in 0..3 {
+            for (face, sign) in [(1.0f32, 1.0f32), (0.0, -1.0)] {
+                let mut o = Vec3::splat(0.5);
+                o[axis] = face;
+                let mut d = Vec3::new(0.3, -0.2, 0.1);
+                d[axis] = sign;
+                let ray = Ray::new(o, d);
+                assert!(WideRay::fast_applies(&ray, 0.0));
+                assert!(hit::<false>(&ray, min, max, 0.0, f32::INFINITY), "axis {axis}, face {face}");
+            }
+        }
+        // A box wholly behind the origin, from a `t_min` of −0: the signed test culls it; the fast one may keep
+        // it (its entry is then negative), never the other way round.
+        let ray = Ray::new(Vec3::new(0.5, 0.5, 2.0), Vec3::new(0.1, 0.2, 1.0));
+        assert!(!hit::<true>(&ray, min, max, -0.0, f32::INFINITY));
+        assert!(!hit_query(&ray, min, max, 0.0, f32::INFINITY));
+        // A direction component whose reciprocal is finite but whose far planes' widened one overflows: with the
+        // origin on a far plane that would be `0 · ∞`, so the query takes the signed test, which keeps the box.
+        let tiny = f32::from_bits(0x0020_0001);
+        let ray = Ray::new(Vec3::new(1.0, 0.5, 0.5), Vec3::new(tiny, 0.3, 1.0));
+        assert!(ray.inv_dir.is_finite() && !WideRay::fast_applies(&ray, 0.0));
+        assert!(hit_query(&ray, min, max, 0.0, f32::INFINITY));
     }
 
     #[test]

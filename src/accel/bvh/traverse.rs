@@ -316,8 +316,7 @@ impl Bvh {
         c: &mut TraversalCounters,
     ) -> Option<Hit> {
         // The fast box test needs `t_min ≥ 0` and no `0 · ∞` (see `slab.rs`); other queries take the signed one.
-        let fast = t_min >= 0.0 && ray.inv_dir.is_finite();
-        match (fast, self.identity_ids && prims.batches_leaves()) {
+        match (WideRay::fast_applies(ray, t_min), self.identity_ids && prims.batches_leaves()) {
             (true, true) => self.traverse::<K, P, ANY, false, true>(prims, ray, t_min, t_max, c),
             (true, false) => self.traverse::<K, P, ANY, false, false>(prims, ray, t_min, t_max, c),
             (false, true) => self.traverse::<K, P, ANY, true, true>(prims, ray, t_min, t_max, c),
@@ -325,10 +324,11 @@ impl Bvh {
         }
     }
 
-    /// The one traversal loop. `ANY` selects the early-exit occlusion query, `SIGNED` the box test for queries
-    /// with a negative `t_min` or a direction with a zero component (see `slab.rs`). The children of a wide node are tested together; the hit ones
-    /// are visited nearest first (the others pushed, farthest deepest, with their entry distances, and skipped
-    /// on pop if a closer hit was found). Shadow rays need any hit, not the nearest, and skip the sorting.
+    /// The one traversal loop. `ANY` selects the early-exit occlusion query, `SIGNED` the box test for the queries
+    /// the fast one does not take ([`WideRay::fast_applies`]: a negative `t_min`, or a reciprocal direction that is
+    /// not finite). The children of a wide node are tested together; the hit ones are visited nearest first (the
+    /// others pushed, farthest deepest, with their entry distances, and skipped on pop if a closer hit was
+    /// found). Shadow rays need any hit, not the nearest, and skip the sorting.
     ///
     /// With `BATCH`, the leaves among a node's hit children are not pushed but tested there and then, their
     /// primitives together (they are adjacent, see `group_leaves`), so a primitive set that tests several at
