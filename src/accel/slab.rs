@@ -14,9 +14,8 @@
 //!   face still enters the box;
 //! - a query with `t_min ≥ 0` whose reciprocals, the far planes' widened ones included, are all finite (no
 //!   `0 · ∞`, so no NaN: [`WideRay::fast_applies`]) takes the maxima and minima on the parameters' bits as
-//!   signed integers, a one-cycle operation where
-//!   the floating-point one takes four, on the path from one node to the next (the trick of Embree's
-//!   `maxi`/`mini`). For non-negative floats the order of the bits is the order of the numbers, and every
+//!   signed integers, a one-cycle operation where the floating-point one takes four, on the path from one node
+//!   to the next (the trick of Embree's `maxi`/`mini`). For non-negative floats the order of the bits is the order of the numbers, and every
 //!   negative float is below every non-negative one; so the entry, a maximum that includes `t_min ≥ +0`, is
 //!   exactly the floating-point maximum, and the exit, a minimum, is exact whenever it is non-negative and
 //!   negative whenever the true minimum is (the comparison of entry and exit, in floating point, then culls
@@ -277,12 +276,13 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         if crate::accel::simd::SimdPath::Avx2.is_available() {
             use std::arch::x86_64::*;
-            // SAFETY: AVX is available.
-            let (e8, m8) = unsafe {
-                let w8 = avx::WideRay8::new::<SIGNED>(ray);
+            // SAFETY: AVX2 is available.
+            let (w8, t_lo, t_hi) = unsafe {
                 let limit = WideRay::limit::<SIGNED>(t_max).into();
-                w8.test8::<SIGNED, false>(&p, _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
+                (avx::WideRay8::new::<SIGNED>(ray), _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
             };
+            // SAFETY: as above.
+            let (e8, m8) = unsafe { w8.test8::<SIGNED, false>(&p, t_lo, t_hi) };
             let mut e = [0f32; 8];
             // SAFETY: `e` holds eight floats.
             unsafe { _mm256_storeu_ps(e.as_mut_ptr(), e8) };
@@ -291,11 +291,7 @@ mod tests {
             if crate::accel::simd::SimdPath::Avx512.is_available() {
                 // SAFETY: AVX-512 F and VL are available. (Called from a function compiled without them, unlike
                 // the traversal, so not inlined: slower, with the same answer, which is all a test needs.)
-                let (_, k8) = unsafe {
-                    let w8 = avx::WideRay8::new::<SIGNED>(ray);
-                    let limit = WideRay::limit::<SIGNED>(t_max).into();
-                    w8.test8::<SIGNED, true>(&p, _mm256_set1_ps(t_min), _mm256_set_m128(limit, limit))
-                };
+                let (_, k8) = unsafe { w8.test8::<SIGNED, true>(&p, t_lo, t_hi) };
                 assert_eq!(k8, m8);
             }
         }
@@ -315,13 +311,7 @@ mod tests {
     /// keeps; it keeps more only where its exit is −0.
     #[test]
     fn the_integer_extrema_agree_with_the_floating_point_test() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut next = crate::geometry::test_uniform(0x9e37_79b9_7f4a_7c15);
         let mut kept = 0;
         for _ in 0..100_000 {
             let o = Vec3::new(next(), next(), next()) * 4.0;

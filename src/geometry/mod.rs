@@ -21,3 +21,14 @@ pub use triangle::Triangle;
 
 /// The vector type used for all geometry: glam's 16-byte aligned SIMD `Vec3A`.
 pub type Vec3 = glam::Vec3A;
+
+/// Reproducible floats in `[−1, 1)` for the unit tests (xorshift64 from `seed`, the top 24 bits).
+#[cfg(test)]
+pub(crate) fn test_uniform(mut seed: u64) -> impl FnMut() -> f32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    }
+}

@@ -256,13 +256,7 @@ mod tests {
     }
 
     fn scene() -> (Vec<Triangle>, Vec<Ray>) {
-        let mut s = 0x2545_f491_4f6c_dd1du64;
-        let mut f = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut f = crate::geometry::test_uniform(0x2545_f491_4f6c_dd1d);
         let mut tris = Vec::new();
         for _ in 0..61 {
             let a = Vec3::new(f(), f(), f());
