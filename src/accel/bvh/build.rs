@@ -4,7 +4,8 @@ use super::*;
 use crate::geometry::{Aabb, Vec3};
 use rayon::prelude::*;
 
-/// Builds the tree over `prims`: the nodes, and the primitive indices in leaf order.
+/// Builds the tree over `prims`: the nodes, and the primitive indices in leaf order, the leaves of each wide
+/// node adjacent (see [`group_leaves`]).
 pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -> (NodeArray, Vec<u32>) {
     let mut refs: Vec<BuildRef> = (0..prims.len() as u32)
         .into_par_iter()
@@ -13,13 +14,12 @@ pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -
             BuildRef::new(&b, i)
         })
         .collect();
-    let nodes = if refs.is_empty() {
-        NodeArray::default()
-    } else {
-        let root = Range::over(&refs, 0, refs.len());
-        NodeArray::from_subtree(build_sah(&mut refs, 0, root, cfg, 0))
-    };
-    (nodes, refs.par_iter().map(BuildRef::id).collect())
+    if refs.is_empty() {
+        return (NodeArray::default(), Vec::new());
+    }
+    let root = Range::over(&refs, 0, refs.len());
+    let tree = build_sah(&mut refs, 0, root, cfg, 0);
+    NodeArray::from_subtree(tree, refs.par_iter().map(BuildRef::id).collect())
 }
 
 /// Cost model and limits of the SAH builder.
@@ -122,7 +122,8 @@ pub(crate) fn build_serial(
     cfg: &SahConfig,
     depth: usize,
 ) -> Vec<BvhNode> {
-    let mut nodes = Vec::with_capacity(r.len() + 1);
+    // At most 2n − 1 nodes: every leaf holds at least one of the n primitives.
+    let mut nodes = Vec::with_capacity(2 * r.len());
     nodes.push(BvhNode::default());
     let mut work = vec![(0usize, r, depth)];
     let mut scratch = Scratch::new();
@@ -221,10 +222,12 @@ fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -
             j -= 1;
         }
     }
-    // Bounds and centroid bounds of the suffixes, then a sweep of the prefixes.
-    let mut right = [(Aabb::EMPTY, Aabb::EMPTY); SWEEP_MAX + 1];
-    for i in (0..n).rev() {
-        right[i] = (right[i + 1].0.union(&range[i].bounds()), right[i + 1].1.grow(range[i].centroid()));
+    // The suffixes' areas, then a sweep of the prefixes; the chosen right side's bounds are gathered after.
+    let mut right_area = [0f32; SWEEP_MAX];
+    let mut acc = Aabb::EMPTY;
+    for i in (1..n).rev() {
+        acc = acc.union(&range[i].bounds());
+        right_area[i] = acc.surface_area();
     }
     let area = r.bounds.surface_area().max(f32::MIN_POSITIVE);
     let (mut left, mut left_c) = (Aabb::EMPTY, Aabb::EMPTY);
@@ -233,8 +236,7 @@ fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -
         left = left.union(&range[k - 1].bounds());
         left_c = left_c.grow(range[k - 1].centroid());
         let cost = cfg.traversal_cost
-            + cfg.intersection_cost * (left.surface_area() * k as f32 + right[k].0.surface_area() * (n - k) as f32)
-                / area;
+            + cfg.intersection_cost * (left.surface_area() * k as f32 + right_area[k] * (n - k) as f32) / area;
         if best.is_none_or(|(c, ..)| cost < c) {
             best = Some((cost, k, left, left_c));
         }
@@ -243,10 +245,12 @@ fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -
     if !(cost < cfg.intersection_cost * n as f32 || n > cfg.max_leaf) {
         return None;
     }
+    let (rb, rc) =
+        range[k..].iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), p| (b.union(&p.bounds()), c.grow(p.centroid())));
     let (s, e) = (r.start, r.end);
     Some((
         Range { start: s, end: s + k, bounds: lb, centroids: lc },
-        Range { start: s + k, end: e, bounds: right[k].0, centroids: right[k].1 },
+        Range { start: s + k, end: e, bounds: rb, centroids: rc },
     ))
 }
 

@@ -174,12 +174,21 @@ impl NodeArray {
     /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the wide
     /// tree: each wide node takes a binary node's children and keeps replacing the interior child of largest
     /// surface area by its two children until it has `WIDTH`, the greedy rule of Embree's wide builders.
-    pub(crate) fn from_subtree(tree: Subtree) -> Self {
-        let mut binary = vec![BvhNode::default(); tree.len()];
+    /// `ids` are the primitive indices the binary leaves point into; returns the tree and the indices
+    /// regrouped so that the leaf children of every wide node hold adjacent ranges in slot order (see
+    /// [`group_leaves`], which this does in the same pass).
+    pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>) -> (Self, Vec<u32>) {
+        // Filled in parallel (`place` then overwrites every slot): a serial fill was a visible share of a
+        // two-thread build.
+        let mut binary: Vec<BvhNode> = (0..tree.len()).into_par_iter().map(|_| BvhNode::default()).collect();
         binary[0] = place(tree, &mut binary[1..], 1);
-        let root = &binary[0];
-        let wide = if root.is_leaf() { Vec::new() } else { collapse_parallel(&binary, 0, 0) };
-        NodeArray { root: Some(root.as_child(0)), wide }
+        let root = binary[0];
+        if root.is_leaf() {
+            return (NodeArray { root: Some(root.as_child(0)), wide: Vec::new() }, ids);
+        }
+        let mut grouped = vec![0; ids.len()];
+        let wide = collapse_parallel(&binary, &ids, &mut grouped, 0, 0, 0);
+        (NodeArray { root: Some(root.as_child(0)), wide }, grouped)
     }
 
     /// The tree with root `root` over `wide` (links relative to its start).
@@ -239,40 +248,120 @@ pub(crate) fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], us
     (kids, n)
 }
 
-/// Appends the wide node for binary interior node `i` and, depth first, those below it; returns its index.
-pub(crate) fn collapse(wide: &mut Vec<WideNode>, binary: &[BvhNode], i: usize) -> u32 {
+/// Appends the wide node for binary interior node `i` and, depth first, those below it; returns its index. The
+/// primitive indices of its leaves (read from `ids`) go to `out` from `*at` on, in grouped order: a node's leaf
+/// children side by side in slot order, then its subtrees in slot order (as [`group_leaves`] orders them);
+/// `out[0]` is index `base` of the whole array.
+pub(crate) fn collapse(
+    wide: &mut Vec<WideNode>,
+    binary: &[BvhNode],
+    ids: &[u32],
+    (out, base, at): (&mut [u32], u32, &mut usize),
+    i: usize,
+) -> u32 {
     let (kids, n) = wide_children(binary, i);
     let slot = wide.len();
     wide.push(WideNode::EMPTY);
+    *at += set_leaves(&mut wide[slot], binary, ids, &kids[..n], &mut out[*at..], base + *at as u32);
     for (k, &b) in kids[..n].iter().enumerate() {
         let node = &binary[b];
-        let first = if node.is_leaf() { 0 } else { collapse(wide, binary, b) };
-        wide[slot].set(k, &node.as_child(first));
+        if !node.is_leaf() {
+            let first = collapse(wide, binary, ids, (&mut *out, base, &mut *at), b);
+            wide[slot].set(k, &node.as_child(first));
+        }
     }
     slot as u32
+}
+
+/// Sets the leaf children among binary nodes `kids` (slot `k` for `kids[k]`) in `node`, their primitive
+/// indices copied from `ids` to the start of `out` (index `base` of the whole array) in slot order; returns
+/// how many.
+fn set_leaves(
+    node: &mut WideNode,
+    binary: &[BvhNode],
+    ids: &[u32],
+    kids: &[usize],
+    out: &mut [u32],
+    base: u32,
+) -> usize {
+    let mut at = 0;
+    for (k, &b) in kids.iter().enumerate() {
+        let leaf = &binary[b];
+        if leaf.is_leaf() {
+            let (f, c) = (leaf.first() as usize, leaf.count() as usize);
+            node.set(k, &Child { bounds: leaf.bounds(), first: base + at as u32, count: leaf.count() });
+            out[at..at + c].copy_from_slice(&ids[f..f + c]);
+            at += c;
+        }
+    }
+    at
+}
+
+/// The number of primitives under binary node `b`: the builders give each subtree a contiguous range of the
+/// index array, its leftmost leaf's first and its rightmost leaf's last.
+fn primitives_under(binary: &[BvhNode], b: usize) -> usize {
+    let (mut lo, mut hi) = (&binary[b], &binary[b]);
+    while !lo.is_leaf() {
+        lo = &binary[lo.first() as usize];
+    }
+    while !hi.is_leaf() {
+        hi = &binary[hi.first() as usize + 1];
+    }
+    (hi.first() + hi.count() - lo.first()) as usize
 }
 
 /// Levels of the wide tree whose subtrees are collapsed as parallel tasks (up to 4 + 16 tasks).
 pub(crate) const PARALLEL_COLLAPSE_LEVELS: usize = 2;
 
-/// The wide nodes of the subtree under binary interior node `i`, its root first and links relative to it; the
-/// first levels collapse their children's subtrees in parallel and append them in order, so the layout is the
-/// serial one whatever the thread count.
-pub(crate) fn collapse_parallel(binary: &[BvhNode], i: usize, level: usize) -> Vec<WideNode> {
-    let mut out = Vec::new();
+/// The wide nodes of the subtree under binary interior node `i`, its root first and links relative to it, its
+/// leaves' primitive indices written to `out` (all of the subtree's, `out[0]` being index `base` of the whole
+/// array) as [`collapse`] orders them. The first levels collapse their children's subtrees in parallel, each
+/// into its own part of `out`, and append their nodes in order, so the layout is the serial one whatever the
+/// thread count.
+pub(crate) fn collapse_parallel(
+    binary: &[BvhNode],
+    ids: &[u32],
+    out: &mut [u32],
+    base: u32,
+    i: usize,
+    level: usize,
+) -> Vec<WideNode> {
     if level >= PARALLEL_COLLAPSE_LEVELS {
-        collapse(&mut out, binary, i);
-        return out;
+        // At most one wide node per binary interior node, of which a tree over n primitives has at most n − 1:
+        // reserved (address space, not touched memory) so that the array never moves while it grows.
+        let mut wide = Vec::with_capacity(out.len().saturating_sub(1).max(1));
+        collapse(&mut wide, binary, ids, (out, base, &mut 0), i);
+        return wide;
     }
     let (kids, n) = wide_children(binary, i);
-    let below: Vec<(Child, Option<Vec<WideNode>>)> = kids[..n]
-        .par_iter()
-        .map(|&b| {
-            let node = &binary[b];
-            (node.as_child(0), (!node.is_leaf()).then(|| collapse_parallel(binary, b, level + 1)))
-        })
+    let mut root = WideNode::EMPTY;
+    let leaves = set_leaves(&mut root, binary, ids, &kids[..n], out, base);
+    // Each interior child's part of `out`, in slot order after the leaves.
+    let mut rest = &mut out[leaves..];
+    let mut parts = Vec::with_capacity(n);
+    let mut start = base + leaves as u32;
+    for (k, &b) in kids[..n].iter().enumerate() {
+        if !binary[b].is_leaf() {
+            let count = primitives_under(binary, b);
+            let (part, tail) = std::mem::take(&mut rest).split_at_mut(count);
+            parts.push((k, b, part, start));
+            start += count as u32;
+            rest = tail;
+        }
+    }
+    debug_assert!(rest.is_empty(), "the subtrees' ranges cover the node's");
+    let below: Vec<(usize, Vec<WideNode>)> = parts
+        .into_par_iter()
+        .map(|(k, b, part, start)| (k, collapse_parallel(binary, ids, part, start, b, level + 1)))
         .collect();
-    join_wide(below).1
+    let mut wide = Vec::with_capacity(1 + below.iter().map(|(_, sub)| sub.len()).sum::<usize>());
+    wide.push(root);
+    for (k, sub) in below {
+        let first = wide.len() as u32;
+        wide.extend(sub.into_iter().map(|w| w.offset_links(first)));
+        wide[0].set(k, &binary[kids[k]].as_child(first));
+    }
+    wide
 }
 
 /// Adds `child` (a leaf, or a wide subtree given as its nodes with links relative to their start) as one more

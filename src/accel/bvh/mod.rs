@@ -103,8 +103,7 @@ impl Build for Bvh {
             traversal_cost: params.get("traversal_cost", DEFAULT_TRAVERSAL_COST, 0.0, 1e6)?,
             intersection_cost: params.get("intersection_cost", prims.relative_test_cost(), 1e-6, 1e6)?,
         };
-        let (mut nodes, mut prim_ids) = build::build_tree(prims, &cfg);
-        group_leaves(&mut nodes, &mut prim_ids);
+        let (nodes, prim_ids) = build::build_tree(prims, &cfg);
         let min_cos = params.get("packet_cos", DEFAULT_PACKET_COS, -1.0, 1.0)?;
         let spread = params.get("packet_spread", DEFAULT_PACKET_SPREAD, 0.0, 1e30)?;
         let mut bvh = Bvh {
