@@ -128,6 +128,10 @@ pub(crate) fn build_serial(
     let mut work = vec![(0usize, r, depth)];
     let mut scratch = Scratch::new();
     while let Some((node, r, d)) = work.pop() {
+        if r.len() <= SWEEP_MAX {
+            build_small(refs, offset, r, cfg, d, &mut nodes, node);
+            continue;
+        }
         let split = if d + 1 < MAX_DEPTH { split_sah(refs, r, cfg, d, &mut scratch) } else { None };
         match split {
             None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, r.len() as u32),
@@ -142,6 +146,45 @@ pub(crate) fn build_serial(
         }
     }
     nodes
+}
+
+/// Builds the subtree over a small range (`r.len() ≤ SWEEP_MAX`) into `nodes[node]` and new slots after it,
+/// recursively: the splits and the node order of the work loop in [`build_serial`] (left subtree first), without
+/// its per-range bookkeeping, which costs as much as a small range's sweep.
+fn build_small(
+    refs: &mut [BuildRef],
+    offset: usize,
+    r: Range,
+    cfg: &SahConfig,
+    d: usize,
+    nodes: &mut Vec<BvhNode>,
+    node: usize,
+) {
+    let n = r.len();
+    let split = if d + 1 >= MAX_DEPTH || stays_leaf(n, cfg) {
+        None
+    } else {
+        split_small(&mut refs[r.start..r.end], r, cfg, r.centroids.largest_axis())
+    };
+    match split {
+        None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32),
+        Some((left, right)) => {
+            let child = nodes.len();
+            nodes.push(BvhNode::default());
+            nodes.push(BvhNode::default());
+            nodes[node] = BvhNode::interior(&r.bounds, child as u32);
+            build_small(refs, offset, left, cfg, d + 1, nodes, child);
+            build_small(refs, offset, right, cfg, d + 1, nodes, child + 1);
+        }
+    }
+}
+
+/// Whether a range of `n` primitives stays a leaf without trying a split: a split costs at least the
+/// traversal cost, so a leaf that costs no more than that is never beaten (with the default costs, single
+/// primitives, and up to three packed triangles).
+#[inline(always)]
+fn stays_leaf(n: usize, cfg: &SahConfig) -> bool {
+    n <= 1 || (n <= cfg.max_leaf && cfg.intersection_cost * n as f32 <= cfg.traversal_cost)
 }
 
 /// A bin: the bounds of its primitives and of their centroids, and their number. Keeping the centroid bounds
@@ -330,9 +373,7 @@ pub(crate) fn split_sah(
     scratch: &mut Scratch,
 ) -> Option<(Range, Range)> {
     let n = r.len();
-    // A split costs at least the traversal cost, so a range whose leaf costs no more than that stays a leaf
-    // without binning (with the default costs: every range of one or two primitives, most calls).
-    if n <= 1 || (n <= cfg.max_leaf && cfg.intersection_cost * n as f32 <= cfg.traversal_cost) {
+    if stays_leaf(n, cfg) {
         return None;
     }
     let cb = r.centroids;
