@@ -114,7 +114,8 @@ pub(crate) fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &Sa
     Subtree::Nodes(build_serial(refs, offset, r, cfg, depth))
 }
 
-/// The serial builder: an explicit work stack, each interior node reserving two adjacent child slots.
+/// The serial builder: each interior node reserving two adjacent child slots, the left subtree built before
+/// the right.
 pub(crate) fn build_serial(
     refs: &mut [BuildRef],
     offset: usize,
@@ -125,46 +126,28 @@ pub(crate) fn build_serial(
     // At most 2n − 1 nodes: every leaf holds at least one of the n primitives.
     let mut nodes = Vec::with_capacity(2 * r.len());
     nodes.push(BvhNode::default());
-    let mut work = vec![(0usize, r, depth)];
     let mut scratch = Scratch::new();
-    while let Some((node, r, d)) = work.pop() {
-        if r.len() <= SWEEP_MAX {
-            build_small(refs, offset, r, cfg, d, &mut nodes, node);
-            continue;
-        }
-        let split = if d + 1 < MAX_DEPTH { split_sah(refs, r, cfg, d, &mut scratch) } else { None };
-        match split {
-            None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, r.len() as u32),
-            Some((left, right)) => {
-                let child = nodes.len();
-                nodes.push(BvhNode::default());
-                nodes.push(BvhNode::default());
-                nodes[node] = BvhNode::interior(&r.bounds, child as u32);
-                work.push((child + 1, right, d + 1));
-                work.push((child, left, d + 1));
-            }
-        }
-    }
+    build_node(refs, (offset, r, depth), cfg, (&mut nodes, 0), &mut scratch);
     nodes
 }
 
-/// Builds the subtree over a small range (`r.len() ≤ SWEEP_MAX`) into `nodes[node]` and new slots after it,
-/// recursively: the splits and the node order of the work loop in [`build_serial`] (left subtree first), without
-/// its per-range bookkeeping, which costs as much as a small range's sweep.
-fn build_small(
+/// Builds the subtree over range `r` (of the array starting at `offset`, at depth `d`) into `nodes[node]` and
+/// new slots after it, recursively (the depth is bounded by [`MAX_DEPTH`]). Ranges small enough for the full
+/// sweep go to it directly, past the binned split's set-up.
+fn build_node(
     refs: &mut [BuildRef],
-    offset: usize,
-    r: Range,
+    (offset, r, d): (usize, Range, usize),
     cfg: &SahConfig,
-    d: usize,
-    nodes: &mut Vec<BvhNode>,
-    node: usize,
+    (nodes, node): (&mut Vec<BvhNode>, usize),
+    scratch: &mut Scratch,
 ) {
     let n = r.len();
     let split = if d + 1 >= MAX_DEPTH || stays_leaf(n, cfg) {
         None
-    } else {
+    } else if n <= SWEEP_MAX {
         split_small(&mut refs[r.start..r.end], r, cfg, r.centroids.largest_axis())
+    } else {
+        split_sah(refs, r, cfg, d, scratch)
     };
     match split {
         None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32),
@@ -173,8 +156,8 @@ fn build_small(
             nodes.push(BvhNode::default());
             nodes.push(BvhNode::default());
             nodes[node] = BvhNode::interior(&r.bounds, child as u32);
-            build_small(refs, offset, left, cfg, d + 1, nodes, child);
-            build_small(refs, offset, right, cfg, d + 1, nodes, child + 1);
+            build_node(refs, (offset, left, d + 1), cfg, (&mut *nodes, child), scratch);
+            build_node(refs, (offset, right, d + 1), cfg, (nodes, child + 1), scratch);
         }
     }
 }
