@@ -239,11 +239,16 @@ const SWEEP_MAX: usize = 8;
 /// every split binning could.
 fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -> Option<(Range, Range)> {
     let n = range.len();
-    let key = |p: &BuildRef| p.centroid()[axis];
-    // Insertion sort: n is at most SWEEP_MAX, and equal keys keep their order (the result is deterministic).
+    // Insertion sort on the keys, computed once, the references moved with them: n is at most SWEEP_MAX, and
+    // equal keys keep their order (the result is deterministic).
+    let mut keys = [0f32; SWEEP_MAX];
+    for (key, p) in keys.iter_mut().zip(range.iter()) {
+        *key = p.centroid()[axis];
+    }
     for i in 1..n {
         let mut j = i;
-        while j > 0 && key(&range[j]) < key(&range[j - 1]) {
+        while j > 0 && keys[j] < keys[j - 1] {
+            keys.swap(j, j - 1);
             range.swap(j, j - 1);
             j -= 1;
         }
