@@ -349,6 +349,39 @@ fn bin_prims(
     }
 }
 
+/// Ranges from this size are binned in parallel ([`bin_parallel`]): the root and the first levels, whose binning
+/// would otherwise run on one thread while the others wait.
+const PARALLEL_BINNING_FROM: usize = 1 << 16;
+
+/// Primitives per parallel binning task.
+const BINNING_CHUNK: usize = 1 << 14;
+
+/// [`bin_prims`] over chunks of `range` in parallel, each into bins of its own, merged bin by bin into
+/// `scratch.bins`: box unions and counts do not depend on the grouping, so the bins, and the tree, are those of
+/// the serial pass whatever the thread count.
+fn bin_parallel(
+    range: &[BuildRef],
+    axes: std::ops::Range<usize>,
+    nb: usize,
+    bin_of: &(impl Fn(Vec3) -> [u32; 3] + Sync),
+    scratch: &mut Scratch,
+) {
+    let parts: Vec<Box<Scratch>> = range
+        .par_chunks(BINNING_CHUNK)
+        .map(|chunk| {
+            let mut part = Scratch::new();
+            bin_prims(chunk, axes.clone(), nb, bin_of, &mut part);
+            part
+        })
+        .collect();
+    for a in axes {
+        scratch.bins[a][..nb].fill(EMPTY_BIN);
+        for part in &parts {
+            Bin::merge_into(&mut scratch.bins[a][..nb], &part.bins[a][..nb]);
+        }
+    }
+}
+
 /// Chooses and performs the binned-SAH split of range `r`, returning the two child ranges, or `None` when a
 /// leaf is cheaper (and allowed). One pass over the primitives fills the bins of the axes tried; the
 /// partition pass computes the children's bounds and centroid bounds. Ranges too large for a leaf whose
@@ -389,7 +422,11 @@ pub(crate) fn split_sah(
     };
     let range = &mut refs[r.start..r.end];
     let axes = if all_axes { 0..3 } else { longest..longest + 1 };
-    bin_prims(range, axes, nb, &bin_of, scratch);
+    if range.len() >= PARALLEL_BINNING_FROM {
+        bin_parallel(range, axes, nb, &bin_of, scratch);
+    } else {
+        bin_prims(range, axes, nb, &bin_of, scratch);
+    }
     let bins = &scratch.bins;
     let leaf_cost = cfg.intersection_cost * n as f32;
     let area = r.bounds.surface_area().max(f32::MIN_POSITIVE);
