@@ -99,7 +99,6 @@ impl Range {
 /// array).
 pub(crate) fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Subtree {
     if r.len() > PARALLEL_THRESHOLD
-        && depth + 1 < MAX_DEPTH
         && let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new())
     {
         let mid = left.len();
@@ -132,8 +131,7 @@ pub(crate) fn build_serial(
 }
 
 /// Builds the subtree over range `r` (of the array starting at `offset`, at depth `d`) into `nodes[node]` and
-/// new slots after it, recursively (the depth is bounded by [`MAX_DEPTH`]). Ranges small enough for the full
-/// sweep go to it directly, past the binned split's set-up.
+/// new slots after it, recursively (the depth is bounded by [`MAX_DEPTH`]).
 fn build_node(
     refs: &mut [BuildRef],
     (offset, r, d): (usize, Range, usize),
@@ -142,14 +140,7 @@ fn build_node(
     scratch: &mut Scratch,
 ) {
     let n = r.len();
-    let split = if d + 1 >= MAX_DEPTH || stays_leaf(n, cfg) {
-        None
-    } else if n <= SWEEP_MAX {
-        split_small(&mut refs[r.start..r.end], r, cfg, r.centroids.largest_axis())
-    } else {
-        split_sah(refs, r, cfg, d, scratch)
-    };
-    match split {
+    match split_sah(refs, r, cfg, d, scratch) {
         None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32),
         Some((left, right)) => {
             let child = nodes.len();
@@ -382,10 +373,11 @@ fn bin_parallel(
     }
 }
 
-/// Chooses and performs the binned-SAH split of range `r`, returning the two child ranges, or `None` when a
-/// leaf is cheaper (and allowed). One pass over the primitives fills the bins of the axes tried; the
-/// partition pass computes the children's bounds and centroid bounds. Ranges too large for a leaf whose
-/// centroids coincide are split at the middle.
+/// Chooses and performs the SAH split of range `r` at depth `depth`, returning the two child ranges, or `None`
+/// for a leaf: at the deepest level the traversal's stack holds, where no split can beat the leaf
+/// ([`stays_leaf`]), or where the split found costs more than the leaf (and the leaf is allowed). Small ranges
+/// take the full sweep ([`split_small`]), others the binned split ([`split_binned`]).
+#[inline(always)]
 pub(crate) fn split_sah(
     refs: &mut [BuildRef],
     r: Range,
@@ -394,14 +386,28 @@ pub(crate) fn split_sah(
     scratch: &mut Scratch,
 ) -> Option<(Range, Range)> {
     let n = r.len();
-    if stays_leaf(n, cfg) {
-        return None;
+    if depth + 1 >= MAX_DEPTH || stays_leaf(n, cfg) {
+        None
+    } else if n <= SWEEP_MAX {
+        split_small(&mut refs[r.start..r.end], r, cfg, r.centroids.largest_axis())
+    } else {
+        split_binned(refs, r, cfg, depth, scratch)
     }
+}
+
+/// The binned-SAH split of range `r` (more than [`SWEEP_MAX`] primitives). One pass over the primitives fills
+/// the bins of the axes tried; the partition pass computes the children's bounds and centroid bounds. Ranges too
+/// large for a leaf whose centroids coincide are split at the middle.
+fn split_binned(
+    refs: &mut [BuildRef],
+    r: Range,
+    cfg: &SahConfig,
+    depth: usize,
+    scratch: &mut Scratch,
+) -> Option<(Range, Range)> {
+    let n = r.len();
     let cb = r.centroids;
     let extent = cb.extent();
-    if n <= SWEEP_MAX {
-        return split_small(&mut refs[r.start..r.end], r, cfg, cb.largest_axis());
-    }
     let nb = cfg.bins.min(n.max(4));
     let nbf = nb as f32;
     // Below the first levels, nodes are binned along their longest centroid axis only, as in Wald (2007); the

@@ -178,8 +178,7 @@ impl NodeArray {
     /// regrouped so that the leaf children of every wide node hold adjacent ranges in slot order (see
     /// [`group_leaves`], which this does in the same pass).
     pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>) -> (Self, Vec<u32>) {
-        // Filled in parallel (`place` then overwrites every slot): a serial fill was a visible share of a
-        // two-thread build.
+        // Filled in parallel (`place` then overwrites every slot), so that no thread waits on a serial fill.
         let mut binary: Vec<BvhNode> = (0..tree.len()).into_par_iter().map(|_| BvhNode::default()).collect();
         binary[0] = place(tree, &mut binary[1..], 1);
         let root = binary[0];
