@@ -269,6 +269,12 @@ impl Nearest {
         self.limit
     }
 
+    /// Primitive of the best hit (`u32::MAX` before any).
+    #[inline(always)]
+    pub fn prim(&self) -> u32 {
+        self.prim
+    }
+
     /// The best hit, if any.
     #[inline(always)]
     pub fn hit(&self) -> Option<Hit> {

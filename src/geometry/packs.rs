@@ -172,6 +172,17 @@ impl Packs {
         Packs { triangles: TrianglePack::pack(tris, spheres % PACK), sphere_count: spheres, triangle_count: tris.len() }
     }
 
+    /// The vertices of primitive `prim` (a triangle of the set these packs were made for), as packed: the
+    /// triangle's own values. A hit's pack was just tested, so these reads are cache hits where the triangle
+    /// array's would often not be.
+    #[inline(always)]
+    pub fn vertices(&self, prim: u32) -> Option<[super::Vec3; 3]> {
+        let slot = (prim as usize).checked_sub(self.sphere_count / PACK * PACK)?;
+        let rows = &self.triangles.get(slot / PACK)?.rows;
+        let lane = slot % PACK;
+        Some(std::array::from_fn(|j| super::Vec3::new(rows[3 * j][lane], rows[3 * j + 1][lane], rows[3 * j + 2][lane])))
+    }
+
     /// Whether these are the packs of a set of `spheres` spheres and `triangles` triangles.
     #[inline(always)]
     pub fn matches(&self, spheres: usize, triangles: usize) -> bool {

@@ -284,7 +284,11 @@ impl Geometry {
             };
         }
         let i = (hit.prim - ns_count) as usize;
-        let tri = &self.triangles[i];
+        let packed = match self.batches_leaves() {
+            true => self.packs.vertices(hit.prim),
+            false => None,
+        };
+        let tri = Triangle { v: packed.unwrap_or_else(|| self.triangles[i].v) };
         let (mesh_index, face) = self.triangle_sources[i];
         let mesh = &self.meshes[mesh_index as usize];
         let (b1, b2) = (hit.u, hit.v);
@@ -435,18 +439,48 @@ impl PrimitiveSet for Geometry {
         }
         // A single triangle is tested on its own: a pack's test costs more than one scalar test.
         if mask & mask.wrapping_sub(1) == 0 || !self.packs.matches(self.spheres.len(), self.triangles.len()) {
-            return crate::accel::intersect_each::<Self, ANY>(self, first, mask, ray, t_min, best) || taken;
+            taken |= crate::accel::intersect_each::<Self, ANY>(self, first, mask, ray, t_min, best);
+        } else {
+            let skip = ray.leaves_prim.wrapping_sub(first);
+            if skip < 64 {
+                mask &= !(1u64 << skip);
+            }
+            let mut sink = Offer::<ANY> { best, taken };
+            // SAFETY: the caller's (the processor has `L`'s instruction set).
+            if unsafe { self.packs.intersect::<L, _>(first, mask, ray, t_min, &mut sink) } {
+                return true;
+            }
+            taken = sink.taken;
         }
-        let skip = ray.leaves_prim.wrapping_sub(first);
-        if skip < 64 {
-            mask &= !(1u64 << skip);
+        if !ANY && taken {
+            self.prefetch_surface(best.prim());
         }
-        let mut sink = Offer::<ANY> { best, taken };
-        // SAFETY: the caller's (the processor has `L`'s instruction set).
-        if unsafe { self.packs.intersect::<L, _>(first, mask, ray, t_min, &mut sink) } {
-            return true;
+        taken
+    }
+}
+
+impl Geometry {
+    /// Asks the cache for what [`Geometry::interaction`] reads of triangle primitive `prim` beyond its
+    /// vertices (its source and normal) while the traversal goes on: on the path from one bounce to the next
+    /// these would otherwise be cache misses in a large mesh. (The vertices come from the pack just tested.)
+    #[inline(always)]
+    fn prefetch_surface(&self, prim: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let i = (prim as usize).wrapping_sub(self.spheres.len());
+            if let Some(source) = self.triangle_sources.get(i) {
+                // SAFETY: prefetching has no effect on memory and never faults; the pointers are in bounds.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>((source as *const (u32, u32)).cast::<i8>());
+                    if let Some(n) = self.triangle_normals.get(i) {
+                        _mm_prefetch::<_MM_HINT_T0>((n as *const Vec3).cast::<i8>());
+                    }
+                }
+            }
         }
-        sink.taken
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = prim;
     }
 }
 
