@@ -24,6 +24,9 @@ SHARED = os.environ.get("RAYLAB_DATA", os.path.join(ROOT, "..", "shared"))
 SCENES = [
     ("cbox-rgb.xml, 256x256, 64 spp", os.path.join(SHARED, "scenes/mitsuba-data/scenes/cbox/cbox-rgb.xml"), 64),
     ("bunny triangles, 640x480, 16 spp, depth 8", os.path.join(HERE, "bunny-path.xml"), 16),
+    # The bunny scene without the bunny: its time is the paths' cost apart from the mesh, so the difference
+    # between the two rows is each renderer's traversal of the bunny.
+    ("the same without the bunny (floor-path.xml)", os.path.join(HERE, "floor-path.xml"), 16),
 ]
 
 MITSUBA = r'''
