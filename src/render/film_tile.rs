@@ -129,7 +129,7 @@ impl FilmTile {
     #[inline]
     pub fn splat(&mut self, filter: &Filter, px: f32, py: f32, value: Vec3) {
         if filter.is_box() {
-            let (x, y) = (px.floor() as i64 - self.x0, py.floor() as i64 - self.y0);
+            let (x, y) = (floor_i64(px) - self.x0, floor_i64(py) - self.y0);
             if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
                 self.add(y as usize * self.width + x as usize, value, 1.0);
             }
@@ -217,5 +217,33 @@ impl Film {
             })
             .collect();
         Some(Image { width: f.width as u32, height: f.height as u32, pixels })
+    }
+}
+
+/// `x.floor() as i64` without the library call `floor` is on the x86-64 baseline (which has no rounding
+/// instruction): truncation, one less where it rounded up (negative non-integers). Equal for every float,
+/// saturating as the cast does.
+#[inline(always)]
+fn floor_i64(x: f32) -> i64 {
+    let t = x as i64;
+    t.saturating_sub(i64::from((t as f32) > x))
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn floor_i64_is_the_floor_cast() {
+        let mut x = 0x1234_5678u32;
+        let mut cases = vec![0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 639.99994, -1e-40, 8388607.5, -8388607.5, 1e30, -1e30];
+        cases.extend([f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MAX, f32::MIN, -9.3e18, 9.3e18]);
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            cases.push(f32::from_bits(x));
+        }
+        for v in cases {
+            assert_eq!(super::floor_i64(v), v.floor() as i64, "{v:e}");
+        }
     }
 }

@@ -20,7 +20,20 @@ impl Rng {
     /// The stream for one sample of one pixel under `seed`.
     #[inline]
     pub fn for_sample(pixel: u64, sample: u32, seed: u64) -> Self {
-        let a = mix64(pixel ^ mix64(seed.wrapping_add(0x9e37_79b9_7f4a_7c15)));
+        Self::for_sample_mixed(pixel, sample, Self::mix_seed(seed))
+    }
+
+    /// The part of [`Rng::for_sample`] that depends on the seed alone, for callers that start many streams
+    /// under one seed.
+    #[inline]
+    fn mix_seed(seed: u64) -> u64 {
+        mix64(seed.wrapping_add(0x9e37_79b9_7f4a_7c15))
+    }
+
+    /// [`Rng::for_sample`] with the seed already mixed by [`Rng::mix_seed`].
+    #[inline]
+    fn for_sample_mixed(pixel: u64, sample: u32, mixed_seed: u64) -> Self {
+        let a = mix64(pixel ^ mixed_seed);
         let b = mix64(a ^ u64::from(sample).wrapping_mul(0xd6e8_feb8_6659_fd93));
         let mut r = Rng { state: 0, inc: (mix64(b ^ 0x5851_f42d_4c95_7f2d) << 1) | 1 };
         r.next_u32();
@@ -134,6 +147,8 @@ pub struct Sampler {
     /// Side of the 2D stratum grid.
     resolution: u32,
     seed: u64,
+    /// `Rng::mix_seed(seed)`, made once.
+    mixed_seed: u64,
     rng: Rng,
     /// Seed of this pixel's permutations.
     pixel_seed: u32,
@@ -158,14 +173,19 @@ impl Sampler {
     pub fn new(kind: SamplerKind, spp: u32, seed: u64) -> Self {
         let count = Self::sample_count(kind, spp);
         let resolution = (count as f64).sqrt().round() as u32;
-        Self { kind, count, resolution, seed, rng: Rng::for_sample(0, 0, seed), pixel_seed: 0, sample: 0, dimension: 0 }
+        let mixed_seed = Rng::mix_seed(seed);
+        let rng = Rng::for_sample_mixed(0, 0, mixed_seed);
+        Self { kind, count, resolution, seed, mixed_seed, rng, pixel_seed: 0, sample: 0, dimension: 0 }
     }
 
     /// Starts sample `sample` of pixel `pixel`.
     #[inline]
     pub fn start(&mut self, pixel: u64, sample: u32) {
-        self.rng = Rng::for_sample(pixel, sample, self.seed);
-        self.pixel_seed = mix64(pixel ^ self.seed.rotate_left(32) ^ 0x2545_f491_4f6c_dd1d) as u32;
+        self.rng = Rng::for_sample_mixed(pixel, sample, self.mixed_seed);
+        // The permutations' seed (only the stratified kinds have permutations).
+        if self.kind != SamplerKind::Independent {
+            self.pixel_seed = mix64(pixel ^ self.seed.rotate_left(32) ^ 0x2545_f491_4f6c_dd1d) as u32;
+        }
         self.sample = sample;
         self.dimension = 0;
     }
