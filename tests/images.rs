@@ -5,7 +5,9 @@
 //! `RAYLAB_UPDATE_REFERENCES=1 cargo test --release --test images`.
 
 use raylab::accel::{self, AccelParams};
-use raylab::render::{self, Image, PhongIntegrator, RenderOptions};
+use raylab::geometry::Vec3;
+use raylab::render::integrator::TracedRay;
+use raylab::render::{self, Image, Integrator, PhongIntegrator, RayCounters, RenderOptions, Sampler};
 use raylab::scene::{Defines, RenderScene, builtin};
 use std::path::PathBuf;
 
@@ -50,6 +52,39 @@ fn every_structure_renders_the_same_image_as_brute_force() {
             let allowed = (w * h) as usize / 10_000;
             assert!(differing <= allowed, "{scene} with {name}: {differing} pixels differ from brute force");
         }
+    }
+}
+
+/// The report's integrator with its samples shaded one at a time: [`Integrator::radiance_group`]'s default.
+struct OneByOne(PhongIntegrator);
+
+impl Integrator for OneByOne {
+    fn radiance_traced(&self, scene: &RenderScene, camera: &TracedRay, s: &mut Sampler, c: &mut RayCounters) -> Vec3 {
+        self.0.radiance_traced(scene, camera, s, c)
+    }
+    fn report_pattern(&self) -> bool {
+        self.0.report_pattern()
+    }
+}
+
+#[test]
+fn shadow_rays_traced_by_group_give_the_same_image_bit_for_bit() {
+    // The sphereflake has three point lights; the Cornell box's light is a sphere (its samples go ray by ray
+    // in both).
+    for (name, defines) in [("sphereflake", &["level=3"][..]), ("cornell", &[][..])] {
+        let mut scene = builtin::build(name, &Defines::parse(defines).unwrap()).unwrap();
+        let s = &mut scene.settings;
+        (s.width, s.height, s.samples_per_pixel, s.threads) = (96, 72, 3, 2);
+        let settings = scene.settings.clone();
+        let rs = RenderScene::build(scene, "bvh", &AccelParams::default()).unwrap();
+        let grouped = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
+        let single = OneByOne(grouped);
+        let a = render::render(&rs, &settings, &grouped, RenderOptions::default()).unwrap();
+        let b = render::render(&rs, &settings, &single, RenderOptions::default()).unwrap();
+        let bits = |i: &Image| i.pixels.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        assert!(bits(&a.image) == bits(&b.image), "{name}: grouped shadow rays changed the image");
+        assert_eq!(a.counters.shadow, b.counters.shadow, "{name}: the same shadow rays");
+        assert!(a.counters.shadow > 0, "{name}: the scene has shadow rays");
     }
 }
 

@@ -2,7 +2,6 @@
 //! tiles merged in band order.
 
 use super::film_tile::{Film, FilmTile, Filter};
-use super::integrator::TracedRay;
 use super::{Camera, Image, Integrator, RayCounters, Sampler, Strata};
 use crate::accel::{Hit, RayQuery, TraversalCounters};
 use crate::geometry::{Ray, Vec3};
@@ -132,11 +131,10 @@ pub fn render(
         let flush = |group: &mut CameraGroup, c: &mut RayCounters, tile: &mut FilmTile| {
             let mut bad = 0u64;
             let n = group.trace(scene, &mut c.traversal);
-            for i in 0..n {
-                let (px, py) = group.positions[i];
-                let q = &group.queries[i];
-                let traced = TracedRay { ray: q.ray, hit: group.hits[i] };
-                let value = integrator.radiance_traced(scene, &traced, &mut group.samplers[i], c);
+            let mut values = [Vec3::ZERO; CAMERA_GROUP];
+            let (cameras, hits) = (&group.queries[..n], &group.hits[..n]);
+            integrator.radiance_group(scene, cameras, hits, &mut group.samplers[..n], &mut values[..n], c);
+            for (&(px, py), &value) in group.positions[..n].iter().zip(&values[..n]) {
                 if !value.is_finite() {
                     bad += 1;
                     continue;

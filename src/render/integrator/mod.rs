@@ -13,7 +13,7 @@ pub use path::PathIntegrator;
 pub use phong::{PhongIntegrator, fresnel_dielectric, reflect, refract};
 
 use super::Sampler;
-use crate::accel::{Hit, TraversalCounters};
+use crate::accel::{Hit, RayQuery, TraversalCounters};
 use crate::geometry::{Ray, Vec3};
 use crate::scene::{IntegratorDesc, RenderScene};
 use crate::settings::Settings;
@@ -85,10 +85,41 @@ pub trait Integrator: Sync {
         self.radiance_traced(scene, &TracedRay { ray: *ray, hit }, sampler, c)
     }
 
+    /// The radiance of each sample of a group whose camera rays are traced already: camera ray `cameras[i]`
+    /// (its ray and far clip) with closest hit `hits[i]`, drawing from `samplers[i]`, into `out[i]`. The default
+    /// shades them one by one ([`Integrator::radiance_traced`]); integrators may trace the group's next rays
+    /// together, with the same results.
+    fn radiance_group(
+        &self,
+        scene: &RenderScene,
+        cameras: &[RayQuery],
+        hits: &[Option<Hit>],
+        samplers: &mut [Sampler],
+        out: &mut [Vec3],
+        c: &mut RayCounters,
+    ) {
+        shade_each(self, scene, cameras, hits, samplers, out, c);
+    }
+
     /// True for the report's integrator, which keeps the report's stratified pixel pattern and random stream
     /// (so its images do not change).
     fn report_pattern(&self) -> bool {
         false
+    }
+}
+
+/// [`Integrator::radiance_group`] sample by sample.
+fn shade_each<I: Integrator + ?Sized>(
+    integrator: &I,
+    scene: &RenderScene,
+    cameras: &[RayQuery],
+    hits: &[Option<Hit>],
+    samplers: &mut [Sampler],
+    out: &mut [Vec3],
+    c: &mut RayCounters,
+) {
+    for (((camera, &hit), sampler), o) in cameras.iter().zip(hits).zip(samplers.iter_mut()).zip(out.iter_mut()) {
+        *o = integrator.radiance_traced(scene, &TracedRay { ray: camera.ray, hit }, sampler, c);
     }
 }
 

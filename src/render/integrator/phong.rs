@@ -7,9 +7,10 @@ use super::{Integrator, RayCounters, TracedRay};
 use crate::accel::{Hit, RayQuery};
 use crate::geometry::{Ray, Sphere, Vec3};
 use crate::render::{Rng, Sampler};
-use crate::scene::phong::{PhongKind, PhongMaterial};
+use crate::scene::phong::{PhongKind, PhongLight, PhongMaterial};
 use crate::scene::{RenderScene, SurfacePoint};
 use std::f32::consts::PI;
+use std::mem::MaybeUninit;
 
 /// The report's integrator: Phong shading with shadows, reflection and refraction.
 #[derive(Clone, Copy, Debug)]
@@ -86,6 +87,68 @@ impl Integrator for PhongIntegrator {
         self.shade(scene, &camera.ray, camera.hit, 1, 1.0, &mut tree, c)
     }
 
+    /// The camera hits' shadow rays to the point lights go to the structure together, one light at a time
+    /// across the group (rays from neighbouring points towards one light: packets for the BVHs); the rest of
+    /// each sample is shaded as [`Integrator::radiance_traced`] shades it, with the same answers, so the image
+    /// is the same.
+    fn radiance_group(
+        &self,
+        scene: &RenderScene,
+        cameras: &[RayQuery],
+        hits: &[Option<Hit>],
+        samplers: &mut [Sampler],
+        out: &mut [Vec3],
+        c: &mut RayCounters,
+    ) {
+        let lights = &scene.phong.point_lights;
+        let n = cameras.len();
+        if lights.is_empty() || !(2..=GROUP).contains(&n) || lights.len() > GROUP_SHADOWS / GROUP {
+            return super::shade_each(self, scene, cameras, hits, samplers, out, c);
+        }
+        // The first hits' surfaces and materials, and the shadow rays their direct lighting asks about.
+        let mut first = [None; GROUP];
+        let mut queries = [const { MaybeUninit::<RayQuery>::uninit() }; GROUP_SHADOWS];
+        let mut query_of = [usize::MAX; GROUP_SHADOWS];
+        let mut count = 0;
+        for (i, (camera, hit)) in cameras.iter().zip(hits).enumerate() {
+            let Some(hit) = hit else { continue };
+            let sp = scene.geometry.surface(&camera.ray, hit);
+            let m = self.material(scene, &sp);
+            first[i] = Some((sp, m));
+        }
+        for (j, light) in lights.iter().enumerate() {
+            for (i, f) in first[..n].iter().enumerate() {
+                let Some((sp, m)) = f else { continue };
+                let Some((specular, _)) = direct_lobe(m) else { continue };
+                if !casts_shadow_rays(m.color, specular) {
+                    continue;
+                }
+                if let Some((ray, _)) = point_shadow_ray(sp, sp.spawn_origin(true), light) {
+                    queries[count].write(RayQuery { ray, t_min: 0.0, t_max: 1.0 });
+                    query_of[i * lights.len() + j] = count;
+                    count += 1;
+                }
+            }
+        }
+        // SAFETY: the first `count` queries were written above; `MaybeUninit<T>` has `T`'s layout.
+        let queries = unsafe { std::slice::from_raw_parts(queries.as_ptr().cast::<RayQuery>(), count) };
+        let mut blocked = [false; GROUP_SHADOWS];
+        scene.accel.any_hits(&scene.geometry, queries, &mut blocked[..count], &mut c.traversal);
+        for (i, ((camera, sampler), o)) in cameras.iter().zip(samplers.iter_mut()).zip(out.iter_mut()).enumerate() {
+            let mut tree = Tree { rng: sampler.rng(), budget: RAY_TREE_BUDGET };
+            let Some((sp, m)) = first[i] else {
+                *o = scene.background;
+                continue;
+            };
+            // This sample's answers, by light (read only for the lights its direct lighting queried).
+            let mut shadows = [false; GROUP_SHADOWS / GROUP];
+            for (b, &q) in shadows.iter_mut().zip(&query_of[i * lights.len()..(i + 1) * lights.len()]) {
+                *b = q < count && blocked[q];
+            }
+            *o = self.shade_at(scene, &camera.ray, &sp, &m, 1, 1.0, &mut tree, c, Some(&shadows[..lights.len()]));
+        }
+    }
+
     fn report_pattern(&self) -> bool {
         true
     }
@@ -134,17 +197,34 @@ impl PhongIntegrator {
         };
         let sp = scene.geometry.surface(ray, &hit);
         let m = self.material(scene, &sp);
+        self.shade_at(scene, ray, &sp, &m, depth, weight, tree, c, None)
+    }
+
+    /// [`PhongIntegrator::shade`] at the surface point `sp` of material `m`; `shadows`, when given, answers the
+    /// point lights' shadow rays (blocked or not, by light) instead of tracing them.
+    #[allow(clippy::too_many_arguments)]
+    fn shade_at(
+        &self,
+        scene: &RenderScene,
+        ray: &Ray,
+        sp: &SurfacePoint,
+        m: &PhongMaterial,
+        depth: u32,
+        weight: f32,
+        tree: &mut Tree,
+        c: &mut RayCounters,
+        shadows: Option<&[bool]>,
+    ) -> Vec3 {
         let d = ray.dir.normalize();
         let v = -d;
         let deeper = depth < self.max_depth;
         let mut color = m.emission;
+        if let Some((specular, shininess)) = direct_lobe(m) {
+            color += self.direct(scene, sp, v, m.color, specular, shininess, tree.rng, c, shadows);
+        }
         match m.kind {
-            PhongKind::Diffuse => color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, tree.rng, c),
-            PhongKind::Glossy { specular, shininess } => {
-                color += self.direct(scene, &sp, v, m.color, specular, shininess, tree.rng, c)
-            }
+            PhongKind::Diffuse | PhongKind::Glossy { .. } => {}
             PhongKind::Reflective { reflectance } => {
-                color += self.direct(scene, &sp, v, m.color, 0.0, 1.0, tree.rng, c);
                 let w = weight * reflectance.max_element();
                 if deeper && w > 0.0 && tree.spend(w) {
                     c.reflection += 1;
@@ -186,9 +266,10 @@ impl PhongIntegrator {
         shininess: f32,
         rng: &mut Rng,
         c: &mut RayCounters,
+        shadows: Option<&[bool]>,
     ) -> Vec3 {
         let mut sum = scene.phong.ambient * albedo;
-        if albedo.max_element() <= 0.0 && specular <= 0.0 {
+        if !casts_shadow_rays(albedo, specular) {
             return sum;
         }
         let n = sp.shading_normal;
@@ -202,24 +283,14 @@ impl PhongIntegrator {
             }
             f
         };
-        for light in &scene.phong.point_lights {
-            // Shading uses the surface point; the shadow ray starts from the offset origin.
-            let to = light.position - sp.position;
-            // Facing tests on the unnormalised direction (same sign), so the square root and division wait
-            // until the light is known to be visible.
-            if n.dot(to) <= 0.0 || sp.normal.dot(to) <= 0.0 {
-                continue;
-            }
+        for (j, light) in scene.phong.point_lights.iter().enumerate() {
+            let Some((ray, to)) = point_shadow_ray(sp, origin, light) else { continue };
             c.shadow += 1;
-            // The shadow ray runs from the offset origin to the light at t = 1, unnormalised: occlusion needs
-            // no distances, and the ray tests accept any direction length.
-            if scene.accel.any_hit(
-                &scene.geometry,
-                &sp.leaving_ray(origin, light.position - origin),
-                0.0,
-                1.0,
-                &mut c.traversal,
-            ) {
+            let blocked = match shadows {
+                Some(answers) => answers[j],
+                None => scene.accel.any_hit(&scene.geometry, &ray, 0.0, 1.0, &mut c.traversal),
+            };
+            if blocked {
                 continue;
             }
             let d2 = to.length_squared();
@@ -320,4 +391,43 @@ fn add_unblocked(
     for (&(l, n_dot_l), _) in lit.iter().zip(blocked.iter()).filter(|(_, b)| !**b) {
         *acc += phong(l, n_dot_l);
     }
+}
+
+/// Samples per group in [`PhongIntegrator::radiance_group`] (the renderer's camera groups), and the shadow rays
+/// to point lights it traces together at most (else it shades the samples one by one).
+const GROUP: usize = 16;
+const GROUP_SHADOWS: usize = 4 * GROUP;
+
+/// The specular weight and shininess of the direct lighting a material takes: none for refractive surfaces,
+/// which the report lights only through their reflection and refraction rays.
+#[inline]
+fn direct_lobe(m: &PhongMaterial) -> Option<(f32, f32)> {
+    match m.kind {
+        PhongKind::Diffuse | PhongKind::Reflective { .. } => Some((0.0, 1.0)),
+        PhongKind::Glossy { specular, shininess } => Some((specular, shininess)),
+        PhongKind::Refractive { .. } => None,
+    }
+}
+
+/// Whether a surface of diffuse albedo `albedo` and specular weight `specular` reflects direct light at all
+/// (a black, non-specular one takes only the ambient term, and traces no shadow rays).
+#[inline]
+fn casts_shadow_rays(albedo: Vec3, specular: f32) -> bool {
+    !(albedo.max_element() <= 0.0 && specular <= 0.0)
+}
+
+/// The shadow ray from `sp` (leaving from `origin`, its offset point) to a point light that faces it, and the
+/// unnormalised direction from the surface point to the light; `None` if the light is behind the surface.
+#[inline]
+fn point_shadow_ray(sp: &SurfacePoint, origin: Vec3, light: &PhongLight) -> Option<(Ray, Vec3)> {
+    // Shading uses the surface point; the shadow ray starts from the offset origin.
+    let to = light.position - sp.position;
+    // Facing tests on the unnormalised direction (same sign), so the square root and division wait until the
+    // light is known to be visible.
+    if sp.shading_normal.dot(to) <= 0.0 || sp.normal.dot(to) <= 0.0 {
+        return None;
+    }
+    // The shadow ray runs from the offset origin to the light at t = 1, unnormalised: occlusion needs no
+    // distances, and the ray tests accept any direction length.
+    Some((sp.leaving_ray(origin, light.position - origin), to))
 }
