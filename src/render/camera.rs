@@ -47,19 +47,26 @@ impl Camera {
     /// normalised, so hit distances are in scene units.
     #[inline]
     pub fn ray(&self, s: f32, t: f32) -> Ray {
-        Ray::new(self.origin, (self.corner + self.horizontal * s + self.vertical * t).normalize())
+        Ray::new(self.origin, self.direction(s, t))
+    }
+
+    /// The unit direction of [`Camera::ray`].
+    #[inline]
+    fn direction(&self, s: f32, t: f32) -> Vec3 {
+        (self.corner + self.horizontal * s + self.vertical * t).normalize()
     }
 
     /// The ray through `(s, t)` clipped to the near and far planes as Mitsuba's perspective sensor does: the
     /// origin moved forward to the near plane, and the largest `t` at which the far plane is reached.
     #[inline]
     pub fn clipped_ray(&self, s: f32, t: f32) -> (Ray, f32) {
-        let ray = self.ray(s, t);
+        let dir = self.direction(s, t);
         if self.near_clip == 0.0 && self.far_clip == f32::INFINITY {
-            return (ray, f32::INFINITY);
+            return (Ray::new(self.origin, dir), f32::INFINITY);
         }
-        let inv_z = 1.0 / ray.dir.dot(self.forward);
+        // The ray's constants (reciprocals, shear) are made once, for the moved origin.
+        let inv_z = 1.0 / dir.dot(self.forward);
         let (near_t, far_t) = (self.near_clip * inv_z, self.far_clip * inv_z);
-        (Ray::new(ray.origin + ray.dir * near_t, ray.dir), far_t - near_t)
+        (Ray::new(self.origin + dir * near_t, dir), far_t - near_t)
     }
 }
