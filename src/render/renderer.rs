@@ -2,6 +2,7 @@
 //! tiles merged in band order.
 
 use super::film_tile::{Film, FilmTile, Filter};
+use super::integrator::SampleGroup;
 use super::{Camera, Image, Integrator, RayCounters, Sampler, Strata};
 use crate::accel::{Hit, RayQuery, TraversalCounters};
 use crate::geometry::{Ray, Vec3};
@@ -132,8 +133,13 @@ pub fn render(
             let mut bad = 0u64;
             let n = group.trace(scene, &mut c.traversal);
             let mut values = [Vec3::ZERO; CAMERA_GROUP];
-            let (cameras, hits) = (&group.queries[..n], &group.hits[..n]);
-            integrator.radiance_group(scene, cameras, hits, &mut group.samplers[..n], &mut values[..n], c);
+            let samples = SampleGroup {
+                cameras: &group.queries[..n],
+                hits: &group.hits[..n],
+                samplers: &mut group.samplers[..n],
+                out: &mut values[..n],
+            };
+            integrator.radiance_group(scene, samples, c);
             for (&(px, py), &value) in group.positions[..n].iter().zip(&values[..n]) {
                 if !value.is_finite() {
                     bad += 1;

@@ -85,20 +85,11 @@ pub trait Integrator: Sync {
         self.radiance_traced(scene, &TracedRay { ray: *ray, hit }, sampler, c)
     }
 
-    /// The radiance of each sample of a group whose camera rays are traced already: camera ray `cameras[i]`
-    /// (its ray and far clip) with closest hit `hits[i]`, drawing from `samplers[i]`, into `out[i]`. The default
-    /// shades them one by one ([`Integrator::radiance_traced`]); integrators may trace the group's next rays
-    /// together, with the same results.
-    fn radiance_group(
-        &self,
-        scene: &RenderScene,
-        cameras: &[RayQuery],
-        hits: &[Option<Hit>],
-        samplers: &mut [Sampler],
-        out: &mut [Vec3],
-        c: &mut RayCounters,
-    ) {
-        shade_each(self, scene, cameras, hits, samplers, out, c);
+    /// The radiance of each sample of `group`, whose camera rays are traced already. The default shades them
+    /// one by one ([`Integrator::radiance_traced`]); integrators may trace the group's next rays together, with
+    /// the same results.
+    fn radiance_group(&self, scene: &RenderScene, group: SampleGroup, c: &mut RayCounters) {
+        shade_each(self, scene, group, c);
     }
 
     /// True for the report's integrator, which keeps the report's stratified pixel pattern and random stream
@@ -108,17 +99,24 @@ pub trait Integrator: Sync {
     }
 }
 
+/// Neighbouring camera samples shaded together ([`Integrator::radiance_group`]): sample `i` has camera ray
+/// `cameras[i]` (its ray and far clip) with closest hit `hits[i]`, draws from `samplers[i]`, and its radiance
+/// goes to `out[i]`.
+pub struct SampleGroup<'a> {
+    /// The camera rays, traced.
+    pub cameras: &'a [RayQuery],
+    /// Their closest hits.
+    pub hits: &'a [Option<Hit>],
+    /// Each sample's random stream, where the camera left it.
+    pub samplers: &'a mut [Sampler],
+    /// Each sample's radiance, written by the integrator.
+    pub out: &'a mut [Vec3],
+}
+
 /// [`Integrator::radiance_group`] sample by sample.
-fn shade_each<I: Integrator + ?Sized>(
-    integrator: &I,
-    scene: &RenderScene,
-    cameras: &[RayQuery],
-    hits: &[Option<Hit>],
-    samplers: &mut [Sampler],
-    out: &mut [Vec3],
-    c: &mut RayCounters,
-) {
-    for (((camera, &hit), sampler), o) in cameras.iter().zip(hits).zip(samplers.iter_mut()).zip(out.iter_mut()) {
+fn shade_each<I: Integrator + ?Sized>(integrator: &I, scene: &RenderScene, g: SampleGroup, c: &mut RayCounters) {
+    let samples = g.cameras.iter().zip(g.hits).zip(g.samplers.iter_mut()).zip(g.out.iter_mut());
+    for (((camera, &hit), sampler), o) in samples {
         *o = integrator.radiance_traced(scene, &TracedRay { ray: camera.ray, hit }, sampler, c);
     }
 }

@@ -3,7 +3,7 @@
 //! `k_s (n·l) (r·v)^m` scaled by the light's irradiance — shadow rays, and recursive mirror reflection and
 //! Fresnel-weighted refraction up to the maximum depth (the report's eqs. 6–9).
 
-use super::{Integrator, RayCounters, TracedRay};
+use super::{Integrator, RayCounters, SampleGroup, TracedRay};
 use crate::accel::{Hit, RayQuery};
 use crate::geometry::{Ray, Sphere, Vec3};
 use crate::render::{Rng, Sampler};
@@ -91,20 +91,13 @@ impl Integrator for PhongIntegrator {
     /// across the group (rays from neighbouring points towards one light: packets for the BVHs); the rest of
     /// each sample is shaded as [`Integrator::radiance_traced`] shades it, with the same answers, so the image
     /// is the same.
-    fn radiance_group(
-        &self,
-        scene: &RenderScene,
-        cameras: &[RayQuery],
-        hits: &[Option<Hit>],
-        samplers: &mut [Sampler],
-        out: &mut [Vec3],
-        c: &mut RayCounters,
-    ) {
+    fn radiance_group(&self, scene: &RenderScene, group: SampleGroup, c: &mut RayCounters) {
         let lights = &scene.phong.point_lights;
-        let n = cameras.len();
+        let n = group.cameras.len();
         if lights.is_empty() || !(2..=GROUP).contains(&n) || lights.len() > GROUP_SHADOWS / GROUP {
-            return super::shade_each(self, scene, cameras, hits, samplers, out, c);
+            return super::shade_each(self, scene, group, c);
         }
+        let SampleGroup { cameras, hits, samplers, out } = group;
         // The first hits' surfaces and materials, and the shadow rays their direct lighting asks about.
         let mut first = [None; GROUP];
         let mut queries = [const { MaybeUninit::<RayQuery>::uninit() }; GROUP_SHADOWS];
