@@ -69,8 +69,8 @@ impl Integrator for OneByOne {
 
 #[test]
 fn shadow_rays_traced_by_group_give_the_same_image_bit_for_bit() {
-    // The sphereflake has three point lights; the Cornell box's light is a sphere (its samples go ray by ray
-    // in both).
+    // The sphereflake has three point lights; the Cornell box has none (its light is a sphere), so it checks
+    // that the grouped integrator's fallback to sample-by-sample shading is the same as well.
     for (name, defines) in [("sphereflake", &["level=3"][..]), ("cornell", &[][..])] {
         let mut scene = builtin::build(name, &Defines::parse(defines).unwrap()).unwrap();
         let s = &mut scene.settings;

@@ -220,7 +220,7 @@ impl Film {
     }
 }
 
-/// `x.floor() as i64` without the library call `floor` is on the x86-64 baseline (which has no rounding
+/// `x.floor() as i64` without a library call (`floor` is one on the x86-64 baseline, which has no rounding
 /// instruction): truncation, one less where it rounded up (negative non-integers). Equal for every float,
 /// saturating as the cast does.
 #[inline(always)]
