@@ -83,7 +83,7 @@ const PARAMS: &[ParamSpec] = &[
     },
     ParamSpec {
         key: "packet_spread",
-        default: "0.05",
+        default: "0.02",
         help: "rays of several origins go as one packet only with origins within this fraction of the tree's largest extent (0 to 1e30)",
     },
 ];

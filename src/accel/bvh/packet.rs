@@ -23,10 +23,12 @@ use std::mem::MaybeUninit;
 /// Default least cosine for packets of several origins: directions within about 6 degrees of the first ray's
 /// (a 16-pixel row of camera rays at a 40-degree field of view spans about 1.3 degrees).
 pub(crate) const DEFAULT_PACKET_COS: f32 = 0.995;
-/// Default origin spread, as a fraction of the tree's largest extent: a twentieth (shadow rays of neighbouring
-/// hit points, but not of a row that runs off a silhouette onto what lies behind). Both chosen by
-/// measurement: BENCHMARKS.md, "Packets of incoherent rays".
-pub(crate) const DEFAULT_PACKET_SPREAD: f32 = 0.05;
+/// Default origin spread, as a fraction of the tree's largest extent: a fiftieth (shadow rays of neighbouring
+/// hit points, but not of a row that runs off a silhouette onto what lies behind). A floor under a model
+/// makes the extent several times the model's, and the report's scenes trace their shadow rays faster at a
+/// fiftieth than at a twentieth, the floorless models of the Embree kit a few per cent slower. Both chosen by
+/// measurement: BENCHMARKS.md, "Packets of incoherent rays" and "The packets' origin spread".
+pub(crate) const DEFAULT_PACKET_SPREAD: f32 = 0.02;
 
 impl Bvh {
     /// Sets which packets of several origins this tree traces together (its parameters `packet_cos` and
