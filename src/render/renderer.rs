@@ -199,7 +199,7 @@ pub fn render(
 }
 
 /// Camera samples whose rays are traced together: enough for one packet of the BVHs.
-const CAMERA_GROUP: usize = 16;
+pub(crate) const CAMERA_GROUP: usize = 16;
 
 /// Camera samples gathered in render order (neighbouring pixels, a pixel's samples in turn), their rays traced
 /// together ([`Accelerator::closest_hits`]): each sample's film position, camera ray and random stream as the

@@ -284,10 +284,7 @@ impl Geometry {
             };
         }
         let i = (hit.prim - ns_count) as usize;
-        let packed = match self.batches_leaves() {
-            true => self.packs.vertices(hit.prim),
-            false => None,
-        };
+        let packed = if self.batches_leaves() { self.packs.vertices(hit.prim) } else { None };
         let tri = Triangle { v: packed.unwrap_or_else(|| self.triangles[i].v) };
         let (mesh_index, face) = self.triangle_sources[i];
         let mesh = &self.meshes[mesh_index as usize];

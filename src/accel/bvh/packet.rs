@@ -24,10 +24,9 @@ use std::mem::MaybeUninit;
 /// (a 16-pixel row of camera rays at a 40-degree field of view spans about 1.3 degrees).
 pub(crate) const DEFAULT_PACKET_COS: f32 = 0.995;
 /// Default origin spread, as a fraction of the tree's largest extent: a fiftieth (shadow rays of neighbouring
-/// hit points, but not of a row that runs off a silhouette onto what lies behind). A floor under a model
-/// makes the extent several times the model's, and the report's scenes trace their shadow rays faster at a
-/// fiftieth than at a twentieth, the floorless models of the Embree kit a few per cent slower. Both chosen by
-/// measurement: BENCHMARKS.md, "Packets of incoherent rays" and "The packets' origin spread".
+/// hit points, but not of a row that runs off a silhouette onto what lies behind; small, because a floor under
+/// a model makes that extent several times the model's). Both chosen by measurement: BENCHMARKS.md, "Packets of
+/// incoherent rays" and "The packets' origin spread".
 pub(crate) const DEFAULT_PACKET_SPREAD: f32 = 0.02;
 
 impl Bvh {

@@ -94,7 +94,7 @@ impl Integrator for PhongIntegrator {
     fn radiance_group(&self, scene: &RenderScene, group: SampleGroup, c: &mut RayCounters) {
         let lights = &scene.phong.point_lights;
         let n = group.cameras.len();
-        if lights.is_empty() || !(2..=GROUP).contains(&n) || lights.len() > GROUP_SHADOWS / GROUP {
+        if lights.is_empty() || !(2..=GROUP).contains(&n) || lights.len() > GROUPED_LIGHTS {
             return super::shade_each(self, scene, group, c);
         }
         let SampleGroup { cameras, hits, samplers, out } = group;
@@ -116,7 +116,8 @@ impl Integrator for PhongIntegrator {
                 if !casts_shadow_rays(m.color, specular) {
                     continue;
                 }
-                if let Some((ray, _)) = point_shadow_ray(sp, sp.spawn_origin(true), light) {
+                if faces_light(sp, light).is_some() {
+                    let ray = point_shadow_ray(sp, sp.spawn_origin(true), light);
                     queries[count].write(RayQuery { ray, t_min: 0.0, t_max: 1.0 });
                     query_of[i * lights.len() + j] = count;
                     count += 1;
@@ -134,7 +135,7 @@ impl Integrator for PhongIntegrator {
                 continue;
             };
             // This sample's answers, by light (read only for the lights its direct lighting queried).
-            let mut shadows = [false; GROUP_SHADOWS / GROUP];
+            let mut shadows = [false; GROUPED_LIGHTS];
             for (b, &q) in shadows.iter_mut().zip(&query_of[i * lights.len()..(i + 1) * lights.len()]) {
                 *b = q < count && blocked[q];
             }
@@ -277,11 +278,14 @@ impl PhongIntegrator {
             f
         };
         for (j, light) in scene.phong.point_lights.iter().enumerate() {
-            let Some((ray, to)) = point_shadow_ray(sp, origin, light) else { continue };
+            let Some(to) = faces_light(sp, light) else { continue };
             c.shadow += 1;
             let blocked = match shadows {
                 Some(answers) => answers[j],
-                None => scene.accel.any_hit(&scene.geometry, &ray, 0.0, 1.0, &mut c.traversal),
+                None => {
+                    let ray = point_shadow_ray(sp, origin, light);
+                    scene.accel.any_hit(&scene.geometry, &ray, 0.0, 1.0, &mut c.traversal)
+                }
             };
             if blocked {
                 continue;
@@ -386,10 +390,12 @@ fn add_unblocked(
     }
 }
 
-/// Samples per group in [`PhongIntegrator::radiance_group`] (the renderer's camera groups), and the shadow rays
-/// to point lights it traces together at most (else it shades the samples one by one).
-const GROUP: usize = 16;
-const GROUP_SHADOWS: usize = 4 * GROUP;
+/// Samples per group in [`PhongIntegrator::radiance_group`]: the renderer's camera groups.
+const GROUP: usize = crate::render::renderer::CAMERA_GROUP;
+/// Point lights whose shadow rays [`PhongIntegrator::radiance_group`] traces by group (with more it shades the
+/// samples one by one), and the shadow rays of a group at most.
+const GROUPED_LIGHTS: usize = 4;
+const GROUP_SHADOWS: usize = GROUPED_LIGHTS * GROUP;
 
 /// The specular weight and shininess of the direct lighting a material takes: none for refractive surfaces,
 /// which the report lights only through their reflection and refraction rays.
@@ -409,18 +415,20 @@ fn casts_shadow_rays(albedo: Vec3, specular: f32) -> bool {
     !(albedo.max_element() <= 0.0 && specular <= 0.0)
 }
 
-/// The shadow ray from `sp` (leaving from `origin`, its offset point) to a point light that faces it, and the
-/// unnormalised direction from the surface point to the light; `None` if the light is behind the surface.
+/// The unnormalised direction from the surface point `sp` to a point light in front of it, or `None` if the
+/// light is behind the surface. Shading uses the surface point; the shadow ray starts from the offset origin
+/// ([`point_shadow_ray`]).
 #[inline]
-fn point_shadow_ray(sp: &SurfacePoint, origin: Vec3, light: &PhongLight) -> Option<(Ray, Vec3)> {
-    // Shading uses the surface point; the shadow ray starts from the offset origin.
+fn faces_light(sp: &SurfacePoint, light: &PhongLight) -> Option<Vec3> {
     let to = light.position - sp.position;
     // Facing tests on the unnormalised direction (same sign), so the square root and division wait until the
     // light is known to be visible.
-    if sp.shading_normal.dot(to) <= 0.0 || sp.normal.dot(to) <= 0.0 {
-        return None;
-    }
-    // The shadow ray runs from the offset origin to the light at t = 1, unnormalised: occlusion needs no
-    // distances, and the ray tests accept any direction length.
-    Some((sp.leaving_ray(origin, light.position - origin), to))
+    if sp.shading_normal.dot(to) <= 0.0 || sp.normal.dot(to) <= 0.0 { None } else { Some(to) }
+}
+
+/// The shadow ray from `sp`, leaving from `origin` (its offset point), to a point light: to the light at t = 1,
+/// unnormalised, since occlusion needs no distances and the ray tests accept any direction length.
+#[inline]
+fn point_shadow_ray(sp: &SurfacePoint, origin: Vec3, light: &PhongLight) -> Ray {
+    sp.leaving_ray(origin, light.position - origin)
 }
