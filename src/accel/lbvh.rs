@@ -65,17 +65,26 @@ impl Build for Lbvh {
         // from the root to their leaf: the Morton order knows nothing of size. They get a subtree of their own
         // beside the rest, joined under the root (in the spirit of two-level BVHs); the rest, Morton-coded over
         // its own centroid bounds, keeps full code resolution.
-        // Bounds and centroids are asked of the primitive set where needed rather than stored (for spheres they
-        // cost less to recompute than to read back from a table).
-        let scene = (0..n as u32)
+        // Centroids are asked of the primitive set where needed rather than stored (for spheres they cost less to
+        // recompute than to read back from a table); bounds are stored once, in key order, for the emit. The pass
+        // over the scene's bounds also finds the longest primitive, so that a scene without large primitives
+        // (most) needs no second pass to look for them.
+        let (scene, longest) = (0..n as u32)
             .into_par_iter()
-            .fold(|| Aabb::EMPTY, |b, i| b.union(&prims.bounds(i)))
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
+            .fold(
+                || (Aabb::EMPTY, 0f32),
+                |(b, l), i| {
+                    let p = prims.bounds(i);
+                    (b.union(&p), l.max(p.extent().max_element()))
+                },
+            )
+            .reduce(|| (Aabb::EMPTY, 0.0), |a, b| (a.0.union(&b.0), a.1.max(b.1)));
         let limit = LARGE_FRACTION * scene.extent().max_element();
         let is_large = |i: &u32| n > 1 && prims.bounds(*i).extent().max_element() > limit;
         // Large primitives are few: gather them in parallel (in index order) and the rest with one serial
         // sweep; rayon's `partition` into two vectors took 1.1 ms here on the sphereflake, ten times as long.
-        let large: Vec<u32> = (0..n as u32).into_par_iter().filter(is_large).collect();
+        let large: Vec<u32> =
+            if longest > limit { (0..n as u32).into_par_iter().filter(is_large).collect() } else { Vec::new() };
         let small: Vec<u32> = if large.is_empty() {
             (0..n as u32).collect()
         } else {
@@ -83,6 +92,7 @@ impl Build for Lbvh {
             (0..n as u32).filter(|&i| next_large.next_if_eq(&i).is_none()).collect()
         };
         let mut parts = Vec::new();
+        let parts_joined = !small.is_empty() && !large.is_empty();
         for ids in [small, large] {
             if !ids.is_empty() {
                 let base = bvh.prim_ids.len() as u32;
@@ -112,7 +122,10 @@ impl Build for Lbvh {
                 }
             }
         };
-        super::bvh::group_leaves(&mut bvh.nodes, &mut bvh.prim_ids);
+        if parts_joined {
+            // Each part's leaves are grouped already (`Emit::wide`); the root that joined them is not.
+            super::bvh::group_leaves(&mut bvh.nodes, &mut bvh.prim_ids);
+        }
         bvh.limit_packets(super::bvh::DEFAULT_PACKET_COS, super::bvh::DEFAULT_PACKET_SPREAD);
         Ok(Self { bvh })
     }
@@ -122,7 +135,8 @@ impl Build for Lbvh {
 const LARGE_FRACTION: f32 = 0.25;
 
 /// The tree over primitives `ids`: Morton codes over their own centroid bounds, sorted, the hierarchy emitted
-/// top-down. Returns its root, its wide nodes (leaf ranges offset by `base`) and the ids in leaf order.
+/// top-down. Returns its root, its wide nodes (leaf ranges offset by `base`) and the ids in leaf order, each
+/// wide node's leaf children side by side (the order `group_leaves` gives).
 fn karras_tree<P: PrimitiveSet + ?Sized>(
     prims: &P,
     ids: &[u32],
@@ -148,11 +162,19 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
     radix_sort(&mut keys);
     let codes: Vec<u64> = keys.par_iter().map(|k| k.0).collect();
     let sorted: Vec<u32> = keys.par_iter().map(|k| k.1).collect();
+    // The bounds in key order, gathered in one parallel pass: the loads are independent, so the processor
+    // overlaps their cache misses, where reading them leaf by leaf during the emit waited on each in turn.
+    let bounds: Vec<Aabb> = sorted.par_iter().map(|&i| prims.bounds(i)).collect();
     let root_width = if depth > 0 { WIDTH - 1 } else { WIDTH };
-    let ctx = Emit { prims, codes: &codes, ids: &sorted, base, max_leaf, root_width };
+    let ctx = Emit { bounds: &bounds, codes: &codes, ids: &sorted, base, max_leaf, root_width };
     let root = (0, sorted.len() - 1, depth);
-    let (root, wide) = if ctx.is_leaf(root) { (ctx.leaf(root), Vec::new()) } else { ctx.wide_parallel(root) };
-    (root, wide, sorted)
+    let mut grouped = vec![0u32; sorted.len()];
+    let (root, wide) = if ctx.is_leaf(root) {
+        (ctx.leaf(root, &mut grouped, 0), Vec::new())
+    } else {
+        ctx.wide_parallel(root, &mut grouped, 0)
+    };
+    (root, wide, grouped)
 }
 
 /// Spreads the low 21 bits of `v` to every third bit of a 63-bit word.
@@ -284,9 +306,12 @@ fn find_split(codes: &[u64], first: usize, last: usize) -> usize {
 type Span = (usize, usize, usize);
 
 /// Emits the radix tree directly as the wide tree the traversal uses, computing bounds bottom-up and
-/// collapsing small subtrees into leaves.
-struct Emit<'a, P: ?Sized> {
-    prims: &'a P,
+/// collapsing small subtrees into leaves. The primitive indices are written out in leaf order as it goes: the
+/// keys of a span are the positions of its subtree's indices, and within them a node's leaf children come
+/// first, side by side in slot order, then its subtrees in slot order.
+struct Emit<'a> {
+    /// The primitives' bounds, in key order.
+    bounds: &'a [Aabb],
     codes: &'a [u64],
     ids: &'a [u32],
     /// Position of `ids[0]` in the whole primitive-index array.
@@ -296,14 +321,17 @@ struct Emit<'a, P: ?Sized> {
     root_width: usize,
 }
 
-impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
+impl Emit<'_> {
     fn is_leaf(&self, (first, last, depth): Span) -> bool {
         last - first < self.max_leaf || depth + 1 >= MAX_DEPTH
     }
 
-    fn leaf(&self, (first, last, _): Span) -> Child {
-        let bounds = self.ids[first..=last].iter().fold(Aabb::EMPTY, |b, &id| b.union(&self.prims.bounds(id)));
-        Child { bounds, first: self.base + first as u32, count: (last - first + 1) as u32 }
+    /// The leaf over span `s`, its indices copied to the start of `out`, whose first slot is position `pos` of
+    /// the part's index array.
+    fn leaf(&self, (first, last, _): Span, out: &mut [u32], pos: usize) -> Child {
+        let bounds = self.bounds[first..=last].iter().fold(Aabb::EMPTY, |b, c| b.union(c));
+        out[..=last - first].copy_from_slice(&self.ids[first..=last]);
+        Child { bounds, first: self.base + pos as u32, count: (last - first + 1) as u32 }
     }
 
     /// The children of the wide node over interior span `s`: its two radix-tree children, the interior one with
@@ -328,42 +356,75 @@ impl<P: PrimitiveSet + ?Sized> Emit<'_, P> {
         (spans, n)
     }
 
+    /// The leaf children among `spans` (slot `k` for `spans[k]`), their indices copied to the start of `out`
+    /// (from position `pos`) in slot order, and how many indices that took.
+    fn leaves(&self, spans: &[Span], out: &mut [u32], pos: usize) -> ([Option<Child>; WIDTH], usize) {
+        let (mut leaves, mut at) = ([None; WIDTH], 0);
+        for (leaf, &c) in leaves.iter_mut().zip(spans).filter(|(_, c)| self.is_leaf(**c)) {
+            let child = self.leaf(c, &mut out[at..], pos + at);
+            at += child.count as usize;
+            *leaf = Some(child);
+        }
+        (leaves, at)
+    }
+
     /// Appends the wide node over interior span `s` and, depth first, those below it; returns it as a child.
-    fn wide(&self, s: Span, out: &mut Vec<WideNode>) -> Child {
+    /// The span's indices go to `out` (as many slots as the span has keys, from position `pos`): the node's
+    /// leaves first, then its subtrees, each in slot order.
+    fn wide(&self, s: Span, nodes: &mut Vec<WideNode>, out: &mut [u32], pos: usize) -> Child {
         let (spans, n) = self.wide_spans(s);
-        let slot = out.len();
-        out.push(WideNode::EMPTY);
+        let slot = nodes.len();
+        nodes.push(WideNode::EMPTY);
+        let (leaves, mut at) = self.leaves(&spans[..n], out, pos);
         let mut bounds = Aabb::EMPTY;
-        for (k, &c) in spans[..n].iter().enumerate() {
-            let child = if self.is_leaf(c) { self.leaf(c) } else { self.wide(c, out) };
+        for (k, (&c, leaf)) in spans[..n].iter().zip(leaves).enumerate() {
+            let child = leaf.unwrap_or_else(|| {
+                let len = c.1 - c.0 + 1;
+                let child = self.wide(c, nodes, &mut out[at..at + len], pos + at);
+                at += len;
+                child
+            });
             bounds = bounds.union(&child.bounds);
-            out[slot].set(k, &child);
+            nodes[slot].set(k, &child);
         }
         Child { bounds, first: slot as u32, count: 0 }
     }
 
-    /// The wide subtree over interior span `s`, its root first and links relative to it; spans of more than
-    /// [`PARALLEL_THRESHOLD`] keys emit their children as parallel tasks, appended in order, so the layout is the
-    /// serial one whatever the thread count.
-    fn wide_parallel(&self, s: Span) -> (Child, Vec<WideNode>) {
+    /// The wide subtree over interior span `s`, its root first and links relative to it, its indices written to
+    /// `out` from position `pos` as [`Emit::wide`] orders them; spans of more than [`PARALLEL_THRESHOLD`] keys
+    /// emit their subtrees as parallel tasks, appended in order, so the layout is the serial one whatever the
+    /// thread count.
+    fn wide_parallel(&self, s: Span, out: &mut [u32], pos: usize) -> (Child, Vec<WideNode>) {
         if s.1 - s.0 < PARALLEL_THRESHOLD {
-            let mut out = Vec::new();
-            let root = self.wide(s, &mut out);
-            return (root, out);
+            let mut nodes = Vec::new();
+            let root = self.wide(s, &mut nodes, out, pos);
+            return (root, nodes);
         }
         let (spans, n) = self.wide_spans(s);
-        let below = spans[..n]
-            .par_iter()
-            .map(|&c| {
-                if self.is_leaf(c) {
-                    (self.leaf(c), None)
-                } else {
-                    let (root, nodes) = self.wide_parallel(c);
-                    (root, Some(nodes))
+        let (leaves, at) = self.leaves(&spans[..n], out, pos);
+        // Each interior child's part of `out`, in slot order after the leaves.
+        let (mut rest, mut pos) = (&mut out[at..], pos + at);
+        let mut tasks = Vec::with_capacity(n);
+        for (&c, _) in spans[..n].iter().zip(leaves).filter(|(_, leaf)| leaf.is_none()) {
+            let (part, tail) = std::mem::take(&mut rest).split_at_mut(c.1 - c.0 + 1);
+            tasks.push((c, part, pos));
+            pos += c.1 - c.0 + 1;
+            rest = tail;
+        }
+        let mut below =
+            tasks.into_par_iter().map(|(c, part, pos)| self.wide_parallel(c, part, pos)).collect::<Vec<_>>();
+        below.reverse();
+        let children = leaves[..n]
+            .iter()
+            .map(|leaf| match leaf {
+                Some(child) => (*child, None),
+                None => {
+                    let (child, nodes) = below.pop().expect("one subtree per interior child");
+                    (child, Some(nodes))
                 }
             })
             .collect();
-        join_wide(below)
+        join_wide(children)
     }
 }
 

@@ -193,7 +193,6 @@ impl Geometry {
     /// kind in the order it appears in `order`, so the primitives of a leaf sit side by side in memory.
     /// Returns `new_id`, where `new_id[old] = new`.
     pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
-        use rayon::prelude::*;
         // One serial sweep numbers the primitives (it is a tenth of the work: sequential reads, writes within
         // a table that stays in cache) and records which old primitive each new slot takes; the copies that
         // follow are parallel gathers. Partitioning `order` in parallel first took twice as long.
@@ -209,16 +208,16 @@ impl Geometry {
         }
         let (sphere_olds, triangle_olds) = old_of_new.split_at(ns as usize);
         let tri = |old: &u32| (*old - ns) as usize;
-        self.spheres = sphere_olds.par_iter().map(|&o| self.spheres[o as usize]).collect();
-        self.sphere_materials = sphere_olds.par_iter().map(|&o| self.sphere_materials[o as usize]).collect();
+        self.spheres = gather(&self.spheres, sphere_olds, |&o| o as usize);
+        self.sphere_materials = gather(&self.sphere_materials, sphere_olds, |&o| o as usize);
         if !self.sphere_lights.is_empty() {
-            self.sphere_lights = sphere_olds.par_iter().map(|&o| self.sphere_lights[o as usize]).collect();
+            self.sphere_lights = gather(&self.sphere_lights, sphere_olds, |&o| o as usize);
         }
         if !self.sphere_frames.is_empty() {
-            self.sphere_frames = sphere_olds.par_iter().map(|&o| self.sphere_frames[o as usize]).collect();
+            self.sphere_frames = gather(&self.sphere_frames, sphere_olds, |&o| o as usize);
         }
-        self.triangles = triangle_olds.par_iter().map(|o| self.triangles[tri(o)]).collect();
-        self.triangle_sources = triangle_olds.par_iter().map(|o| self.triangle_sources[tri(o)]).collect();
+        self.triangles = gather(&self.triangles, triangle_olds, tri);
+        self.triangle_sources = gather(&self.triangle_sources, triangle_olds, tri);
         self.triangle_normals.clear();
         self.pack();
         new_id
@@ -480,6 +479,31 @@ impl Geometry {
         let _ = prim;
     }
 }
+
+/// `src[at(&k)]` for every `k` of `keys`, in parallel. The reads jump about a large array (the primitives in
+/// file order, read in a structure's leaf order), so each one asks the cache for the element
+/// [`GATHER_AHEAD`] keys on: the processor's own reordering overlaps only the few reads its window holds.
+fn gather<T: Copy + Send + Sync>(src: &[T], keys: &[u32], at: impl Fn(&u32) -> usize + Sync) -> Vec<T> {
+    use rayon::prelude::*;
+    keys.par_iter()
+        .enumerate()
+        .map(|(j, k)| {
+            #[cfg(target_arch = "x86_64")]
+            if let Some(ahead) = keys.get(j + GATHER_AHEAD).and_then(|a| src.get(at(a))) {
+                // SAFETY: prefetching has no effect on memory and never faults; the pointer is in bounds.
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        (ahead as *const T).cast::<i8>(),
+                    )
+                };
+            }
+            src[at(k)]
+        })
+        .collect()
+}
+
+/// How many keys ahead [`gather`] prefetches.
+const GATHER_AHEAD: usize = 16;
 
 /// Hits of a pack offered to the nearest hit so far.
 struct Offer<'a, const ANY: bool> {
