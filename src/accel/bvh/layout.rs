@@ -461,8 +461,9 @@ pub(crate) fn place(tree: Subtree, rest: &mut [BvhNode], base: usize) -> BvhNode
 /// leaf children of every wide node hold adjacent ranges, in slot order: depth first, a node's leaves before its
 /// subtrees. The traversal then hands all the hit leaves of a node to the primitive set as one range, which it
 /// tests a pack at a time (`geometry::packs`). One serial pass: it reads each node once and copies each id once.
-/// For trees emitted wide (the LBVH's); the collapse of a binary tree orders its leaves so as it creates the
-/// nodes ([`collapse`]).
+/// For trees joined from parts whose leaves were grouped on their own (the LBVH's, when it joins its large
+/// primitives under the root); the collapse of a binary tree and the LBVH's emit order the leaves so as they
+/// create the nodes ([`collapse`]).
 pub(crate) fn group_leaves(nodes: &mut NodeArray, ids: &mut Vec<u32>) {
     let Some(root) = nodes.root else { return };
     if root.count > 0 || nodes.wide.is_empty() {
