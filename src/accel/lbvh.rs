@@ -162,8 +162,8 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
     radix_sort(&mut keys);
     let codes: Vec<u64> = keys.par_iter().map(|k| k.0).collect();
     let sorted: Vec<u32> = keys.par_iter().map(|k| k.1).collect();
-    // The bounds in key order, gathered in one parallel pass: the loads are independent, so the processor
-    // overlaps their cache misses, where reading them leaf by leaf during the emit waited on each in turn.
+    // The bounds in key order, gathered in one parallel pass of independent loads whose cache misses the
+    // processor overlaps, so that the emit reads them in order instead of missing once per primitive.
     let bounds: Vec<Aabb> = sorted.par_iter().map(|&i| prims.bounds(i)).collect();
     let root_width = if depth > 0 { WIDTH - 1 } else { WIDTH };
     let ctx = Emit { bounds: &bounds, codes: &codes, ids: &sorted, base, max_leaf, root_width };
