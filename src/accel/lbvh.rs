@@ -12,12 +12,7 @@
 //! computes bounds and the layout in the same pass: the nodes are emitted directly in the wide form the
 //! traversal uses (a radix-tree node opened up to `WIDTH` children, see `Emit::wide_spans`). Codes are sorted by a
 //! parallel radix sort. The LBVH shares the BVH's node format and traversal exactly: the two differ only in how
-//! they are built.
-//!
-//! Build times on sphereflake level 5 (66,430 spheres, 2 threads, warm runs) went from 12.5 ms with the
-//! per-node formulation, 13-bit LSD radix passes and a binary layout joined at every parallel level to
-//! a 6.7 ms median, 5–9 ms over runs (`raylab bench --no-models --scene sphereflake -D level=5 --runs 9`); with
-//! the large/small split, the leaf-order reorder and the allocator of the next session, 4.9 ms (BENCHMARKS.md).
+//! they are built. How each of these choices measured is in BENCHMARKS.md.
 
 use super::bvh::{
     Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, add_root_child, join_wide,
@@ -82,7 +77,7 @@ impl Build for Lbvh {
         let limit = LARGE_FRACTION * scene.extent().max_element();
         let is_large = |i: &u32| n > 1 && prims.bounds(*i).extent().max_element() > limit;
         // Large primitives are few: gather them in parallel (in index order) and the rest with one serial
-        // sweep; rayon's `partition` into two vectors took 1.1 ms here on the sphereflake, ten times as long.
+        // sweep, far cheaper than partitioning into two vectors in parallel.
         let large: Vec<u32> =
             if longest > limit { (0..n as u32).into_par_iter().filter(is_large).collect() } else { Vec::new() };
         let small: Vec<u32> = if large.is_empty() {
@@ -153,7 +148,7 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
         .par_iter()
         .map(|&i| {
             // Quantised in the vector and converted through i32 (a float-to-u64 conversion is a branchy
-            // instruction sequence on x86-64, and was a twentieth of the build).
+            // instruction sequence on x86-64).
             let q = ((prims.centroid(i) - cb.min) * scale).clamp(Vec3::ZERO, Vec3::splat(((1 << 21) - 1) as f32));
             let [x, y, z] = q.to_array().map(|v| v as i32 as u64);
             ((expand_bits(x) << 2) | (expand_bits(y) << 1) | expand_bits(z), i)
@@ -249,9 +244,8 @@ fn radix_sort(keys: &mut Vec<Key>) {
 /// Sorts keys that agree above bit `bits` by the bits below, 8 at a time from the top (a stable counting
 /// scatter through `scratch`, then each bucket in turn), finishing buckets of fewer than 64 keys with a
 /// comparison sort. A digit shared by every key costs one counting pass. Each key is moved once per level its
-/// bucket still needs; the LSD passes this replaces moved every key four times over the remaining 52 bits
-/// (13-bit digits) and spent most of their time clearing and summing 8,192 counters per pass per bucket: 3.4 ms
-/// of a 13 ms build on sphereflake level 5 (timed in place).
+/// bucket still needs, where least-significant-digit passes would move every key once per digit of the remaining
+/// 52 bits and clear and sum their counters for every bucket.
 fn msd_sort(keys: &mut [Key], scratch: &mut [Key], bits: u32) {
     if keys.len() < 64 || bits == 0 {
         keys.sort_unstable();
@@ -337,7 +331,7 @@ impl Emit<'_> {
     /// The children of the wide node over interior span `s`: its two radix-tree children, the interior one with
     /// more keys split again until there are `WIDTH` (the BVH opens the child of largest area; here bounds are not
     /// known yet, and the key count stands in for it). Emitting wide nodes directly skips the binary tree and
-    /// its collapse, a sixth of the LBVH's build time.
+    /// its collapse.
     fn wide_spans(&self, s: Span) -> ([Span; WIDTH], usize) {
         let split = |(first, last, depth): Span| {
             let m = find_split(self.codes, first, last);
