@@ -33,6 +33,24 @@ use crate::geometry::Ray;
 use crate::geometry::robust::{T_SLACK, widen_up};
 use glam::Vec4;
 
+/// The planes (0–5: min x, y, z, max x, y, z) each slab is entered and left at, by octant: bit `a` of the index
+/// set when the reciprocal direction is negative on axis `a`, which enters that slab at its max plane.
+const PLANES: [([usize; 3], [usize; 3]); 8] = {
+    let mut t = [([0; 3], [0; 3]); 8];
+    let mut octant = 0;
+    while octant < 8 {
+        let mut a = 0;
+        while a < 3 {
+            let negative = octant >> a & 1 == 1;
+            t[octant].0[a] = if negative { a + 3 } else { a };
+            t[octant].1[a] = if negative { a } else { a + 3 };
+            a += 1;
+        }
+        octant += 1;
+    }
+    t
+};
+
 /// Per-ray constants of the four-box slab test.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct WideRay {
@@ -54,10 +72,9 @@ impl WideRay {
     pub(crate) fn new<const SIGNED: bool>(ray: &Ray) -> Self {
         // Written out rather than with `array::map` and closures, which the compiler may keep out of line in the
         // traversals (this runs at the start of every query).
-        let neg = ray.inv_dir.cmplt(crate::geometry::Vec3::ZERO);
-        let (nx, ny, nz) = (neg.test(0), neg.test(1), neg.test(2));
-        let near = [if nx { 3 } else { 0 }, if ny { 4 } else { 1 }, if nz { 5 } else { 2 }];
-        let far = [if nx { 0 } else { 3 }, if ny { 1 } else { 4 }, if nz { 2 } else { 5 }];
+        // The planes from a table by the octant: a few loads at the start of every query instead of a select
+        // from the three signs for each of the six.
+        let (near, far) = PLANES[ray.inv_dir.cmplt(crate::geometry::Vec3::ZERO).bitmask() as usize & 7];
         let far_scale = if SIGNED { 1.0 } else { 1.0 + T_SLACK };
         let (o, inv, inv_far) = (ray.origin, ray.inv_dir, ray.inv_dir * far_scale);
         macro_rules! splat {
