@@ -193,9 +193,8 @@ impl Geometry {
     /// kind in the order it appears in `order`, so the primitives of a leaf sit side by side in memory.
     /// Returns `new_id`, where `new_id[old] = new`.
     pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
-        // One serial sweep numbers the primitives (it is a tenth of the work: sequential reads, writes within
-        // a table that stays in cache) and records which old primitive each new slot takes; the copies that
-        // follow are parallel gathers. Partitioning `order` in parallel first took twice as long.
+        // One serial sweep numbers the primitives (sequential reads, writes within a table that stays in cache)
+        // and records which old primitive each new slot takes; the copies that follow are parallel gathers.
         let ns = self.spheres.len() as u32;
         let mut new_id = vec![0u32; order.len()];
         let mut old_of_new = vec![0u32; order.len()];

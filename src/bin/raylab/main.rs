@@ -15,8 +15,7 @@ use std::process::ExitCode;
 
 /// mimalloc (Leijen, Zorn and de Moura 2019) instead of the system allocator: it keeps freed pages for reuse,
 /// where glibc's returns the large blocks a build allocates to the kernel and faults them back in on the next
-/// build (with glibc, 200 LBVH builds of the sphereflake took 175,000 page faults, about 875 per build and
-/// scene copy; with the tunables that stop trimming, 7,000).
+/// build (the page-fault counts are in BENCHMARKS.md).
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
