@@ -20,9 +20,10 @@ def main():
     mi.set_variant("scalar_rgb")
     scene = mi.load_file(sys.argv[1])
     vertices, faces, base = [], [], 0
-    for shape in scene.shapes():
+    # By id: Mitsuba's own order of the shapes changes from one load to the next.
+    for shape in sorted(scene.shapes(), key=lambda s: s.id()):
         if not shape.is_mesh():
-            sys.exit(f"scene_mesh.py: {sys.argv[1]}: {shape.class_().name()} is not a triangle mesh")
+            sys.exit(f"scene_mesh.py: {sys.argv[1]}: shape '{shape.id()}' is not a triangle mesh")
         v = np.array(shape.vertex_positions_buffer(), np.float32).reshape(-1, 3)
         f = np.array(shape.faces_buffer(), np.int32).reshape(-1, 3)
         vertices.append(v)

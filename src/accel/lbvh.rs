@@ -405,15 +405,14 @@ impl Emit<'_> {
             pos += c.1 - c.0 + 1;
             rest = tail;
         }
-        let mut below =
-            tasks.into_par_iter().map(|(c, part, pos)| self.wide_parallel(c, part, pos)).collect::<Vec<_>>();
-        below.reverse();
+        let below: Vec<_> = tasks.into_par_iter().map(|(c, part, pos)| self.wide_parallel(c, part, pos)).collect();
+        let mut below = below.into_iter();
         let children = leaves[..n]
             .iter()
             .map(|leaf| match leaf {
                 Some(child) => (*child, None),
                 None => {
-                    let (child, nodes) = below.pop().expect("one subtree per interior child");
+                    let (child, nodes) = below.next().expect("one subtree per interior child");
                     (child, Some(nodes))
                 }
             })
