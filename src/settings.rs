@@ -26,6 +26,57 @@ pub struct Settings {
     pub seed: u64,
     /// Largest framebuffer, in bytes, that a render may allocate.
     pub memory_limit: u64,
+    /// The window of the image to render, or `None` for all of it (see [`Crop`]).
+    pub crop: Option<Crop>,
+}
+
+/// A window of the image, in pixels of the whole `width × height` image (Mitsuba's film `crop_offset_x`,
+/// `crop_offset_y`, `crop_width`, `crop_height`). A render of a window is the image of the window's size whose
+/// pixels are exactly those of the whole render at the same places: the camera is the whole image's, the samples
+/// of each pixel depend only on the pixel, its sample index and the seed, and the samples around the window that
+/// the reconstruction filter spreads into it are taken too, accumulated in the same order. So an image can be
+/// rendered in parts, on different machines, and put together bit for bit. (Mitsuba, unless its film's
+/// `sample_border` is set, leaves out those samples from outside the window, which changes the pixels within
+/// the filter's radius of a window's edge slightly.)
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Crop {
+    /// Left column.
+    pub x: u32,
+    /// Top row.
+    pub y: u32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl Crop {
+    /// Parses `X,Y,W,H`.
+    pub fn parse(s: &str) -> Result<Crop, String> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let [x, y, w, h] = parts[..] else {
+            return Err(format!("expected X,Y,WIDTH,HEIGHT (four whole numbers), got {s:?}"));
+        };
+        let num = |v: &str, min: u32| parse_in_range::<u32>(v, min, 1 << 20);
+        Ok(Crop { x: num(x, 0)?, y: num(y, 0)?, width: num(w, 1)?, height: num(h, 1)? })
+    }
+
+    /// Part `k` of `n` of a `width × height` image, from `K/N`: the `k`-th of `n` strips of whole rows, rows
+    /// `⌊k·height/n⌋ .. ⌊(k+1)·height/n⌋`.
+    pub fn part(s: &str, width: u32, height: u32) -> Result<Crop, String> {
+        let Some((k, n)) = s.split_once('/') else {
+            return Err(format!("expected K/N (part K of N, K from 0), got {s:?}"));
+        };
+        let n = parse_in_range::<u32>(n, 1, height).map_err(|e| format!("N {e} (the image's rows)"))?;
+        let k = parse_in_range::<u32>(k, 0, n - 1).map_err(|e| format!("K {e}"))?;
+        let row = |i: u32| (u64::from(i) * u64::from(height) / u64::from(n)) as u32;
+        Ok(Crop { x: 0, y: row(k), width, height: row(k + 1) - row(k) })
+    }
+
+    /// The window, unless it is all of a `width × height` image.
+    pub fn unless_whole(self, width: u32, height: u32) -> Option<Crop> {
+        (self != Crop { x: 0, y: 0, width, height }).then_some(self)
+    }
 }
 
 /// Parses `value` as a number of type `T` and checks that it lies in `[min, max]` (NaN is refused); the error
@@ -103,6 +154,7 @@ impl Default for Settings {
             threads: 0,
             seed: 0,
             memory_limit: DEFAULT_MEMORY_LIMIT,
+            crop: None,
         }
     }
 }
@@ -121,6 +173,22 @@ pub enum SettingsError {
         min: u64,
         /// Largest allowed.
         max: u64,
+    },
+    /// A crop window that does not lie within the image.
+    #[error("the crop window {width}x{height} at ({x}, {y}) does not fit in the {image_width}x{image_height} image")]
+    CropOutside {
+        /// Left column.
+        x: u32,
+        /// Top row.
+        y: u32,
+        /// Window width.
+        width: u32,
+        /// Window height.
+        height: u32,
+        /// Image width.
+        image_width: u32,
+        /// Image height.
+        image_height: u32,
     },
     /// The framebuffer would be larger than the memory limit.
     #[error(
@@ -145,7 +213,8 @@ impl Settings {
     /// The most memory the framebuffer of a render producing `kind` takes (see [`BYTES_PER_PIXEL`] and the
     /// heat map's constants).
     pub fn framebuffer_bytes(&self, kind: Framebuffer) -> u64 {
-        let pixels = u64::from(self.width) * u64::from(self.height);
+        let (w, h) = self.output_size();
+        let pixels = u64::from(w) * u64::from(h);
         match kind {
             Framebuffer::Image => pixels * BYTES_PER_PIXEL + pixels.min(TILE_BATCH_PIXELS) * TILE_BYTES_PER_PIXEL,
             Framebuffer::ImageWithVariance => {
@@ -153,10 +222,20 @@ impl Settings {
                     + pixels.min(TILE_BATCH_PIXELS) * TILE_BYTES_PER_PIXEL
             }
             Framebuffer::HeatMap => {
-                let (w, h) = crate::render::legend_canvas(self.width, self.height);
+                let (w, h) = crate::render::legend_canvas(w, h);
                 pixels * HEATMAP_BYTES_PER_PIXEL + u64::from(w) * u64::from(h) * HEATMAP_BYTES_PER_CANVAS_PIXEL
             }
         }
+    }
+
+    /// The size of the image a render produces: the crop window's, else the whole image's.
+    pub fn output_size(&self) -> (u32, u32) {
+        self.crop.map_or((self.width, self.height), |c| (c.width, c.height))
+    }
+
+    /// The window a render produces, the whole image when there is no crop.
+    pub fn window(&self) -> Crop {
+        self.crop.unwrap_or(Crop { x: 0, y: 0, width: self.width, height: self.height })
     }
 
     /// Checks ranges and the memory limit of a render producing the image, before anything is allocated.
@@ -175,6 +254,19 @@ impl Settings {
         range("max depth", u64::from(self.max_depth), 1, 1000)?;
         range("light samples", u64::from(self.light_samples), 1, 1 << 12)?;
         range("threads", self.threads as u64, 0, 1024)?;
+        if let Some(c) = self.crop {
+            let fits = |at: u32, len: u32, whole: u32| len >= 1 && u64::from(at) + u64::from(len) <= u64::from(whole);
+            if !(fits(c.x, c.width, self.width) && fits(c.y, c.height, self.height)) {
+                return Err(SettingsError::CropOutside {
+                    x: c.x,
+                    y: c.y,
+                    width: c.width,
+                    height: c.height,
+                    image_width: self.width,
+                    image_height: self.height,
+                });
+            }
+        }
         let needed = self.framebuffer_bytes(kind);
         if needed > self.memory_limit {
             return Err(SettingsError::TooLarge {
@@ -183,8 +275,8 @@ impl Settings {
                     Framebuffer::ImageWithVariance => "image with its variance",
                     Framebuffer::HeatMap => "heat map with its legend",
                 },
-                width: self.width,
-                height: self.height,
+                width: self.output_size().0,
+                height: self.output_size().1,
                 needed,
                 limit: self.memory_limit,
             });

@@ -2,7 +2,7 @@
 //! compression the crate decodes (none, RLE, ZIP, ZIPS, PIZ, PXR24, B44, B44A, DWAA, DWAB); written as 32-bit
 //! float R, G, B with PIZ compression (lossless), as Mitsuba's reference images are.
 
-use super::{ChannelLayout, Encoding, FileFormat, ImageError, ReadImage, ReadLimits, SampleFormat};
+use super::{ChannelLayout, Encoding, FileFormat, ImageError, Placement, ReadImage, ReadLimits, SampleFormat};
 use crate::geometry::Vec3;
 use crate::render::Image;
 use exr::prelude::{self as x, ReadChannels as _, ReadLayers as _, WritableImage as _};
@@ -83,6 +83,7 @@ pub(super) fn read(path: &Path, limits: &ReadLimits) -> Result<ReadImage, ImageE
     for h in &meta.headers {
         limits.check(path, h.layer_size.0 as u64, h.layer_size.1 as u64, FileFormat::Exr)?;
     }
+    let placement = placement(path, header, limits)?;
     let names: Vec<String> = header.channels.list.iter().map(|c| c.name.to_string()).collect();
     let (colour, channels, has_alpha) = layout(path, &names)?;
     if let Some(c) = header.channels.list.iter().find(|c| c.sampling != x::Vec2(1, 1)) {
@@ -132,11 +133,37 @@ pub(super) fn read(path: &Path, limits: &ReadLimits) -> Result<ReadImage, ImageE
         })
         .collect();
     let image = Image { width: w as u32, height: h as u32, pixels };
-    Ok(ReadImage { image, channels, has_alpha, encoding: Encoding::Linear, sample, format: FileFormat::Exr })
+    Ok(ReadImage { image, channels, has_alpha, encoding: Encoding::Linear, sample, format: FileFormat::Exr, placement })
 }
 
-/// The image as the bytes of a 32-bit float RGB EXR file (PIZ-compressed scan lines).
-pub(super) fn encode(image: &Image) -> Result<Vec<u8>, String> {
+/// The layer's data window within the display window, unless it is all of it: `None` for a whole image, an error
+/// for a data window that does not lie within the display window, or a display window past the limits.
+fn placement(path: &Path, h: &exr::meta::header::Header, limits: &ReadLimits) -> Result<Option<Placement>, ImageError> {
+    let display = h.shared_attributes.display_window;
+    let at = h.own_attributes.layer_position;
+    let (size, full) = (h.layer_size, display.size);
+    if at == display.position && size == full {
+        return Ok(None);
+    }
+    limits.check(path, full.0 as u64, full.1 as u64, FileFormat::Exr)?;
+    let (dx, dy) = (i64::from(at.0) - i64::from(display.position.0), i64::from(at.1) - i64::from(display.position.1));
+    let inside = |d: i64, len: usize, whole: usize| d >= 0 && d as u64 + len as u64 <= whole as u64;
+    if !(inside(dx, size.0, full.0) && inside(dy, size.1, full.1)) {
+        return Err(ImageError::Corrupt {
+            path: path.to_path_buf(),
+            format: FileFormat::Exr,
+            detail: format!(
+                "the data window {}x{} at ({}, {}) is not inside the display window {}x{} at ({}, {})",
+                size.0, size.1, at.0, at.1, full.0, full.1, display.position.0, display.position.1
+            ),
+        });
+    }
+    Ok(Some(Placement { x: dx as u32, y: dy as u32, full_width: full.0 as u32, full_height: full.1 as u32 }))
+}
+
+/// The image as the bytes of a 32-bit float RGB EXR file (PIZ-compressed scan lines); with `placement`, its data
+/// window lies there in a display window of the larger image's size.
+pub(super) fn encode(image: &Image, placement: Option<Placement>) -> Result<Vec<u8>, String> {
     let w = image.width as usize;
     let channels = x::SpecificChannels::rgb(|p: x::Vec2<usize>| {
         let c = image.pixels[p.1 * w + p.0];
@@ -147,8 +174,23 @@ pub(super) fn encode(image: &Image) -> Result<Vec<u8>, String> {
         blocks: x::Blocks::ScanLines,
         line_order: x::LineOrder::Increasing,
     };
-    let layer = x::Layer::new((w, image.height as usize), x::LayerAttributes::default(), encoding, channels);
+    let size = (w, image.height as usize);
+    let mut layer = x::Layer::new(size, x::LayerAttributes::default(), encoding, channels);
+    let display = match placement {
+        Some(p) => {
+            layer.attributes.layer_position = x::Vec2(to_i32(p.x)?, to_i32(p.y)?);
+            x::IntegerBounds::new((0, 0), (p.full_width as usize, p.full_height as usize))
+        }
+        None => x::IntegerBounds::new((0, 0), size),
+    };
     let mut bytes = std::io::Cursor::new(Vec::new());
-    x::Image::from_layer(layer).write().to_buffered(&mut bytes).map_err(|e| e.to_string())?;
+    x::Image::new(x::ImageAttributes::new(display), layer)
+        .write()
+        .to_buffered(&mut bytes)
+        .map_err(|e| e.to_string())?;
     Ok(bytes.into_inner())
+}
+
+fn to_i32(v: u32) -> Result<i32, String> {
+    i32::try_from(v).map_err(|_| format!("position {v} is past OpenEXR's range"))
 }

@@ -132,5 +132,6 @@ fn convert(img: DynamicImage, format: FileFormat) -> Option<ReadImage> {
         _ => return None,
     };
     let encoding = if sample == SampleFormat::F32 { Encoding::Linear } else { Encoding::Srgb };
-    Some(ReadImage { image: Image { width, height, pixels }, channels, has_alpha, encoding, sample, format })
+    let image = Image { width, height, pixels };
+    Some(ReadImage { image, channels, has_alpha, encoding, sample, format, placement: None })
 }

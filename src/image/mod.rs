@@ -18,13 +18,14 @@
 //! Every error names the file and what was wrong; no input makes the reader panic, and the header's width ×
 //! height is checked against [`ReadLimits`] before any pixel buffer is allocated.
 
+pub mod assemble;
 pub mod compare;
 mod exr_io;
 mod ldr;
 mod pfm;
 mod write;
 
-pub use write::{FloatFormat, write_float_image};
+pub use write::{FloatFormat, write_float_image, write_float_image_at};
 
 use crate::geometry::Vec3;
 use crate::render::Image;
@@ -219,6 +220,20 @@ pub enum SampleFormat {
     U32,
 }
 
+/// Where an image lies in a larger one: a window of a render (`--crop`), as an OpenEXR file records it (its data
+/// window inside its display window).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Placement {
+    /// Column of the image's left edge in the larger one.
+    pub x: u32,
+    /// Row of its top edge.
+    pub y: u32,
+    /// Width of the larger image.
+    pub full_width: u32,
+    /// Height of the larger image.
+    pub full_height: u32,
+}
+
 /// An image as read from a file, with what the texture layer needs to know about its encoding.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReadImage {
@@ -235,6 +250,9 @@ pub struct ReadImage {
     pub sample: SampleFormat,
     /// The file's format.
     pub format: FileFormat,
+    /// Where the image lies in a larger one, for an OpenEXR file whose data window is not its whole display
+    /// window; `None` otherwise.
+    pub placement: Option<Placement>,
 }
 
 impl ReadImage {

@@ -104,6 +104,7 @@ pub(super) fn read(path: &Path, file_len: u64, limits: &ReadLimits) -> Result<Re
         encoding: Encoding::Linear,
         sample: SampleFormat::F32,
         format: FileFormat::Pfm,
+        placement: None,
     })
 }
 

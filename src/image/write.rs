@@ -1,7 +1,7 @@
 //! Writing linear float images: `.exr` (32-bit float RGB, PIZ) or `.pfm` (little-endian RGB), chosen by
 //! extension and written atomically.
 
-use super::{ImageError, exr_io, pfm};
+use super::{ImageError, Placement, exr_io, pfm};
 use crate::render::{Image, output_dir, write_atomic};
 use std::path::Path;
 
@@ -35,6 +35,13 @@ impl FloatFormat {
 /// Writes a linear RGB image to `path` as `.exr` or `.pfm` (by extension), atomically: a reader never sees a
 /// half-written file, and an existing file is replaced only by a complete one.
 pub fn write_float_image(path: &Path, image: &Image) -> Result<(), ImageError> {
+    write_float_image_at(path, image, None)
+}
+
+/// [`write_float_image`] of an image that is a window of a larger one at `placement`: an `.exr` file records
+/// it (its data window inside a display window of the larger image's size), a `.pfm` file cannot and holds the
+/// window alone.
+pub fn write_float_image_at(path: &Path, image: &Image, placement: Option<Placement>) -> Result<(), ImageError> {
     let format = FloatFormat::for_path(path)?;
     let invalid = |detail: String| ImageError::InvalidImage { path: path.to_path_buf(), detail };
     if image.width == 0 || image.height == 0 {
@@ -45,7 +52,7 @@ pub fn write_float_image(path: &Path, image: &Image) -> Result<(), ImageError> {
     }
     let bytes = match format {
         FloatFormat::Exr => {
-            exr_io::encode(image).map_err(|detail| ImageError::Write { path: path.to_path_buf(), detail })?
+            exr_io::encode(image, placement).map_err(|detail| ImageError::Write { path: path.to_path_buf(), detail })?
         }
         FloatFormat::Pfm => pfm::encode(image),
     };

@@ -3,6 +3,7 @@
 
 use crate::atomic::write_atomic;
 use crate::geometry::Vec3;
+use crate::image::Placement;
 use std::path::{Path, PathBuf};
 
 /// A linear-RGB image.
@@ -145,8 +146,15 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()
 /// Writes an image to `path`, atomically: 8-bit sRGB for `.png` and `.ppm`, 32-bit float linear RGB for `.exr`
 /// and `.pfm`.
 pub fn write_image(path: &Path, image: &Image) -> Result<(), OutputError> {
+    write_image_at(path, image, None)
+}
+
+/// [`write_image`] of a window of a larger image at `placement` (a crop of a render): `.exr` files record where
+/// it lies (their data window in a display window of the whole image's size), so `raylab assemble` can put
+/// parts together; the other formats hold the window alone.
+pub fn write_image_at(path: &Path, image: &Image, placement: Option<Placement>) -> Result<(), OutputError> {
     match OutputFormat::for_path(path)? {
-        OutputFormat::Exr | OutputFormat::Pfm => Ok(crate::image::write_float_image(path, image)?),
+        OutputFormat::Exr | OutputFormat::Pfm => Ok(crate::image::write_float_image_at(path, image, placement)?),
         OutputFormat::Png | OutputFormat::Ppm => write_rgb8(path, image.width, image.height, &image.to_srgb8()),
     }
 }

@@ -7,6 +7,7 @@
 use super::Image;
 use crate::geometry::Vec3;
 use crate::scene::FilterDesc;
+use crate::settings::Crop;
 
 /// A separable reconstruction filter, `w(dx, dy) = f(dx) f(dy)` for offsets in pixels from a pixel's centre.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -163,21 +164,22 @@ pub struct Film {
 }
 
 impl Film {
-    /// An empty film of `width × height` pixels.
-    pub fn new(width: u32, height: u32, moments: bool) -> Self {
-        Self { tile: FilmTile::new(0, 0, width as usize, height as usize, moments) }
+    /// An empty film over `window` of the image (all of it, or a crop).
+    pub fn new(window: Crop, moments: bool) -> Self {
+        let (x, y) = (i64::from(window.x), i64::from(window.y));
+        Self { tile: FilmTile::new(x, y, window.width as usize, window.height as usize, moments) }
     }
 
     /// Adds a tile's pixels that lie on the film.
     pub fn merge(&mut self, t: &FilmTile) {
         let f = &mut self.tile;
         for ty in 0..t.height {
-            let y = t.y0 + ty as i64;
+            let y = t.y0 + ty as i64 - f.y0;
             if y < 0 || y >= f.height as i64 {
                 continue;
             }
             for tx in 0..t.width {
-                let x = t.x0 + tx as i64;
+                let x = t.x0 + tx as i64 - f.x0;
                 if x < 0 || x >= f.width as i64 {
                     continue;
                 }

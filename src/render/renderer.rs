@@ -92,12 +92,20 @@ pub fn render(
     };
     let strata = Strata::new(spp);
     let seed = settings.seed;
-    let bands = h.div_ceil(BAND_ROWS);
-    let bar = progress_bar(options.progress, bands as u64);
+    // The window rendered, and the pixels sampled for it: the window and the pixels around it within the
+    // filter's reach (inside the image), in the whole render's bands and blocks, so that every pixel of the
+    // window gets the same samples, added in the same order, as in the whole render.
+    let window = settings.window();
+    let reach = |at: u32, len: u32, whole: usize| {
+        (at as usize).saturating_sub(border)..(at as usize + len as usize + border).min(whole)
+    };
+    let (cols, rows) = (reach(window.x, window.width, w), reach(window.y, window.height, h));
+    let bands = rows.start / BAND_ROWS..rows.end.div_ceil(BAND_ROWS);
+    let bar = progress_bar(options.progress, bands.len() as u64);
     let start = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(settings.threads).build()?;
     let (inv_w, inv_h) = (1.0 / w as f32, 1.0 / h as f32);
-    let mut film = Film::new(settings.width, settings.height, options.variance);
+    let mut film = Film::new(window, options.variance);
     let mut counters = RayCounters::default();
     let mut nonfinite = 0u64;
     // A sample's position on the film and its camera ray, from the sample's own random stream (started here, and
@@ -123,9 +131,11 @@ pub fn render(
         let mut c = RayCounters::default();
         let mut bad = 0u64;
         let y0 = band * BAND_ROWS;
-        let band_h = BAND_ROWS.min(h - y0);
+        let band_rows = y0.max(rows.start)..(y0 + BAND_ROWS).min(rows.end);
         let b = border as i64;
-        let mut tile = FilmTile::new(-b, y0 as i64 - b, w + 2 * border, band_h + 2 * border, options.variance);
+        let (tile_x, tile_y) = (cols.start as i64 - b, band_rows.start as i64 - b);
+        let (tile_w, tile_h) = (cols.len() + 2 * border, band_rows.len() + 2 * border);
+        let mut tile = FilmTile::new(tile_x, tile_y, tile_w, tile_h, options.variance);
         let mut group = CameraGroup::new(&Sampler::new(scene.sampler, spp, seed));
         // Traces the group's camera rays together, then shades each sample, with its random stream where the
         // camera left it.
@@ -150,10 +160,10 @@ pub fn render(
             group.len = 0;
             bad
         };
-        for x0 in (0..w).step_by(BLOCK_COLS) {
-            for dy in 0..band_h {
-                for x in x0..(x0 + BLOCK_COLS).min(w) {
-                    let y = y0 + dy;
+        // The whole image's blocks, those that meet the sampled columns.
+        for x0 in (cols.start / BLOCK_COLS * BLOCK_COLS..cols.end).step_by(BLOCK_COLS) {
+            for y in band_rows.clone() {
+                for x in x0.max(cols.start)..(x0 + BLOCK_COLS).min(cols.end) {
                     if !options.renders_pixel(x as u32, y as u32) {
                         continue;
                     }
@@ -177,9 +187,9 @@ pub fn render(
     };
     // Bands are rendered in batches of at most TILE_BATCH_PIXELS pixels, so that the tiles held before they
     // are merged stay within the memory estimate (Settings::framebuffer_bytes).
-    let bands_per_batch = (crate::settings::TILE_BATCH_PIXELS as usize / (w * BAND_ROWS).max(1)).max(1);
+    let bands_per_batch = (crate::settings::TILE_BATCH_PIXELS as usize / (cols.len() * BAND_ROWS).max(1)).max(1);
     pool.install(|| {
-        for batch in (0..bands).collect::<Vec<_>>().chunks(bands_per_batch) {
+        for batch in bands.collect::<Vec<_>>().chunks(bands_per_batch) {
             let tiles: Vec<_> = batch.par_iter().map(|&band| render_band(band)).collect();
             for (tile, c, bad) in &tiles {
                 film.merge(tile);

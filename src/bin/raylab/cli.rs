@@ -35,6 +35,8 @@ pub enum Command {
     Info(InfoArgs),
     /// Compare an image with a reference: Mitsuba's z-test with --variance, else the relative MSE.
     Compare(crate::compare_cmd::CompareArgs),
+    /// Put the parts of a render (`render --crop` or `--part`, rendered apart) together into the whole image.
+    Assemble(crate::assemble_cmd::AssembleArgs),
     /// Time structures' queries on the rays of a ray file, or write a scene's standard ray sets.
     Trace(Box<crate::trace_cmd::TraceArgs>),
 }
@@ -121,6 +123,19 @@ pub struct RenderArgs {
     /// Image height in pixels [scene default; built-ins: 480].
     #[arg(long, value_name = "H")]
     pub height: Option<u32>,
+
+    /// Render only the window of W×H pixels whose top-left pixel is (X, Y), in pixels of the whole image: the
+    /// output is the window, its pixels exactly those of the whole render, so parts rendered apart (on other
+    /// machines) put together make the whole image bit for bit [scene default: its film's crop; a crop of the
+    /// scene file is dropped when --width or --height is given].
+    #[arg(long, value_name = "X,Y,W,H")]
+    pub crop: Option<String>,
+
+    /// Render part K (counted from 0) of N: the K-th of N strips of whole rows, as evenly sized as the rows
+    /// allow, a window as --crop renders it. For array jobs: `--part $TASK/N -o part$TASK.exr` on each task,
+    /// then `raylab assemble part*.exr -o image.exr`.
+    #[arg(long, value_name = "K/N", conflicts_with = "crop")]
+    pub part: Option<String>,
 
     /// Anti-aliasing samples per pixel, stratified and jittered [scene default; built-ins: 2].
     #[arg(long, value_name = "N")]

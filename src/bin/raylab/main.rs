@@ -1,5 +1,6 @@
 //! The `raylab` command: glue between the command line and the library.
 
+mod assemble_cmd;
 mod bench_cmd;
 mod cli;
 mod compare_cmd;
@@ -54,6 +55,7 @@ fn main() -> ExitCode {
         cli::Command::Info(i) => info_cmd::run(&i),
         cli::Command::Compare(c) => return compare_cmd::run(&c),
         cli::Command::Trace(t) => trace_cmd::run(&t),
+        cli::Command::Assemble(a) => assemble_cmd::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,10 +3,11 @@
 use crate::cli::RenderArgs;
 use raylab::accel::{self, AccelParams};
 use raylab::geometry::Vec3;
+use raylab::image::Placement;
 use raylab::render::{self, OutputFormat, RayCounters, RenderOptions, RenderStats, Sampler};
 use raylab::scene::xml::{LoadOptions, LoadedScene, load_scene_with_files};
 use raylab::scene::{Defines, INTEGRATORS, IntegratorDesc, RenderScene, Scene, builtin, models};
-use raylab::settings::Framebuffer;
+use raylab::settings::{Crop, Framebuffer};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -178,11 +179,30 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     };
     choose_integrator(&mut scene, args)?;
     let s = &mut scene.settings;
+    if args.width.is_some() || args.height.is_some() {
+        s.crop = None;
+    }
     if let Some(v) = args.width {
         s.width = v;
     }
     if let Some(v) = args.height {
         s.height = v;
+    }
+    let window = match (&args.crop, &args.part) {
+        (Some(v), _) => Some(("--crop", v, Crop::parse(v))),
+        (None, Some(v)) => Some(("--part", v, Crop::part(v, s.width, s.height))),
+        (None, None) => None,
+    };
+    if let Some((option, v, parsed)) = window {
+        if args.heatmap {
+            return Err(usage(format!("{option} does not apply to --heatmap")));
+        }
+        let crop = parsed.map_err(|e| usage(format!("{option} {}: {e}", raylab::text::quote(v))))?;
+        s.crop = crop.unless_whole(s.width, s.height);
+    }
+    if args.heatmap {
+        // A heat map is of the whole image.
+        s.crop = None;
     }
     if let Some(v) = args.spp {
         s.samples_per_pixel = v;
@@ -299,9 +319,16 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         }
 
         let t_write = Instant::now();
-        render::write_image(&output, &out.image).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        // A window records where it lies in the whole image (in .exr files), for `raylab assemble`.
+        let placement = settings.crop.map(|c| Placement {
+            x: c.x,
+            y: c.y,
+            full_width: settings.width,
+            full_height: settings.height,
+        });
+        render::write_image_at(&output, &out.image, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
         if let (Some(path), Some(var)) = (&args.variance, &out.variance) {
-            render::write_image(path, var).map_err(|e| CmdError::Runtime(e.to_string()))?;
+            render::write_image_at(path, var, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
         }
         stats.phases.write = t_write.elapsed().as_secs_f64();
         stats.set_counters(&out.counters);
@@ -313,7 +340,18 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             .map_err(|e| CmdError::Runtime(format!("cannot write '{}': {e}", p.display())))?;
     }
     if !args.quiet {
-        println!("wrote {} ({}x{})", output.display(), settings.width, settings.height);
+        let (w, h) = settings.output_size();
+        match settings.crop {
+            Some(c) => println!(
+                "wrote {} ({w}x{h}: the window at ({}, {}) of the {}x{} image)",
+                output.display(),
+                c.x,
+                c.y,
+                settings.width,
+                settings.height
+            ),
+            None => println!("wrote {} ({w}x{h})", output.display()),
+        }
         println!("{}", stats.summary());
         if let Some(note) = heat_note {
             println!("{note}");

@@ -565,6 +565,21 @@ impl<'r> Builder<'r> {
             }
         };
         self.film = (size("width", DEFAULT_FILM.0)?, size("height", DEFAULT_FILM.1)?);
+        // Mitsuba's crop window: offsets default to 0 and sizes to the rest of the film.
+        let (w, h) = self.film;
+        let mut crop_value = |name: &str, min: u32, default: u32, max: u32| -> Result<u32, LoadError> {
+            match p.int(name)? {
+                None => Ok(default),
+                Some(v) if (i64::from(min)..=i64::from(max)).contains(&v) => Ok(v as u32),
+                Some(v) => Err(node.error(format!("film {name} {v} must be between {min} and {max}"))),
+            }
+        };
+        let crop_x = crop_value("crop_offset_x", 0, 0, w - 1)?;
+        let crop_y = crop_value("crop_offset_y", 0, 0, h - 1)?;
+        let crop_w = crop_value("crop_width", 1, w - crop_x, w - crop_x)?;
+        let crop_h = crop_value("crop_height", 1, h - crop_y, h - crop_y)?;
+        let crop = crate::settings::Crop { x: crop_x, y: crop_y, width: crop_w, height: crop_h };
+        self.scene.settings.crop = crop.unless_whole(w, h);
         // How Mitsuba would store its image; raylab's output format is chosen by the output file's extension.
         for name in ["pixel_format", "component_format", "file_format"] {
             p.string(name)?;

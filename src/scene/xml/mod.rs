@@ -57,8 +57,9 @@
 //!   the origin looking along +z, +y up; a mirroring transform mirrors the image), `focus_distance` read (a
 //!   pinhole). Nested:
 //!   - `film`: `hdrfilm` with `width`, `height` (default 768 × 576), `rfilter` `box`, `tent` (`radius` 1) or
-//!     `gaussian` (`stddev` 0.5, Mitsuba's default); `pixel_format`, `component_format`, `file_format`,
-//!     `banner`, `sample_border` read (the output file's extension picks the format).
+//!     `gaussian` (`stddev` 0.5, Mitsuba's default); `crop_offset_x`, `crop_offset_y`, `crop_width`,
+//!     `crop_height` (a window of the image: [`crate::settings::Crop`]); `pixel_format`, `component_format`,
+//!     `file_format`, `banner`, `sample_border` read (the output file's extension picks the format).
 //!   - `sampler`: `independent`, `stratified`, `multijitter` (`sample_count` default 4, rounded up to a square
 //!     by the stratified ones as in Mitsuba; `seed`).
 //!
