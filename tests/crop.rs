@@ -254,6 +254,12 @@ fn parts_of_an_array_job_assemble_into_the_whole_file() {
     for (k, p) in parts.iter().enumerate() {
         render(&["--part", &format!("{k}/4")], p);
     }
+    // The statistics name the window.
+    let stats = dir.path().join("stats.json");
+    render(&["--part", "1/4", "--stats-json", stats.to_str().unwrap()], &dir.path().join("again.exr"));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(json["crop"], serde_json::json!([0, 4, 24, 5]));
+    assert_eq!((json["width"].as_u64(), json["height"].as_u64()), (Some(24), Some(18)));
     // The parts record where they lie, and are read back with it.
     let read = raylab::image::read_image(&parts[1]).unwrap();
     assert_eq!(read.placement, Some(raylab::image::Placement { x: 0, y: 4, full_width: 24, full_height: 18 }));

@@ -80,13 +80,16 @@ pub struct RenderStats {
     pub width: u32,
     /// Image height.
     pub height: u32,
+    /// The window rendered, `[x, y, width, height]` in pixels of the whole `width × height` image (`--crop`,
+    /// `--part`), or none for the whole image.
+    pub crop: Option<[u32; 4]>,
     /// Samples per pixel.
     pub spp: u32,
     /// Worker threads used.
     pub threads: usize,
     /// The integrator.
     pub integrator: String,
-    /// Samples whose value was NaN or infinite (counted as black).
+    /// Samples whose value was NaN or infinite (counted, and dropped from their pixels).
     pub nonfinite_samples: u64,
     /// Seconds per phase.
     pub phases: Phases,

@@ -90,6 +90,9 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         st.accel,
         st.seed
     );
+    if let Some(c) = st.crop {
+        out!(o, "  crop:      the {}x{} window at ({}, {})", c.width, c.height, c.x, c.y);
+    }
     let view = PhongView::of(s);
     out!(
         o,

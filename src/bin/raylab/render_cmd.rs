@@ -258,6 +258,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         accel: settings.accel.clone(),
         width: settings.width,
         height: settings.height,
+        crop: settings.crop.map(|c| [c.x, c.y, c.width, c.height]),
         spp: settings.samples_per_pixel,
         threads: if settings.threads == 0 { rayon::current_num_threads() } else { settings.threads },
         ..Default::default()
