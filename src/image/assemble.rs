@@ -77,68 +77,99 @@ fn placement_of(image: &Image, placement: Option<Placement>) -> Placement {
     placement.unwrap_or(Placement { x: 0, y: 0, full_width: image.width, full_height: image.height })
 }
 
-/// The size of the whole image the parts are windows of, checked to be the same for every part, with each part
-/// inside it (so the caller can bound the allocation before [`assemble`]).
-pub fn whole_size(parts: &[(Image, Option<Placement>)]) -> Result<(u32, u32), AssembleError> {
-    let (first, rest) = parts.split_first().ok_or(AssembleError::NoParts)?;
-    let p0 = placement_of(&first.0, first.1);
-    for (part, (image, placement)) in std::iter::once(first).chain(rest).enumerate() {
-        let p = placement_of(image, *placement);
-        if (p.full_width, p.full_height) != (p0.full_width, p0.full_height) {
+/// The whole image being put together, one part at a time (so that only the whole image and one part need be in
+/// memory): every pixel from the part that covers it. Parts may overlap where they agree bit for bit (windows of
+/// one render do); every pixel must be covered.
+pub struct Assembler {
+    whole: Image,
+    /// The first part each pixel came from, [`Assembler::NONE`] for none yet.
+    source: Vec<u32>,
+    /// Parts added so far.
+    parts: u32,
+}
+
+impl Assembler {
+    const NONE: u32 = u32::MAX;
+
+    /// An empty whole image of the size `first` (the first part, not yet added) is a window of.
+    pub fn for_part(first: &Image, placement: Option<Placement>) -> Self {
+        let p = placement_of(first, placement);
+        let whole = Image::new(p.full_width, p.full_height);
+        Self { source: vec![Self::NONE; whole.pixels.len()], whole, parts: 0 }
+    }
+
+    /// The size of the whole image.
+    pub fn size(&self) -> (u32, u32) {
+        (self.whole.width, self.whole.height)
+    }
+
+    /// Pastes the next part (numbered from 0 in the errors) where its placement puts it.
+    pub fn add(&mut self, image: &Image, placement: Option<Placement>) -> Result<(), AssembleError> {
+        let (part, (w, h)) = (self.parts as usize, self.size());
+        let p = placement_of(image, placement);
+        if (p.full_width, p.full_height) != (w, h) {
             return Err(AssembleError::WholeSizes {
                 part,
                 width: p.full_width,
                 height: p.full_height,
-                first_width: p0.full_width,
-                first_height: p0.full_height,
+                first_width: w,
+                first_height: h,
             });
         }
         let fits = |at: u32, len: u32, whole: u32| u64::from(at) + u64::from(len) <= u64::from(whole);
-        if !(fits(p.x, image.width, p.full_width) && fits(p.y, image.height, p.full_height)) {
+        if !(fits(p.x, image.width, w) && fits(p.y, image.height, h)) {
             return Err(AssembleError::Outside {
                 part,
                 x: p.x,
                 y: p.y,
                 width: image.width,
                 height: image.height,
-                full_width: p.full_width,
-                full_height: p.full_height,
+                full_width: w,
+                full_height: h,
             });
         }
-    }
-    Ok((p0.full_width, p0.full_height))
-}
-
-/// The whole image from its parts: every pixel from the part that covers it. Parts may overlap where they agree
-/// bit for bit (windows of one render do); every pixel must be covered.
-pub fn assemble(parts: &[(Image, Option<Placement>)]) -> Result<Image, AssembleError> {
-    let (w, h) = whole_size(parts)?;
-    let mut whole = Image::new(w, h);
-    // The part each pixel came from, `usize::MAX` for none yet.
-    let mut source = vec![usize::MAX; whole.pixels.len()];
-    for (k, (image, placement)) in parts.iter().enumerate() {
-        let p = placement_of(image, *placement);
+        let bits = |v: crate::geometry::Vec3| v.to_array().map(f32::to_bits);
         for y in 0..image.height {
             for x in 0..image.width {
                 let (gx, gy) = (p.x + x, p.y + y);
                 let i = gy as usize * w as usize + gx as usize;
                 let value = image.get(x, y);
-                if source[i] != usize::MAX
-                    && value.to_array().map(f32::to_bits) != whole.pixels[i].to_array().map(f32::to_bits)
-                {
-                    return Err(AssembleError::Disagree { first: source[i], second: k, x: gx, y: gy });
+                if self.source[i] == Self::NONE {
+                    self.whole.pixels[i] = value;
+                    self.source[i] = self.parts;
+                } else if bits(value) != bits(self.whole.pixels[i]) {
+                    let first = self.source[i] as usize;
+                    return Err(AssembleError::Disagree { first, second: part, x: gx, y: gy });
                 }
-                whole.pixels[i] = value;
-                source[i] = source[i].min(k);
             }
         }
+        self.parts += 1;
+        Ok(())
     }
-    let missing = source.iter().filter(|&&s| s == usize::MAX).count() as u64;
-    if let Some(first) = source.iter().position(|&s| s == usize::MAX) {
-        let (x, y) = ((first % w as usize) as u32, (first / w as usize) as u32);
-        return Err(AssembleError::Uncovered { missing, width: w, height: h, x, y });
+
+    /// The whole image, once every pixel is covered.
+    pub fn finish(self) -> Result<Image, AssembleError> {
+        let (w, h) = self.size();
+        if self.parts == 0 {
+            return Err(AssembleError::NoParts);
+        }
+        if let Some(first) = self.source.iter().position(|&s| s == Self::NONE) {
+            let missing = self.source.iter().filter(|&&s| s == Self::NONE).count() as u64;
+            let (x, y) = ((first % w as usize) as u32, (first / w as usize) as u32);
+            return Err(AssembleError::Uncovered { missing, width: w, height: h, x, y });
+        }
+        Ok(self.whole)
     }
-    Ok(whole)
+}
+
+/// The whole image from all its parts at once (see [`Assembler`]).
+pub fn assemble(parts: &[(Image, Option<Placement>)]) -> Result<Image, AssembleError> {
+    let Some((first, placement)) = parts.first() else { return Err(AssembleError::NoParts) };
+    let mut whole = Assembler::for_part(first, *placement);
+    for (image, placement) in parts {
+        whole.add(image, *placement)?;
+    }
+    whole.finish()
 }
 
 #[cfg(test)]

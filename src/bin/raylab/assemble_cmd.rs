@@ -3,7 +3,7 @@
 
 use crate::render_cmd::CmdError;
 use clap::Args;
-use raylab::image::assemble::{AssembleError, assemble, whole_size};
+use raylab::image::assemble::{AssembleError, Assembler};
 use raylab::image::{ReadLimits, read_image_with};
 use raylab::render::{OutputFormat, write_image};
 use std::path::PathBuf;
@@ -31,14 +31,9 @@ pub fn run(args: &AssembleArgs) -> Result<(), CmdError> {
     OutputFormat::for_path(&args.output).map_err(|e| usage(e.to_string()))?;
     let inputs: Vec<&std::path::Path> = args.parts.iter().map(PathBuf::as_path).collect();
     crate::outputs::check_outputs(&[("-o", args.output.as_path())], &inputs).map_err(usage)?;
-    // The reader refuses a display window past these limits too, so the whole image is bounded by them.
+    // The reader refuses a display window past these limits too, so the whole image is bounded by them; the
+    // parts are read one at a time.
     let limits = ReadLimits::default();
-    let mut parts = Vec::with_capacity(args.parts.len());
-    for path in &args.parts {
-        let read = read_image_with(path, &limits).map_err(|e| CmdError::Runtime(e.to_string()))?;
-        let placement = read.placement;
-        parts.push((read.into_linear(), placement));
-    }
     let name = |k: usize| raylab::text::quote(&args.parts[k].display().to_string());
     let explain = |e: AssembleError| {
         CmdError::Runtime(match e {
@@ -58,8 +53,16 @@ pub fn run(args: &AssembleArgs) -> Result<(), CmdError> {
             AssembleError::NoParts => e.to_string(),
         })
     };
-    let (w, h) = whole_size(&parts).map_err(explain)?;
-    let whole = assemble(&parts).map_err(explain)?;
+    let mut whole: Option<Assembler> = None;
+    for path in &args.parts {
+        let read = read_image_with(path, &limits).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        let placement = read.placement;
+        let image = read.into_linear();
+        let assembler = whole.get_or_insert_with(|| Assembler::for_part(&image, placement));
+        assembler.add(&image, placement).map_err(explain)?;
+    }
+    let whole = whole.ok_or(AssembleError::NoParts).and_then(Assembler::finish).map_err(explain)?;
+    let (w, h) = (whole.width, whole.height);
     write_image(&args.output, &whole).map_err(|e| CmdError::Runtime(e.to_string()))?;
     if !args.quiet {
         println!("wrote {} ({w}x{h}) from {} parts", args.output.display(), args.parts.len());
