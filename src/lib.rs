@@ -3,7 +3,7 @@
 //!
 //! The layout follows the architecture: [`geometry`] (rays, boxes, spheres, triangles), [`accel`] (the
 //! acceleration-structure interface, its registry and the structures), [`scene`] (editable scene, render-ready
-//! scene, built-in scenes), [`render`] (camera, sampling, integrator, film, parallel driver), [`bench`] (the
+//! scene, built-in scenes), [`render`] (camera, sampling, integrator, film, parallel driver), [`mod@bench`] (the
 //! structures measured against each other: tables, CSV, JSON, charts) and [`settings`]; [`atomic`] writes
 //! files atomically and cleans up after interrupted writes, [`text`] makes user input safe to quote in
 //! messages.

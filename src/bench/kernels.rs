@@ -160,7 +160,7 @@ pub struct Pass {
 const ANY_HIT: f32 = 0.0;
 
 /// Traces every ray of `rays` once with `query` on the current rayon pool, storing into `out[i]` ray `i`'s hit
-/// distance (closest hit), or [`ANY_HIT`]'s 0 for a hit of the any-hit query, and `+inf` for a miss. With
+/// distance (closest hit), or `ANY_HIT`'s 0 for a hit of the any-hit query, and `+inf` for a miss. With
 /// `grouped`, the rays go to the structure [`GROUP`] at a time ([`Accelerator::closest_hits`], which the BVHs
 /// trace as packets where the rays are coherent), else one at a time.
 pub fn trace_pass(

@@ -5,7 +5,7 @@
 //!
 //! The packed test answers exactly as [`Triangle::intersect`] does, lane by lane: the single-precision filter
 //! is the scalar test's own operations in the same order, and a lane that passes it is finished by the scalar
-//! test's exact part ([`Triangle::finish`]) with the same inputs. Spheres are not packed: their scalar test
+//! test's exact part (`Triangle::finish`) with the same inputs. Spheres are not packed: their scalar test
 //! is a few vector operations already, and packing them measured slower (BENCHMARKS.md, "Leaf packs").
 
 use super::{Ray, Triangle};

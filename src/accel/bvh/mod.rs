@@ -4,7 +4,7 @@
 //! centroids are binned, the SAH (Goldsmith and Salmon 1987; MacDonald and Booth 1990) is evaluated at every
 //! bin boundary, and a node becomes a leaf when no split is cheaper than intersecting its primitives. Subtrees
 //! above a size threshold are built in parallel (rayon) and laid out once, so the result is the same whatever
-//! the thread count. The builder produces a binary tree of 32-byte [`BvhNode`]s, the two children of a node
+//! the thread count. The builder produces a binary tree of 32-byte `BvhNode`s, the two children of a node
 //! adjacent; leaves hold a range of one primitive-index array in leaf order, and the scene reorders its
 //! primitives into that order (see [`Accelerator::leaf_order`]).
 //!
@@ -20,7 +20,7 @@
 //! ([`PrimitiveSet::relative_test_cost`]). The box test is the robust
 //! slab test of `slab.rs` (exits and the best distance widened by `robust::T_SLACK`, NaN slab parameters ignored),
 //! with a second instantiation for queries with a negative `t_min`; ties go to the lowest primitive index
-//! ([`Nearest`]), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
+//! ([`Nearest`](crate::accel::Nearest)), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
 //! shares this traversal: the two differ only in how they are built.
 
 mod build;
