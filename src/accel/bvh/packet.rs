@@ -197,6 +197,7 @@ impl Bvh {
                 }
             }
             if mask != 0 {
+                prefetch_children(wide, nd, mask);
                 // The rays are finite with normal reciprocals, so the tree's depth bounds the stack.
                 let entry = |k: usize| (nd.first[k], d[k]);
                 let Some(near) = push_hit_children::<_, ANY>(&mut stack, &mut sp, mask, entry, |e| e.1) else {
@@ -326,6 +327,29 @@ impl Bvh {
         }
         taken
     }
+}
+
+/// Starts loading the interior children `mask` of `nd`, which the packet visits next or pops later: on trees
+/// larger than the caches (Igea's spheres), a packet's step from one node to the next otherwise waits on memory,
+/// and the children's addresses are known a whole subtree before they are used (as Embree's `NodeRef::prefetch`).
+#[inline(always)]
+fn prefetch_children(wide: &[WideNode], nd: &WideNode, mask: u32) {
+    #[cfg(target_arch = "x86_64")]
+    let mut m = mask;
+    #[cfg(target_arch = "x86_64")]
+    while m != 0 {
+        let k = slot(m);
+        m &= m - 1;
+        if let Some(child) = wide.get(nd.first[k] as usize) {
+            let base = (child as *const WideNode).cast::<i8>();
+            for line in (0..size_of::<WideNode>()).step_by(64) {
+                // SAFETY: a prefetch never faults and does not change memory; the address lies within `child`.
+                unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(base.add(line)) };
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (wide, nd, mask);
 }
 
 /// The farthest best distance among the rays in `active`.
