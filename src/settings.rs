@@ -35,9 +35,8 @@ pub struct Settings {
 /// pixels are exactly those of the whole render at the same places: the camera is the whole image's, the samples
 /// of each pixel depend only on the pixel, its sample index and the seed, and the samples around the window that
 /// the reconstruction filter spreads into it are taken too, accumulated in the same order. So an image can be
-/// rendered in parts, on different machines, and put together bit for bit. (Mitsuba, unless its film's
-/// `sample_border` is set, leaves out those samples from outside the window, which changes the pixels within
-/// the filter's radius of a window's edge slightly.)
+/// rendered in parts, on different machines, and put together bit for bit. (Mitsuba's crop renders draw other
+/// samples than its whole render, so there the two agree only statistically.)
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Crop {
     /// Left column.

@@ -333,13 +333,11 @@ impl Bvh {
 /// larger than the caches (Igea's spheres), a packet's step from one node to the next otherwise waits on memory,
 /// and the children's addresses are known a whole subtree before they are used (as Embree's `NodeRef::prefetch`).
 #[inline(always)]
-fn prefetch_children(wide: &[WideNode], nd: &WideNode, mask: u32) {
-    #[cfg(target_arch = "x86_64")]
-    let mut m = mask;
-    #[cfg(target_arch = "x86_64")]
-    while m != 0 {
-        let k = slot(m);
-        m &= m - 1;
+fn prefetch_children(wide: &[WideNode], nd: &WideNode, mut mask: u32) {
+    while mask != 0 {
+        let k = slot(mask);
+        mask &= mask - 1;
+        #[cfg(target_arch = "x86_64")]
         if let Some(child) = wide.get(nd.first[k] as usize) {
             let base = (child as *const WideNode).cast::<i8>();
             for line in (0..size_of::<WideNode>()).step_by(64) {
@@ -347,9 +345,9 @@ fn prefetch_children(wide: &[WideNode], nd: &WideNode, mask: u32) {
                 unsafe { std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(base.add(line)) };
             }
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (wide, nd, k);
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (wide, nd, mask);
 }
 
 /// The farthest best distance among the rays in `active`.
