@@ -1,8 +1,9 @@
 //! Mitsuba 3's own render regression test on its scenes: each scene whose features raylab covers is rendered
 //! at Mitsuba's sample budget (2,000,000 samples over the image) and compared with Mitsuba's reference image
 //! and per-sample variance by its z-test (`raylab::image::compare`), as `src/render/tests/test_renders.py` does.
-//! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, against a reference rendered with Mitsuba
-//! 3.9.1 (`tests/references/README.md` gives the command).
+//! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml` and the thin-lens scene of
+//! `tests/references/thinlens_spheres.xml`, against references rendered with Mitsuba 3.9.1
+//! (`tests/references/README.md` gives the command).
 
 mod common;
 
@@ -100,6 +101,16 @@ fn cbox_passes_the_z_test_against_mitsuba() {
     let Some(scene) = common::data_file("scenes/mitsuba-data/scenes/cbox/cbox-rgb.xml") else { return };
     let reference = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references/cbox_rgb_64");
     let msg = render_and_compare(&scene, &PathBuf::from(format!("{}_ref", reference.display())), None, Some(64));
+    match msg {
+        Ok(m) => println!("{m}"),
+        Err(m) => panic!("{m}"),
+    }
+}
+
+#[test]
+fn thinlens_passes_the_z_test_against_mitsuba() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    let msg = render_and_compare(&dir.join("thinlens_spheres.xml"), &dir.join("thinlens_spheres_ref"), None, None);
     match msg {
         Ok(m) => println!("{m}"),
         Err(m) => panic!("{m}"),

@@ -257,6 +257,46 @@ fn sensor_film_sampler_and_integrator() {
 }
 
 #[test]
+fn thin_lens_sensor() {
+    let sensor = |params: &str, transform: &str| {
+        scene(&format!(
+            r#"<sensor type="thinlens">{params}
+        <transform name="to_world">{transform}<lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+    </sensor>
+    <shape type="sphere"/>"#
+        ))
+    };
+    let c = load(&sensor(r#"<float name="aperture_radius" value="0.1"/><float name="focus_distance" value="3"/>"#, ""))
+        .unwrap()
+        .scene
+        .camera;
+    assert_eq!((c.aperture_radius, c.focus_distance), (0.1, 3.0));
+    // Mitsuba's default focus: the far plane; a perspective sensor is a pinhole whatever its focus_distance.
+    let c = load(&sensor(r#"<float name="aperture_radius" value="0.1"/>"#, "")).unwrap().scene.camera;
+    assert_eq!((c.aperture_radius, c.focus_distance), (0.1, 1e4));
+    let pinhole = load(&scene(
+        r#"<sensor type="perspective"><float name="focus_distance" value="3"/></sensor><shape type="sphere"/>"#,
+    ))
+    .unwrap()
+    .scene
+    .camera;
+    assert_eq!(pinhole.aperture_radius, 0.0);
+    for (params, transform, want) in [
+        ("", "", "needs aperture_radius"),
+        (r#"<float name="aperture_radius" value="-1"/>"#, "", "aperture_radius -1 must be"),
+        (
+            r#"<float name="aperture_radius" value="0.1"/><float name="focus_distance" value="0"/>"#,
+            "",
+            "focus_distance 0",
+        ),
+        (r#"<float name="aperture_radius" value="0.1"/>"#, r#"<scale value="2"/>"#, "must not scale"),
+    ] {
+        let e = load(&sensor(params, transform)).unwrap_err();
+        assert!(e.contains("test.xml:2:1") && e.contains(want), "{e}");
+    }
+}
+
+#[test]
 fn fov_axes() {
     let v = |deg, axis, w, h| FieldOfView { degrees: deg, axis }.vertical(w, h);
     assert!((v(40.0, FovAxis::Y, 640, 480) - 40.0).abs() < 1e-4);

@@ -1,7 +1,10 @@
+use crate::bsdf::square_to_uniform_disk_concentric;
 use crate::geometry::{Ray, Vec3};
 use crate::scene::CameraDesc;
+use glam::Vec2;
 
-/// A pinhole perspective camera, ready to generate rays (Mitsuba's `perspective` sensor without lens).
+/// A perspective camera, ready to generate rays: Mitsuba's `perspective` sensor (a pinhole), or its `thinlens`
+/// when the aperture is above 0.
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
     origin: Vec3,
@@ -15,6 +18,11 @@ pub struct Camera {
     forward: Vec3,
     near_clip: f32,
     far_clip: f32,
+    /// The lens plane's axes (unit, perpendicular to `forward`), scaled by the aperture's radius: zero for a
+    /// pinhole.
+    lens_x: Vec3,
+    lens_y: Vec3,
+    focus_distance: f32,
 }
 
 impl Camera {
@@ -30,6 +38,7 @@ impl Camera {
         if desc.mirrored {
             right = -right;
         }
+        let (lens_x, lens_y) = (right * desc.aperture_radius, up * desc.aperture_radius);
         let half_h = (desc.vfov_degrees.to_radians() * 0.5).tan();
         let half_w = half_h * width as f32 / height as f32;
         Self {
@@ -40,7 +49,16 @@ impl Camera {
             forward,
             near_clip: desc.near_clip,
             far_clip: desc.far_clip,
+            lens_x,
+            lens_y,
+            focus_distance: desc.focus_distance,
         }
+    }
+
+    /// Whether the camera has a lens (an aperture above 0), so that its rays need a lens sample.
+    #[inline]
+    pub fn has_lens(&self) -> bool {
+        self.lens_x != Vec3::ZERO
     }
 
     /// The ray through image coordinates `(s, t)` in `[0, 1]²`, `(0, 0)` the top-left corner. The direction is
@@ -68,5 +86,76 @@ impl Camera {
         let inv_z = 1.0 / dir.dot(self.forward);
         let (near_t, far_t) = (self.near_clip * inv_z, self.far_clip * inv_z);
         (Ray::new(self.origin + dir * near_t, dir), far_t - near_t)
+    }
+
+    /// The ray through `(s, t)` from the point of the lens that `lens` (in `[0, 1)²`) picks, as Mitsuba's
+    /// `thinlens` sensor makes it: the pinhole ray's point on the plane in focus (at `focus_distance` along the
+    /// view axis), seen from a point uniformly distributed over the aperture (Shirley and Chiu's concentric
+    /// map), clipped to the near and far planes like [`Camera::clipped_ray`]. Without a lens, that ray.
+    #[inline]
+    pub fn lens_ray(&self, s: f32, t: f32, lens: Vec2) -> (Ray, f32) {
+        if !self.has_lens() {
+            return self.clipped_ray(s, t);
+        }
+        let pinhole = self.direction(s, t);
+        let focus = pinhole * (self.focus_distance / pinhole.dot(self.forward));
+        let disk = square_to_uniform_disk_concentric(lens);
+        let on_lens = self.lens_x * disk.x + self.lens_y * disk.y;
+        let dir = (focus - on_lens).normalize();
+        let inv_z = 1.0 / dir.dot(self.forward);
+        let (near_t, far_t) = (self.near_clip * inv_z, self.far_clip * inv_z);
+        (Ray::new(self.origin + on_lens + dir * near_t, dir), far_t - near_t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn desc(aperture_radius: f32) -> CameraDesc {
+        CameraDesc {
+            near_clip: 0.01,
+            far_clip: 1e4,
+            aperture_radius,
+            focus_distance: 3.0,
+            ..CameraDesc::looking_at(Vec3::new(0.5, 1.0, 4.0), Vec3::new(0.0, 0.5, 0.0), Vec3::Y, 40.0)
+        }
+    }
+
+    #[test]
+    fn lens_rays_meet_on_the_plane_in_focus_and_start_on_the_aperture() {
+        let d = desc(0.25);
+        let cam = Camera::new(&d, 64, 48);
+        let forward = (d.look_at - d.position).normalize();
+        for (s, t) in [(0.5, 0.5), (0.1, 0.9), (0.93, 0.07)] {
+            let (pinhole, _) = cam.clipped_ray(s, t);
+            let focus_t = (3.0 - pinhole.origin.dot(forward) + d.position.dot(forward)) / pinhole.dir.dot(forward);
+            let focus = pinhole.origin + pinhole.dir * focus_t;
+            for k in 0..50 {
+                let lens = Vec2::new((k as f32 * 0.618).fract(), (k as f32 * 0.377 + 0.1).fract());
+                let (ray, t_max) = cam.lens_ray(s, t, lens);
+                // Back along the ray to the lens plane: within the aperture.
+                let back = (ray.origin - d.position).dot(forward) / ray.dir.dot(forward);
+                let on_lens = ray.origin - ray.dir * back - d.position;
+                assert!(on_lens.dot(forward).abs() < 1e-5 && on_lens.length() <= 0.25 + 1e-5, "{on_lens}");
+                // Forward to the plane in focus: the pinhole ray's point there.
+                let to_focus = (d.position.dot(forward) + 3.0 - ray.origin.dot(forward)) / ray.dir.dot(forward);
+                let p = ray.origin + ray.dir * to_focus;
+                assert!((p - focus).length() < 1e-4, "{p} against {focus}");
+                // The near plane and the far plane as the pinhole's clip them.
+                assert!(((ray.origin - d.position).dot(forward) - 0.01).abs() < 1e-5);
+                let far = ray.origin + ray.dir * t_max;
+                assert!(((far - d.position).dot(forward) - 1e4).abs() < 1.0);
+            }
+        }
+    }
+
+    #[test]
+    fn without_an_aperture_lens_rays_are_the_pinholes_bit_for_bit() {
+        let cam = Camera::new(&desc(0.0), 64, 48);
+        assert!(!cam.has_lens());
+        let (a, ta) = cam.lens_ray(0.3, 0.6, Vec2::new(0.9, 0.2));
+        let (b, tb) = cam.clipped_ray(0.3, 0.6);
+        assert_eq!((a.origin, a.dir, ta.to_bits()), (b.origin, b.dir, tb.to_bits()));
     }
 }

@@ -51,8 +51,8 @@ impl HeatMap {
     }
 }
 
-/// Traces one closest-hit camera ray through the centre of every pixel, each counting into a fresh counter,
-/// on `settings.threads` threads. Only the structure's work is measured: no shading, no secondary rays.
+/// Traces one closest-hit camera ray through the centre of every pixel (from the centre of a thin lens), each
+/// counting into a fresh counter, on `settings.threads` threads. Only the structure's work is measured: no shading, no secondary rays.
 pub fn heatmap(scene: &RenderScene, settings: &Settings) -> Result<HeatMap, rayon::ThreadPoolBuildError> {
     let (w, h) = (settings.width, settings.height);
     let camera = Camera::new(&scene.camera, w, h);

@@ -120,7 +120,16 @@ pub fn render(
             (u.x, u.y)
         };
         let (px, py) = (x as f32 + ox, y as f32 + oy);
-        let (ray, t_max) = if report {
+        let (ray, t_max) = if camera.has_lens() {
+            // The lens sample follows the film's, as in Mitsuba.
+            let lens = if report {
+                let rng = sampler.rng();
+                glam::Vec2::new(rng.next_f32(), rng.next_f32())
+            } else {
+                sampler.next_2d()
+            };
+            camera.lens_ray(px * inv_w, py * inv_h, lens)
+        } else if report {
             (camera.ray(px * inv_w, py * inv_h), f32::INFINITY)
         } else {
             camera.clipped_ray(px * inv_w, py * inv_h)

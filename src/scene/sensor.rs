@@ -1,10 +1,10 @@
-//! The sensor, its film and its sampler, as a scene describes them (Mitsuba's `perspective`, `hdrfilm` with
-//! its `rfilter`, and the sampler plugins). The film's size and the sample count live in
+//! The sensor, its film and its sampler, as a scene describes them (Mitsuba's `perspective` and `thinlens`,
+//! `hdrfilm` with its `rfilter`, and the sampler plugins). The film's size and the sample count live in
 //! [`crate::Settings`], which the command line overrides.
 
 use crate::geometry::Vec3;
 
-/// A pinhole perspective camera.
+/// A perspective camera: a pinhole, or a thin lens (Mitsuba's `thinlens`) when `aperture_radius` is above 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraDesc {
     /// Eye position.
@@ -22,12 +22,26 @@ pub struct CameraDesc {
     pub far_clip: f32,
     /// Mirror the image left to right (a sensor `to_world` with a negative determinant).
     pub mirrored: bool,
+    /// Radius of the lens's aperture in scene units (`aperture_radius`); 0 for a pinhole.
+    pub aperture_radius: f32,
+    /// Distance along the view axis of the plane in focus (`focus_distance`; unused by a pinhole).
+    pub focus_distance: f32,
 }
 
 impl CameraDesc {
     /// A camera at `position` looking at `look_at` with the report's unclipped pinhole.
     pub fn looking_at(position: Vec3, look_at: Vec3, up: Vec3, vfov_degrees: f32) -> Self {
-        Self { position, look_at, up, vfov_degrees, near_clip: 0.0, far_clip: f32::INFINITY, mirrored: false }
+        Self {
+            position,
+            look_at,
+            up,
+            vfov_degrees,
+            near_clip: 0.0,
+            far_clip: f32::INFINITY,
+            mirrored: false,
+            aperture_radius: 0.0,
+            focus_distance: f32::INFINITY,
+        }
     }
 }
 

@@ -110,6 +110,9 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         v3(c.up),
         c.vfov_degrees
     );
+    if c.aperture_radius > 0.0 {
+        out!(o, "  lens:      aperture radius {}, in focus at {}", c.aperture_radius, c.focus_distance);
+    }
     out!(o, "  materials: {}", s.materials.len());
     for (i, m) in s.materials.iter().enumerate() {
         let p = &view.mesh_materials[i];

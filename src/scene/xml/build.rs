@@ -454,10 +454,11 @@ impl<'r> Builder<'r> {
     fn sensor(&mut self, o: Obj) -> Result<(), LoadError> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
-        if ty != "perspective" {
-            return self.unsupported(
-                node.error(format!("unsupported sensor type {ty} (only perspective)", ty = crate::text::quote(ty))),
-            );
+        if ty != "perspective" && ty != "thinlens" {
+            return self.unsupported(node.error(format!(
+                "unsupported sensor type {ty} (perspective and thinlens are supported)",
+                ty = crate::text::quote(ty)
+            )));
         }
         let mut p = Props::new(self.r, o.node)?;
         let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
@@ -469,8 +470,21 @@ impl<'r> Builder<'r> {
         if !(near_clip >= 0.0 && far_clip > near_clip) {
             return Err(node.error(format!("need 0 <= near_clip < far_clip, got {near_clip} and {far_clip}")));
         }
-        // A pinhole camera: every distance is in focus.
-        p.float("focus_distance")?;
+        // Mitsuba's defaults: the far plane in focus; a thin lens needs its aperture (Mitsuba refuses a
+        // thinlens without one, and takes a zero radius as a pinhole, with a warning).
+        let focus_distance = p.float("focus_distance")?.unwrap_or(far_clip);
+        let aperture_radius = if ty == "thinlens" {
+            match p.float("aperture_radius")? {
+                None => return Err(node.error("a thinlens sensor needs aperture_radius")),
+                Some(r) if r >= 0.0 && r.is_finite() => r,
+                Some(r) => return Err(node.error(format!("aperture_radius {r} must be a finite number >= 0"))),
+            }
+        } else {
+            0.0
+        };
+        if aperture_radius > 0.0 && !(focus_distance > 0.0 && focus_distance.is_finite()) {
+            return Err(node.error(format!("focus_distance {focus_distance} must be a finite number > 0")));
+        }
         for name in ["principal_point_offset_x", "principal_point_offset_y"] {
             if let Some(v) = p.float(name)?
                 && v != 0.0
@@ -526,6 +540,13 @@ impl<'r> Builder<'r> {
         }
         self.finish(&p)?;
 
+        // Mitsuba's thinlens refuses a to_world that scales (the aperture would be scaled with it).
+        if ty == "thinlens" {
+            let m = glam::Mat3::from_mat4(to_world);
+            if [m.x_axis, m.y_axis, m.z_axis].iter().any(|c| (c.length_squared() - 1.0).abs() > 1e-3) {
+                return Err(node.error("a thinlens sensor's to_world must not scale"));
+            }
+        }
         let position = to_world.transform_point3(V3::ZERO);
         let dir = to_world.transform_vector3(V3::Z).try_normalize();
         let up = to_world.transform_vector3(V3::Y).try_normalize();
@@ -542,6 +563,8 @@ impl<'r> Builder<'r> {
             // Mitsuba's camera space has +x to the image's left; a mirroring to_world (a negative scale, as
             // scenes exported from other tools often have) turns it to the right.
             mirrored: to_world.determinant() < 0.0,
+            aperture_radius,
+            focus_distance,
         };
         self.fov = Some(spec);
         self.has_sensor = true;
