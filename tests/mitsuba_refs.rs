@@ -27,6 +27,7 @@ const COVERED: &[(&str, &str)] = &[
     ("bsdf_spheres/test_textured_diffuse_path.xml", "bsdf_spheres/refs/test_textured_diffuse"),
     ("bsdf_spheres/test_textured_roughconductor_path.xml", "bsdf_spheres/refs/test_textured_roughconductor"),
     ("spot_light/test_spot_direct.xml", "spot_light/refs/test_spot"),
+    ("orthographic_sensor/test_orthographic_path.xml", "orthographic_sensor/refs/test_orthographic"),
 ];
 
 /// The scenes that need features of later work, and which.
@@ -38,7 +39,6 @@ pub const NOT_YET_COVERED: &[(&str, &str)] = &[
     ("bsdf_spheres/test_texturedprincipled1_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipled2_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipledthin_path.xml", "the principledthin BSDF"),
-    ("orthographic_sensor/test_orthographic_path.xml", "the orthographic sensor"),
 ];
 
 /// Renders `scene` with `spp` samples per pixel (its `$spp`) and returns the z-test's verdict as a message.

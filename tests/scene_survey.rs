@@ -44,7 +44,6 @@ const EXPECTED_FAILURES: &[(&str, &str)] = &[
     ("bsdf_spheres/test_texturedprincipled1_path.xml", "unsupported bsdf type 'principled'"),
     ("bsdf_spheres/test_texturedprincipled2_path.xml", "unsupported bsdf type 'principled'"),
     ("bsdf_spheres/test_texturedprincipledthin_path.xml", "unsupported bsdf type 'principledthin'"),
-    ("orthographic_sensor/test_orthographic_path.xml", "unsupported sensor type 'orthographic'"),
 ];
 
 #[test]

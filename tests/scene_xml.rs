@@ -8,7 +8,7 @@ use raylab::geometry::Vec3;
 use raylab::render::{self, Image, PhongIntegrator, RenderOptions};
 use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::xml::{FieldOfView, FovAxis, LoadOptions, LoadedScene, load_scene, load_scene_str};
-use raylab::scene::{BsdfDesc, Defines, IntegratorDesc, RenderScene, Scene};
+use raylab::scene::{BsdfDesc, Defines, IntegratorDesc, Projection, RenderScene, Scene};
 use std::path::{Path, PathBuf};
 
 fn opts() -> LoadOptions {
@@ -294,6 +294,29 @@ fn thin_lens_sensor() {
         let e = load(&sensor(params, transform)).unwrap_err();
         assert!(e.contains("test.xml:2:1") && e.contains(want), "{e}");
     }
+}
+
+#[test]
+fn orthographic_sensor() {
+    let sensor = |params: &str| {
+        scene(&format!(
+            r#"<sensor type="orthographic">{params}
+        <transform name="to_world"><scale x="1.5" y="2"/><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+    </sensor>
+    <shape type="sphere"/>"#
+        ))
+    };
+    let c = load(&sensor(r#"<float name="near_clip" value="1"/>"#)).unwrap().scene.camera;
+    let Projection::Orthographic { x, y, z } = c.projection else { panic!("{:?}", c.projection) };
+    // Mitsuba's look_at: camera x is the image's left (here the world's −x), y up, z the view direction; the
+    // scale is applied first, in camera space.
+    assert!((x - Vec3::new(-1.5, 0.0, 0.0)).length() < 1e-6, "{x}");
+    assert!((y - Vec3::new(0.0, 2.0, 0.0)).length() < 1e-6, "{y}");
+    assert!((z - Vec3::new(0.0, 0.0, -1.0)).length() < 1e-6, "{z}");
+    assert_eq!((c.position, c.near_clip, c.aperture_radius), (Vec3::new(0.0, 0.0, 5.0), 1.0, 0.0));
+    // A field of view means nothing to it: an unused property, as for any plugin.
+    let e = load(&sensor(r#"<float name="fov" value="30"/>"#)).unwrap_err();
+    assert!(e.contains("unused property 'fov'"), "{e}");
 }
 
 #[test]

@@ -1,10 +1,10 @@
 use crate::bsdf::square_to_uniform_disk_concentric;
 use crate::geometry::{Ray, Vec3};
-use crate::scene::CameraDesc;
+use crate::scene::{CameraDesc, Projection};
 use glam::Vec2;
 
-/// A perspective camera, ready to generate rays: Mitsuba's `perspective` sensor (a pinhole), or its `thinlens`
-/// when the aperture is above 0.
+/// A camera, ready to generate rays: Mitsuba's `perspective` sensor (a pinhole), its `thinlens` when the
+/// aperture is above 0, or its `orthographic`.
 #[derive(Clone, Copy, Debug)]
 pub struct Camera {
     origin: Vec3,
@@ -23,6 +23,23 @@ pub struct Camera {
     lens_x: Vec3,
     lens_y: Vec3,
     focus_distance: f32,
+    /// An orthographic camera's rays, which replace the perspective ones.
+    orthographic: Option<Orthographic>,
+}
+
+/// Parallel rays from a rectangle on the near plane.
+#[derive(Clone, Copy, Debug)]
+struct Orthographic {
+    /// The origin of the ray through the image's top-left corner.
+    corner: Vec3,
+    /// From the left edge to the right one.
+    horizontal: Vec3,
+    /// From the top edge to the bottom one.
+    vertical: Vec3,
+    /// Unit direction of every ray.
+    dir: Vec3,
+    /// Where the far plane is reached.
+    t_max: f32,
 }
 
 impl Camera {
@@ -52,6 +69,20 @@ impl Camera {
             lens_x,
             lens_y,
             focus_distance: desc.focus_distance,
+            orthographic: match desc.projection {
+                Projection::Perspective => None,
+                Projection::Orthographic { x, y, z } => {
+                    // Mitsuba's sample-to-camera map: x = 1 − 2s, y = (1 − 2t) / aspect, on the plane z = near.
+                    let y = y * (height as f32 / width as f32);
+                    Some(Orthographic {
+                        corner: desc.position + x + y + z * desc.near_clip,
+                        horizontal: -2.0 * x,
+                        vertical: -2.0 * y,
+                        dir: z.normalize_or(Vec3::Z),
+                        t_max: desc.far_clip - desc.near_clip,
+                    })
+                }
+            },
         }
     }
 
@@ -65,6 +96,9 @@ impl Camera {
     /// normalised, so hit distances are in scene units.
     #[inline]
     pub fn ray(&self, s: f32, t: f32) -> Ray {
+        if let Some(o) = &self.orthographic {
+            return Ray::new(o.corner + o.horizontal * s + o.vertical * t, o.dir);
+        }
         Ray::new(self.origin, self.direction(s, t))
     }
 
@@ -75,9 +109,13 @@ impl Camera {
     }
 
     /// The ray through `(s, t)` clipped to the near and far planes as Mitsuba's perspective sensor does: the
-    /// origin moved forward to the near plane, and the largest `t` at which the far plane is reached.
+    /// origin moved forward to the near plane, and the largest `t` at which the far plane is reached (for an
+    /// orthographic camera, its ray from the near plane and `far_clip − near_clip`, as Mitsuba's).
     #[inline]
     pub fn clipped_ray(&self, s: f32, t: f32) -> (Ray, f32) {
+        if let Some(o) = &self.orthographic {
+            return (self.ray(s, t), o.t_max);
+        }
         let dir = self.direction(s, t);
         if self.near_clip == 0.0 && self.far_clip == f32::INFINITY {
             return (Ray::new(self.origin, dir), f32::INFINITY);
@@ -148,6 +186,26 @@ mod tests {
                 assert!(((far - d.position).dot(forward) - 1e4).abs() < 1.0);
             }
         }
+    }
+
+    #[test]
+    fn orthographic_rays_are_parallel_and_cover_the_scaled_view() {
+        // Mitsuba's look_at frame from (0, 0, 5) towards −z with +y up: camera x is the world's −x (the image's
+        // left), y is +y, z is −z; a scale of 2 on x and y doubles the view.
+        let d = CameraDesc {
+            near_clip: 1.0,
+            far_clip: 100.0,
+            projection: Projection::Orthographic { x: Vec3::NEG_X * 2.0, y: Vec3::Y * 2.0, z: Vec3::NEG_Z },
+            ..CameraDesc::looking_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, 40.0)
+        };
+        let cam = Camera::new(&d, 200, 100);
+        let (top_left, t_max) = cam.clipped_ray(0.0, 0.0);
+        assert_eq!((top_left.origin, top_left.dir, t_max), (Vec3::new(-2.0, 1.0, 4.0), Vec3::NEG_Z, 99.0));
+        let (bottom_right, _) = cam.clipped_ray(1.0, 1.0);
+        assert_eq!(bottom_right.origin, Vec3::new(2.0, -1.0, 4.0));
+        let (centre, _) = cam.lens_ray(0.5, 0.5, Vec2::new(0.3, 0.8));
+        assert_eq!((centre.origin, centre.dir), (Vec3::new(0.0, 0.0, 4.0), Vec3::NEG_Z));
+        assert_eq!(d.origin_extremes(2.0).len(), 4);
     }
 
     #[test]

@@ -25,7 +25,7 @@ pub use geometry_set::{Geometry, Interaction, PACKED_MIN_TRIANGLES, PackPolicy, 
 pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
 pub use render_scene::{RenderScene, build_accel};
-pub use sensor::{CameraDesc, FilterDesc, SamplerKind};
+pub use sensor::{CameraDesc, FilterDesc, Projection, SamplerKind};
 
 use crate::geometry::{Aabb, Mesh, Sphere, Vec3};
 use crate::settings::Settings;

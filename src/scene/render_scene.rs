@@ -91,7 +91,8 @@ impl RenderScene {
             g.push_mesh(m.mesh, m.material);
         }
         // Queries are exact only within the supported range (see `geometry::robust`).
-        let points: Vec<Vec3> = std::iter::once(scene.camera.position)
+        let aspect = scene.settings.width as f32 / scene.settings.height.max(1) as f32;
+        let points: Vec<Vec3> = (scene.camera.origin_extremes(aspect).into_iter())
             .chain(scene.emitters.iter().filter_map(|e| match e {
                 crate::scene::EmitterDesc::Point { position, .. } => Some(*position),
                 crate::scene::EmitterDesc::Spot { to_world, .. } => {

@@ -1,10 +1,31 @@
-//! The sensor, its film and its sampler, as a scene describes them (Mitsuba's `perspective` and `thinlens`,
-//! `hdrfilm` with its `rfilter`, and the sampler plugins). The film's size and the sample count live in
+//! The sensor, its film and its sampler, as a scene describes them (Mitsuba's `perspective`, `thinlens` and
+//! `orthographic`, `hdrfilm` with its `rfilter`, and the sampler plugins). The film's size and the sample count live in
 //! [`crate::Settings`], which the command line overrides.
 
 use crate::geometry::Vec3;
 
-/// A perspective camera: a pinhole, or a thin lens (Mitsuba's `thinlens`) when `aperture_radius` is above 0.
+/// How a camera projects the scene onto its image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// `perspective` and `thinlens`: rays from the eye (or a point of the lens) through the image plane, seen
+    /// under [`CameraDesc::vfov_degrees`].
+    Perspective,
+    /// `orthographic`: parallel rays along `z`, from the near plane, over the rectangle that Mitsuba's camera space
+    /// gives the image (`x` from 1 at its left edge to −1 at its right, `y` from `1 / aspect` at the top to
+    /// `−1 / aspect` at the bottom) mapped by the sensor's `to_world`: `x`, `y`, `z` are that transform's columns,
+    /// its scale (the size of the view) included.
+    Orthographic {
+        /// Camera space's x axis in the world.
+        x: Vec3,
+        /// Camera space's y axis in the world.
+        y: Vec3,
+        /// Camera space's z axis (the view direction) in the world.
+        z: Vec3,
+    },
+}
+
+/// A camera: a pinhole, a thin lens (Mitsuba's `thinlens`) when `aperture_radius` is above 0, or an orthographic
+/// projection.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraDesc {
     /// Eye position.
@@ -26,6 +47,8 @@ pub struct CameraDesc {
     pub aperture_radius: f32,
     /// Distance along the view axis of the plane in focus (`focus_distance`; unused by a pinhole).
     pub focus_distance: f32,
+    /// Perspective or orthographic.
+    pub projection: Projection,
 }
 
 impl CameraDesc {
@@ -41,6 +64,26 @@ impl CameraDesc {
             mirrored: false,
             aperture_radius: 0.0,
             focus_distance: f32::INFINITY,
+            projection: Projection::Perspective,
+        }
+    }
+}
+
+impl CameraDesc {
+    /// Points whose box holds every camera ray's origin for an image of aspect ratio `aspect` (width over
+    /// height): the eye, the lens's box, or the corners of an orthographic view's near rectangle.
+    pub fn origin_extremes(&self, aspect: f32) -> Vec<Vec3> {
+        match self.projection {
+            Projection::Orthographic { x, y, z } => {
+                let near = self.position + z * self.near_clip;
+                let y = y / aspect;
+                vec![near + x + y, near + x - y, near - x + y, near - x - y]
+            }
+            Projection::Perspective if self.aperture_radius > 0.0 => {
+                let r = Vec3::splat(self.aperture_radius);
+                vec![self.position - r, self.position + r]
+            }
+            Projection::Perspective => vec![self.position],
         }
     }
 }

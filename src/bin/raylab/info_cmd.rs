@@ -6,7 +6,7 @@ use raylab::geometry::Aabb;
 use raylab::scene::mesh_io::{MeshFormat, load_mesh};
 use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::vertex_spheres::auto_radius;
-use raylab::scene::{EmitterDesc, Scene};
+use raylab::scene::{EmitterDesc, Projection, Scene};
 use std::io::Write;
 use std::time::Instant;
 
@@ -102,14 +102,14 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         v3(view.ambient)
     );
     let c = &s.camera;
-    out!(
-        o,
-        "  camera:    at {} looking at {}, up {}, vertical fov {:.2} deg",
-        v3(c.position),
-        v3(c.look_at),
-        v3(c.up),
-        c.vfov_degrees
-    );
+    let projection = match c.projection {
+        Projection::Perspective => format!("vertical fov {:.2} deg", c.vfov_degrees),
+        Projection::Orthographic { x, y, .. } => {
+            let aspect = st.width as f32 / st.height as f32;
+            format!("orthographic, {:.4} x {:.4} across", 2.0 * x.length(), 2.0 * y.length() / aspect)
+        }
+    };
+    out!(o, "  camera:    at {} looking at {}, up {}, {projection}", v3(c.position), v3(c.look_at), v3(c.up));
     if c.aperture_radius > 0.0 {
         out!(o, "  lens:      aperture radius {}, in focus at {}", c.aperture_radius, c.focus_distance);
     }

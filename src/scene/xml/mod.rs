@@ -55,7 +55,9 @@
 //! - `sensor`: `perspective` with `fov` and `fov_axis` (x, y, diagonal, smaller, larger; default x) or
 //!   `focal_length` (default 50mm on 35 mm film), `near_clip` (0.01), `far_clip` (10000), `to_world` (camera at
 //!   the origin looking along +z, +y up; a mirroring transform mirrors the image), `focus_distance` read (a
-//!   pinhole). Nested:
+//!   pinhole); `thinlens`, the same with `aperture_radius` (required) and `focus_distance` (default
+//!   `far_clip`), its `to_world` without scale; `orthographic` with `near_clip`, `far_clip` and `to_world`
+//!   (whose scale sizes the view). Nested:
 //!   - `film`: `hdrfilm` with `width`, `height` (default 768 × 576), `rfilter` `box`, `tent` (`radius` 1) or
 //!     `gaussian` (`stddev` 0.5, Mitsuba's default); `crop_offset_x`, `crop_offset_y`, `crop_width`,
 //!     `crop_height` (a window of the image: [`crate::settings::Crop`]); `pixel_format`, `component_format`,
@@ -113,6 +115,7 @@ pub mod parse;
 pub mod primitives;
 pub mod props;
 pub mod resolve;
+mod sensors;
 mod shapes;
 mod textures;
 pub mod upgrade;
