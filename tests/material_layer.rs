@@ -10,7 +10,7 @@ use glam::Vec2;
 use raylab::bsdf::Lobes;
 use raylab::geometry::Vec3;
 use raylab::render::material::PreparedBsdf;
-use raylab::scene::{BsdfDesc, FloatParam, MicrofacetKind, PhongHint};
+use raylab::scene::{BsdfDesc, FloatParam, MicrofacetKind, PhongHint, Texture};
 
 fn diffuse(r: f32) -> BsdfDesc {
     BsdfDesc::Diffuse { reflectance: Vec3::splat(r).into() }
@@ -42,6 +42,21 @@ fn rough_plastic() -> BsdfDesc {
     }
 }
 
+/// The textures the cases use: texture 0 a normal map tilting the normal to (0.4, −0.2, 0.7), texture 1 the
+/// identity normal map.
+fn textures() -> Vec<Texture> {
+    vec![Texture::Rgb(Vec3::new(0.7, 0.4, 0.85)), Texture::Rgb(Vec3::new(0.5, 0.5, 1.0))]
+}
+
+fn normal_map(texture: u32, bsdf: BsdfDesc) -> BsdfDesc {
+    BsdfDesc::NormalMap {
+        normalmap: texture,
+        flip_invalid_normals: true,
+        use_shadowing_function: true,
+        bsdf: Box::new(bsdf),
+    }
+}
+
 /// The composites tested, with incident directions (including back sides).
 fn cases() -> Vec<(&'static str, BsdfDesc, Vec<Vec3>)> {
     let up = |x: f32, z: f32| Vec3::new(x, 0.1, z).normalize();
@@ -70,6 +85,13 @@ fn cases() -> Vec<(&'static str, BsdfDesc, Vec<Vec3>)> {
             },
             vec![up(0.2, 0.9), up(0.8, 0.3)],
         ),
+        (
+            "normal map over diffuse",
+            normal_map(0, diffuse(0.8)),
+            // The second sees the tilted normal from below, which flips it.
+            vec![up(0.3, 0.8), up(0.95, 0.05)],
+        ),
+        ("normal map over rough conductor", normal_map(0, rough_conductor(0.3)), vec![up(-0.4, 0.7), up(0.6, 0.5)]),
     ]
 }
 
@@ -79,9 +101,10 @@ fn composite_sampling_follows_its_density() {
     let total: usize = cases().iter().map(|c| c.2.len()).sum();
     let level = sidak(0.01, total);
     let mut failures = Vec::new();
+    let textures = textures();
     for (name, desc, wis) in cases() {
-        let prepared = PreparedBsdf::new(&desc, &[]);
-        let bsdf = prepared.at(Vec2::ZERO, &[]);
+        let prepared = PreparedBsdf::new(&desc, &textures);
+        let bsdf = prepared.at(Vec2::ZERO, &textures);
         for wi in wis {
             let outcome = sphere_test(
                 &cfg,
@@ -134,4 +157,34 @@ fn composite_values_follow_their_definitions() {
     let s = m.sample(wi, 0.9, Vec2::new(0.3, 0.4)).unwrap();
     assert_eq!((s.wo, s.lobe, s.weight), (-wi, Lobes::NULL, Vec3::ONE));
     assert!((s.pdf - (1.0 - w)).abs() < 1e-6);
+}
+
+#[test]
+fn normal_maps_follow_their_definition() {
+    let textures = textures();
+    let at =
+        |d: &BsdfDesc, wi: Vec3, wo: Vec3| PreparedBsdf::new(d, &textures).at(Vec2::ZERO, &textures).eval_pdf(wi, wo);
+    let (wi, wo) = (Vec3::new(0.3, 0.2, 0.9).normalize(), Vec3::new(-0.4, 0.1, 0.8).normalize());
+    // The identity map (normal (0, 0, 1)) is the nested BSDF exactly, sampling included.
+    for nested in [diffuse(0.8), rough_conductor(0.2), rough_plastic()] {
+        let mapped = normal_map(1, nested.clone());
+        assert_eq!(at(&mapped, wi, wo), at(&nested, wi, wo));
+        let (p, q) = (PreparedBsdf::new(&mapped, &textures), PreparedBsdf::new(&nested, &textures));
+        let (a, b) = (p.at(Vec2::ZERO, &textures), q.at(Vec2::ZERO, &textures));
+        let (sa, sb) =
+            (a.sample(wi, 0.3, Vec2::new(0.6, 0.2)).unwrap(), b.sample(wi, 0.3, Vec2::new(0.6, 0.2)).unwrap());
+        assert_eq!((sa.wo, sa.pdf, sa.weight), (sb.wo, sb.pdf, sb.weight));
+    }
+    // Diffuse in the tilted frame: ρ/π · cos against the tilted normal, times the shadowing term of Estevez et
+    // al. for that normal (Mitsuba's eval_shadow_terminator).
+    let n = Vec3::new(0.4, -0.2, 0.7).normalize();
+    let (v, _) = at(&normal_map(0, diffuse(0.8)), wi, wo);
+    let tan2 = |v: Vec3| (1.0 - v.z * v.z) / (v.z * v.z);
+    let shadow = 2.0 / (1.0 + (1.0 + (0.125 * tan2(n)).min(1.0) * tan2(wo)).sqrt());
+    let want = 0.8 / std::f32::consts::PI * n.dot(wo) * shadow;
+    assert!((v.x - want).abs() < 1e-5 && (v.y - want).abs() < 1e-5, "{v} against {want}");
+    // A direction below the tilted surface but above the shading one (or the reverse) is not scattered into.
+    let grazing = Vec3::new(-0.95, 0.3, 0.05).normalize();
+    assert!(n.dot(grazing) < 0.0 && grazing.z > 0.0);
+    assert_eq!(at(&normal_map(0, diffuse(0.8)), wi, grazing), (Vec3::ZERO, 0.0));
 }

@@ -28,14 +28,17 @@ const COVERED: &[(&str, &str)] = &[
     ("bsdf_spheres/test_textured_roughconductor_path.xml", "bsdf_spheres/refs/test_textured_roughconductor"),
     ("spot_light/test_spot_direct.xml", "spot_light/refs/test_spot"),
     ("orthographic_sensor/test_orthographic_path.xml", "orthographic_sensor/refs/test_orthographic"),
+    ("bsdf_spheres/test_normalmap_path.xml", "bsdf_spheres/refs/test_normalmap"),
+    ("bsdf_spheres/test_normalmap_roughconductor_path.xml", "bsdf_spheres/refs/test_normalmap_roughconductor"),
+    (
+        "bsdf_spheres/test_normalmap_identity_roughconductor_path.xml",
+        "bsdf_spheres/refs/test_normalmap_identity_roughconductor",
+    ),
 ];
 
 /// The scenes that need features of later work, and which.
 pub const NOT_YET_COVERED: &[(&str, &str)] = &[
     ("bsdf_spheres/test_bumpmap_path.xml", "the bumpmap BSDF"),
-    ("bsdf_spheres/test_normalmap_path.xml", "the normalmap BSDF"),
-    ("bsdf_spheres/test_normalmap_roughconductor_path.xml", "the normalmap BSDF"),
-    ("bsdf_spheres/test_normalmap_identity_roughconductor_path.xml", "the normalmap BSDF"),
     ("bsdf_spheres/test_texturedprincipled1_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipled2_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipledthin_path.xml", "the principledthin BSDF"),

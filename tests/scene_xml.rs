@@ -320,6 +320,38 @@ fn orthographic_sensor() {
 }
 
 #[test]
+fn normal_map_and_raw_constant() {
+    let shape = |bsdf: &str| scene(&format!("<shape type=\"sphere\">\n{bsdf}</shape>"));
+    let l = load(&shape(
+        r#"<bsdf type="normalmap"><texture type="rawconstant" name="normalmap"><vector name="value" value="0.5, 0.5, 1"/></texture>
+        <boolean name="flip_invalid_normals" value="false"/><bsdf type="diffuse"/></bsdf>"#,
+    ))
+    .unwrap();
+    let BsdfDesc::NormalMap { normalmap, flip_invalid_normals, use_shadowing_function, bsdf } =
+        &l.scene.materials[0].bsdf
+    else {
+        panic!("{:?}", l.scene.materials[0].bsdf)
+    };
+    assert_eq!((*flip_invalid_normals, *use_shadowing_function), (false, true));
+    assert!(matches!(**bsdf, BsdfDesc::Diffuse { .. }));
+    assert_eq!(l.scene.textures[*normalmap as usize].eval_rgb(glam::Vec2::ZERO), Vec3::new(0.5, 0.5, 1.0));
+    for (bsdf, want) in [
+        (r#"<bsdf type="normalmap"><bsdf type="diffuse"/></bsdf>"#, "needs a texture named normalmap"),
+        (
+            r#"<bsdf type="normalmap"><texture type="rawconstant" name="normalmap"><float name="value" value="1"/></texture></bsdf>"#,
+            "takes one nested bsdf",
+        ),
+        (
+            r#"<bsdf type="normalmap"><texture type="rawconstant" name="normalmap"/><bsdf type="diffuse"/></bsdf>"#,
+            "rawconstant needs a value",
+        ),
+    ] {
+        let e = load(&shape(bsdf)).unwrap_err();
+        assert!(e.contains("test.xml:3:") && e.contains(want), "{e}");
+    }
+}
+
+#[test]
 fn fov_axes() {
     let v = |deg, axis, w, h| FieldOfView { degrees: deg, axis }.vertical(w, h);
     assert!((v(40.0, FovAxis::Y, 640, 480) - 40.0).abs() < 1e-4);

@@ -1,6 +1,6 @@
 //! The material layer between a scene's BSDF descriptions and the local-frame BSDFs of [`crate::bsdf`]:
 //! precomputation once per material, texture lookups per hit, and the composite plugins (`twosided`, `mask`,
-//! `blendbsdf`, `null`) in Mitsuba 3's semantics.
+//! `blendbsdf`, `normalmap`, `null`) in Mitsuba 3's semantics.
 
 use crate::bsdf::{
     Bsdf, BsdfSample, Conductor, Dielectric, Diffuse, Lobes, MicrofacetType, Plastic, PlasticParams, RoughConductor,
@@ -38,8 +38,57 @@ pub enum PreparedBsdf {
         /// Second BSDF.
         second: Box<PreparedBsdf>,
     },
+    /// `normalmap`: the nested BSDF in the frame a normal map tilts.
+    NormalMap {
+        /// Texture of the normals.
+        normalmap: u32,
+        /// Mirror normals that face away from `wi`.
+        flip: bool,
+        /// Apply the shadowing function.
+        shadowing: bool,
+        /// The nested BSDF.
+        inner: Box<PreparedBsdf>,
+    },
     /// `null`: invisible; rays pass straight through.
     Null,
+}
+
+/// The frame a normal map tilts, relative to the shading frame (Mitsuba's `normalmap`): the normal `2c − 1`
+/// from the texture's value `c` (mirrored about `z` in x and y when `wi` sees it from below, with `flip`),
+/// normalised, and the shading frame's x axis made perpendicular to it as the tangent.
+#[derive(Clone, Copy, Debug)]
+struct TiltedFrame {
+    s: Vec3,
+    t: Vec3,
+    n: Vec3,
+}
+
+impl TiltedFrame {
+    fn new(c: Vec3, wi: Vec3, flip: bool) -> Option<Self> {
+        let mut n = c * 2.0 - Vec3::ONE;
+        if flip && wi.z * wi.dot(n) <= 0.0 {
+            n = Vec3::new(-n.x, -n.y, n.z);
+        }
+        let n = n.try_normalize()?;
+        let s = (Vec3::X - n * n.x).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
+        Some(TiltedFrame { s, t: n.cross(s), n })
+    }
+
+    fn to_local(self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+    }
+
+    fn to_world(self, v: Vec3) -> Vec3 {
+        self.s * v.x + self.t * v.y + self.n * v.z
+    }
+
+    /// Estevez, Barla and Puig's microfacet shadowing for shading normals (Ray Tracing Gems, 2019), as
+    /// Mitsuba's `eval_shadow_terminator`: for `wo` in the unperturbed frame.
+    fn shadowing(self, wo: Vec3) -> f32 {
+        let tan2 = |v: Vec3| (1.0 - v.z * v.z).max(0.0) / (v.z * v.z);
+        let alpha2 = (0.125 * tan2(self.n)).min(1.0);
+        2.0 / (1.0 + (1.0 + alpha2 * tan2(wo)).sqrt())
+    }
 }
 
 /// A leaf BSDF's description, with its precomputed tables.
@@ -80,6 +129,11 @@ fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[Texture]) -> Vec3 {
 }
 
 #[inline]
+/// The RGB value of texture `t` at `uv` (black for a missing texture).
+fn spectrum_of(t: u32, uv: Vec2, textures: &[Texture]) -> Vec3 {
+    textures.get(t as usize).map_or(Vec3::ZERO, |t| t.eval_rgb(uv))
+}
+
 fn scalar(p: &FloatParam, uv: Vec2, textures: &[Texture]) -> f32 {
     match p {
         FloatParam::Constant(c) => *c,
@@ -217,6 +271,14 @@ impl PreparedBsdf {
             BsdfDesc::Blend { weight, first, second } => {
                 PreparedBsdf::Blend { weight: *weight, first: prep(first), second: prep(second) }
             }
+            BsdfDesc::NormalMap { normalmap, flip_invalid_normals, use_shadowing_function, bsdf } => {
+                PreparedBsdf::NormalMap {
+                    normalmap: *normalmap,
+                    flip: *flip_invalid_normals,
+                    shadowing: *use_shadowing_function,
+                    inner: prep(bsdf),
+                }
+            }
             BsdfDesc::Null => PreparedBsdf::Null,
             leaf => PreparedBsdf::Leaf(Leaf::new(leaf, textures)),
         }
@@ -272,6 +334,7 @@ impl<'a> SurfaceBsdf<'a> {
                 back.as_ref().map_or(f, |b| f | child(b))
             }
             PreparedBsdf::Mask { inner, .. } => child(inner) | Lobes::NULL,
+            PreparedBsdf::NormalMap { inner, .. } => child(inner),
             PreparedBsdf::Blend { first, second, .. } => child(first) | child(second),
             PreparedBsdf::Null => Lobes::NULL,
         }
@@ -312,6 +375,19 @@ impl<'a> SurfaceBsdf<'a> {
                 let (v0, p0) = child(first).eval_pdf(wi, wo);
                 let (v1, p1) = child(second).eval_pdf(wi, wo);
                 (v0 * (1.0 - w) + v1 * w, p0 * (1.0 - w) + p1 * w)
+            }
+            PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
+                let Some(f) = TiltedFrame::new(spectrum_of(*normalmap, uv, textures), wi, *flip) else {
+                    return (Vec3::ZERO, 0.0);
+                };
+                let tilted_wo = f.to_local(wo);
+                // Both frames must see `wo` on the same side (a NaN product counts as not).
+                let sides = wo.z * tilted_wo.z;
+                if sides.is_nan() || sides <= 0.0 {
+                    return (Vec3::ZERO, 0.0);
+                }
+                let (v, p) = child(inner).eval_pdf(f.to_local(wi), tilted_wo);
+                (if *shadowing { v * f.shadowing(wo) } else { v }, p)
             }
             PreparedBsdf::Null => (Vec3::ZERO, 0.0),
         }
@@ -373,6 +449,20 @@ impl<'a> SurfaceBsdf<'a> {
                 }
                 s.weight = value / pdf;
                 s.pdf = pdf;
+                Some(s)
+            }
+            PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
+                let f = TiltedFrame::new(spectrum_of(*normalmap, uv, textures), wi, *flip)?;
+                let mut s = child(inner).sample(f.to_local(wi), u1, u2)?;
+                let wo = f.to_world(s.wo);
+                let sides = s.wo.z * wo.z;
+                if s.weight == Vec3::ZERO || sides.is_nan() || sides <= 0.0 {
+                    return None;
+                }
+                s.wo = wo;
+                if *shadowing {
+                    s.weight *= f.shadowing(wo);
+                }
                 Some(s)
             }
             PreparedBsdf::Null => {

@@ -185,6 +185,19 @@ pub enum BsdfDesc {
         /// Chosen with probability `weight`.
         second: Box<BsdfDesc>,
     },
+    /// `normalmap`: `bsdf` in a shading frame tilted by a normal map (Mitsuba's plugin).
+    NormalMap {
+        /// The texture whose RGB `c` gives the normal `2c − 1` in the unperturbed shading frame.
+        normalmap: u32,
+        /// Mitsuba's `flip_invalid_normals` (default true): a normal that faces away from `wi` is mirrored about
+        /// the unperturbed normal.
+        flip_invalid_normals: bool,
+        /// Mitsuba's `use_shadowing_function` (default true): the microfacet shadowing of Estevez et al. that
+        /// hides the shading-normal terminator.
+        use_shadowing_function: bool,
+        /// The BSDF in the tilted frame.
+        bsdf: Box<BsdfDesc>,
+    },
     /// `null`: an invisible surface (only its emission, if any, is seen).
     Null,
 }
@@ -204,6 +217,7 @@ impl BsdfDesc {
             BsdfDesc::TwoSided { .. } => "twosided",
             BsdfDesc::Mask { .. } => "mask",
             BsdfDesc::Blend { .. } => "blendbsdf",
+            BsdfDesc::NormalMap { .. } => "normalmap",
             BsdfDesc::Null => "null",
         }
     }

@@ -127,6 +127,7 @@ impl Builder<'_> {
             "dielectric" | "thindielectric" | "roughdielectric" => self.dielectric(&mut p, ty)?,
             "plastic" | "roughplastic" => self.plastic(&mut p, ty == "roughplastic")?,
             "twosided" | "mask" | "blendbsdf" => self.composite(&mut p, ty, depth)?,
+            "normalmap" => self.normal_map(&mut p, depth)?,
             "null" => BsdfDesc::Null,
             _ => {
                 let ty = crate::text::quote(ty);
@@ -250,6 +251,24 @@ impl Builder<'_> {
             ("mask", ..) => return Err(node.error("mask takes one nested bsdf")),
             _ => return Err(node.error("blendbsdf takes two nested bsdfs")),
         })
+    }
+
+    /// `normalmap`: one nested bsdf, read at `depth + 1`, and the `normalmap` texture (Mitsuba requires both).
+    fn normal_map(&mut self, p: &mut Props, depth: u32) -> Result<BsdfDesc, LoadError> {
+        let node = p.owner();
+        let Some(map) = p.object_named("normalmap") else {
+            return Err(node.error("normalmap needs a texture named normalmap"));
+        };
+        let normalmap = match self.texture(map, "normalmap")? {
+            Some(i) => i,
+            None => return Err(node.error("normalmap needs a texture named normalmap")),
+        };
+        let flip_invalid_normals = p.bool("flip_invalid_normals")?.unwrap_or(true);
+        let use_shadowing_function = p.bool("use_shadowing_function")?.unwrap_or(true);
+        let inner = p.objects("bsdf");
+        let [b] = inner.as_slice() else { return Err(node.error("normalmap takes one nested bsdf")) };
+        let bsdf = Box::new(self.bsdf(b.node, depth + 1)?);
+        Ok(BsdfDesc::NormalMap { normalmap, flip_invalid_normals, use_shadowing_function, bsdf })
     }
 
     /// The index of the material for bsdf node `bsdf` (None: Mitsuba's default diffuse 0.5) emitting

@@ -91,10 +91,12 @@
 //!   air; `specular_reflectance`, `specular_transmittance`), `plastic`, `roughplastic` (`diffuse_reflectance`,
 //!   `specular_reflectance`, `int_ior` default polypropylene, `ext_ior`, `nonlinear`; rough: `distribution`,
 //!   `alpha`, `sample_visible`), `twosided` (one or two nested), `mask` (`opacity`), `blendbsdf` (`weight`, two
-//!   nested), `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
+//!   nested), `normalmap` (a `normalmap` texture, `flip_invalid_normals`, `use_shadowing_function`, one nested),
+//!   `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
 //!   (float, Phong `k_s`) and `raylab_shininess` (float, Phong exponent).
-//! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`) and `checkerboard`
-//!   (`color0`, `color1`, `to_uv`); see [`crate::texture`].
+//! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`), `checkerboard`
+//!   (`color0`, `color1`, `to_uv`) and `rawconstant` (`value`, a float or a vector, taken as it is); see
+//!   [`crate::texture`].
 //! - `emitter`: `point` (`position` or `to_world`, `intensity`), `spot` (`to_world`, `intensity`,
 //!   `cutoff_angle` 20, `beam_width` 3/4 of it, `texture`), `directional` (`direction` or `to_world`,
 //!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `area` inside a shape.

@@ -83,9 +83,17 @@ impl Builder<'_> {
                 let color1 = color(self, &mut p, "color1", 0.2)?;
                 Texture::Checkerboard(Box::new(Checkerboard { color0, color1, to_uv: to_uv_from_4x4(to_uv) }))
             }
+            "rawconstant" => {
+                // A constant taken as it is (no colour conversion): a number or three.
+                match p.tag_of("value") {
+                    Some("float") => Texture::Uniform(p.float("value")?.unwrap_or(0.0)),
+                    Some("vector") => Texture::Rgb(p.vec3("value", "vector")?.unwrap_or_default()),
+                    _ => return Err(node.error("rawconstant needs a value: a <float> or a <vector>")),
+                }
+            }
             _ => {
                 let e = node.error(format!(
-                    "unsupported texture type {ty} (supported: bitmap, checkerboard; lenient: the parameter's default)",
+                    "unsupported texture type {ty} (supported: bitmap, checkerboard, rawconstant; lenient: the parameter's default)",
                     ty = crate::text::quote(ty)
                 ));
                 self.unsupported(e)?;
