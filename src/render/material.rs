@@ -348,10 +348,24 @@ impl<'a> SurfaceBsdf<'a> {
     /// Value (times the cosine) and density of `wo`.
     #[inline]
     pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
-        let (prepared, uv, textures) = match *self {
-            SurfaceBsdf::Leaf(b) => return b.eval_pdf(wi, wo),
-            SurfaceBsdf::Composite { prepared, uv, textures } => (prepared, uv, textures),
-        };
+        match *self {
+            SurfaceBsdf::Leaf(b) => b.eval_pdf(wi, wo),
+            SurfaceBsdf::Composite { prepared, uv, textures } => {
+                Self::composite_eval_pdf(prepared, uv, textures, wi, wo)
+            }
+        }
+    }
+
+    /// [`SurfaceBsdf::eval_pdf`] of a composite: out of line, so that the leaf's case, inlined into the
+    /// integrators, stays as small as the leaf's own evaluation.
+    #[inline(never)]
+    fn composite_eval_pdf(
+        prepared: &'a PreparedBsdf,
+        uv: Vec2,
+        textures: &'a [Texture],
+        wi: Vec3,
+        wo: Vec3,
+    ) -> (Vec3, f32) {
         let child = |p| Self::child(uv, textures, p);
         match prepared {
             PreparedBsdf::Leaf(l) => l.at(uv, textures).eval_pdf(wi, wo),
@@ -396,10 +410,24 @@ impl<'a> SurfaceBsdf<'a> {
     /// Draws `wo` for `wi` from `u1` (lobe choice) and `u2` (direction).
     #[inline]
     pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
-        let (prepared, uv, textures) = match *self {
-            SurfaceBsdf::Leaf(b) => return b.sample(wi, u1, u2),
-            SurfaceBsdf::Composite { prepared, uv, textures } => (prepared, uv, textures),
-        };
+        match *self {
+            SurfaceBsdf::Leaf(b) => b.sample(wi, u1, u2),
+            SurfaceBsdf::Composite { prepared, uv, textures } => {
+                Self::composite_sample(prepared, uv, textures, wi, u1, u2)
+            }
+        }
+    }
+
+    /// [`SurfaceBsdf::sample`] of a composite, out of line (see [`SurfaceBsdf::composite_eval_pdf`]).
+    #[inline(never)]
+    fn composite_sample(
+        prepared: &'a PreparedBsdf,
+        uv: Vec2,
+        textures: &'a [Texture],
+        wi: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> Option<BsdfSample> {
         let child = |p| Self::child(uv, textures, p);
         match prepared {
             PreparedBsdf::Leaf(l) => l.at(uv, textures).sample(wi, u1, u2),
