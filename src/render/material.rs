@@ -7,6 +7,7 @@ use crate::bsdf::{
     RoughDielectric, RoughPlastic, RoughPlasticParams, ThinDielectric,
 };
 use crate::geometry::Vec3;
+use crate::render::integrator::shading::Frame;
 use crate::scene::{BsdfDesc, FloatParam, MicrofacetKind, SpectrumParam, Texture};
 use glam::Vec2;
 
@@ -56,39 +57,22 @@ pub enum PreparedBsdf {
 /// The frame a normal map tilts, relative to the shading frame (Mitsuba's `normalmap`): the normal `2c − 1`
 /// from the texture's value `c` (mirrored about `z` in x and y when `wi` sees it from below, with `flip`),
 /// normalised, and the shading frame's x axis made perpendicular to it as the tangent.
-#[derive(Clone, Copy, Debug)]
-struct TiltedFrame {
-    s: Vec3,
-    t: Vec3,
-    n: Vec3,
+fn tilted_frame(c: Vec3, wi: Vec3, flip: bool) -> Option<Frame> {
+    let mut n = c * 2.0 - Vec3::ONE;
+    if flip && wi.z * wi.dot(n) <= 0.0 {
+        n = Vec3::new(-n.x, -n.y, n.z);
+    }
+    let n = n.try_normalize()?;
+    let s = (Vec3::X - n * n.x).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
+    Some(Frame::from_normal_and_tangent(n, s))
 }
 
-impl TiltedFrame {
-    fn new(c: Vec3, wi: Vec3, flip: bool) -> Option<Self> {
-        let mut n = c * 2.0 - Vec3::ONE;
-        if flip && wi.z * wi.dot(n) <= 0.0 {
-            n = Vec3::new(-n.x, -n.y, n.z);
-        }
-        let n = n.try_normalize()?;
-        let s = (Vec3::X - n * n.x).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
-        Some(TiltedFrame { s, t: n.cross(s), n })
-    }
-
-    fn to_local(self, v: Vec3) -> Vec3 {
-        Vec3::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
-    }
-
-    fn to_world(self, v: Vec3) -> Vec3 {
-        self.s * v.x + self.t * v.y + self.n * v.z
-    }
-
-    /// Estevez, Barla and Puig's microfacet shadowing for shading normals (Ray Tracing Gems, 2019), as
-    /// Mitsuba's `eval_shadow_terminator`: for `wo` in the unperturbed frame.
-    fn shadowing(self, wo: Vec3) -> f32 {
-        let tan2 = |v: Vec3| (1.0 - v.z * v.z).max(0.0) / (v.z * v.z);
-        let alpha2 = (0.125 * tan2(self.n)).min(1.0);
-        2.0 / (1.0 + (1.0 + alpha2 * tan2(wo)).sqrt())
-    }
+/// Estevez, Barla and Puig's microfacet shadowing for shading normals (Ray Tracing Gems, 2019), as Mitsuba's
+/// `eval_shadow_terminator`: for the tilted normal `n` and `wo`, both in the unperturbed frame.
+fn terminator_shadowing(n: Vec3, wo: Vec3) -> f32 {
+    let tan2 = |v: Vec3| (1.0 - v.z * v.z).max(0.0) / (v.z * v.z);
+    let alpha2 = (0.125 * tan2(n)).min(1.0);
+    2.0 / (1.0 + (1.0 + alpha2 * tan2(wo)).sqrt())
 }
 
 /// A leaf BSDF's description, with its precomputed tables.
@@ -124,7 +108,7 @@ fn param_mean(p: &SpectrumParam, textures: &[Texture]) -> f32 {
 fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[Texture]) -> Vec3 {
     match p {
         SpectrumParam::Constant(c) => *c,
-        SpectrumParam::Texture(t) => textures.get(*t as usize).map_or(Vec3::ZERO, |t| t.eval_rgb(uv)),
+        SpectrumParam::Texture(t) => spectrum_of(*t, uv, textures),
     }
 }
 
@@ -391,7 +375,7 @@ impl<'a> SurfaceBsdf<'a> {
                 (v0 * (1.0 - w) + v1 * w, p0 * (1.0 - w) + p1 * w)
             }
             PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
-                let Some(f) = TiltedFrame::new(spectrum_of(*normalmap, uv, textures), wi, *flip) else {
+                let Some(f) = tilted_frame(spectrum_of(*normalmap, uv, textures), wi, *flip) else {
                     return (Vec3::ZERO, 0.0);
                 };
                 let tilted_wo = f.to_local(wo);
@@ -401,7 +385,7 @@ impl<'a> SurfaceBsdf<'a> {
                     return (Vec3::ZERO, 0.0);
                 }
                 let (v, p) = child(inner).eval_pdf(f.to_local(wi), tilted_wo);
-                (if *shadowing { v * f.shadowing(wo) } else { v }, p)
+                (if *shadowing { v * terminator_shadowing(f.normal(), wo) } else { v }, p)
             }
             PreparedBsdf::Null => (Vec3::ZERO, 0.0),
         }
@@ -480,7 +464,7 @@ impl<'a> SurfaceBsdf<'a> {
                 Some(s)
             }
             PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
-                let f = TiltedFrame::new(spectrum_of(*normalmap, uv, textures), wi, *flip)?;
+                let f = tilted_frame(spectrum_of(*normalmap, uv, textures), wi, *flip)?;
                 let mut s = child(inner).sample(f.to_local(wi), u1, u2)?;
                 let wo = f.to_world(s.wo);
                 let sides = s.wo.z * wo.z;
@@ -489,7 +473,7 @@ impl<'a> SurfaceBsdf<'a> {
                 }
                 s.wo = wo;
                 if *shadowing {
-                    s.weight *= f.shadowing(wo);
+                    s.weight *= terminator_shadowing(f.normal(), wo);
                 }
                 Some(s)
             }

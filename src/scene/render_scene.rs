@@ -92,7 +92,10 @@ impl RenderScene {
         }
         // Queries are exact only within the supported range (see `geometry::robust`).
         let aspect = scene.settings.width as f32 / scene.settings.height.max(1) as f32;
-        let points: Vec<Vec3> = (scene.camera.origin_extremes(aspect).into_iter())
+        let points: Vec<Vec3> = scene
+            .camera
+            .origin_extremes(aspect)
+            .into_iter()
             .chain(scene.emitters.iter().filter_map(|e| match e {
                 crate::scene::EmitterDesc::Point { position, .. } => Some(*position),
                 crate::scene::EmitterDesc::Spot { to_world, .. } => {

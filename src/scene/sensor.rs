@@ -1,6 +1,6 @@
 //! The sensor, its film and its sampler, as a scene describes them (Mitsuba's `perspective`, `thinlens` and
-//! `orthographic`, `hdrfilm` with its `rfilter`, and the sampler plugins). The film's size and the sample count live in
-//! [`crate::Settings`], which the command line overrides.
+//! `orthographic`, `hdrfilm` with its `rfilter`, and the sampler plugins). The film's size and the sample count
+//! live in [`crate::Settings`], which the command line overrides.
 
 use crate::geometry::Vec3;
 
@@ -67,9 +67,7 @@ impl CameraDesc {
             projection: Projection::Perspective,
         }
     }
-}
 
-impl CameraDesc {
     /// Points whose box holds every camera ray's origin for an image of aspect ratio `aspect` (width over
     /// height): the eye, the lens's box, or the corners of an orthographic view's near rectangle.
     pub fn origin_extremes(&self, aspect: f32) -> Vec<Vec3> {

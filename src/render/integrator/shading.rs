@@ -35,6 +35,18 @@ impl Frame {
         Frame { s, t, n }
     }
 
+    /// The frame of unit normal `n` and unit tangent `s` perpendicular to it.
+    #[inline]
+    pub fn from_normal_and_tangent(n: Vec3, s: Vec3) -> Self {
+        Frame { s, t: n.cross(s), n }
+    }
+
+    /// The normal.
+    #[inline]
+    pub fn normal(&self) -> Vec3 {
+        self.n
+    }
+
     /// World to local.
     #[inline]
     pub fn to_local(&self, v: Vec3) -> Vec3 {

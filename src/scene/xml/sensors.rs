@@ -59,12 +59,11 @@ impl Builder<'_> {
         let position = to_world.transform_point3(V3::ZERO);
         let dir = to_world.transform_vector3(V3::Z).try_normalize();
         let up = to_world.transform_vector3(V3::Y).try_normalize();
-        let (Some(dir), Some(up)) = (dir, up) else {
+        // An orthographic view also needs its x and y axes to span a rectangle.
+        let flat = ortho && axes.x_axis.cross(axes.y_axis).length_squared() == 0.0;
+        let (Some(dir), Some(up), false) = (dir, up, flat) else {
             return Err(node.error("the sensor's to_world is degenerate"));
         };
-        if ortho && axes.x_axis.cross(axes.y_axis).length_squared() == 0.0 {
-            return Err(node.error("the sensor's to_world is degenerate"));
-        }
         self.scene.camera = CameraDesc {
             position: position.into(),
             look_at: (position + dir).into(),
