@@ -1,6 +1,6 @@
-//! The material layer's composite BSDFs (`twosided`, `mask`, `blendbsdf`) against their own densities (the χ²
-//! test of tests/bsdf.rs, Mitsuba's procedure), and their values against their definitions in terms of the
-//! BSDFs they wrap.
+//! The material layer's composite BSDFs (`twosided`, `mask`, `blendbsdf`, `normalmap`, `bumpmap`) against
+//! their own densities (the χ² test of tests/bsdf.rs, Mitsuba's procedure), and their values against their
+//! definitions in terms of the BSDFs they wrap.
 
 #[path = "bsdf/chi2.rs"]
 mod chi2;
@@ -9,8 +9,10 @@ use chi2::{Chi2Config, sidak, sphere_test};
 use glam::Vec2;
 use raylab::bsdf::Lobes;
 use raylab::geometry::Vec3;
+use raylab::render::integrator::shading::Frame;
 use raylab::render::material::PreparedBsdf;
-use raylab::scene::{BsdfDesc, FloatParam, MicrofacetKind, PhongHint, Texture};
+use raylab::scene::{BsdfDesc, FloatParam, Interaction, MicrofacetKind, PhongHint, Texture};
+use raylab::texture::{BitmapParams, BitmapTexture, WrapMode};
 
 fn diffuse(r: f32) -> BsdfDesc {
     BsdfDesc::Diffuse { reflectance: Vec3::splat(r).into() }
@@ -187,4 +189,113 @@ fn normal_maps_follow_their_definition() {
     let grazing = Vec3::new(-0.95, 0.3, 0.05).normalize();
     assert!(n.dot(grazing) < 0.0 && grazing.z > 0.0);
     assert_eq!(at(&normal_map(0, diffuse(0.8)), wi, grazing), (Vec3::ZERO, 0.0));
+}
+
+/// A surface in the xy plane parameterised by x and y (dp/du = x, dp/dv = y), seen at `uv`.
+fn flat_surface(uv: Vec2) -> Interaction {
+    Interaction {
+        p: Vec3::ZERO,
+        ng: Vec3::Z,
+        ns: Vec3::Z,
+        uv,
+        dpdu: Vec3::X,
+        dpdv: Vec3::Y,
+        material: 0,
+        light: u32::MAX,
+        primitive: 0,
+        sphere: false,
+        position_error: 0.0,
+    }
+}
+
+/// Texture 0: a raw 4×2 grey ramp along u (texel values 0, 80, 160, 240 of 255, clamped at the edges), whose
+/// gradient at uv (0.5, 0.5) is `(4 · 80/255, 0)`; texture 1: a constant height.
+fn height_textures(dir: &std::path::Path) -> Vec<Texture> {
+    let path = dir.join("ramp.png");
+    image::save_buffer(&path, &[0u8, 80, 160, 240, 0, 80, 160, 240], 4, 2, image::ColorType::L8).unwrap();
+    let mut params = BitmapParams::new(&path);
+    (params.raw, params.wrap_mode) = (true, WrapMode::Clamp);
+    vec![Texture::Bitmap(BitmapTexture::load(&params).unwrap()), Texture::Uniform(0.3)]
+}
+
+fn bump_map(texture: u32, scale: f32, bsdf: BsdfDesc) -> BsdfDesc {
+    BsdfDesc::BumpMap { texture, scale, flip_invalid_normals: true, use_shadowing_function: true, bsdf: Box::new(bsdf) }
+}
+
+#[test]
+fn bump_maps_follow_their_definition() {
+    let dir = tempfile::tempdir().unwrap();
+    let textures = height_textures(dir.path());
+    let si = flat_surface(Vec2::new(0.5, 0.5));
+    let frame = Frame::of(&si);
+    let at = |d: &BsdfDesc, wi: Vec3, wo: Vec3| {
+        PreparedBsdf::new(d, &textures).at_surface(&si, &frame, &textures).eval_pdf(wi, wo)
+    };
+    let (wi, wo) = (Vec3::new(0.3, 0.2, 0.9).normalize(), Vec3::new(-0.4, 0.1, 0.8).normalize());
+    // A constant height leaves the frame as it is: the nested BSDF exactly, sampling included.
+    for nested in [diffuse(0.8), rough_conductor(0.2), rough_plastic()] {
+        let bumped = bump_map(1, 2.0, nested.clone());
+        assert_eq!(at(&bumped, wi, wo), at(&nested, wi, wo));
+        let (p, q) = (PreparedBsdf::new(&bumped, &textures), PreparedBsdf::new(&nested, &textures));
+        let (a, b) = (p.at_surface(&si, &frame, &textures), q.at_surface(&si, &frame, &textures));
+        let (sa, sb) =
+            (a.sample(wi, 0.3, Vec2::new(0.6, 0.2)).unwrap(), b.sample(wi, 0.3, Vec2::new(0.6, 0.2)).unwrap());
+        assert_eq!((sa.wo, sa.pdf, sa.weight), (sb.wo, sb.pdf, sb.weight));
+    }
+    // The ramp at scale 0.5: the height rises along u by g = 0.5 · 4 · 80/255 per unit, so the bumped normal is
+    // (−g, 0, 1) normalised, and diffuse is ρ/π · cos against it times the shadowing term.
+    let g = 0.5 * 4.0 * 80.0 / 255.0;
+    let n = Vec3::new(-g, 0.0, 1.0).normalize();
+    let (v, _) = at(&bump_map(0, 0.5, diffuse(0.8)), wi, wo);
+    let tan2 = |v: Vec3| (1.0 - v.z * v.z) / (v.z * v.z);
+    let shadow = 2.0 / (1.0 + (1.0 + (0.125 * tan2(n)).min(1.0) * tan2(wo)).sqrt());
+    let want = 0.8 / std::f32::consts::PI * n.dot(wo) * shadow;
+    assert!((v.x - want).abs() < 1e-5 && (v.y - want).abs() < 1e-5, "{v} against {want}");
+    // A negative scale tilts the other way; the same texture without the surface (no partials) keeps the frame.
+    let (v, _) = at(&bump_map(0, -0.5, diffuse(0.8)), wi, wo);
+    let m = Vec3::new(g, 0.0, 1.0).normalize();
+    let want = 0.8 / std::f32::consts::PI * m.dot(wo);
+    assert!(v.x > 0.9 * want && v.x < want, "{v} against {want} before shadowing");
+    let unparameterised = Interaction { dpdu: Vec3::ZERO, dpdv: Vec3::ZERO, ..si };
+    let bumped = PreparedBsdf::new(&bump_map(0, 0.5, diffuse(0.8)), &textures);
+    let flat = PreparedBsdf::new(&diffuse(0.8), &textures);
+    assert_eq!(
+        bumped.at_surface(&unparameterised, &frame, &textures).eval_pdf(wi, wo),
+        flat.at_surface(&unparameterised, &frame, &textures).eval_pdf(wi, wo)
+    );
+}
+
+#[test]
+fn bump_map_sampling_follows_its_density() {
+    let dir = tempfile::tempdir().unwrap();
+    let textures = height_textures(dir.path());
+    let si = flat_surface(Vec2::new(0.5, 0.5));
+    let frame = Frame::of(&si);
+    let cfg = Chi2Config::default();
+    let up = |x: f32, z: f32| Vec3::new(x, 0.1, z).normalize();
+    // The bumped normal leans towards −x: the second incident direction sees it from below, which flips it.
+    let cases = [
+        ("bump map over diffuse", bump_map(0, 0.5, diffuse(0.8)), vec![up(0.3, 0.8), up(0.95, 0.3)]),
+        ("bump map over rough conductor", bump_map(0, 0.5, rough_conductor(0.3)), vec![up(-0.4, 0.7), up(0.6, 0.5)]),
+    ];
+    let level = sidak(0.01, 4);
+    let mut failures = Vec::new();
+    for (name, desc, wis) in &cases {
+        let prepared = PreparedBsdf::new(desc, &textures);
+        let bsdf = prepared.at_surface(&si, &frame, &textures);
+        for &wi in wis {
+            let outcome = sphere_test(
+                &cfg,
+                |u1, u2| {
+                    let s = bsdf.sample(wi, u1, u2)?;
+                    (s.weight != Vec3::ZERO).then_some(s.wo)
+                },
+                |wo| f64::from(bsdf.eval_pdf(wi, wo).1),
+            );
+            if !outcome.accepted(level) {
+                failures.push(format!("{name}, wi {wi}: {outcome}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

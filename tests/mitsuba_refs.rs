@@ -34,11 +34,11 @@ const COVERED: &[(&str, &str)] = &[
         "bsdf_spheres/test_normalmap_identity_roughconductor_path.xml",
         "bsdf_spheres/refs/test_normalmap_identity_roughconductor",
     ),
+    ("bsdf_spheres/test_bumpmap_path.xml", "bsdf_spheres/refs/test_bumpmap"),
 ];
 
 /// The scenes that need features of later work, and which.
 pub const NOT_YET_COVERED: &[(&str, &str)] = &[
-    ("bsdf_spheres/test_bumpmap_path.xml", "the bumpmap BSDF"),
     ("bsdf_spheres/test_texturedprincipled1_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipled2_path.xml", "the principled BSDF"),
     ("bsdf_spheres/test_texturedprincipledthin_path.xml", "the principledthin BSDF"),

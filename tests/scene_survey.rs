@@ -37,7 +37,6 @@ fn try_load(path: &Path) -> Option<String> {
 
 /// The scenes of `../shared/scenes` raylab refuses, each with what its error says.
 const EXPECTED_FAILURES: &[(&str, &str)] = &[
-    ("bsdf_spheres/test_bumpmap_path.xml", "unsupported bsdf type 'bumpmap'"),
     ("bsdf_spheres/test_texturedprincipled1_path.xml", "unsupported bsdf type 'principled'"),
     ("bsdf_spheres/test_texturedprincipled2_path.xml", "unsupported bsdf type 'principled'"),
     ("bsdf_spheres/test_texturedprincipledthin_path.xml", "unsupported bsdf type 'principledthin'"),

@@ -352,6 +352,37 @@ fn normal_map_and_raw_constant() {
 }
 
 #[test]
+fn bump_map() {
+    let shape = |bsdf: &str| scene(&format!("<shape type=\"sphere\">\n{bsdf}</shape>"));
+    let l = load(&shape(
+        r#"<bsdf type="bumpmap"><float name="scale" value="0.25"/><texture type="rawconstant" name="anything"><float name="value" value="0.5"/></texture>
+        <boolean name="use_shadowing_function" value="false"/><bsdf type="diffuse"/></bsdf>"#,
+    ))
+    .unwrap();
+    let BsdfDesc::BumpMap { texture, scale, flip_invalid_normals, use_shadowing_function, bsdf } =
+        &l.scene.materials[0].bsdf
+    else {
+        panic!("{:?}", l.scene.materials[0].bsdf)
+    };
+    assert_eq!((*scale, *flip_invalid_normals, *use_shadowing_function), (0.25, true, false));
+    assert!(matches!(**bsdf, BsdfDesc::Diffuse { .. }));
+    assert_eq!(l.scene.textures[*texture as usize].eval_mono(glam::Vec2::ZERO), 0.5);
+    let height = r#"<texture type="rawconstant"><float name="value" value="1"/></texture>"#;
+    for (bsdf, want) in [
+        (r#"<bsdf type="bumpmap"><bsdf type="diffuse"/></bsdf>"#.to_string(), "takes one nested texture"),
+        (format!(r#"<bsdf type="bumpmap">{height}{height}<bsdf type="diffuse"/></bsdf>"#), "takes one nested texture"),
+        (format!(r#"<bsdf type="bumpmap">{height}</bsdf>"#), "takes one nested bsdf"),
+        (
+            format!(r#"<bsdf type="bumpmap"><float name="scale" value="inf"/>{height}<bsdf type="diffuse"/></bsdf>"#),
+            "'inf' is not a finite number",
+        ),
+    ] {
+        let e = load(&shape(&bsdf)).unwrap_err();
+        assert!(e.contains("test.xml:3:") && e.contains(want), "{e}");
+    }
+}
+
+#[test]
 fn fov_axes() {
     let v = |deg, axis, w, h| FieldOfView { degrees: deg, axis }.vertical(w, h);
     assert!((v(40.0, FovAxis::Y, 640, 480) - 40.0).abs() < 1e-4);

@@ -486,3 +486,81 @@ const MITSUBA: &[(&str, f32, &[(f32, f32, [f32; 3], f32)])] = &[
         ],
     ),
 ];
+
+/// `eval_1_grad` is the derivative of the bilinear lookup in `(u, v)`, for every wrap mode, of the value (grey)
+/// or the luminance (RGB), and zero for the nearest filter (central differences inside a texel cell, where
+/// the lookup is a quadratic along any line, are exact up to rounding). Through a uv transform it is
+/// Mitsuba's: the texel-space partials taken back through the transform's 2×2 part and then scaled by the
+/// resolution, which is the derivative for square textures (and for transforms that do not mix the axes).
+#[test]
+fn gradients_are_the_derivatives_of_the_lookup() {
+    use image::ImageEncoder as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mut next = uniform(0x2545_f491_4f6c_dd1d);
+    let mut write = |name: &str, w: u32, h: u32, channels: u32| {
+        let bytes: Vec<u8> = (0..w * h * channels).map(|_| (next() * 255.0) as u8).collect();
+        let color = if channels == 1 { image::ExtendedColorType::L8 } else { image::ExtendedColorType::Rgb8 };
+        let p = dir.path().join(name);
+        image::codecs::png::PngEncoder::new(std::fs::File::create(&p).unwrap())
+            .write_image(&bytes, w, h, color)
+            .unwrap();
+        (p, Vec2::new(w as f32, h as f32))
+    };
+    let to_uv = to_uv_from_4x4(Mat4::from_cols_array_2d(&TO_UV_ROWS).transpose());
+    let files = [
+        (write("grey.png", 5, 4, 1), vec![Mat3::IDENTITY]),
+        (write("rgb.png", 3, 6, 3), vec![Mat3::IDENTITY]),
+        (write("square.png", 4, 4, 3), vec![Mat3::IDENTITY, to_uv]),
+    ];
+    let mut checked = 0;
+    let mut next = uniform(0x9e37_79b9_7f4a_7c15);
+    for ((path, res), transforms) in &files {
+        for wrap in [WrapMode::Repeat, WrapMode::Mirror, WrapMode::Clamp] {
+            for &m in transforms {
+                let mut params = BitmapParams::new(path);
+                (params.raw, params.wrap_mode, params.to_uv) = (true, wrap, m);
+                let t = BitmapTexture::load(&params).unwrap();
+                for _ in 0..200 {
+                    let uv = Vec2::new(next() * 1.5 + 0.25, next() * 1.5 + 0.25) * 2.0 - 1.0;
+                    // Skip points near a cell edge, where the central difference would straddle two cells.
+                    let q = apply(m, uv) * *res - 0.5;
+                    let f = q - q.floor();
+                    if f.min_element() < 0.01 || f.max_element() > 0.99 {
+                        continue;
+                    }
+                    let e = 1e-4;
+                    let du = (t.eval_mono(uv + Vec2::X * e) - t.eval_mono(uv - Vec2::X * e)) / (2.0 * e);
+                    let dv = (t.eval_mono(uv + Vec2::Y * e) - t.eval_mono(uv - Vec2::Y * e)) / (2.0 * e);
+                    let g = t.eval_1_grad(uv);
+                    let tol = 0.02 * (1.0 + g.abs().max_element());
+                    assert!(
+                        (g.x - du).abs() < tol && (g.y - dv).abs() < tol,
+                        "{path:?} {wrap:?} at {uv}: {g} against ({du}, {dv})"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        let mut params = BitmapParams::new(path);
+        params.filter_type = FilterType::Nearest;
+        assert_eq!(BitmapTexture::load(&params).unwrap().eval_1_grad(Vec2::new(0.3, 0.6)), Vec2::ZERO);
+    }
+    assert!(checked > 2000, "only {checked} points checked");
+    assert_eq!(Texture::Rgb(Vec3::ONE).eval_1_grad(Vec2::new(0.3, 0.6)), Vec2::ZERO);
+}
+
+/// Uniform numbers in [0, 1) from a xorshift generator.
+fn uniform(seed: u64) -> impl FnMut() -> f32 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// `(M · (u, v, 1)).xy`.
+fn apply(m: Mat3, uv: Vec2) -> Vec2 {
+    (m * glam::Vec3::new(uv.x, uv.y, 1.0)).truncate()
+}

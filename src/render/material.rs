@@ -1,6 +1,6 @@
 //! The material layer between a scene's BSDF descriptions and the local-frame BSDFs of [`crate::bsdf`]:
 //! precomputation once per material, texture lookups per hit, and the composite plugins (`twosided`, `mask`,
-//! `blendbsdf`, `normalmap`, `null`) in Mitsuba 3's semantics.
+//! `blendbsdf`, `normalmap`, `bumpmap`, `null`) in Mitsuba 3's semantics.
 
 use crate::bsdf::{
     Bsdf, BsdfSample, Conductor, Dielectric, Diffuse, Lobes, MicrofacetType, Plastic, PlasticParams, RoughConductor,
@@ -8,7 +8,7 @@ use crate::bsdf::{
 };
 use crate::geometry::Vec3;
 use crate::render::integrator::shading::Frame;
-use crate::scene::{BsdfDesc, FloatParam, MicrofacetKind, SpectrumParam, Texture};
+use crate::scene::{BsdfDesc, FloatParam, Interaction, MicrofacetKind, SpectrumParam, Texture};
 use glam::Vec2;
 
 /// A BSDF ready to be evaluated at any surface point: the description plus what it precomputes.
@@ -50,6 +50,19 @@ pub enum PreparedBsdf {
         /// The nested BSDF.
         inner: Box<PreparedBsdf>,
     },
+    /// `bumpmap`: the nested BSDF in the frame a height texture tilts.
+    BumpMap {
+        /// The height texture.
+        texture: u32,
+        /// Height per unit of the texture's value.
+        scale: f32,
+        /// Mirror normals that face away from `wi`.
+        flip: bool,
+        /// Apply the shadowing function.
+        shadowing: bool,
+        /// The nested BSDF.
+        inner: Box<PreparedBsdf>,
+    },
     /// `null`: invisible; rays pass straight through.
     Null,
 }
@@ -64,6 +77,31 @@ fn tilted_frame(c: Vec3, wi: Vec3, flip: bool) -> Option<Frame> {
     }
     let n = n.try_normalize()?;
     let s = (Vec3::X - n * n.x).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
+    Some(Frame::from_normal_and_tangent(n, s))
+}
+
+/// The frame a bump map tilts, relative to the shading frame (Mitsuba's `bumpmap`, after Blinn, "Simulation of
+/// Wrinkled Surfaces", SIGGRAPH 1978): the surface displaced along its shading normal by the height `h` whose
+/// gradient in `(u, v)` is `grad` has the partials `dp/du + n (∂h/∂u − n · dp/du)` and likewise for `v`, whose
+/// cross product, turned to the geometric normal's side, is the bumped normal; then mirrored as
+/// [`tilted_frame`]'s with `flip`. The tangent is Mitsuba's: its `dp/du` in world coordinates made
+/// perpendicular to the bumped normal in the shading frame's (any tangent makes a valid frame; this one keeps
+/// anisotropic lobes oriented as Mitsuba's). A surface without texture coordinates (no partials) keeps its
+/// frame: there is no parameterisation to differentiate the texture along.
+fn bumped_frame(grad: Vec2, si: &Interaction, shading: &Frame, wi: Vec3, flip: bool) -> Option<Frame> {
+    if si.dpdu == Vec3::ZERO && si.dpdv == Vec3::ZERO {
+        return Some(Frame::from_normal_and_tangent(Vec3::Z, Vec3::X));
+    }
+    // In the shading frame the normal is z, so the displaced partials are the partials with z replaced.
+    let (a, b) = (shading.to_local(si.dpdu), shading.to_local(si.dpdv));
+    let mut n = Vec3::new(a.x, a.y, grad.x).cross(Vec3::new(b.x, b.y, grad.y)).try_normalize()?;
+    if shading.to_local(si.ng).dot(n) < 0.0 {
+        n = -n;
+    }
+    if flip && wi.z * wi.dot(n) <= 0.0 {
+        n = Vec3::new(-n.x, -n.y, n.z);
+    }
+    let s = (si.dpdu - n * n.dot(si.dpdu)).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
     Some(Frame::from_normal_and_tangent(n, s))
 }
 
@@ -263,17 +301,43 @@ impl PreparedBsdf {
                     inner: prep(bsdf),
                 }
             }
+            BsdfDesc::BumpMap { texture, scale, flip_invalid_normals, use_shadowing_function, bsdf } => {
+                PreparedBsdf::BumpMap {
+                    texture: *texture,
+                    scale: *scale,
+                    flip: *flip_invalid_normals,
+                    shadowing: *use_shadowing_function,
+                    inner: prep(bsdf),
+                }
+            }
             BsdfDesc::Null => PreparedBsdf::Null,
             leaf => PreparedBsdf::Leaf(Leaf::new(leaf, textures)),
         }
     }
 
-    /// The BSDF at one surface point (texture coordinates `uv`); a leaf's textures are looked up once here.
+    /// The BSDF at texture coordinates `uv` of a surface whose geometry does not matter (a `bumpmap` there keeps
+    /// the shading frame); a leaf's textures are looked up once here.
     #[inline]
     pub fn at<'a>(&'a self, uv: Vec2, textures: &'a [Texture]) -> SurfaceBsdf<'a> {
+        self.at_point(uv, None, textures)
+    }
+
+    /// The BSDF at surface point `si` with shading frame `frame` (`Frame::of(si)`), for the integrators.
+    #[inline]
+    pub fn at_surface<'a>(&'a self, si: &'a Interaction, frame: &'a Frame, textures: &'a [Texture]) -> SurfaceBsdf<'a> {
+        self.at_point(si.uv, Some((si, frame)), textures)
+    }
+
+    #[inline]
+    fn at_point<'a>(
+        &'a self,
+        uv: Vec2,
+        surface: Option<(&'a Interaction, &'a Frame)>,
+        textures: &'a [Texture],
+    ) -> SurfaceBsdf<'a> {
         match self {
             PreparedBsdf::Leaf(l) => SurfaceBsdf::Leaf(l.at(uv, textures)),
-            _ => SurfaceBsdf::Composite { prepared: self, uv, textures },
+            _ => SurfaceBsdf::Composite { prepared: self, uv, surface, textures },
         }
     }
 }
@@ -289,6 +353,8 @@ pub enum SurfaceBsdf<'a> {
         prepared: &'a PreparedBsdf,
         /// Texture coordinates of the point.
         uv: Vec2,
+        /// The surface and its shading frame, for a `bumpmap` (children see the same, unperturbed, surface).
+        surface: Option<(&'a Interaction, &'a Frame)>,
         /// The scene's textures.
         textures: &'a [Texture],
     },
@@ -300,17 +366,22 @@ fn flip_z(v: Vec3) -> Vec3 {
 }
 
 impl<'a> SurfaceBsdf<'a> {
-    fn child(uv: Vec2, textures: &'a [Texture], p: &'a PreparedBsdf) -> SurfaceBsdf<'a> {
-        p.at(uv, textures)
+    fn child(
+        uv: Vec2,
+        surface: Option<(&'a Interaction, &'a Frame)>,
+        textures: &'a [Texture],
+        p: &'a PreparedBsdf,
+    ) -> SurfaceBsdf<'a> {
+        p.at_point(uv, surface, textures)
     }
 
     /// The lobes it has.
     pub fn lobes(&self) -> Lobes {
-        let (prepared, uv, textures) = match *self {
+        let (prepared, uv, surface, textures) = match *self {
             SurfaceBsdf::Leaf(b) => return b.lobes(),
-            SurfaceBsdf::Composite { prepared, uv, textures } => (prepared, uv, textures),
+            SurfaceBsdf::Composite { prepared, uv, surface, textures } => (prepared, uv, surface, textures),
         };
-        let child = |p| Self::child(uv, textures, p).lobes();
+        let child = |p| Self::child(uv, surface, textures, p).lobes();
         match prepared {
             PreparedBsdf::Leaf(l) => l.at(uv, textures).lobes(),
             PreparedBsdf::TwoSided { front, back } => {
@@ -318,7 +389,7 @@ impl<'a> SurfaceBsdf<'a> {
                 back.as_ref().map_or(f, |b| f | child(b))
             }
             PreparedBsdf::Mask { inner, .. } => child(inner) | Lobes::NULL,
-            PreparedBsdf::NormalMap { inner, .. } => child(inner),
+            PreparedBsdf::NormalMap { inner, .. } | PreparedBsdf::BumpMap { inner, .. } => child(inner),
             PreparedBsdf::Blend { first, second, .. } => child(first) | child(second),
             PreparedBsdf::Null => Lobes::NULL,
         }
@@ -334,8 +405,8 @@ impl<'a> SurfaceBsdf<'a> {
     pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
         match *self {
             SurfaceBsdf::Leaf(b) => b.eval_pdf(wi, wo),
-            SurfaceBsdf::Composite { prepared, uv, textures } => {
-                Self::composite_eval_pdf(prepared, uv, textures, wi, wo)
+            SurfaceBsdf::Composite { prepared, uv, surface, textures } => {
+                Self::composite_eval_pdf(prepared, uv, surface, textures, wi, wo)
             }
         }
     }
@@ -346,11 +417,12 @@ impl<'a> SurfaceBsdf<'a> {
     fn composite_eval_pdf(
         prepared: &'a PreparedBsdf,
         uv: Vec2,
+        surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
         wi: Vec3,
         wo: Vec3,
     ) -> (Vec3, f32) {
-        let child = |p| Self::child(uv, textures, p);
+        let child = |p| Self::child(uv, surface, textures, p);
         match prepared {
             PreparedBsdf::Leaf(l) => l.at(uv, textures).eval_pdf(wi, wo),
             PreparedBsdf::TwoSided { front, back } => match back {
@@ -378,14 +450,13 @@ impl<'a> SurfaceBsdf<'a> {
                 let Some(f) = tilted_frame(spectrum_of(*normalmap, uv, textures), wi, *flip) else {
                     return (Vec3::ZERO, 0.0);
                 };
-                let tilted_wo = f.to_local(wo);
-                // Both frames must see `wo` on the same side (a NaN product counts as not).
-                let sides = wo.z * tilted_wo.z;
-                if sides.is_nan() || sides <= 0.0 {
+                Self::tilted_eval_pdf(child(inner), &f, *shadowing, wi, wo)
+            }
+            PreparedBsdf::BumpMap { texture, scale, flip, shadowing, inner } => {
+                let Some(f) = Self::bump_frame(*texture, *scale, *flip, uv, surface, textures, wi) else {
                     return (Vec3::ZERO, 0.0);
-                }
-                let (v, p) = child(inner).eval_pdf(f.to_local(wi), tilted_wo);
-                (if *shadowing { v * terminator_shadowing(f.normal(), wo) } else { v }, p)
+                };
+                Self::tilted_eval_pdf(child(inner), &f, *shadowing, wi, wo)
             }
             PreparedBsdf::Null => (Vec3::ZERO, 0.0),
         }
@@ -396,8 +467,8 @@ impl<'a> SurfaceBsdf<'a> {
     pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
         match *self {
             SurfaceBsdf::Leaf(b) => b.sample(wi, u1, u2),
-            SurfaceBsdf::Composite { prepared, uv, textures } => {
-                Self::composite_sample(prepared, uv, textures, wi, u1, u2)
+            SurfaceBsdf::Composite { prepared, uv, surface, textures } => {
+                Self::composite_sample(prepared, uv, surface, textures, wi, u1, u2)
             }
         }
     }
@@ -407,12 +478,13 @@ impl<'a> SurfaceBsdf<'a> {
     fn composite_sample(
         prepared: &'a PreparedBsdf,
         uv: Vec2,
+        surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
         wi: Vec3,
         u1: f32,
         u2: Vec2,
     ) -> Option<BsdfSample> {
-        let child = |p| Self::child(uv, textures, p);
+        let child = |p| Self::child(uv, surface, textures, p);
         match prepared {
             PreparedBsdf::Leaf(l) => l.at(uv, textures).sample(wi, u1, u2),
             PreparedBsdf::TwoSided { front, back } => match back {
@@ -465,22 +537,70 @@ impl<'a> SurfaceBsdf<'a> {
             }
             PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
                 let f = tilted_frame(spectrum_of(*normalmap, uv, textures), wi, *flip)?;
-                let mut s = child(inner).sample(f.to_local(wi), u1, u2)?;
-                let wo = f.to_world(s.wo);
-                let sides = s.wo.z * wo.z;
-                if s.weight == Vec3::ZERO || sides.is_nan() || sides <= 0.0 {
-                    return None;
-                }
-                s.wo = wo;
-                if *shadowing {
-                    s.weight *= terminator_shadowing(f.normal(), wo);
-                }
-                Some(s)
+                Self::tilted_sample(child(inner), &f, *shadowing, wi, u1, u2)
+            }
+            PreparedBsdf::BumpMap { texture, scale, flip, shadowing, inner } => {
+                let f = Self::bump_frame(*texture, *scale, *flip, uv, surface, textures, wi)?;
+                Self::tilted_sample(child(inner), &f, *shadowing, wi, u1, u2)
             }
             PreparedBsdf::Null => {
                 Some(BsdfSample { wo: -wi, pdf: 1.0, eta: 1.0, lobe: Lobes::NULL, weight: Vec3::ONE })
             }
         }
+    }
+}
+
+impl<'a> SurfaceBsdf<'a> {
+    /// The frame of a `bumpmap` at `uv`: its texture's gradient scaled by `scale`, on the surface (the shading
+    /// frame kept where the surface is not known).
+    fn bump_frame(
+        texture: u32,
+        scale: f32,
+        flip: bool,
+        uv: Vec2,
+        surface: Option<(&'a Interaction, &'a Frame)>,
+        textures: &'a [Texture],
+        wi: Vec3,
+    ) -> Option<Frame> {
+        let Some((si, shading)) = surface else { return Some(Frame::from_normal_and_tangent(Vec3::Z, Vec3::X)) };
+        let grad = textures.get(texture as usize).map_or(Vec2::ZERO, |t| t.eval_1_grad(uv)) * scale;
+        bumped_frame(grad, si, shading, wi, flip)
+    }
+
+    /// The value and density of `inner` in the tilted frame `f` of a `normalmap` or `bumpmap`, with the
+    /// shadowing term: zero where the two frames see `wo` on different sides (a NaN product counts as
+    /// different).
+    fn tilted_eval_pdf(inner: SurfaceBsdf<'a>, f: &Frame, shadowing: bool, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
+        let tilted_wo = f.to_local(wo);
+        let sides = wo.z * tilted_wo.z;
+        if sides.is_nan() || sides <= 0.0 {
+            return (Vec3::ZERO, 0.0);
+        }
+        let (v, p) = inner.eval_pdf(f.to_local(wi), tilted_wo);
+        (if shadowing { v * terminator_shadowing(f.normal(), wo) } else { v }, p)
+    }
+
+    /// A sample of `inner` in the tilted frame `f`, taken back to the shading frame; none where the frames see
+    /// it on different sides.
+    fn tilted_sample(
+        inner: SurfaceBsdf<'a>,
+        f: &Frame,
+        shadowing: bool,
+        wi: Vec3,
+        u1: f32,
+        u2: Vec2,
+    ) -> Option<BsdfSample> {
+        let mut s = inner.sample(f.to_local(wi), u1, u2)?;
+        let wo = f.to_world(s.wo);
+        let sides = s.wo.z * wo.z;
+        if s.weight == Vec3::ZERO || sides.is_nan() || sides <= 0.0 {
+            return None;
+        }
+        s.wo = wo;
+        if shadowing {
+            s.weight *= terminator_shadowing(f.normal(), wo);
+        }
+        Some(s)
     }
 }
 

@@ -73,8 +73,14 @@ pub struct Interaction {
     pub ns: Vec3,
     /// Texture coordinates.
     pub uv: Vec2,
-    /// Derivative of the position along `u` (a tangent, for anisotropic BSDFs); zero when unknown.
+    /// Derivative of the position along `u` (a tangent, for anisotropic BSDFs), as Mitsuba 3 defines it (for a
+    /// sphere of radius `r`, `2πr` times the unit azimuthal tangent); zero when the surface has no texture
+    /// coordinates.
     pub dpdu: Vec3,
+    /// Derivative of the position along `v`, alike (a sphere's `πr` times the unit polar tangent, towards the
+    /// local −z pole); zero when the surface has no texture coordinates. With `dpdu`, what a bump map
+    /// differentiates its texture along.
+    pub dpdv: Vec3,
     /// Material index.
     pub material: u32,
     /// The light this surface is, or [`crate::light::NO_LIGHT`].
@@ -267,13 +273,19 @@ impl Geometry {
             let u =
                 if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi } * (0.5 * std::f32::consts::FRAC_1_PI);
             let v = l.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI;
-            let tangent = Vec3::new(-l.y, l.x, 0.0);
+            // Mitsuba's partials: dp/du = 2π·(−y, x, 0) and dp/dv = π·(z cos φ, z sin φ, −sin θ) on the unit
+            // sphere (dp/dv = π·(1, 0, 0) at the poles), scaled by the radius and turned to the world.
+            let rd = (l.x * l.x + l.y * l.y).sqrt();
+            let polar = if rd > 0.0 { Vec3::new(l.z * l.x / rd, l.z * l.y / rd, -rd) } else { Vec3::X };
+            let to_world = |t: Vec3| frame.map_or(t, |m| m.inverse().mul_vec3a(t));
+            let tangent = Vec3::new(-l.y, l.x, 0.0) * (2.0 * std::f32::consts::PI * s.radius);
             return Interaction {
                 p: s.center + n * s.radius,
                 ng: n,
                 ns: n,
                 uv: Vec2::new(u, v),
-                dpdu: frame.map_or(tangent, |m| m.inverse().mul_vec3a(tangent)),
+                dpdu: to_world(tangent),
+                dpdv: to_world(polar * (std::f32::consts::PI * s.radius)),
                 material: self.sphere_materials[i],
                 light: self.sphere_lights.get(i).copied().unwrap_or(crate::light::NO_LIGHT),
                 primitive: hit.prim,
@@ -295,18 +307,24 @@ impl Geometry {
         };
         let ns = mesh.shading_normal(face as usize, b1, b2).unwrap_or(ng);
         let (e1, e2) = (tri.v[1] - tri.v[0], tri.v[2] - tri.v[0]);
-        let (uv, dpdu) = match &mesh.uvs {
+        let (uv, dpdu, dpdv) = match &mesh.uvs {
             Some(uvs) => {
                 let [a, b, c] = mesh.indices[face as usize];
                 let (ta, tb, tc) = (uvs[a as usize], uvs[b as usize], uvs[c as usize]);
                 let uv = ta * b0 + tb * b1 + tc * b2;
-                // dp/du from the triangle's uv parameterisation (pbrt-v4, Triangle::InteractionFromIntersection).
+                // dp/du and dp/dv from the triangle's uv parameterisation (pbrt-v4,
+                // Triangle::InteractionFromIntersection; Mitsuba's mesh alike).
                 let (d1, d2) = (tb - ta, tc - ta);
                 let det = d1.x * d2.y - d1.y * d2.x;
-                let dpdu = if det.abs() > 1e-20 { (e1 * d2.y - e2 * d1.y) / det } else { Vec3::ZERO };
-                (uv, if dpdu.is_finite() { dpdu } else { Vec3::ZERO })
+                let (dpdu, dpdv) = if det.abs() > 1e-20 {
+                    ((e1 * d2.y - e2 * d1.y) / det, (e2 * d1.x - e1 * d2.x) / det)
+                } else {
+                    (Vec3::ZERO, Vec3::ZERO)
+                };
+                let finite = |v: Vec3| if v.is_finite() { v } else { Vec3::ZERO };
+                (uv, finite(dpdu), finite(dpdv))
             }
-            None => (Vec2::new(b1, b2), Vec3::ZERO),
+            None => (Vec2::new(b1, b2), Vec3::ZERO, Vec3::ZERO),
         };
         Interaction {
             p,
@@ -314,6 +332,7 @@ impl Geometry {
             ns,
             uv,
             dpdu,
+            dpdv,
             material: self.mesh_materials[mesh_index as usize],
             light: self.mesh_lights.get(mesh_index as usize).copied().unwrap_or(crate::light::NO_LIGHT),
             primitive: hit.prim,

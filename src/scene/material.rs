@@ -198,6 +198,19 @@ pub enum BsdfDesc {
         /// The BSDF in the tilted frame.
         bsdf: Box<BsdfDesc>,
     },
+    /// `bumpmap`: `bsdf` in a shading frame tilted by a height texture (Mitsuba's plugin).
+    BumpMap {
+        /// The texture whose value, times `scale`, displaces the surface along its shading normal.
+        texture: u32,
+        /// Mitsuba's `scale` (default 1): the height per unit of the texture's value.
+        scale: f32,
+        /// Mitsuba's `flip_invalid_normals` (default true), as for `normalmap`.
+        flip_invalid_normals: bool,
+        /// Mitsuba's `use_shadowing_function` (default true), as for `normalmap`.
+        use_shadowing_function: bool,
+        /// The BSDF in the tilted frame.
+        bsdf: Box<BsdfDesc>,
+    },
     /// `null`: an invisible surface (only its emission, if any, is seen).
     Null,
 }
@@ -218,6 +231,7 @@ impl BsdfDesc {
             BsdfDesc::Mask { .. } => "mask",
             BsdfDesc::Blend { .. } => "blendbsdf",
             BsdfDesc::NormalMap { .. } => "normalmap",
+            BsdfDesc::BumpMap { .. } => "bumpmap",
             BsdfDesc::Null => "null",
         }
     }

@@ -246,7 +246,9 @@ fn bsdf_view(b: &BsdfDesc, tm: &dyn Fn(u32) -> Vec3) -> PhongMaterial {
             )
         }
         BsdfDesc::TwoSided { front, .. } => bsdf_view(front, tm),
-        BsdfDesc::Mask { bsdf, .. } | BsdfDesc::NormalMap { bsdf, .. } => bsdf_view(bsdf, tm),
+        BsdfDesc::Mask { bsdf, .. } | BsdfDesc::NormalMap { bsdf, .. } | BsdfDesc::BumpMap { bsdf, .. } => {
+            bsdf_view(bsdf, tm)
+        }
         BsdfDesc::Blend { weight, first, second } => {
             let w = float_constant(weight, tm);
             let (a, b) = (bsdf_view(first, tm), bsdf_view(second, tm));

@@ -372,6 +372,40 @@ impl BitmapTexture {
         if self.data.channels == 1 { c.x } else { luminance(c) }
     }
 
+    /// The gradient of [`BitmapTexture::eval_mono`] with respect to `(u, v)`, as Mitsuba's `eval_1_grad`: the
+    /// derivative of the bilinear interpolation at `uv` (zero almost everywhere for `nearest`), taken through
+    /// the uv transform (its 2×2 part, transposed) and then scaled by the resolution to uv units. That order is
+    /// Mitsuba's; it is the exact derivative for square textures and for transforms that do not mix the axes,
+    /// and is kept as it is elsewhere so that bump-mapped renders match Mitsuba's.
+    pub fn eval_1_grad(&self, uv: Vec2) -> Vec2 {
+        if self.filter == FilterType::Nearest {
+            return Vec2::ZERO;
+        }
+        let m = self.to_uv();
+        let uv = apply_to_uv(&m, uv);
+        let d = &*self.data;
+        let (w, h) = (d.width as i64, d.height as i64);
+        let px = uv.x.mul_add(d.width as f32, -0.5);
+        let py = uv.y.mul_add(d.height as f32, -0.5);
+        let (fx, fy) = (px.floor(), py.floor());
+        let (ix, iy) = (fx as i64, fy as i64);
+        let (wx1, wy1) = (px - fx, py - fy);
+        let (wx0, wy0) = (1.0 - wx1, 1.0 - wy1);
+        let (x0, x1) = (self.wrap.wrap(ix, w), self.wrap.wrap(ix.saturating_add(1), w));
+        let (y0, y1) = (self.wrap.wrap(iy, h), self.wrap.wrap(iy.saturating_add(1), h));
+        let value = |x: usize, y: usize| {
+            let c = d.rgb_at(y * d.width + x);
+            if d.channels == 1 { c.x } else { luminance(c) }
+        };
+        let (f00, f10, f01, f11) = (value(x0, y0), value(x1, y0), value(x0, y1), value(x1, y1));
+        // Partials with respect to the texel coordinates, then to u and v (Mitsuba's order of operations).
+        let dx = wy0.mul_add(f10 - f00, wy1 * (f11 - f01));
+        let dy = wx0.mul_add(f01 - f00, wx1 * (f11 - f10));
+        let du = m.x_axis.x * dx + m.x_axis.y * dy;
+        let dv = m.y_axis.x * dx + m.y_axis.y * dy;
+        Vec2::new(d.width as f32 * du, d.height as f32 * dv)
+    }
+
     #[inline]
     fn nearest(&self, uv: Vec2) -> Vec3 {
         let d = &*self.data;

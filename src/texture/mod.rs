@@ -64,6 +64,16 @@ impl Texture {
         }
     }
 
+    /// The gradient of [`Texture::eval_mono`] with respect to `(u, v)`, as Mitsuba's `eval_1_grad`: a bitmap's
+    /// (see [`BitmapTexture::eval_1_grad`]); zero for constants, and for a checkerboard, whose value is
+    /// constant almost everywhere (Mitsuba defines the gradient for bitmaps only).
+    pub fn eval_1_grad(&self, uv: Vec2) -> Vec2 {
+        match self {
+            Self::Bitmap(b) => b.eval_1_grad(uv),
+            Self::Rgb(_) | Self::Uniform(_) | Self::Checkerboard(_) => Vec2::ZERO,
+        }
+    }
+
     /// The texture's mean over the unit uv square, as Mitsuba's `mean()`: luminance for RGB bitmaps, the
     /// channel mean for constant colours.
     pub fn mean(&self) -> f32 {

@@ -61,8 +61,8 @@ impl Integrator for DirectIntegrator {
         if !self.hide_emitters && si.light != NO_LIGHT {
             result += emitted(scene, &si, -dir);
         }
-        let bsdf = scene.bsdfs[si.material as usize].at(si.uv, &scene.textures);
         let frame = Frame::of(&si);
+        let bsdf = scene.bsdfs[si.material as usize].at_surface(&si, &frame, &scene.textures);
         let wi = frame.to_local(-dir);
         let total = (self.emitter_samples + self.bsdf_samples) as f32;
         let (frac_light, frac_bsdf) = (self.emitter_samples as f32 / total, self.bsdf_samples as f32 / total);

@@ -104,8 +104,8 @@ impl Integrator for PathIntegrator {
                 valid |= si.light != NO_LIGHT && !self.hide_emitters;
                 break;
             }
-            let bsdf = scene.bsdfs[si.material as usize].at(si.uv, &scene.textures);
             let frame = Frame::of(&si);
+            let bsdf = scene.bsdfs[si.material as usize].at_surface(&si, &frame, &scene.textures);
             let wi = frame.to_local(-dir);
             if bsdf.lobes().intersects(Lobes::SMOOTH) && !lights.is_empty() {
                 let u = sampler.next_2d();

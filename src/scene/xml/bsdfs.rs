@@ -128,6 +128,7 @@ impl Builder<'_> {
             "plastic" | "roughplastic" => self.plastic(&mut p, ty == "roughplastic")?,
             "twosided" | "mask" | "blendbsdf" => self.composite(&mut p, ty, depth)?,
             "normalmap" => self.normal_map(&mut p, depth)?,
+            "bumpmap" => self.bump_map(&mut p, depth)?,
             "null" => BsdfDesc::Null,
             _ => {
                 let ty = crate::text::quote(ty);
@@ -269,6 +270,23 @@ impl Builder<'_> {
         let [b] = inner.as_slice() else { return Err(node.error("normalmap takes one nested bsdf")) };
         let bsdf = Box::new(self.bsdf(b.node, depth + 1)?);
         Ok(BsdfDesc::NormalMap { normalmap, flip_invalid_normals, use_shadowing_function, bsdf })
+    }
+
+    /// `bumpmap`: one nested bsdf, read at `depth + 1`, and one texture of any name (Mitsuba requires both).
+    fn bump_map(&mut self, p: &mut Props, depth: u32) -> Result<BsdfDesc, LoadError> {
+        let node = p.owner();
+        let textures = p.objects("texture");
+        let [t] = textures.as_slice() else { return Err(node.error("bumpmap takes one nested texture")) };
+        let Some(texture) = self.texture(*t, "bumpmap texture")? else {
+            return Err(node.error("bumpmap takes one nested texture"));
+        };
+        let scale = p.float("scale")?.unwrap_or(1.0);
+        let flip_invalid_normals = p.bool("flip_invalid_normals")?.unwrap_or(true);
+        let use_shadowing_function = p.bool("use_shadowing_function")?.unwrap_or(true);
+        let inner = p.objects("bsdf");
+        let [b] = inner.as_slice() else { return Err(node.error("bumpmap takes one nested bsdf")) };
+        let bsdf = Box::new(self.bsdf(b.node, depth + 1)?);
+        Ok(BsdfDesc::BumpMap { texture, scale, flip_invalid_normals, use_shadowing_function, bsdf })
     }
 
     /// The index of the material for bsdf node `bsdf` (None: Mitsuba's default diffuse 0.5) emitting

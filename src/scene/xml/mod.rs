@@ -92,6 +92,7 @@
 //!   `specular_reflectance`, `int_ior` default polypropylene, `ext_ior`, `nonlinear`; rough: `distribution`,
 //!   `alpha`, `sample_visible`), `twosided` (one or two nested), `mask` (`opacity`), `blendbsdf` (`weight`, two
 //!   nested), `normalmap` (a `normalmap` texture, `flip_invalid_normals`, `use_shadowing_function`, one nested),
+//!   `bumpmap` (one texture of any name, `scale`, `flip_invalid_normals`, `use_shadowing_function`, one nested),
 //!   `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
 //!   (float, Phong `k_s`) and `raylab_shininess` (float, Phong exponent).
 //! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`), `checkerboard`
