@@ -35,14 +35,13 @@ const COVERED: &[(&str, &str)] = &[
         "bsdf_spheres/refs/test_normalmap_identity_roughconductor",
     ),
     ("bsdf_spheres/test_bumpmap_path.xml", "bsdf_spheres/refs/test_bumpmap"),
+    ("bsdf_spheres/test_texturedprincipled1_path.xml", "bsdf_spheres/refs/test_texturedprincipled1"),
+    ("bsdf_spheres/test_texturedprincipled2_path.xml", "bsdf_spheres/refs/test_texturedprincipled2"),
+    ("bsdf_spheres/test_texturedprincipledthin_path.xml", "bsdf_spheres/refs/test_texturedprincipledthin"),
 ];
 
 /// The scenes that need features of later work, and which.
-pub const NOT_YET_COVERED: &[(&str, &str)] = &[
-    ("bsdf_spheres/test_texturedprincipled1_path.xml", "the principled BSDF"),
-    ("bsdf_spheres/test_texturedprincipled2_path.xml", "the principled BSDF"),
-    ("bsdf_spheres/test_texturedprincipledthin_path.xml", "the principledthin BSDF"),
-];
+pub const NOT_YET_COVERED: &[(&str, &str)] = &[];
 
 /// Renders `scene` with `spp` samples per pixel (its `$spp`) and returns the z-test's verdict as a message.
 fn render_and_compare(scene: &Path, reference: &Path, spp: Option<u32>, size: Option<u32>) -> Result<String, String> {

@@ -36,11 +36,7 @@ fn try_load(path: &Path) -> Option<String> {
 }
 
 /// The scenes of `../shared/scenes` raylab refuses, each with what its error says.
-const EXPECTED_FAILURES: &[(&str, &str)] = &[
-    ("bsdf_spheres/test_texturedprincipled1_path.xml", "unsupported bsdf type 'principled'"),
-    ("bsdf_spheres/test_texturedprincipled2_path.xml", "unsupported bsdf type 'principled'"),
-    ("bsdf_spheres/test_texturedprincipledthin_path.xml", "unsupported bsdf type 'principledthin'"),
-];
+const EXPECTED_FAILURES: &[(&str, &str)] = &[];
 
 #[test]
 fn shared_scenes_load_or_fail_clearly() {

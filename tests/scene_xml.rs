@@ -8,7 +8,7 @@ use raylab::geometry::Vec3;
 use raylab::render::{self, Image, PhongIntegrator, RenderOptions};
 use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::xml::{FieldOfView, FovAxis, LoadOptions, LoadedScene, load_scene, load_scene_str};
-use raylab::scene::{BsdfDesc, Defines, IntegratorDesc, Projection, RenderScene, Scene};
+use raylab::scene::{BsdfDesc, Defines, FloatParam, IntegratorDesc, Projection, RenderScene, Scene};
 use std::path::{Path, PathBuf};
 
 fn opts() -> LoadOptions {
@@ -383,6 +383,53 @@ fn bump_map() {
 }
 
 #[test]
+fn principled_parameters() {
+    let shape = |bsdf: &str| scene(&format!("<shape type=\"sphere\">\n{bsdf}</shape>"));
+    let principled = |l: &LoadedScene| match &l.scene.materials[0].bsdf {
+        BsdfDesc::Principled(d) => (**d).clone(),
+        other => panic!("{other:?}"),
+    };
+    // Mitsuba's defaults: specular 0.5 gives eta 2 / (1 − √0.04) − 1 = 1.5.
+    let d = principled(&load(&shape(r#"<bsdf type="principled"/>"#)).unwrap());
+    assert!((d.eta - 1.5).abs() < 1e-6 && !d.has_spec_trans, "{d:?}");
+    assert_eq!((d.roughness, d.metallic, d.diffuse_rate), (FloatParam::Constant(0.5), FloatParam::Constant(0.0), 1.0));
+    // Transmission given: an eta of 1 becomes 1.001; a spec_trans of the number 0 does not count as given.
+    let d = principled(
+        &load(&shape(
+            r#"<bsdf type="principled"><float name="eta" value="1"/><float name="spec_trans" value="0.5"/></bsdf>"#,
+        ))
+        .unwrap(),
+    );
+    assert_eq!((d.eta, d.has_spec_trans), (1.001, true));
+    let d =
+        principled(&load(&shape(r#"<bsdf type="principled"><float name="spec_trans" value="0"/></bsdf>"#)).unwrap());
+    assert!(!d.has_spec_trans);
+    let d = principled(
+        &load(&shape(
+            r#"<bsdf type="principled"><texture type="checkerboard" name="metallic"/><rgb name="base_color" value="0.2, 0.3, 0.4"/></bsdf>"#,
+        ))
+        .unwrap(),
+    );
+    assert!(matches!(d.metallic, FloatParam::Texture(_)), "{d:?}");
+    for (bsdf, want) in [
+        (
+            r#"<bsdf type="principled"><float name="eta" value="1.4"/><float name="specular" value="0.3"/></bsdf>"#,
+            "eta or specular, not both",
+        ),
+        (r#"<bsdf type="principled"><float name="eta" value="-1"/></bsdf>"#, "must be positive"),
+        (r#"<bsdf type="principled"><float name="specular" value="20"/></bsdf>"#, "must be in [0, 12.5)"),
+        (
+            r#"<bsdf type="principled"><float name="clearcoat_sampling_rate" value="-1"/></bsdf>"#,
+            "must not be negative",
+        ),
+        (r#"<bsdf type="principled"><float name="shininess" value="3"/></bsdf>"#, "unused property 'shininess'"),
+    ] {
+        let e = load(&shape(bsdf)).unwrap_err();
+        assert!(e.contains("test.xml:3:") && e.contains(want), "{e}");
+    }
+}
+
+#[test]
 fn fov_axes() {
     let v = |deg, axis, w, h| FieldOfView { degrees: deg, axis }.vertical(w, h);
     assert!((v(40.0, FovAxis::Y, 640, 480) - 40.0).abs() < 1e-4);
@@ -528,7 +575,7 @@ fn lenient_warns_and_renders_what_it_can() {
     let text = scene(
         r#"<shape type="torus"/>
     <shape type="sphere"><float name="bogus" value="1"/>
-      <bsdf type="principled"/></shape>
+      <bsdf type="measured"/></shape>
     <emitter type="projector"/>
     <shape type="obj"><string name="filename" value="missing.obj"/></shape>"#,
     );

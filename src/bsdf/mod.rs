@@ -22,6 +22,8 @@
 //! | `roughdielectric` | [`RoughDielectric`] | as `dielectric` |
 //! | `plastic` | [`Plastic`] | [`PlasticParams`] (borrowed) |
 //! | `roughplastic` | [`RoughPlastic`] | [`RoughPlasticParams`] (borrowed; its tables take milliseconds) |
+//! | `principled` | [`Principled`] | `eta` (from `eta` or `specular`) |
+//! | `principledthin` | [`PrincipledThin`] | — |
 //!
 //! Radiance transport only: refraction scales radiance by `1/η²` as Mitsuba's `TransportMode::Radiance`.
 //! Where these differ from Mitsuba 3 the file of the BSDF says so and why.
@@ -33,6 +35,8 @@ mod diffuse;
 pub mod fresnel;
 pub mod microfacet;
 mod plastic;
+mod principled;
+mod principled_thin;
 mod roughconductor;
 mod roughdielectric;
 mod roughplastic;
@@ -45,6 +49,8 @@ pub use diffuse::Diffuse;
 pub use fresnel::{DEFAULT_GLASS_ETA, DEFAULT_PLASTIC_ETA, dielectric_ior};
 pub use microfacet::{Microfacet, MicrofacetType};
 pub use plastic::{Plastic, PlasticParams, specular_sampling_weight};
+pub use principled::Principled;
+pub use principled_thin::PrincipledThin;
 pub use roughconductor::RoughConductor;
 pub use roughdielectric::RoughDielectric;
 pub use roughplastic::{RoughPlastic, RoughPlasticParams, TRANSMITTANCE_RES};
@@ -142,6 +148,10 @@ pub enum Bsdf<'a> {
     Plastic(Plastic<'a>),
     /// A rough coating over a diffuse base.
     RoughPlastic(RoughPlastic<'a>),
+    /// Disney's principled BSDF.
+    Principled(Principled),
+    /// Its thin-sheet variant.
+    PrincipledThin(PrincipledThin),
 }
 
 /// Calls `$call` on whichever BSDF `$self` holds.
@@ -156,6 +166,8 @@ macro_rules! dispatch {
             Bsdf::RoughDielectric($b) => $call,
             Bsdf::Plastic($b) => $call,
             Bsdf::RoughPlastic($b) => $call,
+            Bsdf::Principled($b) => $call,
+            Bsdf::PrincipledThin($b) => $call,
         }
     };
 }

@@ -3,8 +3,8 @@
 //! `blendbsdf`, `normalmap`, `bumpmap`, `null`) in Mitsuba 3's semantics.
 
 use crate::bsdf::{
-    Bsdf, BsdfSample, Conductor, Dielectric, Diffuse, Lobes, MicrofacetType, Plastic, PlasticParams, RoughConductor,
-    RoughDielectric, RoughPlastic, RoughPlasticParams, ThinDielectric,
+    Bsdf, BsdfSample, Conductor, Dielectric, Diffuse, Lobes, MicrofacetType, Plastic, PlasticParams, Principled,
+    PrincipledThin, RoughConductor, RoughDielectric, RoughPlastic, RoughPlasticParams, ThinDielectric,
 };
 use crate::geometry::Vec3;
 use crate::render::integrator::shading::Frame;
@@ -274,6 +274,45 @@ impl Leaf {
                     (None, Some(p)) => Bsdf::RoughPlastic(RoughPlastic::new(p, d, s)),
                     (None, None) => Bsdf::Diffuse(Diffuse { reflectance: d }),
                 }
+            }
+            BsdfDesc::Principled(d) => {
+                let f = |p: &FloatParam| scalar(p, uv, textures);
+                Bsdf::Principled(Principled {
+                    base_color: sp(&d.base_color),
+                    roughness: f(&d.roughness),
+                    anisotropic: f(&d.anisotropic),
+                    spec_trans: f(&d.spec_trans),
+                    has_spec_trans: d.has_spec_trans,
+                    sheen: f(&d.sheen),
+                    sheen_tint: f(&d.sheen_tint),
+                    flatness: f(&d.flatness),
+                    spec_tint: f(&d.spec_tint),
+                    metallic: f(&d.metallic),
+                    clearcoat: f(&d.clearcoat),
+                    clearcoat_gloss: f(&d.clearcoat_gloss),
+                    eta: d.eta,
+                    specular_rate: d.specular_rate,
+                    clearcoat_rate: d.clearcoat_rate,
+                    diffuse_rate: d.diffuse_rate,
+                })
+            }
+            BsdfDesc::PrincipledThin(d) => {
+                let f = |p: &FloatParam| scalar(p, uv, textures);
+                Bsdf::PrincipledThin(PrincipledThin {
+                    base_color: sp(&d.base_color),
+                    roughness: f(&d.roughness),
+                    anisotropic: f(&d.anisotropic),
+                    spec_trans: f(&d.spec_trans),
+                    has_spec_trans: d.has_spec_trans,
+                    diff_trans: if d.has_diff_trans { f(&d.diff_trans) / 2.0 } else { 0.0 },
+                    has_diff_trans: d.has_diff_trans,
+                    eta: f(&d.eta),
+                    spec_tint: f(&d.spec_tint),
+                    sheen: f(&d.sheen),
+                    sheen_tint: f(&d.sheen_tint),
+                    flatness: f(&d.flatness),
+                    rates: d.rates,
+                })
             }
             // Composites are never leaves (see PreparedBsdf::new).
             _ => Bsdf::Diffuse(Diffuse { reflectance: Vec3::ZERO }),

@@ -198,6 +198,10 @@ pub enum BsdfDesc {
         /// The BSDF in the tilted frame.
         bsdf: Box<BsdfDesc>,
     },
+    /// `principled`: Disney's principled BSDF (Mitsuba's plugin; see [`crate::bsdf::Principled`]).
+    Principled(Box<PrincipledDesc>),
+    /// `principledthin`: its thin-sheet variant (Mitsuba's plugin; see [`crate::bsdf::PrincipledThin`]).
+    PrincipledThin(Box<PrincipledThinDesc>),
     /// `bumpmap`: `bsdf` in a shading frame tilted by a height texture (Mitsuba's plugin).
     BumpMap {
         /// The texture whose value, times `scale`, displaces the surface along its shading normal.
@@ -213,6 +217,76 @@ pub enum BsdfDesc {
     },
     /// `null`: an invisible surface (only its emission, if any, is seen).
     Null,
+}
+
+/// The parameters of a `principled` BSDF, in Mitsuba's names and defaults (see [`crate::bsdf::Principled`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrincipledDesc {
+    /// `base_color` (default 0.5).
+    pub base_color: SpectrumParam,
+    /// `roughness` (default 0.5).
+    pub roughness: FloatParam,
+    /// `anisotropic` (default 0).
+    pub anisotropic: FloatParam,
+    /// `spec_trans` (default 0).
+    pub spec_trans: FloatParam,
+    /// Whether `spec_trans` was given (other than as the number 0), Mitsuba's `has_spec_trans`.
+    pub has_spec_trans: bool,
+    /// `sheen` (default 0).
+    pub sheen: FloatParam,
+    /// `sheen_tint` (default 0).
+    pub sheen_tint: FloatParam,
+    /// `flatness` (default 0).
+    pub flatness: FloatParam,
+    /// `spec_tint` (default 0).
+    pub spec_tint: FloatParam,
+    /// `metallic` (default 0).
+    pub metallic: FloatParam,
+    /// `clearcoat` (default 0).
+    pub clearcoat: FloatParam,
+    /// `clearcoat_gloss` (default 0).
+    pub clearcoat_gloss: FloatParam,
+    /// The relative index of refraction, from `eta` or `specular`.
+    pub eta: f32,
+    /// `main_specular_sampling_rate` (default 1).
+    pub specular_rate: f32,
+    /// `clearcoat_sampling_rate` (default 1).
+    pub clearcoat_rate: f32,
+    /// `diffuse_reflectance_sampling_rate` (default 1).
+    pub diffuse_rate: f32,
+}
+
+/// The parameters of a `principledthin` BSDF, in Mitsuba's names and defaults (see
+/// [`crate::bsdf::PrincipledThin`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrincipledThinDesc {
+    /// `base_color` (default 0.5).
+    pub base_color: SpectrumParam,
+    /// `roughness` (default 0.5).
+    pub roughness: FloatParam,
+    /// `anisotropic` (default 0).
+    pub anisotropic: FloatParam,
+    /// `spec_trans` (default 0).
+    pub spec_trans: FloatParam,
+    /// Whether `spec_trans` was given (other than as the number 0).
+    pub has_spec_trans: bool,
+    /// `diff_trans` (default 0; 0 to 2).
+    pub diff_trans: FloatParam,
+    /// Whether `diff_trans` was given (other than as the number 0).
+    pub has_diff_trans: bool,
+    /// `eta` (default 1.5).
+    pub eta: FloatParam,
+    /// `spec_tint` (default 0).
+    pub spec_tint: FloatParam,
+    /// `sheen` (default 0).
+    pub sheen: FloatParam,
+    /// `sheen_tint` (default 0).
+    pub sheen_tint: FloatParam,
+    /// `flatness` (default 0).
+    pub flatness: FloatParam,
+    /// The sampling rates of specular reflection, specular transmission, diffuse reflection and diffuse
+    /// transmission (default 1 each).
+    pub rates: [f32; 4],
 }
 
 impl BsdfDesc {
@@ -232,6 +306,8 @@ impl BsdfDesc {
             BsdfDesc::Blend { .. } => "blendbsdf",
             BsdfDesc::NormalMap { .. } => "normalmap",
             BsdfDesc::BumpMap { .. } => "bumpmap",
+            BsdfDesc::Principled(_) => "principled",
+            BsdfDesc::PrincipledThin(_) => "principledthin",
             BsdfDesc::Null => "null",
         }
     }

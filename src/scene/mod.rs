@@ -23,7 +23,9 @@ pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
 pub use geometry_set::{Geometry, Interaction, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint};
 pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
-pub use material::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
+pub use material::{
+    BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
+};
 pub use render_scene::{RenderScene, build_accel};
 pub use sensor::{CameraDesc, FilterDesc, Projection, SamplerKind};
 

@@ -245,6 +245,33 @@ fn bsdf_view(b: &BsdfDesc, tm: &dyn Fn(u32) -> Vec3) -> PhongMaterial {
                 phong.shininess.unwrap_or(shininess),
             )
         }
+        BsdfDesc::Principled(d) => {
+            // Mostly transmissive: glass; else a glossy surface whose diffuse part is the non-metallic one and
+            // whose specular strength goes from the dielectric's normal reflectance to the base colour's.
+            let (base, metallic) = (constant(&d.base_color, tm), float_constant(&d.metallic, tm));
+            let spec_trans = float_constant(&d.spec_trans, tm);
+            if spec_trans > 0.5 {
+                return plain(PhongKind::Refractive { ior: d.eta }, base);
+            }
+            let r = float_constant(&d.roughness, tm);
+            let f0 = ((d.eta - 1.0) / (d.eta + 1.0)).powi(2);
+            glossy(
+                base * ((1.0 - metallic) * (1.0 - spec_trans)),
+                f0 + (mean(base) - f0) * metallic,
+                shininess_of_alpha((r * r).max(0.001)),
+            )
+        }
+        BsdfDesc::PrincipledThin(d) => {
+            // A sheet: its diffuse reflection, and a glossy highlight of the sheet's normal reflectance.
+            let base = constant(&d.base_color, tm);
+            let (st, dt) = (float_constant(&d.spec_trans, tm), float_constant(&d.diff_trans, tm) / 2.0);
+            let (r, eta) = (float_constant(&d.roughness, tm), float_constant(&d.eta, tm));
+            glossy(
+                base * ((1.0 - st) * (1.0 - dt)),
+                st * ((eta - 1.0) / (eta + 1.0)).powi(2),
+                shininess_of_alpha((r * r).max(0.001)),
+            )
+        }
         BsdfDesc::TwoSided { front, .. } => bsdf_view(front, tm),
         BsdfDesc::Mask { bsdf, .. } | BsdfDesc::NormalMap { bsdf, .. } | BsdfDesc::BumpMap { bsdf, .. } => {
             bsdf_view(bsdf, tm)

@@ -305,6 +305,13 @@ fn pad_to_2(texels: Vec<f32>, w: usize, h: usize, ch: usize) -> (Vec<f32>, usize
     (out, nw, nh)
 }
 
+/// The texels (indices, in the order (0, 0), (1, 0), (0, 1), (1, 1)) and weights of a bilinear lookup.
+struct Corners {
+    texels: [usize; 4],
+    wx: [f32; 2],
+    wy: [f32; 2],
+}
+
 /// One `bitmap` texture: shared texels with its own filter, wrap mode and uv transform.
 #[derive(Clone, Debug)]
 pub struct BitmapTexture {
@@ -384,20 +391,13 @@ impl BitmapTexture {
         let m = self.to_uv();
         let uv = apply_to_uv(&m, uv);
         let d = &*self.data;
-        let (w, h) = (d.width as i64, d.height as i64);
-        let px = uv.x.mul_add(d.width as f32, -0.5);
-        let py = uv.y.mul_add(d.height as f32, -0.5);
-        let (fx, fy) = (px.floor(), py.floor());
-        let (ix, iy) = (fx as i64, fy as i64);
-        let (wx1, wy1) = (px - fx, py - fy);
-        let (wx0, wy0) = (1.0 - wx1, 1.0 - wy1);
-        let (x0, x1) = (self.wrap.wrap(ix, w), self.wrap.wrap(ix.saturating_add(1), w));
-        let (y0, y1) = (self.wrap.wrap(iy, h), self.wrap.wrap(iy.saturating_add(1), h));
-        let value = |x: usize, y: usize| {
-            let c = d.rgb_at(y * d.width + x);
-            if d.channels == 1 { c.x } else { luminance(c) }
+        let c = self.corners(uv);
+        let value = |i: usize| {
+            let t = d.rgb_at(c.texels[i]);
+            if d.channels == 1 { t.x } else { luminance(t) }
         };
-        let (f00, f10, f01, f11) = (value(x0, y0), value(x1, y0), value(x0, y1), value(x1, y1));
+        let (f00, f10, f01, f11) = (value(0), value(1), value(2), value(3));
+        let ([wx0, wx1], [wy0, wy1]) = (c.wx, c.wy);
         // Partials with respect to the texel coordinates, then to u and v (Mitsuba's order of operations).
         let dx = wy0.mul_add(f10 - f00, wy1 * (f11 - f01));
         let dy = wx0.mul_add(f01 - f00, wx1 * (f11 - f10));
@@ -418,26 +418,34 @@ impl BitmapTexture {
     #[inline]
     fn bilinear(&self, uv: Vec2) -> Vec3 {
         let d = &*self.data;
+        let c = self.corners(uv);
+        let ([wx0, wx1], [wy0, wy1]) = (c.wx, c.wy);
+        // Dr.Jit's order: corners (0,0), (1,0), (0,1), (1,1), each weight wx·wy.
+        let mut out = Vec3::ZERO;
+        for (i, wgt) in [wx0 * wy0, wx1 * wy0, wx0 * wy1, wx1 * wy1].into_iter().enumerate() {
+            out += d.rgb_at(c.texels[i]) * wgt;
+        }
+        out
+    }
+
+    /// The four texels a bilinear lookup at `uv` (already transformed) blends, as Dr.Jit's texture finds them:
+    /// `p = uv · (W, H) − 0.5`, the corners around `floor(p)` wrapped, and the weights of the fractional part.
+    #[inline]
+    fn corners(&self, uv: Vec2) -> Corners {
+        let d = &*self.data;
         let (w, h) = (d.width as i64, d.height as i64);
         let px = uv.x.mul_add(d.width as f32, -0.5);
         let py = uv.y.mul_add(d.height as f32, -0.5);
         let (fx, fy) = (px.floor(), py.floor());
         let (ix, iy) = (fx as i64, fy as i64);
         let (wx1, wy1) = (px - fx, py - fy);
-        let (wx0, wy0) = (1.0 - wx1, 1.0 - wy1);
         let (x0, x1) = (self.wrap.wrap(ix, w), self.wrap.wrap(ix.saturating_add(1), w));
         let (y0, y1) = (self.wrap.wrap(iy, h), self.wrap.wrap(iy.saturating_add(1), h));
-        // Dr.Jit's order: corners (0,0), (1,0), (0,1), (1,1), each weight wx·wy.
-        let mut out = Vec3::ZERO;
-        for (t, wgt) in [
-            (d.rgb_at(y0 * d.width + x0), wx0 * wy0),
-            (d.rgb_at(y0 * d.width + x1), wx1 * wy0),
-            (d.rgb_at(y1 * d.width + x0), wx0 * wy1),
-            (d.rgb_at(y1 * d.width + x1), wx1 * wy1),
-        ] {
-            out += t * wgt;
+        Corners {
+            texels: [y0 * d.width + x0, y0 * d.width + x1, y1 * d.width + x0, y1 * d.width + x1],
+            wx: [1.0 - wx1, wx1],
+            wy: [1.0 - wy1, wy1],
         }
-        out
     }
 }
 

@@ -5,7 +5,9 @@ use super::props::Props;
 use crate::geometry::Vec3;
 use crate::scene::error::LoadError;
 use crate::scene::spectrum::SpectrumUse;
-use crate::scene::{BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, SpectrumParam};
+use crate::scene::{
+    BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
+};
 
 /// Nesting depth of composite BSDFs (twosided, mask, blendbsdf) beyond which a file is refused.
 const MAX_NESTING: u32 = 16;
@@ -129,6 +131,8 @@ impl Builder<'_> {
             "twosided" | "mask" | "blendbsdf" => self.composite(&mut p, ty, depth)?,
             "normalmap" => self.normal_map(&mut p, depth)?,
             "bumpmap" => self.bump_map(&mut p, depth)?,
+            "principled" => self.principled(&mut p)?,
+            "principledthin" => self.principled_thin(&mut p)?,
             "null" => BsdfDesc::Null,
             _ => {
                 let ty = crate::text::quote(ty);
@@ -270,6 +274,127 @@ impl Builder<'_> {
         let [b] = inner.as_slice() else { return Err(node.error("normalmap takes one nested bsdf")) };
         let bsdf = Box::new(self.bsdf(b.node, depth + 1)?);
         Ok(BsdfDesc::NormalMap { normalmap, flip_invalid_normals, use_shadowing_function, bsdf })
+    }
+
+    /// `principled`, with Mitsuba's parameters: `eta` or `specular` (not both; with transmission an `eta` of 1
+    /// becomes 1.001 and a `specular` of 0 becomes 0.001, as in Mitsuba).
+    fn principled(&mut self, p: &mut Props) -> Result<BsdfDesc, LoadError> {
+        let owner = p.owner();
+        let given_spec_trans = self.float_param(p, "spec_trans")?;
+        // Mitsuba's `get_flag`: given, and not the number 0.
+        let has_spec_trans = !matches!(given_spec_trans, None | Some(FloatParam::Constant(0.0)));
+        let spec_trans = given_spec_trans.unwrap_or(FloatParam::Constant(0.0));
+        let f = |b: &mut Self, p: &mut Props, name: &str, default: f32| -> Result<FloatParam, LoadError> {
+            Ok(b.float_param(p, name)?.unwrap_or(FloatParam::Constant(default)))
+        };
+        let roughness = f(self, p, "roughness", 0.5)?;
+        let anisotropic = f(self, p, "anisotropic", 0.0)?;
+        let sheen = f(self, p, "sheen", 0.0)?;
+        let sheen_tint = f(self, p, "sheen_tint", 0.0)?;
+        let flatness = f(self, p, "flatness", 0.0)?;
+        let spec_tint = f(self, p, "spec_tint", 0.0)?;
+        let metallic = f(self, p, "metallic", 0.0)?;
+        let clearcoat = f(self, p, "clearcoat", 0.0)?;
+        let clearcoat_gloss = f(self, p, "clearcoat_gloss", 0.0)?;
+        let base_color = self.reflectance(p, "base_color", 0.5)?;
+        let eta = match (p.float("eta")?, p.float("specular")?) {
+            (Some(_), Some(_)) => return Err(owner.error("principled takes eta or specular, not both")),
+            (Some(eta), None) => {
+                if eta <= 0.0 {
+                    return Err(owner.error(format!("principled eta {eta} must be positive")));
+                }
+                if has_spec_trans && eta == 1.0 { 1.001 } else { eta }
+            }
+            (None, specular) => {
+                let s = specular.unwrap_or(0.5);
+                if !(0.0..12.5).contains(&s) {
+                    return Err(owner.error(format!("principled specular {s} must be in [0, 12.5)")));
+                }
+                let s = if has_spec_trans && s == 0.0 { 1e-3 } else { s };
+                2.0 / (1.0 - (0.08 * s).sqrt()) - 1.0
+            }
+        };
+        let mut rate = |name: &str| -> Result<f32, LoadError> {
+            let r = p.float(name)?.unwrap_or(1.0);
+            if r < 0.0 {
+                return Err(owner.error(format!("{name} {r} must not be negative")));
+            }
+            Ok(r)
+        };
+        let specular_rate = rate("main_specular_sampling_rate")?;
+        let clearcoat_rate = rate("clearcoat_sampling_rate")?;
+        let diffuse_rate = rate("diffuse_reflectance_sampling_rate")?;
+        Ok(BsdfDesc::Principled(Box::new(PrincipledDesc {
+            base_color,
+            roughness,
+            anisotropic,
+            spec_trans,
+            has_spec_trans,
+            sheen,
+            sheen_tint,
+            flatness,
+            spec_tint,
+            metallic,
+            clearcoat,
+            clearcoat_gloss,
+            eta,
+            specular_rate,
+            clearcoat_rate,
+            diffuse_rate,
+        })))
+    }
+
+    /// `principledthin`, with Mitsuba's parameters.
+    fn principled_thin(&mut self, p: &mut Props) -> Result<BsdfDesc, LoadError> {
+        let owner = p.owner();
+        let f = |b: &mut Self, p: &mut Props, name: &str, default: f32| -> Result<(FloatParam, bool), LoadError> {
+            let given = b.float_param(p, name)?;
+            // Mitsuba's `get_flag`: given, and not the number 0.
+            let has = !matches!(given, None | Some(FloatParam::Constant(0.0)));
+            Ok((given.unwrap_or(FloatParam::Constant(default)), has))
+        };
+        let (spec_trans, has_spec_trans) = f(self, p, "spec_trans", 0.0)?;
+        let (diff_trans, has_diff_trans) = f(self, p, "diff_trans", 0.0)?;
+        let (roughness, _) = f(self, p, "roughness", 0.5)?;
+        let (anisotropic, _) = f(self, p, "anisotropic", 0.0)?;
+        let (eta, _) = f(self, p, "eta", 1.5)?;
+        if let FloatParam::Constant(e) = eta
+            && e <= 0.0
+        {
+            return Err(owner.error(format!("principledthin eta {e} must be positive")));
+        }
+        let (spec_tint, _) = f(self, p, "spec_tint", 0.0)?;
+        let (sheen, _) = f(self, p, "sheen", 0.0)?;
+        let (sheen_tint, _) = f(self, p, "sheen_tint", 0.0)?;
+        let (flatness, _) = f(self, p, "flatness", 0.0)?;
+        let base_color = self.reflectance(p, "base_color", 0.5)?;
+        let mut rates = [1.0f32; 4];
+        for (r, name) in rates.iter_mut().zip([
+            "specular_reflectance_sampling_rate",
+            "specular_transmittance_sampling_rate",
+            "diffuse_reflectance_sampling_rate",
+            "diffuse_transmittance_sampling_rate",
+        ]) {
+            *r = p.float(name)?.unwrap_or(1.0);
+            if *r < 0.0 {
+                return Err(owner.error(format!("{name} {r} must not be negative")));
+            }
+        }
+        Ok(BsdfDesc::PrincipledThin(Box::new(PrincipledThinDesc {
+            base_color,
+            roughness,
+            anisotropic,
+            spec_trans,
+            has_spec_trans,
+            diff_trans,
+            has_diff_trans,
+            eta,
+            spec_tint,
+            sheen,
+            sheen_tint,
+            flatness,
+            rates,
+        })))
     }
 
     /// `bumpmap`: one nested bsdf, read at `depth + 1`, and one texture of any name (Mitsuba requires both).

@@ -90,7 +90,11 @@
 //!   `thindielectric`, `roughdielectric` (`int_ior`/`ext_ior` as numbers or Mitsuba's names, default bk7 in
 //!   air; `specular_reflectance`, `specular_transmittance`), `plastic`, `roughplastic` (`diffuse_reflectance`,
 //!   `specular_reflectance`, `int_ior` default polypropylene, `ext_ior`, `nonlinear`; rough: `distribution`,
-//!   `alpha`, `sample_visible`), `twosided` (one or two nested), `mask` (`opacity`), `blendbsdf` (`weight`, two
+//!   `alpha`, `sample_visible`), `principled` (`base_color`, `roughness`, `anisotropic`, `metallic`, `spec_trans`,
+//!   `eta` or `specular`, `spec_tint`, `sheen`, `sheen_tint`, `flatness`, `clearcoat`, `clearcoat_gloss`, textures
+//!   for all but `eta` and `specular`; the three sampling rates), `principledthin` (`base_color`, `roughness`,
+//!   `anisotropic`, `spec_trans`, `diff_trans`, `eta`, `spec_tint`, `sheen`, `sheen_tint`, `flatness`, textures for
+//!   all; the four sampling rates), `twosided` (one or two nested), `mask` (`opacity`), `blendbsdf` (`weight`, two
 //!   nested), `normalmap` (a `normalmap` texture, `flip_invalid_normals`, `use_shadowing_function`, one nested),
 //!   `bumpmap` (one texture of any name, `scale`, `flip_invalid_normals`, `use_shadowing_function`, one nested),
 //!   `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
