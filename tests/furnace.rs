@@ -63,9 +63,18 @@ fn inward_sphere() -> Mesh {
     m
 }
 
+/// Every sampler kind.
+const SAMPLERS: [SamplerKind; 5] = [
+    SamplerKind::Independent,
+    SamplerKind::Stratified,
+    SamplerKind::Multijitter,
+    SamplerKind::LowDiscrepancy,
+    SamplerKind::Orthogonal,
+];
+
 #[test]
 fn furnace_point_light_at_the_centre() {
-    for sampler in [SamplerKind::Independent, SamplerKind::Stratified, SamplerKind::Multijitter] {
+    for sampler in SAMPLERS {
         let mut scene = Scene::new("furnace");
         let walls = scene.add_material(Material {
             bsdf: BsdfDesc::TwoSided {
@@ -82,7 +91,7 @@ fn furnace_point_light_at_the_centre() {
 
 #[test]
 fn furnace_emitting_walls() {
-    for sampler in [SamplerKind::Independent, SamplerKind::Stratified, SamplerKind::Multijitter] {
+    for sampler in SAMPLERS {
         let mut scene = Scene::new("furnace");
         let walls = scene.add_material(Material {
             bsdf: BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() },

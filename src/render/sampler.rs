@@ -152,19 +152,37 @@ pub struct Sampler {
     rng: Rng,
     /// Seed of this pixel's permutations.
     pixel_seed: u32,
+    /// The pixel's digital shifts of the low-discrepancy sequence, x and y.
+    scramble: (u32, u32),
     sample: u32,
     dimension: u32,
 }
 
 impl Sampler {
-    /// The sample count a `kind` sampler uses for a request of `spp`: Mitsuba's `stratified` and
-    /// `multijitter` round up to a square (a grid of strata per 2D dimension).
+    /// The sample count a `kind` sampler uses for a request of `spp`, as Mitsuba rounds it: `stratified` and
+    /// `multijitter` up to a square (a grid of strata per 2D dimension), `ldsampler` to the square of a power of
+    /// two (at least 4), `orthogonal` to the square of a prime.
     pub fn sample_count(kind: SamplerKind, spp: u32) -> u32 {
         match kind {
             SamplerKind::Independent => spp,
             SamplerKind::Stratified | SamplerKind::Multijitter => {
                 let r = (spp as f64).sqrt().ceil() as u32;
                 r.max(1) * r.max(1)
+            }
+            SamplerKind::LowDiscrepancy => {
+                let mut r = 2u32;
+                while r * r < spp {
+                    r = (r + 1).next_power_of_two();
+                }
+                r * r
+            }
+            SamplerKind::Orthogonal => {
+                let prime = |x: u32| x >= 2 && (2..).take_while(|d| d * d <= x).all(|d| !x.is_multiple_of(d));
+                let mut r = 2u32;
+                while r * r < spp || !prime(r) {
+                    r += 1;
+                }
+                r * r
             }
         }
     }
@@ -175,7 +193,18 @@ impl Sampler {
         let resolution = (count as f64).sqrt().round() as u32;
         let mixed_seed = Rng::mix_seed(seed);
         let rng = Rng::for_sample_mixed(0, 0, mixed_seed);
-        Self { kind, count, resolution, seed, mixed_seed, rng, pixel_seed: 0, sample: 0, dimension: 0 }
+        Self {
+            kind,
+            count,
+            resolution,
+            seed,
+            mixed_seed,
+            rng,
+            pixel_seed: 0,
+            scramble: (0, 0),
+            sample: 0,
+            dimension: 0,
+        }
     }
 
     /// Starts sample `sample` of pixel `pixel`.
@@ -186,6 +215,10 @@ impl Sampler {
         if self.kind != SamplerKind::Independent {
             self.pixel_seed = mix64(pixel ^ self.seed.rotate_left(32) ^ 0x2545_f491_4f6c_dd1d) as u32;
         }
+        if self.kind == SamplerKind::LowDiscrepancy {
+            let s = mix64(u64::from(self.pixel_seed) ^ 0x98bc_51ab_48bc_48eb);
+            self.scramble = (s as u32, (s >> 32) as u32);
+        }
         self.sample = sample;
         self.dimension = 0;
     }
@@ -195,10 +228,14 @@ impl Sampler {
     pub fn next_1d(&mut self) -> f32 {
         match self.kind {
             SamplerKind::Independent => self.rng.next_f32(),
-            SamplerKind::Stratified | SamplerKind::Multijitter => {
+            SamplerKind::Stratified | SamplerKind::Multijitter | SamplerKind::Orthogonal => {
                 let p = permute(self.sample, self.count, self.dimension_seed());
                 let j = self.rng.next_f32();
                 ((p as f32 + j) / self.count as f32).min(ONE_MINUS_EPSILON)
+            }
+            SamplerKind::LowDiscrepancy => {
+                let i = permute(self.sample, self.count, self.dimension_seed());
+                radical_inverse_2(i, self.scramble.0)
             }
         }
     }
@@ -218,7 +255,14 @@ impl Sampler {
                     ((y as f32 + jy) * inv).min(ONE_MINUS_EPSILON),
                 )
             }
-            SamplerKind::Multijitter => {
+            SamplerKind::LowDiscrepancy => {
+                // The sample's point of the (0, 2)-sequence: the van der Corput and Sobol' radical inverses of
+                // its index, each digitally shifted (XOR) by the pixel's scramble, which keeps the (0, m, 2)-net
+                // property of the pixel's points.
+                let i = permute(self.sample, self.count, self.dimension_seed());
+                Vec2::new(radical_inverse_2(i, self.scramble.0), sobol_2(i, self.scramble.1))
+            }
+            SamplerKind::Multijitter | SamplerKind::Orthogonal => {
                 // Kensler's correlated multi-jittering: the sample's cell in an m × n grid, then its position
                 // within the cell on the finer grid, both shuffled by hashed permutations.
                 let seed = self.dimension_seed();
@@ -247,6 +291,28 @@ impl Sampler {
     pub fn rng(&mut self) -> &mut Rng {
         &mut self.rng
     }
+}
+
+/// The base-2 radical inverse of `i` (its bits mirrored about the binary point), digitally shifted by
+/// `scramble`: the van der Corput sequence.
+#[inline]
+fn radical_inverse_2(i: u32, scramble: u32) -> f32 {
+    ((i.reverse_bits() ^ scramble) >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+/// The second dimension of the Sobol' sequence (Sobol' 1967; the generator matrix of the (0, 2)-sequence),
+/// digitally shifted by `scramble`.
+#[inline]
+fn sobol_2(mut i: u32, mut scramble: u32) -> f32 {
+    let mut v = 1u32 << 31;
+    while i != 0 {
+        if i & 1 != 0 {
+            scramble ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    (scramble >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
 /// The largest float below 1.

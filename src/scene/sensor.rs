@@ -114,4 +114,11 @@ pub enum SamplerKind {
     Stratified,
     /// `multijitter`: correlated multi-jittered samples (Kensler 2013).
     Multijitter,
+    /// `ldsampler`: a scrambled (0, 2)-sequence in base 2 (Kollig and Keller 2002), its points shuffled per
+    /// dimension, as Mitsuba's low-discrepancy sampler.
+    LowDiscrepancy,
+    /// `orthogonal`: Mitsuba's orthogonal-array sampler of strength 2 (Jarosz et al. 2019) for a sample count
+    /// that is the square of a prime; the points are the correlated multi-jittered pattern on that grid, whose
+    /// 1D and 2D projections are stratified alike (not Mitsuba's Bose arrays themselves).
+    Orthogonal,
 }

@@ -62,8 +62,9 @@
 //!     `gaussian` (`stddev` 0.5, Mitsuba's default); `crop_offset_x`, `crop_offset_y`, `crop_width`,
 //!     `crop_height` (a window of the image: [`crate::settings::Crop`]); `pixel_format`, `component_format`,
 //!     `file_format`, `banner`, `sample_border` read (the output file's extension picks the format).
-//!   - `sampler`: `independent`, `stratified`, `multijitter` (`sample_count` default 4, rounded up to a square
-//!     by the stratified ones as in Mitsuba; `seed`).
+//!   - `sampler`: `independent`, `stratified`, `multijitter`, `ldsampler`, `orthogonal` (`strength` 2 only)
+//!     (`sample_count` default 4, rounded up as Mitsuba does: to a square for the stratified ones, to a square
+//!     of a power of two for `ldsampler`, of a prime for `orthogonal`; `seed`).
 //!
 //!   A `film`, `sampler` or `rfilter` may also be declared at the scene's top level with an id and
 //!   referenced from the sensor.

@@ -221,13 +221,14 @@ impl Builder<'_> {
             "independent" => SamplerKind::Independent,
             "stratified" => SamplerKind::Stratified,
             "multijitter" => SamplerKind::Multijitter,
-            "orthogonal" | "ldsampler" => {
-                let e = node.error(format!(
-                    "sampler {ty} is not supported (lenient: multijitter)",
-                    ty = crate::text::quote(ty)
-                ));
-                self.unsupported(e)?;
-                SamplerKind::Multijitter
+            "ldsampler" => SamplerKind::LowDiscrepancy,
+            "orthogonal" => {
+                let strength = p.int("strength")?.unwrap_or(2);
+                if strength != 2 {
+                    let e = node.error(format!("orthogonal strength {strength} is not supported (2; lenient: 2)"));
+                    self.unsupported(e)?;
+                }
+                SamplerKind::Orthogonal
             }
             _ => {
                 self.unsupported(node.error(format!("unsupported sampler type {ty}", ty = crate::text::quote(ty))))?;
