@@ -131,6 +131,45 @@ pub(super) fn luminance(c: Vec3) -> f32 {
     crate::texture::luminance(c)
 }
 
+/// Mitsuba's `calc_dist_params`: the GGX lobe (visible-normal sampling) of `α = max(0.001, roughness²)`,
+/// stretched along x and squeezed along y by the aspect `√(1 − 0.9 · anisotropic)`.
+pub(super) fn disney_ggx(roughness: f32, anisotropic: f32) -> Microfacet {
+    let r2 = roughness * roughness;
+    let aspect = (1.0 - 0.9 * anisotropic).sqrt();
+    Microfacet::new(MicrofacetType::Ggx, (r2 / aspect).max(0.001), (r2 * aspect).max(0.001), true)
+}
+
+/// The hue of `base`, the colour the tints blend towards: `base` at luminance 1 (white for black).
+#[inline]
+pub(super) fn hue(base: Vec3) -> Vec3 {
+    let lum = luminance(base);
+    if lum > 0.0 { base / lum } else { Vec3::ONE }
+}
+
+/// The sheen's colour: white, tinted towards the hue of `base` by `tint`.
+#[inline]
+pub(super) fn sheen_color(base: Vec3, tint: f32) -> Vec3 {
+    if tint == 0.0 { Vec3::ONE } else { Vec3::ONE + (hue(base) - Vec3::ONE) * tint }
+}
+
+/// Burley's diffuse factor for the cosines `co`, `ci` of `wo` and `wi` (absolute) and `cos_d = h · wo`: the
+/// Fresnel-shaped `(1 − F_i/2)(1 − F_o/2)` plus retro-reflection, blended by `flatness` towards Hanrahan and
+/// Krueger's subsurface approximation (with Burley's `Fss90`). Its value times `base/π |cos θo|` is the lobe.
+#[inline]
+pub(super) fn burley_diffuse(roughness: f32, flatness: f32, co: f32, ci: f32, cos_d: f32) -> f32 {
+    let (fo, fi) = (schlick_weight(co), schlick_weight(ci));
+    let f_diff = (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo);
+    let rr = 2.0 * roughness * cos_d * cos_d;
+    let lobe = f_diff + rr * (fo + fi + fo * fi * (rr - 1.0));
+    if flatness == 0.0 {
+        return lobe;
+    }
+    let fss90 = rr / 2.0;
+    let fss = lerp(1.0, fss90, fo) * lerp(1.0, fss90, fi);
+    let f_ss = 1.25 * (fss * (1.0 / (co + ci) - 0.5) + 0.5);
+    lerp(lobe, f_ss, flatness)
+}
+
 /// Burley's GTR1 distribution ("generalised Trowbridge–Reitz", γ = 1) of the clear coat, as Mitsuba's
 /// `GTR1Isotropic`.
 #[derive(Clone, Copy, Debug)]
@@ -195,9 +234,7 @@ impl Principled {
     }
 
     fn specular(&self) -> Microfacet {
-        let r2 = self.roughness * self.roughness;
-        let aspect = (1.0 - 0.9 * self.anisotropic).sqrt();
-        Microfacet::new(MicrofacetType::Ggx, (r2 / aspect).max(0.001), (r2 * aspect).max(0.001), true)
+        disney_ggx(self.roughness, self.anisotropic)
     }
 
     fn coat(&self) -> Gtr1 {
@@ -243,10 +280,8 @@ impl Principled {
             schlick_part += self.metallic * schlick(self.base_color, cos_theta_i, self.eta);
         }
         if self.spec_tint != 0.0 {
-            let lum = luminance(self.base_color);
-            let tint = if lum > 0.0 { self.base_color / lum } else { Vec3::ONE };
-            schlick_part +=
-                (1.0 - self.metallic) * self.spec_tint * schlick(tint * schlick_r0(eta_it), cos_theta_i, self.eta);
+            let f0 = hue(self.base_color) * schlick_r0(eta_it);
+            schlick_part += (1.0 - self.metallic) * self.spec_tint * schlick(f0, cos_theta_i, self.eta);
         }
         Vec3::splat((1.0 - self.metallic) * (1.0 - self.spec_tint) * f) + schlick_part
     }
@@ -282,29 +317,13 @@ impl Principled {
             value += Vec3::splat(self.clearcoat * 0.25 * fcc * self.coat().eval(h) * gcc * co.abs());
         }
         if brdf > 0.0 && reflect && front {
-            let (fo, fi) = (schlick_weight(co.abs()), schlick_weight(ci.abs()));
-            let f_diff = (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo);
             let cos_d = h.dot(wo);
-            let rr = 2.0 * self.roughness * cos_d * cos_d;
-            let f_retro = rr * (fo + fi + fo * fi * (rr - 1.0));
-            let mut lobe = f_diff + f_retro;
-            if self.flatness != 0.0 {
-                // Hanrahan and Krueger's subsurface approximation, with Burley's Fss90.
-                let fss90 = rr / 2.0;
-                let fss = lerp(1.0, fss90, fo) * lerp(1.0, fss90, fi);
-                let f_ss = 1.25 * (fss * (1.0 / (co.abs() + ci.abs()) - 0.5) + 0.5);
-                lobe = lerp(lobe, f_ss, self.flatness);
-            }
+            let lobe = burley_diffuse(self.roughness, self.flatness, co.abs(), ci.abs(), cos_d);
             value += self.base_color * (brdf * co.abs() * FRAC_1_PI * lobe);
             if self.sheen > 0.0 && 1.0 - self.metallic > 0.0 {
                 let fd = schlick_weight(cos_d.abs());
-                let mut tint = Vec3::ONE;
-                if self.sheen_tint != 0.0 {
-                    let lum = luminance(self.base_color);
-                    let c = if lum > 0.0 { self.base_color / lum } else { Vec3::ONE };
-                    tint = Vec3::ONE + (c - Vec3::ONE) * self.sheen_tint;
-                }
-                value += tint * (self.sheen * (1.0 - self.metallic) * fd * co.abs());
+                value += sheen_color(self.base_color, self.sheen_tint)
+                    * (self.sheen * (1.0 - self.metallic) * fd * co.abs());
             }
         }
         value

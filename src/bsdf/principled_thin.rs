@@ -23,8 +23,10 @@
 //! the specular lobes and cosine-weighted directions for the diffuse ones.
 
 use super::fresnel::{fresnel_dielectric, reflect_about};
-use super::microfacet::{Microfacet, MicrofacetType};
-use super::principled::{compatible, lerp, luminance, mulsign, schlick, schlick_r0, schlick_weight};
+use super::microfacet::Microfacet;
+use super::principled::{
+    burley_diffuse, compatible, disney_ggx, hue, mulsign, schlick, schlick_r0, schlick_weight, sheen_color,
+};
 use super::{BsdfSample, Lobes, square_to_cosine_hemisphere, square_to_cosine_hemisphere_pdf};
 use crate::geometry::Vec3;
 use glam::Vec2;
@@ -73,9 +75,7 @@ impl PrincipledThin {
     }
 
     fn distribution(&self, roughness: f32) -> Microfacet {
-        let r2 = roughness * roughness;
-        let aspect = (1.0 - 0.9 * self.anisotropic).sqrt();
-        Microfacet::new(MicrofacetType::Ggx, (r2 / aspect).max(0.001), (r2 * aspect).max(0.001), true)
+        disney_ggx(roughness, self.anisotropic)
     }
 
     /// The specular transmission's lobe, rougher for denser sheets.
@@ -120,9 +120,7 @@ impl PrincipledThin {
             if reflect && compatible(h, wi, wo, ci, true) {
                 let mut f_thin = Vec3::splat(f);
                 if self.spec_tint != 0.0 {
-                    let lum = luminance(base);
-                    let tint = if lum > 0.0 { base / lum } else { Vec3::ONE };
-                    let s = schlick(tint * schlick_r0(self.eta), wi.dot(h), self.eta);
+                    let s = schlick(hue(base) * schlick_r0(self.eta), wi.dot(h), self.eta);
                     f_thin = Vec3::splat(f) + (s - Vec3::splat(f)) * self.spec_tint;
                 }
                 let dist = self.distribution(self.roughness);
@@ -134,27 +132,12 @@ impl PrincipledThin {
             }
         }
         if reflect && st < 1.0 && dt < 1.0 {
-            let (fo, fi) = (schlick_weight(co.abs()), schlick_weight(ci));
-            let f_diff = (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo);
             let cos_d = h.dot(wo);
-            let rr = 2.0 * self.roughness * cos_d * cos_d;
-            let mut lobe = f_diff + rr * (fo + fi + fo * fi * (rr - 1.0));
-            if self.flatness != 0.0 {
-                let fss90 = rr / 2.0;
-                let fss = lerp(1.0, fss90, fo) * lerp(1.0, fss90, fi);
-                let f_ss = 1.25 * (fss * (1.0 / (co.abs() + ci.abs()) - 0.5) + 0.5);
-                lobe = lerp(lobe, f_ss, self.flatness);
-            }
+            let lobe = burley_diffuse(self.roughness, self.flatness, co, ci, cos_d);
             value += base * ((1.0 - st) * co * FRAC_1_PI * (1.0 - dt) * lobe);
             if self.sheen > 0.0 {
                 let fd = schlick_weight(cos_d.abs());
-                let mut tint = Vec3::ONE;
-                if self.sheen_tint != 0.0 {
-                    let lum = luminance(base);
-                    let c = if lum > 0.0 { base / lum } else { Vec3::ONE };
-                    tint = Vec3::ONE + (c - Vec3::ONE) * self.sheen_tint;
-                }
-                value += tint * (self.sheen * (1.0 - st) * fd * (1.0 - dt) * co.abs());
+                value += sheen_color(base, self.sheen_tint) * (self.sheen * (1.0 - st) * fd * (1.0 - dt) * co.abs());
             }
         }
         if self.has_diff_trans && refract && st < 1.0 && dt > 0.0 {
