@@ -43,6 +43,19 @@ const COVERED: &[(&str, &str)] = &[
 /// The scenes that need features of later work, and which.
 pub const NOT_YET_COVERED: &[(&str, &str)] = &[];
 
+/// Renders `scene` with its `-D` parameters `defines`, and `seed` instead of the file's when given.
+fn render_with(scene: &Path, defines: &[String], seed: Option<u64>) -> Result<render::RenderOutput, String> {
+    let o = LoadOptions { defines: Defines::parse(defines).map_err(|e| e.to_string())?, ..Default::default() };
+    let loaded = load_scene(scene, &o).map_err(|e| e.to_string())?;
+    let mut settings = loaded.scene.settings.clone();
+    if let Some(seed) = seed {
+        settings.seed = seed;
+    }
+    let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).map_err(|e| e.to_string())?;
+    let integrator = render::integrator::create(&rs.integrator, &settings);
+    render::render(&rs, &settings, integrator.as_ref(), RenderOptions::default()).map_err(|e| e.to_string())
+}
+
 /// Renders `scene` with `spp` samples per pixel (its `$spp`) and returns the z-test's verdict as a message.
 fn render_and_compare(scene: &Path, reference: &Path, spp: Option<u32>, size: Option<u32>) -> Result<String, String> {
     let mut defines = Vec::new();
@@ -56,13 +69,7 @@ fn render_and_compare(scene: &Path, reference: &Path, spp: Option<u32>, size: Op
     let pixels = u64::from(probe.settings.width) * u64::from(probe.settings.height);
     let spp = spp.unwrap_or_else(|| mitsuba_spp(pixels));
     defines.push(format!("spp={spp}"));
-    let o = LoadOptions { defines: Defines::parse(&defines).map_err(|e| e.to_string())?, ..Default::default() };
-    let loaded = load_scene(scene, &o).map_err(|e| e.to_string())?;
-    let settings = loaded.scene.settings.clone();
-    let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).map_err(|e| e.to_string())?;
-    let integrator = render::integrator::create(&rs.integrator, &settings);
-    let out =
-        render::render(&rs, &settings, integrator.as_ref(), RenderOptions::default()).map_err(|e| e.to_string())?;
+    let out = render_with(scene, &defines, None)?;
     let with = |suffix: &str| PathBuf::from(format!("{}{suffix}", reference.display()));
     let reference = read_linear_image(&with(".exr")).map_err(|e| e.to_string())?;
     let variance = read_linear_image(&with("_var.exr")).map_err(|e| e.to_string())?;
@@ -117,4 +124,51 @@ fn thinlens_passes_the_z_test_against_mitsuba() {
         Ok(m) => println!("{m}"),
         Err(m) => panic!("{m}"),
     }
+}
+
+/// The filters with negative lobes (`mitchell`, `catmullrom`, `lanczos`) against Mitsuba's renders of
+/// `tests/references/filters_spheres.xml`. Mitsuba's z-test does not apply to them: its variance image is the
+/// weighted second moment less the squared weighted mean, which with negative weights is not a pixel's
+/// variance, and Mitsuba's own 1,250-spp renders fail the test against its 16,384-spp references (catmullrom
+/// 1,572.7 and lanczos 1,553.3 of 1,600 pixels, 1,596 needed; raylab's 1,572.0 and 1,552.3). So the variance
+/// is measured instead: `RENDERS` renders with independent seeds give each pixel's mean and the variance of
+/// one render, and the mean's distance from the reference over its standard error (the renders' and the
+/// reference's, whose variance is that of one render times 1,250 / 16,384) is t-distributed with seven degrees
+/// of freedom where the two agree: above 5 about once in 600 channels. Measured when it was written: 9
+/// (mitchell), 12 (catmullrom) and 8 (lanczos) of 4,800 channels above 5; with the area light's surface
+/// reflecting 0.5 where Mitsuba's reflects nothing (a 1 % bias in the image) 163, 94 and 58; the same statistic
+/// in numpy on other seeds, a wrong filter (gaussian against mitchell, catmullrom against lanczos and back) 836
+/// to 1,344.
+#[test]
+fn negative_lobed_filters_agree_with_mitsuba() {
+    const RENDERS: usize = 8;
+    const SPP: u32 = 1250;
+    const REFERENCE_SPP: f64 = 16384.0;
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    let scene = dir.join("filters_spheres.xml");
+    let mut failures = Vec::new();
+    for filter in ["mitchell", "catmullrom", "lanczos"] {
+        let reference = read_linear_image(&dir.join(format!("filters_spheres_{filter}_ref.exr"))).unwrap();
+        let defines = [format!("filter={filter}"), format!("spp={SPP}")];
+        let renders: Vec<_> =
+            (0..RENDERS).map(|k| render_with(&scene, &defines, Some(1000 + k as u64)).unwrap().image.pixels).collect();
+        assert_eq!(renders[0].len(), reference.pixels.len(), "{filter}: the reference's size");
+        let mut above = 0;
+        for (i, r) in reference.pixels.iter().enumerate() {
+            for c in 0..3 {
+                let x: Vec<f64> = renders.iter().map(|p| f64::from(p[i][c])).collect();
+                let mean = x.iter().sum::<f64>() / RENDERS as f64;
+                let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (RENDERS - 1) as f64;
+                let se = (var * (1.0 / RENDERS as f64 + f64::from(SPP) / REFERENCE_SPP)).sqrt().max(1e-5);
+                above += usize::from((mean - f64::from(r[c])).abs() / se > 5.0);
+            }
+        }
+        let channels = reference.pixels.len() * 3;
+        let msg = format!("{filter}: {above} of {channels} channels more than 5 standard errors from Mitsuba's");
+        println!("{msg}");
+        if above * 100 > channels {
+            failures.push(msg);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -91,7 +91,14 @@ fn images_do_not_depend_on_the_thread_count() {
 fn filters_keep_a_uniform_image_uniform() {
     // Only a sky: every sample has the same value, so every filter gives it back exactly, at the borders too,
     // and the per-sample variance is zero.
-    for filter in [FilterDesc::Box, FilterDesc::Tent { radius: 1.5 }, FilterDesc::Gaussian { stddev: 0.5 }] {
+    for filter in [
+        FilterDesc::Box,
+        FilterDesc::Tent { radius: 1.5 },
+        FilterDesc::Gaussian { stddev: 0.5 },
+        FilterDesc::Mitchell { b: 1.0 / 3.0, c: 1.0 / 3.0 },
+        FilterDesc::CatmullRom,
+        FilterDesc::Lanczos { lobes: 3 },
+    ] {
         let mut s = Scene::new("sky");
         s.emitters.push(EmitterDesc::Constant { radiance: v(0.2, 0.4, 0.8) });
         (s.settings.width, s.settings.height, s.settings.samples_per_pixel) = (9, 7, 4);

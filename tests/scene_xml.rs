@@ -8,7 +8,7 @@ use raylab::geometry::Vec3;
 use raylab::render::{self, Image, PhongIntegrator, RenderOptions};
 use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::xml::{FieldOfView, FovAxis, LoadOptions, LoadedScene, load_scene, load_scene_str};
-use raylab::scene::{BsdfDesc, Defines, FloatParam, IntegratorDesc, Projection, RenderScene, Scene};
+use raylab::scene::{BsdfDesc, Defines, FilterDesc, FloatParam, IntegratorDesc, Projection, RenderScene, Scene};
 use std::path::{Path, PathBuf};
 
 fn opts() -> LoadOptions {
@@ -254,6 +254,53 @@ fn sensor_film_sampler_and_integrator() {
     assert!((s.camera.vfov_degrees - 2.0 * 0.5f32.atan().to_degrees()).abs() < 1e-3, "{}", s.camera.vfov_degrees);
     let fov = l.fov.unwrap();
     assert!((fov.vertical(100, 100) - 90.0).abs() < 1e-3, "recomputed for another size");
+}
+
+#[test]
+fn an_area_light_without_a_bsdf_reflects_nothing() {
+    // Mitsuba's `Shape` gives a shape without a bsdf diffuse 0.5, and diffuse 0 when it has an area emitter.
+    let l = load(&scene(
+        r#"<shape type="rectangle"><emitter type="area"><rgb name="radiance" value="3"/></emitter></shape>
+    <shape type="sphere"/>"#,
+    ))
+    .unwrap();
+    let s = &l.scene;
+    let light = &s.materials[s.meshes[0].material as usize];
+    assert_eq!(light.emission, Some(Vec3::splat(3.0)));
+    assert_eq!(light.bsdf, BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() });
+    assert_eq!(s.materials[s.spheres[0].material as usize].bsdf, BsdfDesc::default_diffuse());
+}
+
+#[test]
+fn reconstruction_filters() {
+    let filter = |f: &str| {
+        load(&scene(&format!(
+            r#"<sensor type="perspective"><film type="hdrfilm">{f}</film></sensor><shape type="sphere"/>"#
+        )))
+        .map(|l| l.scene.filter)
+    };
+    assert_eq!(filter("").unwrap(), FilterDesc::Gaussian { stddev: 0.5 }, "Mitsuba's default");
+    assert_eq!(filter(r#"<rfilter type="mitchell"/>"#).unwrap(), FilterDesc::Mitchell { b: 1.0 / 3.0, c: 1.0 / 3.0 });
+    assert_eq!(
+        filter(r#"<rfilter type="mitchell"><float name="B" value="0.2"/><float name="C" value="0.4"/></rfilter>"#)
+            .unwrap(),
+        FilterDesc::Mitchell { b: 0.2, c: 0.4 }
+    );
+    assert_eq!(filter(r#"<rfilter type="catmullrom"/>"#).unwrap(), FilterDesc::CatmullRom);
+    assert_eq!(filter(r#"<rfilter type="lanczos"/>"#).unwrap(), FilterDesc::Lanczos { lobes: 3 });
+    assert_eq!(
+        filter(r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#).unwrap(),
+        FilterDesc::Lanczos { lobes: 2 }
+    );
+    for (f, want) in [
+        (r#"<rfilter type="lanczos"><integer name="lobes" value="0"/></rfilter>"#, "lanczos lobes 0 must be"),
+        (r#"<rfilter type="mitchell"><float name="A" value="0.2"/></rfilter>"#, "unused property 'A'"),
+        (r#"<rfilter type="catmullrom"><float name="B" value="0.2"/></rfilter>"#, "unused property 'B'"),
+        (r#"<rfilter type="sinc"/>"#, "unsupported reconstruction filter"),
+    ] {
+        let e = filter(f).unwrap_err();
+        assert!(e.contains(want) && e.contains("test.xml:2:"), "{f}: {e}");
+    }
 }
 
 #[test]

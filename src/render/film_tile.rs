@@ -10,6 +10,7 @@ use crate::scene::FilterDesc;
 use crate::settings::Crop;
 
 /// A separable reconstruction filter, `w(dx, dy) = f(dx) f(dy)` for offsets in pixels from a pixel's centre.
+/// Evaluated exactly, as Mitsuba's vectorised variants do (its scalar ones read a table of the filter).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Filter {
     desc: FilterDesc,
@@ -17,20 +18,49 @@ pub struct Filter {
     /// Gaussian: `−1 / (2σ²)` and the value at the radius, subtracted so the filter reaches zero there.
     alpha: f32,
     bias: f32,
+    /// Mitchell–Netravali cubics: the coefficients on `|x| < 1` (of x³, x², 1) and on `1 ≤ |x| < 2` (of x³, x²,
+    /// x, 1), divided by 6.
+    inner: [f32; 3],
+    outer: [f32; 4],
 }
 
+/// The largest radius, in pixels: the XML loader refuses larger ones, and [`Filter::new`] cuts others to it.
+pub const MAX_FILTER_RADIUS: f32 = 16.0;
+
+/// The widest footprint of a filter, in pixels per axis.
+const MAX_TAPS: usize = 2 * MAX_FILTER_RADIUS as usize + 1;
+
 impl Filter {
-    /// The filter a scene describes.
+    /// The filter a scene describes (its radius at most [`MAX_FILTER_RADIUS`]).
     pub fn new(desc: FilterDesc) -> Self {
+        let plain = |radius: f32| Self {
+            desc,
+            radius: radius.min(MAX_FILTER_RADIUS),
+            alpha: 0.0,
+            bias: 0.0,
+            inner: [0.0; 3],
+            outer: [0.0; 4],
+        };
         match desc {
-            FilterDesc::Box => Self { desc, radius: 0.5, alpha: 0.0, bias: 0.0 },
-            FilterDesc::Tent { radius } => Self { desc, radius, alpha: 0.0, bias: 0.0 },
+            FilterDesc::Box => plain(0.5),
+            FilterDesc::Tent { radius } => plain(radius),
             FilterDesc::Gaussian { stddev } => {
                 let radius = 4.0 * stddev;
                 let alpha = -1.0 / (2.0 * stddev * stddev);
-                Self { desc, radius, alpha, bias: (alpha * radius * radius).exp() }
+                Self { alpha, bias: (alpha * radius * radius).exp(), ..plain(radius) }
             }
+            FilterDesc::Mitchell { b, c } => Self::cubic(desc, b, c),
+            FilterDesc::CatmullRom => Self::cubic(desc, 0.0, 0.5),
+            FilterDesc::Lanczos { lobes } => plain(lobes as f32),
         }
+    }
+
+    /// Mitchell and Netravali's cubic with parameters `b` and `c`, radius 2 (their equation 8).
+    fn cubic(desc: FilterDesc, b: f32, c: f32) -> Self {
+        let sixth = 1.0 / 6.0;
+        let inner = [12.0 - 9.0 * b - 6.0 * c, -18.0 + 12.0 * b + 6.0 * c, 6.0 - 2.0 * b].map(|k| k * sixth);
+        let outer = [-b - 6.0 * c, 6.0 * b + 30.0 * c, -12.0 * b - 48.0 * c, 8.0 * b + 24.0 * c].map(|k| k * sixth);
+        Self { desc, radius: 2.0, alpha: 0.0, bias: 0.0, inner, outer }
     }
 
     /// Radius in pixels.
@@ -48,7 +78,8 @@ impl Filter {
         if self.is_box() { 0 } else { (self.radius - 0.5).max(0.0).ceil() as usize }
     }
 
-    /// The filter's value at offset `x` (pixels).
+    /// The filter's value at offset `x` (pixels). Negative on the outer lobes of the Mitchell–Netravali
+    /// cubics and of the Lanczos sinc.
     #[inline]
     pub fn eval(&self, x: f32) -> f32 {
         match self.desc {
@@ -61,6 +92,31 @@ impl Filter {
             }
             FilterDesc::Tent { radius } => (1.0 - (x / radius).abs()).max(0.0),
             FilterDesc::Gaussian { .. } => ((self.alpha * x * x).exp() - self.bias).max(0.0),
+            FilterDesc::Mitchell { .. } | FilterDesc::CatmullRom => {
+                let x = x.abs();
+                let (x2, x3) = (x * x, x * x * x);
+                if x < 1.0 {
+                    let [a3, a2, a0] = self.inner;
+                    a3 * x3 + a2 * x2 + a0
+                } else if x < 2.0 {
+                    let [b3, b2, b1, b0] = self.outer;
+                    b3 * x3 + b2 * x2 + b1 * x + b0
+                } else {
+                    0.0
+                }
+            }
+            FilterDesc::Lanczos { .. } => {
+                let x = x.abs();
+                if x < f32::EPSILON / 2.0 {
+                    return 1.0;
+                }
+                if x > self.radius {
+                    return 0.0;
+                }
+                let x1 = std::f32::consts::PI * x;
+                let x2 = x1 / self.radius;
+                (x1.sin() * x2.sin()) / (x1 * x2)
+            }
         }
     }
 }
@@ -141,16 +197,27 @@ impl FilmTile {
         let r = filter.radius();
         let (xa, xb) = ((cx - r).ceil() as i64, (cx + r).floor() as i64);
         let (ya, yb) = ((cy - r).ceil() as i64, (cy + r).floor() as i64);
-        for y in ya.max(self.y0)..=yb.min(self.y0 + self.height as i64 - 1) {
+        let (xa, xb) = (xa.max(self.x0), xb.min(self.x0 + self.width as i64 - 1));
+        let (ya, yb) = (ya.max(self.y0), yb.min(self.y0 + self.height as i64 - 1));
+        if xa > xb || ya > yb {
+            return;
+        }
+        // The column weights once per sample, as Mitsuba's image block, not once per row.
+        let mut wx = [0f32; MAX_TAPS];
+        let columns = ((xb - xa + 1) as usize).min(MAX_TAPS);
+        for (k, w) in wx[..columns].iter_mut().enumerate() {
+            *w = filter.eval((xa + k as i64) as f32 - cx);
+        }
+        for y in ya..=yb {
             let wy = filter.eval(y as f32 - cy);
             if wy == 0.0 {
                 continue;
             }
-            for x in xa.max(self.x0)..=xb.min(self.x0 + self.width as i64 - 1) {
-                let w = wy * filter.eval(x as f32 - cx);
+            let row = (y - self.y0) as usize * self.width + (xa - self.x0) as usize;
+            for (k, &w) in wx[..columns].iter().enumerate() {
+                let w = wy * w;
                 if w != 0.0 {
-                    let i = (y - self.y0) as usize * self.width + (x - self.x0) as usize;
-                    self.add(i, value, w);
+                    self.add(row + k, value, w);
                 }
             }
         }
@@ -194,11 +261,12 @@ impl Film {
         }
     }
 
-    /// The image: each pixel's weighted mean (black where no sample reached).
+    /// The image: each pixel's weighted mean (black where the weights sum to zero; with a filter's negative
+    /// lobes the sum may be negative, and the mean is still taken, as in Mitsuba's `hdrfilm`).
     pub fn image(&self) -> Image {
         let f = &self.tile;
         let pixels =
-            f.sum.iter().zip(&f.weight).map(|(s, &w)| if w > 0.0 { *s * (1.0 / w) } else { Vec3::ZERO }).collect();
+            f.sum.iter().zip(&f.weight).map(|(s, &w)| if w != 0.0 { *s * (1.0 / w) } else { Vec3::ZERO }).collect();
         Image { width: f.width as u32, height: f.height as u32, pixels }
     }
 
@@ -211,7 +279,7 @@ impl Film {
         let pixels = (0..m1.len())
             .map(|i| {
                 let w = f.weight[i];
-                if w <= 0.0 {
+                if w == 0.0 {
                     return Vec3::ZERO;
                 }
                 let mean = m1[i] / w;
@@ -233,6 +301,65 @@ fn floor_i64(x: f32) -> i64 {
 
 #[cfg(test)]
 mod tests {
+    use super::{FilmTile, Filter};
+    use crate::geometry::Vec3;
+    use crate::scene::FilterDesc;
+
+    /// Values of Mitsuba 3.9.1's filters (`mi.load_dict({'type': ...}).eval(x)`, `scalar_rgb`) at offsets 0, 0.3,
+    /// 0.75, 1, 1.4, 1.9 and 2.5 pixels.
+    #[test]
+    fn filters_have_mitsubas_values() {
+        let cases = [
+            (
+                FilterDesc::Mitchell { b: 1.0 / 3.0, c: 1.0 / 3.0 },
+                [0.888889, 0.740389, 0.2560764, 0.05555562, -0.0359999, -0.002944246, 0.0],
+            ),
+            (
+                FilterDesc::Mitchell { b: 0.2, c: 0.4 },
+                [0.9333333, 0.7704333, 0.2442707, 0.03333318, -0.0504004, -0.003566985, 0.0],
+            ),
+            (FilterDesc::CatmullRom, [1.0, 0.8155, 0.2265625, 0.0, -0.07200003, -0.00450023, 0.0]),
+            (
+                FilterDesc::Lanczos { lobes: 3 },
+                [1.0, 0.8443431, 0.2701898, -2.301318e-08, -0.1466851, -0.02376987, 0.02431707],
+            ),
+            (
+                FilterDesc::Lanczos { lobes: 2 },
+                [1.0, 0.8269746, 0.2353467, -1.771556e-08, -0.07954963, -0.002713549, 0.0],
+            ),
+        ];
+        for (desc, want) in cases {
+            let f = Filter::new(desc);
+            for (x, w) in [0.0, 0.3, 0.75, 1.0, 1.4, 1.9, 2.5].into_iter().zip(want) {
+                for x in [x, -x] {
+                    assert!((f.eval(x) - w).abs() < 2e-6, "{desc:?} at {x}: {} against {w}", f.eval(x));
+                }
+            }
+            assert_eq!(f.eval(f.radius() + 0.01), 0.0, "{desc:?}");
+        }
+        assert_eq!(Filter::new(FilterDesc::Lanczos { lobes: 3 }).radius(), 3.0);
+        assert_eq!(Filter::new(FilterDesc::CatmullRom).border(), 2);
+    }
+
+    /// A sample's weight in each pixel is the product of the filter's values at the pixel centre's offsets,
+    /// negative lobes included, and the weights that land on the tile are all kept.
+    #[test]
+    fn a_splat_spreads_the_filters_weights() {
+        let f = Filter::new(FilterDesc::Lanczos { lobes: 3 });
+        let mut t = FilmTile::new(0, 0, 9, 9, false);
+        let (px, py) = (4.3, 5.8);
+        t.splat(&f, px, py, Vec3::ONE);
+        for y in 0..9 {
+            for x in 0..9 {
+                let w = f.eval(x as f32 - (px - 0.5)) * f.eval(y as f32 - (py - 0.5));
+                let i = y * 9 + x;
+                assert_eq!(t.weight[i], w, "({x}, {y})");
+                assert_eq!(t.sum[i], Vec3::splat(w), "({x}, {y})");
+            }
+        }
+        assert!(t.weight.iter().any(|&w| w < 0.0), "the sinc's negative lobes reach the tile");
+    }
+
     #[test]
     fn floor_i64_is_the_floor_cast() {
         let mut x = 0x1234_5678u32;

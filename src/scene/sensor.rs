@@ -101,6 +101,22 @@ pub enum FilterDesc {
         /// Standard deviation σ in pixels (default 0.5).
         stddev: f32,
     },
+    /// `mitchell`: the cubic of Mitchell and Netravali, "Reconstruction Filters in Computer Graphics" (SIGGRAPH
+    /// 1988), radius 2, with its two parameters (Mitsuba's `B` and `C`, default 1/3 each). Negative lobes.
+    Mitchell {
+        /// `B` (blur).
+        b: f32,
+        /// `C` (ringing).
+        c: f32,
+    },
+    /// `catmullrom`: the Mitchell–Netravali cubic with `B` = 0 and `C` = 1/2, radius 2 (interpolating: 1 at the
+    /// centre, 0 at every other integer).
+    CatmullRom,
+    /// `lanczos`: the windowed sinc `sinc(x) sinc(x / lobes)`, radius `lobes` (default 3).
+    Lanczos {
+        /// Lobes of the sinc kept, which is also the radius in pixels.
+        lobes: u32,
+    },
 }
 
 /// Sample generators (Mitsuba's sampler plugins), for the physically based integrators. The report's Phong

@@ -414,16 +414,17 @@ impl Builder<'_> {
         Ok(BsdfDesc::BumpMap { texture, scale, flip_invalid_normals, use_shadowing_function, bsdf })
     }
 
-    /// The index of the material for bsdf node `bsdf` (None: Mitsuba's default diffuse 0.5) emitting
-    /// `emission`.
+    /// The index of the material for bsdf node `bsdf` emitting `emission`. Without a bsdf, Mitsuba's default
+    /// (`Shape`'s constructor): diffuse 0.5, or diffuse 0 on an area light, whose surface then only emits.
     pub(super) fn material(&mut self, bsdf: Option<usize>, emission: Option<Vec3>) -> Result<u32, LoadError> {
         let key = (bsdf, emission.map(|e| e.to_array().map(f32::to_bits)));
         if let Some(&m) = self.materials.get(&key) {
             return Ok(m);
         }
-        let bsdf = match bsdf {
-            Some(b) => self.bsdf(b, 0)?,
-            None => BsdfDesc::default_diffuse(),
+        let bsdf = match (bsdf, emission) {
+            (Some(b), _) => self.bsdf(b, 0)?,
+            (None, None) => BsdfDesc::default_diffuse(),
+            (None, Some(_)) => BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() },
         };
         let idx = self.scene.add_material(Material { bsdf, emission });
         self.materials.insert(key, idx);

@@ -58,8 +58,9 @@
 //!   pinhole); `thinlens`, the same with `aperture_radius` (required) and `focus_distance` (default
 //!   `far_clip`), its `to_world` without scale; `orthographic` with `near_clip`, `far_clip` and `to_world`
 //!   (whose scale sizes the view). Nested:
-//!   - `film`: `hdrfilm` with `width`, `height` (default 768 × 576), `rfilter` `box`, `tent` (`radius` 1) or
-//!     `gaussian` (`stddev` 0.5, Mitsuba's default); `crop_offset_x`, `crop_offset_y`, `crop_width`,
+//!   - `film`: `hdrfilm` with `width`, `height` (default 768 × 576), `rfilter` `box`, `tent` (`radius` 1),
+//!     `gaussian` (`stddev` 0.5, Mitsuba's default), `mitchell` (`B`, `C`, 1/3 each: the names Mitsuba's code
+//!     reads), `catmullrom` or `lanczos` (`lobes` 3); `crop_offset_x`, `crop_offset_y`, `crop_width`,
 //!     `crop_height` (a window of the image: [`crate::settings::Crop`]); `pixel_format`, `component_format`,
 //!     `file_format`, `banner`, `sample_border` read (the output file's extension picks the format).
 //!   - `sampler`: `independent`, `stratified`, `multijitter`, `ldsampler`, `orthogonal` (`strength` 2 only)
@@ -79,7 +80,7 @@
 //!   ([−1, 1]² at z = 0, facing +z), `cube` ([−1, 1]³), `disk` (unit disk at z = 0, facing +z) and `cylinder`
 //!   (`p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1; open ends, facing out), both tessellated (see
 //!   [`primitives`]); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default diffuse
-//!   0.5) and an `area` emitter (`radiance`); texture coordinates as Mitsuba parameterises each shape.
+//!   0.5, or black on a shape with an area emitter, as Mitsuba) and an `area` emitter (`radiance`); texture coordinates as Mitsuba parameterises each shape.
 //!   `shapegroup` (shapes built only through instances) and `instance` (a reference to a group, `to_world`):
 //!   each instance is flattened into copies of the group's shapes, counted against
 //!   [`LoadOptions::memory_limit`]. Extras on `obj`, `ply` and `serialized`: `raylab_spheres` (boolean: one

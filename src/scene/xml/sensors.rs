@@ -199,9 +199,30 @@ impl Builder<'_> {
                     }
                     FilterDesc::Gaussian { stddev }
                 }
+                "mitchell" => {
+                    // Mitsuba's code reads `B` and `C` (its documentation's table says `A` and `B`).
+                    let mut param = |name: &str| -> Result<f32, LoadError> {
+                        let v = fp.float(name)?.unwrap_or(1.0 / 3.0);
+                        if !v.is_finite() {
+                            return Err(fnode.error(format!("mitchell {name} {v} must be finite")));
+                        }
+                        Ok(v)
+                    };
+                    let b = param("B")?;
+                    FilterDesc::Mitchell { b, c: param("C")? }
+                }
+                "catmullrom" => FilterDesc::CatmullRom,
+                "lanczos" => {
+                    let lobes = fp.int("lobes")?.unwrap_or(3);
+                    if !(1..=16).contains(&lobes) {
+                        return Err(fnode.error(format!("lanczos lobes {lobes} must be between 1 and 16")));
+                    }
+                    FilterDesc::Lanczos { lobes: lobes as u32 }
+                }
                 _ => {
                     let e = self.r.node(f.at).error(format!(
-                        "unsupported reconstruction filter {fty} (box, tent, gaussian; lenient: gaussian)",
+                        "unsupported reconstruction filter {fty} (box, tent, gaussian, mitchell, catmullrom, lanczos; \
+                         lenient: gaussian)",
                         fty = crate::text::quote(fty)
                     ));
                     self.unsupported(e)?;
