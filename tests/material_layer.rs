@@ -161,6 +161,32 @@ fn composite_values_follow_their_definitions() {
     assert!((s.pdf - (1.0 - w)).abs() < 1e-6);
 }
 
+/// A blend's sample of a delta lobe mixes the lobe's discrete probability with the other lobe's density, as
+/// Mitsuba's blendbsdf does: weight `(w F + (1 − w) f) / (w P + (1 − w) p)` and that denominator as its pdf.
+#[test]
+fn a_blended_delta_lobe_is_mixed_as_mitsuba_mixes_it() {
+    let w = 0.35;
+    let mirror = BsdfDesc::Conductor { eta: None, k: None, specular_reflectance: Vec3::ONE.into() };
+    let d = diffuse(0.8);
+    let blend = PreparedBsdf::new(
+        &BsdfDesc::Blend { weight: FloatParam::Constant(w), first: Box::new(d.clone()), second: Box::new(mirror) },
+        &[],
+    );
+    let b = blend.at(Vec2::ZERO, &[]);
+    let wi = Vec3::new(0.3, 0.2, 0.9).normalize();
+    // u1 ≤ w chooses the second BSDF, the mirror (F = 1, probability 1).
+    let s = b.sample(wi, 0.2, Vec2::new(0.3, 0.4)).unwrap();
+    assert!(s.lobe.intersects(Lobes::DELTA));
+    let wo = Vec3::new(-wi.x, -wi.y, wi.z);
+    assert!((s.wo - wo).length() < 1e-6, "{}", s.wo);
+    let (f, p) = PreparedBsdf::new(&d, &[]).at(Vec2::ZERO, &[]).eval_pdf(wi, wo);
+    assert!(p > 0.0);
+    let pdf = w + (1.0 - w) * p;
+    assert!((s.pdf - pdf).abs() < 1e-5, "{} against {pdf}", s.pdf);
+    let weight = (Vec3::splat(w) + f * (1.0 - w)) / pdf;
+    assert!((s.weight - weight).abs().max_element() < 1e-5, "{} against {weight}", s.weight);
+}
+
 #[test]
 fn normal_maps_follow_their_definition() {
     let textures = textures();

@@ -557,13 +557,11 @@ impl<'a> SurfaceBsdf<'a> {
                 let (chosen, other, pc, u1) =
                     if u1 > w { (first, second, 1.0 - w, (u1 - w) / (1.0 - w)) } else { (second, first, w, u1 / w) };
                 let mut s = child(chosen).sample(wi, u1.min(ONE_MINUS_EPSILON), u2)?;
-                if s.lobe.intersects(Lobes::DELTA) {
-                    // A delta lobe has no density to mix with the other's: its weight is its value over its
-                    // probability, the choice's probability included.
-                    s.pdf *= pc;
-                    return Some(s);
-                }
-                // One-sample combination of both lobes' densities (as Mitsuba's blendbsdf).
+                // One-sample combination of both lobes' densities, as Mitsuba's blendbsdf. Mitsuba mixes them
+                // for a delta lobe's sample too, its discrete probability taken as a density beside the other
+                // lobe's: where a delta lobe is blended with a continuous one, that weighs the delta part down
+                // by (w F + (1 − w) f) / ((w + (1 − w) p) F) instead of giving its value, which is not an
+                // unbiased estimate but is Mitsuba's image; raylab follows it.
                 let (vo, po) = child(other).eval_pdf(wi, s.wo);
                 let value = s.weight * s.pdf * pc + vo * (1.0 - pc);
                 let pdf = s.pdf * pc + po * (1.0 - pc);
