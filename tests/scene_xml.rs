@@ -304,6 +304,24 @@ fn reconstruction_filters() {
 }
 
 #[test]
+fn a_lookat_without_up_takes_mitsubas_default() {
+    // Mitsuba's parser takes the first tangent of its coordinate system around the view direction; the
+    // columns of its to_world here (`mi.load_file(...).sensors()[0].world_transform()`, Mitsuba 3.9.1):
+    // left (−0.139212, 0.65197, −0.745356), up (0.944315, −0.139212, −0.298142).
+    for up in ["", r#" up="0, 0, 0""#] {
+        let l = load(&scene(&format!(
+            r#"<sensor type="perspective"><transform name="to_world"><lookat origin="1, 3, 2" target="0, 0.5, 0"{up}/></transform></sensor>
+    <shape type="sphere"/>"#
+        )))
+        .unwrap();
+        let c = &l.scene.camera;
+        assert!((c.up - Vec3::new(0.944315, -0.139212, -0.298142)).length() < 1e-5, "{up:?}: {}", c.up);
+        let dir = (c.look_at - c.position).normalize();
+        assert!((dir - Vec3::new(-0.298142, -0.745356, -0.596285)).length() < 1e-5, "{dir}");
+    }
+}
+
+#[test]
 fn thin_lens_sensor() {
     let sensor = |params: &str, transform: &str| {
         scene(&format!(
@@ -633,6 +651,46 @@ fn lenient_warns_and_renders_what_it_can() {
     assert_eq!(l.scene.spheres.len(), 1);
     assert_eq!(l.warnings.len(), 5, "{:#?}", l.warnings);
     assert!(l.warnings.iter().all(|w| w.location.is_some()));
+}
+
+#[test]
+fn merge_builds_its_shapes_as_they_stand() {
+    let l = load(&scene(
+        r#"<shape type="merge">
+        <shape type="sphere"><float name="radius" value="2"/></shape>
+        <shape type="cube"><bsdf type="conductor"/></shape>
+        <shape type="rectangle"><emitter type="area"/></shape>
+    </shape>"#,
+    ))
+    .unwrap();
+    let s = &l.scene;
+    assert_eq!((s.spheres.len(), s.meshes.len()), (1, 2));
+    assert_eq!(s.spheres[0].sphere.radius, 2.0);
+    assert_eq!(s.materials[s.meshes[0].material as usize].bsdf.plugin_name(), "conductor");
+    assert_eq!(s.materials[s.meshes[1].material as usize].emission, Some(Vec3::ONE));
+    let e = load(&scene(
+        r#"<shape type="merge"><transform name="to_world"><scale value="2"/></transform><shape type="sphere"/></shape>"#,
+    ))
+    .unwrap_err();
+    assert!(e.contains("to_world"), "{e}");
+}
+
+#[test]
+fn a_textured_emitter_is_refused_not_made_white() {
+    // Mitsuba takes a texture for an area light's radiance; raylab does not evaluate it over the surface, so
+    // it refuses it, and when lenient warns and emits the texture's mean (here the checkerboard's 0.4 and 0.2).
+    let text = scene(
+        r#"<shape type="rectangle"><emitter type="area"><texture type="checkerboard" name="radiance">
+        <rgb name="color0" value="0.4"/><rgb name="color1" value="0.2"/></texture></emitter></shape>
+    <emitter type="constant"><texture type="checkerboard" name="radiance"/></emitter>"#,
+    );
+    let e = load(&text).unwrap_err();
+    assert!(e.contains("test.xml:2:") && e.contains("textured emitter radiance is not supported"), "{e}");
+    let o = LoadOptions { lenient: true, ..Default::default() };
+    let l = load_in(Path::new("/nonexistent-dir"), &text, &o).unwrap();
+    assert_eq!(l.warnings.len(), 2, "{:#?}", l.warnings);
+    let light = &l.scene.materials[l.scene.meshes[0].material as usize];
+    assert_eq!(light.emission, Some(Vec3::splat(0.3)));
 }
 
 #[test]

@@ -2,20 +2,38 @@
 
 use super::build::Builder;
 use super::props::{Obj, Props};
+use super::resolve::Node;
 use crate::geometry::Vec3;
 use crate::scene::error::LoadError;
 use crate::scene::spectrum::SpectrumUse;
-use crate::scene::{EmitterDesc, Texture};
+use crate::scene::{EmitterDesc, SpectrumParam, Texture};
 use crate::texture::{BitmapParams, StorageFormat};
 use glam::{Mat4, Vec3 as V3};
 
 impl Builder<'_> {
     /// A colour of an emitter (default 1 in every channel, as Mitsuba's RGB variants).
     fn emitted(&mut self, p: &mut Props, name: &str) -> Result<Vec3, LoadError> {
-        Ok(match self.spectrum(p, name, SpectrumUse::Emission)? {
-            Some(c) => c.constant_or(Vec3::ONE),
-            None => Vec3::ONE,
-        })
+        let c = self.spectrum(p, name, SpectrumUse::Emission)?;
+        self.constant_emission(c, name, p.owner())
+    }
+
+    /// An emitted colour raylab keeps constant: Mitsuba also takes a texture for an area light's `radiance` and
+    /// some others, which raylab does not evaluate over the surface; that is an error, or when lenient a
+    /// warning and the texture's mean (`Texture::mean`, grey).
+    pub(super) fn constant_emission(
+        &mut self,
+        c: Option<SpectrumParam>,
+        name: &str,
+        at: &Node,
+    ) -> Result<Vec3, LoadError> {
+        match c {
+            None => Ok(Vec3::ONE),
+            Some(SpectrumParam::Constant(c)) => Ok(c),
+            Some(SpectrumParam::Texture(t)) => {
+                self.unsupported(at.error(format!("a textured emitter {name} is not supported (lenient: its mean)")))?;
+                Ok(Vec3::splat(self.scene.textures.get(t as usize).map_or(1.0, Texture::mean)))
+            }
+        }
     }
 
     /// A scene-level emitter.

@@ -1,5 +1,6 @@
 //! Stage 3, instancing: `shapegroup` (shapes built only through instances) and `instance` (a group's shapes
-//! under one more transform).
+//! under one more transform); and `merge`, Mitsuba's grouping of meshes into fewer for its ray tracer, whose
+//! shapes raylab builds as if they stood alone (the image is the same: each keeps its BSDF and emitter).
 //!
 //! raylab's acceleration structures hold world-space spheres and triangles, so an instance is flattened: each
 //! shape of its group is built again with the instance's `to_world` applied after the shape's own, exactly as
@@ -50,6 +51,15 @@ impl Builder<'_> {
         });
         self.instance_to_world = outer;
         result
+    }
+
+    /// A `merge`: its shapes, each built as a shape of its own. It takes no properties (Mitsuba's does not
+    /// read the ones of other shapes, such as `to_world`).
+    pub(super) fn merge(&mut self, o: Obj) -> Result<(), LoadError> {
+        let mut p = Props::new(self.r, o.node)?;
+        let members = p.objects("shape");
+        self.finish(&p)?;
+        members.iter().try_for_each(|&m| self.shape(m))
     }
 
     /// Notes the top-level shape groups no instance used.

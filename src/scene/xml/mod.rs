@@ -36,7 +36,7 @@
 //! emitter is a flat spectrum's colour, see [`crate::scene::spectrum`]), `<point>` and `<vector>`
 //! (`value="x, y, z"` or `x=".." y=".." z=".."`), and `<transform>` made of `<translate>` (x, y, z or value),
 //! `<rotate>` (axis x, y, z or value; angle in degrees), `<scale>` (value: one or three numbers; or x, y, z),
-//! `<matrix value="16 (or 9) numbers, row by row">` and `<lookat origin target up>`, applied in document
+//! `<matrix value="16 (or 9) numbers, row by row">` and `<lookat origin target up>` (without `up`, Mitsuba's: a tangent of the view direction), applied in document
 //! order. Numbers must be finite; colours must not be negative. A colour or scalar parameter may be a nested or
 //! referenced `<texture>`.
 //!
@@ -81,7 +81,8 @@
 //!   (`p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1; open ends, facing out), both tessellated (see
 //!   [`primitives`]); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default diffuse
 //!   0.5, or black on a shape with an area emitter, as Mitsuba) and an `area` emitter (`radiance`); texture coordinates as Mitsuba parameterises each shape.
-//!   `shapegroup` (shapes built only through instances) and `instance` (a reference to a group, `to_world`):
+//!   `merge` (its shapes, built as they stand). `shapegroup` (shapes built only through instances) and
+//!   `instance` (a reference to a group, `to_world`):
 //!   each instance is flattened into copies of the group's shapes, counted against
 //!   [`LoadOptions::memory_limit`]. Extras on `obj`, `ply` and `serialized`: `raylab_spheres` (boolean: one
 //!   sphere per vertex of the file, referenced by a face or not) and `raylab_radius` (float, in the file's
@@ -106,7 +107,9 @@
 //!   [`crate::texture`].
 //! - `emitter`: `point` (`position` or `to_world`, `intensity`), `spot` (`to_world`, `intensity`,
 //!   `cutoff_angle` 20, `beam_width` 3/4 of it, `texture`), `directional` (`direction` or `to_world`,
-//!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `area` inside a shape.
+//!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `area` inside a shape
+//!   (`radiance`). Their colours are constants: a texture where Mitsuba would take one (an area light's
+//!   `radiance`) is refused, or when lenient replaced by its mean.
 //! - Scene-level extras, as properties directly inside `<scene>`: `raylab_background` (rgb, the Phong view's
 //!   background), `raylab_ambient` (rgb, its ambient light), `raylab_accel` (string, an acceleration
 //!   structure name).

@@ -383,7 +383,15 @@ pub fn transform(r: &Resolved, t: &Node) -> Result<Mat4, LoadError> {
             "lookat" => {
                 let origin = three(n, "origin")?.ok_or_else(|| n.error("<lookat> needs an origin"))?;
                 let target = three(n, "target")?.ok_or_else(|| n.error("<lookat> needs a target"))?;
-                let up = three(n, "up")?.unwrap_or(V3::Y);
+                // Mitsuba's parser: without `up`, or with a zero one, the first tangent of its coordinate system
+                // (Duff et al. 2017) around the view direction.
+                let up = match three(n, "up")? {
+                    Some(up) if up != V3::ZERO => up,
+                    _ => {
+                        let dir = (target - origin).normalize_or_zero();
+                        V3::from(crate::light::coordinate_system(dir.into()).0)
+                    }
+                };
                 look_at(origin, target, up)
                     .ok_or_else(|| n.error("<lookat> with origin = target, or up parallel to the view direction"))?
             }

@@ -12,7 +12,7 @@ use crate::scene::{MeshObject, SphereObject};
 use glam::{Mat3, Mat4, Vec3 as V3};
 
 /// The shape plugins, for messages.
-const SHAPE_TYPES: &str = "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, shapegroup, instance";
+const SHAPE_TYPES: &str = "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, shapegroup, instance, merge";
 
 /// A mesh read from a file: its vertices first (`file_vertices` of them), and whether to load it as one sphere
 /// per vertex (`raylab_spheres`, with `raylab_radius`).
@@ -42,6 +42,7 @@ impl Builder<'_> {
             // Built only through the instances that use it.
             "shapegroup" => return Ok(()),
             "instance" => return self.instance(o),
+            "merge" => return self.merge(o),
             _ => {
                 return self.unsupported(node.error(format!(
                     "unsupported shape type {ty} (supported: {SHAPE_TYPES})",
@@ -308,10 +309,7 @@ impl Builder<'_> {
             return Err(self.r.node(o.node).error("an area emitter takes its shape's transform, not a to_world"));
         }
         self.finish(&p)?;
-        let l = match l {
-            None => Vec3::ONE,
-            Some(c) => c.constant_or(Vec3::ONE),
-        };
+        let l = self.constant_emission(l, "radiance", self.r.node(o.node))?;
         Ok(Some(l))
     }
 }
