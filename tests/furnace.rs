@@ -82,6 +82,7 @@ fn furnace_point_light_at_the_centre() {
                 back: Box::new(BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() }),
             },
             emission: None,
+            emission_texture: None,
         });
         scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 1.0), walls));
         scene.emitters.push(EmitterDesc::Point { position: Vec3::ZERO, intensity: Vec3::splat(std::f32::consts::PI) });
@@ -96,6 +97,7 @@ fn furnace_emitting_walls() {
         let walls = scene.add_material(Material {
             bsdf: BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() },
             emission: Some(Vec3::splat(0.5)),
+            emission_texture: None,
         });
         scene.meshes.push(MeshObject { mesh: inward_sphere(), material: walls });
         check(&render(scene, sampler), &format!("emitting walls, {sampler:?}"));

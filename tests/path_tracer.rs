@@ -6,8 +6,9 @@ use raylab::geometry::{Mesh, Sphere, Vec3};
 use raylab::render::{self, RenderOptions, RenderOutput};
 use raylab::scene::{
     CameraDesc, EmitterDesc, FilterDesc, IntegratorDesc, Material, MeshObject, RenderScene, SamplerKind, Scene,
-    SphereObject,
+    SphereObject, Texture,
 };
+use raylab::texture::Checkerboard;
 
 fn v(x: f32, y: f32, z: f32) -> Vec3 {
     Vec3::new(x, y, z)
@@ -150,4 +151,72 @@ fn depth_and_normal_aovs() {
     let n = render_with(scene(None), IntegratorDesc::Normals, 0, false);
     let p = n.image.get(0, 0);
     assert!((p - v(0.5, 1.0, 0.5)).abs().max_element() < 1e-5, "the floor faces +y: {p}");
+}
+
+/// A floor under a rectangular area light whose radiance is a checkerboard over its texture coordinates:
+/// emitter sampling and BSDF sampling must see the same texture at the same points, so the `direct`
+/// integrator with only one or only the other gives the same image (within the noise), and the light seen
+/// directly shows the texture.
+#[test]
+fn a_textured_area_light_is_seen_alike_by_both_strategies() {
+    let mut s = Scene::new("textured light");
+    let floor = s.add_material(Material::diffuse(Vec3::splat(0.5)));
+    let mut mesh = Mesh::default();
+    mesh.push_quad(v(-4.0, 0.0, 4.0), v(4.0, 0.0, 4.0), v(4.0, 0.0, -4.0), v(-4.0, 0.0, -4.0));
+    s.meshes.push(MeshObject { mesh, material: floor });
+    s.textures.push(Texture::Checkerboard(Box::new(Checkerboard {
+        color0: Texture::Rgb(v(8.0, 2.0, 0.5)),
+        color1: Texture::Rgb(v(0.5, 1.0, 6.0)),
+        ..Default::default()
+    })));
+    let lamp = s.add_material(Material { emission_texture: Some(0), ..Material::emissive(Vec3::ONE) });
+    // Facing down (the quad's winding gives the normal −y), uv (0, 0) to (1, 1) across it.
+    let mut light = Mesh::default();
+    light.push_quad(v(-0.5, 1.0, -0.5), v(0.5, 1.0, -0.5), v(0.5, 1.0, 0.5), v(-0.5, 1.0, 0.5));
+    light.uvs = Some(vec![
+        glam::Vec2::new(0.0, 0.0),
+        glam::Vec2::new(1.0, 0.0),
+        glam::Vec2::new(1.0, 1.0),
+        glam::Vec2::new(0.0, 1.0),
+    ]);
+    s.meshes.push(MeshObject { mesh: light, material: lamp });
+    s.camera = CameraDesc::looking_at(v(0.0, 0.4, 2.5), v(0.0, 0.2, 0.0), Vec3::Y, 60.0);
+    (s.settings.width, s.settings.height, s.settings.samples_per_pixel) = (12, 12, 4096);
+    s.filter = FilterDesc::Box;
+    let direct =
+        |emitter_samples, bsdf_samples| IntegratorDesc::Direct { emitter_samples, bsdf_samples, hide_emitters: false };
+    let by_light = render_with(s.clone(), direct(1, 0), 0, false).image;
+    let by_bsdf = render_with(s.clone(), direct(0, 1), 0, false).image;
+    let mean =
+        |img: &raylab::render::Image| img.pixels.iter().fold(Vec3::ZERO, |a, p| a + *p) / img.pixels.len() as f32;
+    let (a, b) = (mean(&by_light), mean(&by_bsdf));
+    assert!(a.min_element() > 0.01, "the floor is lit: {a}");
+    assert!(((a - b) / a).abs().max_element() < 0.02, "emitter sampling {a}, BSDF sampling {b}");
+    // Region by region too: a texture looked up at other coordinates by one strategy (flipped, say) would
+    // move colour between the quadrants of the floor.
+    let quadrant = |img: &raylab::render::Image, qx: u32, qy: u32| {
+        let mut sum = Vec3::ZERO;
+        for y in qy * 6..qy * 6 + 6 {
+            for x in qx * 6..qx * 6 + 6 {
+                sum += img.get(x, y);
+            }
+        }
+        sum
+    };
+    for (qx, qy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+        let (a, b) = (quadrant(&by_light, qx, qy), quadrant(&by_bsdf, qx, qy));
+        assert!(((a - b) / a).abs().max_element() < 0.04, "quadrant ({qx}, {qy}): {a} against {b}");
+    }
+    // Seen from below, the light shows its texture exactly.
+    s.camera = CameraDesc::looking_at(v(0.0, 0.0, 0.0), v(0.0, 1.0, 0.0), Vec3::Z, 20.0);
+    s.settings.samples_per_pixel = 1;
+    let seen = render_with(s, direct(1, 1), 0, false).image;
+    let colours = [v(8.0, 2.0, 0.5), v(0.5, 1.0, 6.0)];
+    for p in &seen.pixels {
+        assert!(colours.iter().any(|c| (*p - *c).abs().max_element() < 1e-4), "{p}");
+    }
+    assert!(
+        colours.iter().all(|c| seen.pixels.iter().any(|p| (*p - *c).abs().max_element() < 1e-4)),
+        "both squares seen"
+    );
 }

@@ -676,21 +676,31 @@ fn merge_builds_its_shapes_as_they_stand() {
 }
 
 #[test]
-fn a_textured_emitter_is_refused_not_made_white() {
-    // Mitsuba takes a texture for an area light's radiance; raylab does not evaluate it over the surface, so
-    // it refuses it, and when lenient warns and emits the texture's mean (here the checkerboard's 0.4 and 0.2).
-    let text = scene(
-        r#"<shape type="rectangle"><emitter type="area"><texture type="checkerboard" name="radiance">
-        <rgb name="color0" value="0.4"/><rgb name="color1" value="0.2"/></texture></emitter></shape>
+fn textured_emitters() {
+    // A mesh's area light takes a texture for its radiance (evaluated at the surface's uv); raylab refuses it
+    // on a sphere and on the other emitters, and when lenient emits the texture's mean (the checkerboard's
+    // default 0.4 and 0.2: 0.3).
+    let textured = |shape: &str| {
+        format!(
+            r#"<shape type="{shape}"><emitter type="area"><texture type="checkerboard" name="radiance"/></emitter></shape>"#
+        )
+    };
+    let l = load(&scene(&textured("rectangle"))).unwrap();
+    let light = &l.scene.materials[l.scene.meshes[0].material as usize];
+    assert_eq!((light.emission, light.emission_texture), (Some(Vec3::ONE), Some(0)));
+    let text = scene(&format!(
+        r#"{}
     <emitter type="constant"><texture type="checkerboard" name="radiance"/></emitter>"#,
-    );
+        textured("sphere")
+    ));
     let e = load(&text).unwrap_err();
-    assert!(e.contains("test.xml:2:") && e.contains("textured emitter radiance is not supported"), "{e}");
+    assert!(e.contains("test.xml:2:") && e.contains("textured area light radiance on a sphere"), "{e}");
     let o = LoadOptions { lenient: true, ..Default::default() };
     let l = load_in(Path::new("/nonexistent-dir"), &text, &o).unwrap();
     assert_eq!(l.warnings.len(), 2, "{:#?}", l.warnings);
-    let light = &l.scene.materials[l.scene.meshes[0].material as usize];
-    assert_eq!(light.emission, Some(Vec3::splat(0.3)));
+    assert!(l.warnings[1].to_string().contains("textured emitter radiance is not supported"), "{:#?}", l.warnings);
+    let light = &l.scene.materials[l.scene.spheres[0].material as usize];
+    assert_eq!((light.emission, light.emission_texture), (Some(Vec3::splat(0.3)), None));
 }
 
 #[test]

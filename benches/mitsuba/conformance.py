@@ -13,8 +13,8 @@ Run from the checkout, with Mitsuba installed (`pip install mitsuba`; its `llvm_
 
 About 10 s a scene on two cores. Found with it (and fixed): a shape with an area emitter and no bsdf must
 reflect nothing (Mitsuba's `Shape`), `blendbsdf` mixes a delta lobe's sample with the other lobe's density,
-a `lookat` without `up` takes a tangent of the view direction, and textured area-light radiance (which raylab
-now refuses) was read as 1.
+a `lookat` without `up` takes a tangent of the view direction, and a textured area-light radiance was read as
+1 (now evaluated over the surface).
 """
 import argparse, os, subprocess, sys, tempfile
 
@@ -86,6 +86,7 @@ LIGHTS = {
     "area light without a bsdf": AREA.replace('<bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>', "") + SKY,
     "sphere light": '<shape type="sphere"><point name="center" x="1" y="2.5" z="1.5"/><float name="radius" value="0.3"/><emitter type="area"><rgb name="radiance" value="10"/></emitter></shape>' + SKY,
     "disk light": '<shape type="disk"><transform name="to_world"><scale value="0.7"/><rotate x="1" angle="120"/><translate x="1" y="2.5" z="2"/></transform><emitter type="area"><rgb name="radiance" value="10"/></emitter></shape>',
+    "textured area light": '<shape type="rectangle"><transform name="to_world"><scale value="0.8"/><rotate y="1" angle="20"/><translate y="1.2" z="-1.2"/></transform><emitter type="area">%s</emitter></shape>' % bitmap("radiance", "museum.exr") + '<emitter type="constant"><rgb name="radiance" value="0.1"/></emitter>',
     "mesh light": '<shape type="obj"><string name="filename" value="%ssphere.obj"/><transform name="to_world"><scale value="0.3"/><translate x="1" y="2.5" z="1.5"/></transform><emitter type="area"><rgb name="radiance" value="10"/></emitter></shape>' % MESH + SKY,
 }
 CASES.update({("light " + k): (D, RC, "  " + v + "\n") for k, v in LIGHTS.items()})

@@ -111,6 +111,20 @@ pub struct MeshLight {
     pub area: f32,
     /// Emitted radiance.
     pub radiance: Vec3,
+    /// The texture multiplying the radiance, if any.
+    pub texture: Option<EmissionTexture>,
+}
+
+/// The texture of a textured area light, at the points its light samples land on.
+#[derive(Clone, Debug)]
+pub struct EmissionTexture {
+    /// Index into the scene's textures.
+    pub texture: u32,
+    /// Per triangle, its vertices' texture coordinates (`None`: the barycentric coordinates stand in, as in
+    /// the surface interaction).
+    pub uvs: Vec<Option<[Vec2; 3]>>,
+    /// The texture's mean (grey), which scales the light's power when lights are chosen.
+    pub mean: f32,
 }
 
 fn luminance(c: Vec3) -> f32 {
@@ -209,6 +223,14 @@ impl LightSet {
                 .collect();
             mesh_lights[i] = lights.len() as u32;
             let face_normals = triangles.iter().map(|t| t.normal()).collect();
+            let texture = scene.materials[m.material as usize].emission_texture.map(|t| {
+                let uvs =
+                    m.mesh.indices.iter().map(|&[a, b, c]| {
+                        m.mesh.uvs.as_ref().map(|uv| [uv[a as usize], uv[b as usize], uv[c as usize]])
+                    });
+                let mean = scene.textures.get(t as usize).map_or(1.0, Texture::mean);
+                EmissionTexture { texture: t, uvs: uvs.collect(), mean }
+            });
             lights.push(Light::Mesh(MeshLight {
                 triangles,
                 normals,
@@ -216,6 +238,7 @@ impl LightSet {
                 by_area: Discrete::new(&areas),
                 area,
                 radiance,
+                texture,
             }));
         }
         let bounds = scene.bounds();
@@ -350,7 +373,7 @@ impl Light {
             Light::Constant { radiance } => 4.0 * PI * PI * radius * radius * luminance(*radiance),
             Light::Envmap(e) => 4.0 * PI * PI * radius * radius * e.mean_luminance(),
             Light::Sphere { radius: r, radiance, .. } => PI * 4.0 * PI * r * r * luminance(*radiance),
-            Light::Mesh(m) => PI * m.area * luminance(m.radiance),
+            Light::Mesh(m) => PI * m.area * luminance(m.radiance) * m.texture.as_ref().map_or(1.0, |t| t.mean),
         }
     }
 
@@ -475,7 +498,15 @@ impl Light {
                     return None;
                 }
                 let pdf = dist2 / (m.area * cos);
-                Some(LightSample { wi, point: Some(q), normal: n, weight: m.radiance / pdf, pdf, delta: false })
+                let mut radiance = m.radiance;
+                if let Some(e) = &m.texture {
+                    let uv = match e.uvs[i] {
+                        Some([ta, tb, tc]) => ta * (1.0 - b1 - b2) + tb * b1 + tc * b2,
+                        None => Vec2::new(b1, b2),
+                    };
+                    radiance *= textures.get(e.texture as usize).map_or(Vec3::ONE, |t| t.eval_rgb(uv));
+                }
+                Some(LightSample { wi, point: Some(q), normal: n, weight: radiance / pdf, pdf, delta: false })
             }
         }
     }

@@ -326,12 +326,15 @@ pub struct Material {
     /// Emitted radiance (W m⁻² sr⁻¹, Mitsuba's `area` emitter's `radiance`), on the front side; `None` for
     /// a surface that does not emit.
     pub emission: Option<Vec3>,
+    /// A texture (index into [`crate::scene::Scene::textures`]) the emitted radiance is multiplied by at the
+    /// surface's texture coordinates: an area light's textured `radiance`, on meshes.
+    pub emission_texture: Option<u32>,
 }
 
 impl Material {
     /// A Lambertian surface of albedo `color`.
     pub fn diffuse(color: Vec3) -> Self {
-        Self { bsdf: BsdfDesc::Diffuse { reflectance: color.into() }, emission: None }
+        Self { bsdf: BsdfDesc::Diffuse { reflectance: color.into() }, emission: None, emission_texture: None }
     }
 
     /// The report's glossy surface: Mitsuba's `roughplastic` with diffuse albedo `color`, whose Phong view is
@@ -351,6 +354,7 @@ impl Material {
                 phong: PhongHint { specular: Some(specular), shininess: Some(shininess) },
             },
             emission: None,
+            emission_texture: None,
         }
     }
 
@@ -374,7 +378,7 @@ impl Material {
                 }),
             }
         };
-        Self { bsdf, emission: None }
+        Self { bsdf, emission: None, emission_texture: None }
     }
 
     /// Smooth glass of relative index `ior` (in a vacuum), its transmission tinted by `color`.
@@ -387,12 +391,17 @@ impl Material {
                 specular_transmittance: color.into(),
             },
             emission: None,
+            emission_texture: None,
         }
     }
 
     /// A black surface emitting radiance `radiance` (Mitsuba units): an area light.
     pub fn emissive(radiance: Vec3) -> Self {
-        Self { bsdf: BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() }, emission: Some(radiance) }
+        Self {
+            bsdf: BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() },
+            emission: Some(radiance),
+            emission_texture: None,
+        }
     }
 
     /// True when the surface emits light.

@@ -119,7 +119,8 @@ impl PhongView {
         let texture_mean = |i: u32| scene.textures.get(i as usize).map_or(Vec3::splat(0.5), |t| Vec3::splat(t.mean()));
         for m in &scene.materials {
             let mut pm = bsdf_view(&m.bsdf, &texture_mean);
-            let l = m.emission.unwrap_or(Vec3::ZERO);
+            // A textured emission as its mean.
+            let l = m.emission.unwrap_or(Vec3::ZERO) * m.emission_texture.map_or(1.0, |t| texture_mean(t).x);
             pm.emission = l;
             v.mesh_materials.push(pm);
             pm.emission = l / std::f32::consts::PI;
@@ -132,9 +133,10 @@ impl PhongView {
             }
         }
         for (i, o) in scene.meshes.iter().enumerate() {
-            let Some(l) = scene.materials[o.material as usize].emission.filter(|l| l.max_element() > 0.0) else {
+            let l = v.mesh_materials[o.material as usize].emission;
+            if l.max_element() <= 0.0 {
                 continue;
-            };
+            }
             match emitter_point_light(&o.mesh, l) {
                 Some(light) => v.point_lights.push(light),
                 None => v.warnings.push(format!(

@@ -123,7 +123,10 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
             PhongKind::Refractive { ior } => format!("glass ior {ior}"),
         };
         let emit = match m.emission {
-            Some(e) if m.is_emissive() => format!(", emits radiance {}", v3(e)),
+            Some(e) if m.is_emissive() => match m.emission_texture {
+                Some(t) => format!(", emits radiance {} times texture {t}", v3(e)),
+                None => format!(", emits radiance {}", v3(e)),
+            },
             _ => String::new(),
         };
         out!(o, "    {i}: {}{emit} (phong: {kind}, colour {})", m.bsdf.plugin_name(), v3(p.color));

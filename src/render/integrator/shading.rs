@@ -72,8 +72,12 @@ pub fn mis_weight(a: f32, b: f32) -> f32 {
 /// of the shading normal (Mitsuba's `area`).
 #[inline]
 pub fn emitted(scene: &RenderScene, si: &Interaction, wo: Vec3) -> Vec3 {
-    match scene.materials[si.material as usize].emission {
-        Some(l) if si.ns.dot(wo) > 0.0 => l,
+    let m = &scene.materials[si.material as usize];
+    match m.emission {
+        Some(l) if si.ns.dot(wo) > 0.0 => match m.emission_texture.and_then(|t| scene.textures.get(t as usize)) {
+            Some(t) => l * t.eval_rgb(si.uv),
+            None => l,
+        },
         _ => Vec3::ZERO,
     }
 }

@@ -414,10 +414,15 @@ impl Builder<'_> {
         Ok(BsdfDesc::BumpMap { texture, scale, flip_invalid_normals, use_shadowing_function, bsdf })
     }
 
-    /// The index of the material for bsdf node `bsdf` emitting `emission`. Without a bsdf, Mitsuba's default
-    /// (`Shape`'s constructor): diffuse 0.5, or diffuse 0 on an area light, whose surface then only emits.
-    pub(super) fn material(&mut self, bsdf: Option<usize>, emission: Option<Vec3>) -> Result<u32, LoadError> {
-        let key = (bsdf, emission.map(|e| e.to_array().map(f32::to_bits)));
+    /// The index of the material for bsdf node `bsdf` emitting `emission` (a radiance and the texture that
+    /// multiplies it). Without a bsdf, Mitsuba's default (`Shape`'s constructor): diffuse 0.5, or diffuse 0 on
+    /// an area light, whose surface then only emits.
+    pub(super) fn material(
+        &mut self,
+        bsdf: Option<usize>,
+        emission: Option<(Vec3, Option<u32>)>,
+    ) -> Result<u32, LoadError> {
+        let key = (bsdf, emission.map(|(e, t)| (e.to_array().map(f32::to_bits), t)));
         if let Some(&m) = self.materials.get(&key) {
             return Ok(m);
         }
@@ -426,7 +431,8 @@ impl Builder<'_> {
             (None, None) => BsdfDesc::default_diffuse(),
             (None, Some(_)) => BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() },
         };
-        let idx = self.scene.add_material(Material { bsdf, emission });
+        let (emission, emission_texture) = (emission.map(|e| e.0), emission.and_then(|e| e.1));
+        let idx = self.scene.add_material(Material { bsdf, emission, emission_texture });
         self.materials.insert(key, idx);
         Ok(idx)
     }

@@ -54,13 +54,16 @@ pub(super) fn build(r: &Resolved, name: &str, options: &super::LoadOptions) -> R
     Ok(LoadedScene { scene: b.scene, warnings: b.warnings, fov: b.fov, files: b.files })
 }
 
+/// What makes two shapes' materials the same: the bsdf node, and the emitted radiance's bits with its texture.
+pub(super) type MaterialKey = (Option<usize>, Option<([u32; 3], Option<u32>)>);
+
 pub(super) struct Builder<'r> {
     pub(super) r: &'r Resolved,
     pub(super) lenient: bool,
     pub(super) warnings: Vec<LoadError>,
     pub(super) scene: Scene,
     /// (bsdf node, emission bits) to material index, so shared bsdfs share a material.
-    pub(super) materials: HashMap<(Option<usize>, Option<[u32; 3]>), u32>,
+    pub(super) materials: HashMap<MaterialKey, u32>,
     /// Bsdf node to its description, so a bsdf used twice is read once.
     pub(super) bsdfs: HashMap<usize, BsdfDesc>,
     pub(super) meshes: HashMap<PathBuf, LoadedMesh>,

@@ -108,8 +108,9 @@
 //! - `emitter`: `point` (`position` or `to_world`, `intensity`), `spot` (`to_world`, `intensity`,
 //!   `cutoff_angle` 20, `beam_width` 3/4 of it, `texture`), `directional` (`direction` or `to_world`,
 //!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `area` inside a shape
-//!   (`radiance`). Their colours are constants: a texture where Mitsuba would take one (an area light's
-//!   `radiance`) is refused, or when lenient replaced by its mean.
+//!   (`radiance`, a colour or, on meshes, a texture evaluated at the surface's texture coordinates). The other
+//!   emitters' colours, and an area light's on a sphere, are constants: a texture there is refused, or when
+//!   lenient replaced by its mean.
 //! - Scene-level extras, as properties directly inside `<scene>`: `raylab_background` (rgb, the Phong view's
 //!   background), `raylab_ambient` (rgb, its ambient light), `raylab_accel` (string, an acceleration
 //!   structure name).

@@ -8,7 +8,7 @@ use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
 use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh, parse_serialized};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
-use crate::scene::{MeshObject, SphereObject};
+use crate::scene::{MeshObject, SpectrumParam, SphereObject, Texture};
 use glam::{Mat3, Mat4, Vec3 as V3};
 
 /// The shape plugins, for messages.
@@ -29,7 +29,8 @@ struct Shape<'a> {
     node: &'a super::resolve::Node,
     to_world: Mat4,
     bsdf: Option<usize>,
-    radiance: Option<Vec3>,
+    /// An area emitter's radiance, and the texture that multiplies it.
+    radiance: Option<(Vec3, Option<u32>)>,
     flip: bool,
 }
 
@@ -96,6 +97,14 @@ impl Builder<'_> {
         }
         let scale = if uniform { (scales[0] + scales[1] + scales[2]) / 3.0 } else { scales[0] };
         let c = to_world.transform_point3(center.into());
+        let radiance = match radiance {
+            Some((l, Some(t))) => {
+                let e = node.error("a textured area light radiance on a sphere is not supported (lenient: its mean)");
+                self.unsupported(e)?;
+                Some((l * self.scene.textures.get(t as usize).map_or(1.0, Texture::mean), None))
+            }
+            r => r,
+        };
         let material = self.material(bsdf, radiance)?;
         let sphere = Sphere::new(c.into(), radius * scale);
         if !sphere.center.is_finite() || !sphere.radius.is_finite() {
@@ -292,8 +301,8 @@ impl Builder<'_> {
         Ok(m)
     }
 
-    /// The radiance of an `area` emitter attached to a shape.
-    fn area_emitter(&mut self, o: Obj) -> Result<Option<Vec3>, LoadError> {
+    /// The radiance of an `area` emitter attached to a shape, and the texture that multiplies it.
+    fn area_emitter(&mut self, o: Obj) -> Result<Option<(Vec3, Option<u32>)>, LoadError> {
         let ty = self.node_type(o.node)?;
         if ty != "area" {
             let e = self
@@ -309,8 +318,11 @@ impl Builder<'_> {
             return Err(self.r.node(o.node).error("an area emitter takes its shape's transform, not a to_world"));
         }
         self.finish(&p)?;
-        let l = self.constant_emission(l, "radiance", self.r.node(o.node))?;
-        Ok(Some(l))
+        Ok(Some(match l {
+            // Evaluated at the surface's texture coordinates (meshes; spheres refuse it).
+            Some(SpectrumParam::Texture(t)) => (Vec3::ONE, Some(t)),
+            l => (self.constant_emission(l, "radiance", self.r.node(o.node))?, None),
+        }))
     }
 }
 
