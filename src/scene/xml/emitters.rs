@@ -17,9 +17,9 @@ impl Builder<'_> {
         self.constant_emission(c, name, p.owner())
     }
 
-    /// An emitted colour raylab keeps constant: Mitsuba also takes a texture for an area light's `radiance` and
-    /// some others, which raylab does not evaluate over the surface; that is an error, or when lenient a
-    /// warning and the texture's mean (`Texture::mean`, grey).
+    /// An emitted colour raylab keeps constant (every emitter's but a mesh's area light's, which may be
+    /// textured): a texture there, which Mitsuba may accept, is an error, or when lenient a warning and the
+    /// texture's mean (`Texture::mean`, grey).
     pub(super) fn constant_emission(
         &mut self,
         c: Option<SpectrumParam>,

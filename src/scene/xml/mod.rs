@@ -36,9 +36,9 @@
 //! emitter is a flat spectrum's colour, see [`crate::scene::spectrum`]), `<point>` and `<vector>`
 //! (`value="x, y, z"` or `x=".." y=".." z=".."`), and `<transform>` made of `<translate>` (x, y, z or value),
 //! `<rotate>` (axis x, y, z or value; angle in degrees), `<scale>` (value: one or three numbers; or x, y, z),
-//! `<matrix value="16 (or 9) numbers, row by row">` and `<lookat origin target up>` (without `up`, Mitsuba's: a tangent of the view direction), applied in document
-//! order. Numbers must be finite; colours must not be negative. A colour or scalar parameter may be a nested or
-//! referenced `<texture>`.
+//! `<matrix value="16 (or 9) numbers, row by row">` and `<lookat origin target up>` (without `up`, Mitsuba's:
+//! a tangent of the view direction), applied in document order. Numbers must be finite; colours must not be
+//! negative. A colour or scalar parameter may be a nested or referenced `<texture>`.
 //!
 //! # Plugins and their parameters
 //!
@@ -80,9 +80,9 @@
 //!   ([−1, 1]² at z = 0, facing +z), `cube` ([−1, 1]³), `disk` (unit disk at z = 0, facing +z) and `cylinder`
 //!   (`p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1; open ends, facing out), both tessellated (see
 //!   [`primitives`]); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default diffuse
-//!   0.5, or black on a shape with an area emitter, as Mitsuba) and an `area` emitter (`radiance`); texture coordinates as Mitsuba parameterises each shape.
-//!   `merge` (its shapes, built as they stand). `shapegroup` (shapes built only through instances) and
-//!   `instance` (a reference to a group, `to_world`):
+//!   0.5, or black on a shape with an area emitter, as Mitsuba) and an `area` emitter (`radiance`); texture
+//!   coordinates as Mitsuba parameterises each shape. `merge` (its shapes, built as they stand).
+//!   `shapegroup` (shapes built only through instances) and `instance` (a reference to a group, `to_world`):
 //!   each instance is flattened into copies of the group's shapes, counted against
 //!   [`LoadOptions::memory_limit`]. Extras on `obj`, `ply` and `serialized`: `raylab_spheres` (boolean: one
 //!   sphere per vertex of the file, referenced by a face or not) and `raylab_radius` (float, in the file's
