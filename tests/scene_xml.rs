@@ -698,9 +698,13 @@ fn textured_emitters() {
     let o = LoadOptions { lenient: true, ..Default::default() };
     let l = load_in(Path::new("/nonexistent-dir"), &text, &o).unwrap();
     assert_eq!(l.warnings.len(), 2, "{:#?}", l.warnings);
-    assert!(l.warnings[1].to_string().contains("textured emitter radiance is not supported"), "{:#?}", l.warnings);
+    assert!(l.warnings[1].to_string().contains("textured radiance is not supported"), "{:#?}", l.warnings);
     let light = &l.scene.materials[l.scene.spheres[0].material as usize];
     assert_eq!((light.emission, light.emission_texture), (Some(Vec3::splat(0.3)), None));
+    // The Phong view's scene colours are constants too.
+    let e =
+        load(&scene(r#"<texture type="checkerboard" name="raylab_background"/><shape type="sphere"/>"#)).unwrap_err();
+    assert!(e.contains("textured raylab_background is not supported"), "{e}");
 }
 
 #[test]

@@ -23,16 +23,6 @@ pub enum FloatParam {
     Texture(u32),
 }
 
-impl SpectrumParam {
-    /// The constant value, or `fallback` for a texture (what views without textures use: its mean).
-    pub fn constant_or(&self, fallback: Vec3) -> Vec3 {
-        match self {
-            SpectrumParam::Constant(c) => *c,
-            SpectrumParam::Texture(_) => fallback,
-        }
-    }
-}
-
 impl From<Vec3> for SpectrumParam {
     fn from(c: Vec3) -> Self {
         SpectrumParam::Constant(c)

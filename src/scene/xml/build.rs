@@ -171,8 +171,13 @@ impl<'r> Builder<'r> {
     fn run(&mut self) -> Result<(), LoadError> {
         let r = self.r;
         let mut p = Props::new(r, r.root)?;
-        let background = self.spectrum(&mut p, "raylab_background", SpectrumUse::Emission)?;
-        let ambient = self.spectrum(&mut p, "raylab_ambient", SpectrumUse::Emission)?;
+        let mut colours = [None, None];
+        for (c, name) in colours.iter_mut().zip(["raylab_background", "raylab_ambient"]) {
+            if let Some(v) = self.spectrum(&mut p, name, SpectrumUse::Emission)? {
+                *c = Some(self.constant_emission(Some(v), name, p.owner())?);
+            }
+        }
+        let [background, ambient] = colours;
         if let Some((name, n)) = p.string("raylab_accel")? {
             if !accel::NAMES.contains(&name.as_str()) {
                 return Err(n.error(format!(
@@ -231,9 +236,8 @@ impl<'r> Builder<'r> {
                 _ => Vec3::ZERO,
             })
             .sum::<Vec3>();
-        let constant_of = |p: Option<SpectrumParam>| p.map(|c| c.constant_or(Vec3::ZERO));
-        self.scene.settings.background = constant_of(background).unwrap_or(constant);
-        self.scene.phong_ambient = constant_of(ambient);
+        self.scene.settings.background = background.unwrap_or(constant);
+        self.scene.phong_ambient = ambient;
         if !self.has_sensor {
             self.frame_scene();
         }

@@ -18,8 +18,8 @@ impl Builder<'_> {
     }
 
     /// An emitted colour raylab keeps constant (every emitter's but a mesh's area light's, which may be
-    /// textured): a texture there, which Mitsuba may accept, is an error, or when lenient a warning and the
-    /// texture's mean (`Texture::mean`, grey).
+    /// textured, and the scene's `raylab_background` and `raylab_ambient`): a texture there, which Mitsuba may
+    /// accept, is an error, or when lenient a warning and the texture's mean (`Texture::mean`, grey).
     pub(super) fn constant_emission(
         &mut self,
         c: Option<SpectrumParam>,
@@ -30,7 +30,7 @@ impl Builder<'_> {
             None => Ok(Vec3::ONE),
             Some(SpectrumParam::Constant(c)) => Ok(c),
             Some(SpectrumParam::Texture(t)) => {
-                self.unsupported(at.error(format!("a textured emitter {name} is not supported (lenient: its mean)")))?;
+                self.unsupported(at.error(format!("a textured {name} is not supported (lenient: its mean)")))?;
                 Ok(Vec3::splat(self.scene.textures.get(t as usize).map_or(1.0, Texture::mean)))
             }
         }
