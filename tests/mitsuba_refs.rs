@@ -129,16 +129,11 @@ fn thinlens_passes_the_z_test_against_mitsuba() {
 /// The filters with negative lobes (`mitchell`, `catmullrom`, `lanczos`) against Mitsuba's renders of
 /// `tests/references/filters_spheres.xml`. Mitsuba's z-test does not apply to them: its variance image is the
 /// weighted second moment less the squared weighted mean, which with negative weights is not a pixel's
-/// variance, and Mitsuba's own 1,250-spp renders fail the test against its 16,384-spp references (catmullrom
-/// 1,572.7 and lanczos 1,553.3 of 1,600 pixels, 1,596 needed; raylab's 1,572.0 and 1,552.3). So the variance
+/// variance, so Mitsuba's own renders fail it (`tests/references/README.md` gives the figures). So the variance
 /// is measured instead: `RENDERS` renders with independent seeds give each pixel's mean and the variance of
 /// one render, and the mean's distance from the reference over its standard error (the renders' and the
-/// reference's, whose variance is that of one render times 1,250 / 16,384) is t-distributed with seven degrees
-/// of freedom where the two agree: above 5 about once in 600 channels. Measured when it was written: 9
-/// (mitchell), 12 (catmullrom) and 8 (lanczos) of 4,800 channels above 5; with the area light's surface
-/// reflecting 0.5 where Mitsuba's reflects nothing (a 1 % bias in the image) 163, 94 and 58; the same statistic
-/// in numpy on other seeds, a wrong filter (gaussian against mitchell, catmullrom against lanczos and back) 836
-/// to 1,344.
+/// reference's, whose variance is that of one render times `SPP / REFERENCE_SPP`) is t-distributed with seven
+/// degrees of freedom where the two agree: above 5 about once in 600 channels, so the test allows 1 in 100.
 #[test]
 fn negative_lobed_filters_agree_with_mitsuba() {
     const RENDERS: usize = 8;

@@ -11,10 +11,8 @@ Run from the checkout, with Mitsuba installed (`pip install mitsuba`; its `llvm_
 
     python benches/mitsuba/conformance.py [--renders 8] [--spp 512] [--only SUBSTRING] [--raylab BINARY]
 
-About 10 s a scene on two cores. Found with it (and fixed): a shape with an area emitter and no bsdf must
-reflect nothing (Mitsuba's `Shape`), `blendbsdf` mixes a delta lobe's sample with the other lobe's density,
-a `lookat` without `up` takes a tangent of the view direction, and a textured area-light radiance was read as
-1 (now evaluated over the surface).
+About 10 s a scene on two cores. BENCHMARKS.md ("Agreement with Mitsuba, feature by feature") has the table
+and what it found.
 """
 import argparse, os, subprocess, sys, tempfile
 
