@@ -226,6 +226,7 @@ fn flat_surface(uv: Vec2) -> Interaction {
         uv,
         dpdu: Vec3::X,
         dpdv: Vec3::Y,
+        mesh_point: raylab::texture::MeshPoint::NONE,
         material: 0,
         light: u32::MAX,
         primitive: 0,

@@ -186,6 +186,75 @@ fn ply_all_encodings_agree() {
     }
 }
 
+/// A PLY file with extra vertex and face properties (the colours as `uchar`, the rest `float`), ASCII or
+/// binary little-endian; the second face a quad.
+fn ply_with_attributes(format: &str) -> Vec<u8> {
+    let vertex = ["red", "green", "blue", "rough_0", "dir_x", "dir_y", "pair_0", "pair_1", "lone", "n_1", "n_2", "n_3"];
+    let mut header =
+        format!("ply\nformat {format} 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n");
+    for (i, name) in vertex.iter().enumerate() {
+        header += &format!("property {} {name}\n", if i < 3 { "uchar" } else { "float" });
+    }
+    header += "element face 2\nproperty list uchar int vertex_indices\nproperty float weight_0\n\
+               property float tint_r\nproperty float tint_g\nproperty float tint_b\nend_header\n";
+    let colours = [[255u8, 0, 0], [0, 255, 0], [0, 0, 255], [10, 20, 30]];
+    let positions = [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]];
+    let faces: [(&[i32], [f32; 4]); 2] = [(&[0, 1, 2], [0.25, 0.1, 0.2, 0.3]), (&[0, 1, 2, 3], [0.75, 0.4, 0.5, 0.6])];
+    let vertex_floats = |v: usize| {
+        let k = v as f32;
+        [0.1 * (k + 1.0), 1.0, 0.0, 5.0, 6.0, 7.0, 3.0 * k + 1.0, 3.0 * k + 2.0, 3.0 * k + 3.0]
+    };
+    let mut out = header.into_bytes();
+    for v in 0..4 {
+        if format == "ascii" {
+            let mut line: Vec<String> = positions[v].iter().map(f32::to_string).collect();
+            line.extend(colours[v].iter().map(u8::to_string));
+            line.extend(vertex_floats(v).iter().map(f32::to_string));
+            out.extend(format!("{}\n", line.join(" ")).bytes());
+        } else {
+            positions[v].iter().for_each(|x| out.extend(x.to_le_bytes()));
+            out.extend(colours[v]);
+            vertex_floats(v).iter().for_each(|x| out.extend(x.to_le_bytes()));
+        }
+    }
+    for (corners, values) in faces {
+        if format == "ascii" {
+            let mut line = vec![corners.len().to_string()];
+            line.extend(corners.iter().map(i32::to_string));
+            line.extend(values.iter().map(f32::to_string));
+            out.extend(format!("{}\n", line.join(" ")).bytes());
+        } else {
+            out.push(corners.len() as u8);
+            corners.iter().for_each(|i| out.extend(i.to_le_bytes()));
+            values.iter().for_each(|x| out.extend(x.to_le_bytes()));
+        }
+    }
+    out
+}
+
+/// The attributes Mitsuba 3.9.1's PLY reader makes of the same file (`mesh.attribute_buffer`): `red green
+/// blue` as `vertex_color` with their raw values, `rough_0` as `vertex_rough`, `n_1 n_2 n_3` as `vertex_n`,
+/// `weight_0` as `face_weight`, `tint_r tint_g tint_b` as `face_tint_color`; two-value runs (`dir_x dir_y`,
+/// `pair_0 pair_1`) and names without a one-letter suffix (`lone`) left out. A polygon's values go to each
+/// triangle of its fan.
+#[test]
+fn ply_extra_properties_become_mitsubas_mesh_attributes() {
+    for format in ["ascii", "binary_little_endian"] {
+        let m = parse_ply(&ply_with_attributes(format), Path::new("a.ply")).unwrap_or_else(|e| panic!("{format}: {e}"));
+        let got: Vec<(&str, usize, &[f32])> =
+            m.mesh.attributes.iter().map(|a| (a.name.as_str(), a.dim, a.values.as_slice())).collect();
+        let want: Vec<(&str, usize, &[f32])> = vec![
+            ("vertex_color", 3, &[255., 0., 0., 0., 255., 0., 0., 0., 255., 10., 20., 30.]),
+            ("vertex_rough", 1, &[0.1, 0.2, 0.3, 0.4]),
+            ("vertex_n", 3, &[1., 2., 3., 4., 5., 6., 7., 8., 9., 10., 11., 12.]),
+            ("face_weight", 1, &[0.25, 0.75, 0.75]),
+            ("face_tint_color", 3, &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.4, 0.5, 0.6]),
+        ];
+        assert_eq!(got, want, "{format}");
+        assert_eq!(m.mesh.indices, vec![[0, 1, 2], [0, 1, 2], [0, 2, 3]], "{format}");
+    }
+}
+
 #[test]
 fn ply_point_cloud_and_normals() {
     let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\

@@ -1,8 +1,9 @@
 //! Mitsuba 3's own render regression test on its scenes: each scene whose features raylab covers is rendered
 //! at Mitsuba's sample budget (2,000,000 samples over the image) and compared with Mitsuba's reference image
 //! and per-sample variance by its z-test (`raylab::image::compare`), as `src/render/tests/test_renders.py` does.
-//! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml` and the thin-lens scene of
-//! `tests/references/thinlens_spheres.xml`, against references rendered with Mitsuba 3.9.1
+//! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, the thin-lens scene of
+//! `tests/references/thinlens_spheres.xml`, the mesh attributes of `tests/references/mesh_attributes.xml` and
+//! the projector of `tests/references/projector.xml`, against references rendered with Mitsuba 3.9.1
 //! (`tests/references/README.md` gives the command).
 
 mod common;
@@ -110,6 +111,31 @@ fn cbox_passes_the_z_test_against_mitsuba() {
     let Some(scene) = common::data_file("scenes/mitsuba-data/scenes/cbox/cbox-rgb.xml") else { return };
     let reference = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references/cbox_rgb_64");
     let msg = render_and_compare(&scene, &PathBuf::from(format!("{}_ref", reference.display())), None, Some(64));
+    match msg {
+        Ok(m) => println!("{m}"),
+        Err(m) => panic!("{m}"),
+    }
+}
+
+/// Mesh attributes (`tests/references/mesh_attributes.xml`): a blend weighted by a face attribute of a diffuse
+/// coloured by the vertex colours and a rough conductor whose roughness is a one-value vertex attribute and
+/// whose tint a face colour, all read by `mesh_attribute` textures from a PLY file's extra properties.
+#[test]
+fn mesh_attributes_pass_the_z_test_against_mitsuba() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    let msg = render_and_compare(&dir.join("mesh_attributes.xml"), &dir.join("mesh_attributes_ref"), None, None);
+    match msg {
+        Ok(m) => println!("{m}"),
+        Err(m) => panic!("{m}"),
+    }
+}
+
+/// A `projector` (`tests/references/projector.xml`): a checkerboard projected at an angle onto a floor and a
+/// sphere, its field of view given along y, with a scale.
+#[test]
+fn projector_passes_the_z_test_against_mitsuba() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    let msg = render_and_compare(&dir.join("projector.xml"), &dir.join("projector_ref"), None, None);
     match msg {
         Ok(m) => println!("{m}"),
         Err(m) => panic!("{m}"),

@@ -220,3 +220,65 @@ fn a_textured_area_light_is_seen_alike_by_both_strategies() {
         "both squares seen"
     );
 }
+
+/// A projector facing a white diffuse plane at distance `d` along its axis lights a rectangle of it uniformly
+/// (Mitsuba's projector is the reciprocal of its perspective camera: a constant irradiance projected onto a
+/// plane stays constant), to radiance `scale · E / d²` (irradiance `π · scale · E / d²` times `1 / π`), and
+/// nothing outside it; the rectangle's half-width is `d · tan(fov_x / 2)`, with `fov_x` from `fov` or from
+/// `focal_length` (50 mm: a diagonal of 2 atan(43.27 / 100), Mitsuba's 35 mm film).
+#[test]
+fn a_projector_lights_a_facing_plane_uniformly_within_its_field_of_view() {
+    let d = 2.0f32;
+    let (scale, e) = (3.0f32, Vec3::new(0.5, 1.0, 2.0));
+    for (fov, half_tan) in [
+        (r#"<float name="fov" value="40"/>"#, (20f32).to_radians().tan()),
+        (r#"<string name="focal_length" value="50mm"/>"#, 43.266_615 / 100.0 / 2f32.sqrt()),
+    ] {
+        let xml = format!(
+            r#"<scene version="3.0.0">
+  <integrator type="direct"/>
+  <sensor type="perspective"><float name="fov" value="90"/>
+    <transform name="to_world"><lookat origin="0, 0, {d}" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="64"/><integer name="height" value="64"/><rfilter type="box"/></film>
+  </sensor>
+  <shape type="rectangle"><transform name="to_world"><scale value="10"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="1"/></bsdf></shape>
+  <emitter type="projector">{fov}<float name="scale" value="{scale}"/>
+    <rgb name="irradiance" value="{}, {}, {}"/>
+    <transform name="to_world"><lookat origin="0, 0, {d}" target="0, 0, 0" up="0, 1, 0"/></transform>
+  </emitter>
+</scene>"#,
+            e.x, e.y, e.z
+        );
+        let loaded = raylab::scene::xml::load_scene_str(
+            &xml,
+            std::path::Path::new("projector.xml"),
+            &raylab::scene::xml::LoadOptions::default(),
+        )
+        .unwrap();
+        let s = loaded.scene;
+        let integrator = s.integrator;
+        let img = render_with(s, integrator, 0, false).image;
+        let lit = e * (scale / (d * d));
+        // Pixel x spans the plane from d · (1 − 2x / 64) to d · (1 − 2(x + 1) / 64) (a 90° field of view).
+        let edge = |k: u32| (d * (1.0 - 2.0 * k as f32 / 64.0)).abs();
+        let half = d * half_tan;
+        let (mut inside, mut outside) = (0, 0);
+        for y in 0..64 {
+            for x in 0..64 {
+                let near = edge(x).min(edge(x + 1)).max(edge(y).min(edge(y + 1)));
+                let far = edge(x).max(edge(x + 1)).max(edge(y).max(edge(y + 1)));
+                let p = img.get(x, y);
+                if far < half {
+                    assert!(((p - lit) / lit).abs().max_element() < 1e-4, "{fov}: pixel ({x}, {y}) {p}, want {lit}");
+                    inside += 1;
+                } else if near > half {
+                    assert_eq!(p, Vec3::ZERO, "{fov}: pixel ({x}, {y}) outside the projection");
+                    outside += 1;
+                }
+            }
+        }
+        assert!(inside > 100 && outside > 100, "{fov}: {inside} pixels inside, {outside} outside");
+    }
+}

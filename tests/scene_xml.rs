@@ -399,7 +399,7 @@ fn normal_map_and_raw_constant() {
     };
     assert_eq!((*flip_invalid_normals, *use_shadowing_function), (false, true));
     assert!(matches!(**bsdf, BsdfDesc::Diffuse { .. }));
-    assert_eq!(l.scene.textures[*normalmap as usize].eval_rgb(glam::Vec2::ZERO), Vec3::new(0.5, 0.5, 1.0));
+    assert_eq!(l.scene.textures[*normalmap as usize].eval_rgb(glam::Vec2::ZERO.into()), Vec3::new(0.5, 0.5, 1.0));
     for (bsdf, want) in [
         (r#"<bsdf type="normalmap"><bsdf type="diffuse"/></bsdf>"#, "needs a texture named normalmap"),
         (
@@ -431,7 +431,7 @@ fn bump_map() {
     };
     assert_eq!((*scale, *flip_invalid_normals, *use_shadowing_function), (0.25, true, false));
     assert!(matches!(**bsdf, BsdfDesc::Diffuse { .. }));
-    assert_eq!(l.scene.textures[*texture as usize].eval_mono(glam::Vec2::ZERO), 0.5);
+    assert_eq!(l.scene.textures[*texture as usize].eval_mono(glam::Vec2::ZERO.into()), 0.5);
     let height = r#"<texture type="rawconstant"><float name="value" value="1"/></texture>"#;
     for (bsdf, want) in [
         (r#"<bsdf type="bumpmap"><bsdf type="diffuse"/></bsdf>"#.to_string(), "takes one nested texture"),
@@ -566,6 +566,30 @@ fn errors_name_file_line_and_column() {
         (&scene("<shape type=\"sphere\">\n  <ref id=\"nothing\"/></shape>"), "test.xml:3:8", "unknown id 'nothing'"),
         (&scene("<shape type=\"torus\"/>"), "test.xml:2:1", "unsupported shape type 'torus'"),
         (
+            &scene("<emitter type=\"projector\">\n <float name=\"scale\" value=\"-1\"/></emitter>"),
+            "test.xml:2:1",
+            "projector scale -1 must be finite and not negative",
+        ),
+        (
+            &scene("<emitter type=\"projector\">\n <float name=\"fov\" value=\"180\"/></emitter>"),
+            "test.xml:2:1",
+            "fov 180 must be between 0 and 180 degrees",
+        ),
+        (
+            &scene(
+                "<shape type=\"sphere\"><bsdf type=\"diffuse\">\n <texture type=\"mesh_attribute\" name=\"reflectance\">\n  <string name=\"name\" value=\"vertex_color\"/></texture></bsdf></shape>",
+            ),
+            "test.xml:3:2",
+            "no mesh of the scene has the attribute 'vertex_color' (the meshes' attributes: none)",
+        ),
+        (
+            &scene(
+                "<shape type=\"sphere\"><bsdf type=\"diffuse\">\n <texture type=\"mesh_attribute\" name=\"reflectance\">\n  <string name=\"name\" value=\"color\"/></texture></bsdf></shape>",
+            ),
+            "test.xml:4:3",
+            "bad mesh attribute name 'color': it starts with vertex_ or face_",
+        ),
+        (
             &scene(
                 "<shape type=\"sphere\"><bsdf type=\"diffuse\">\n <texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>",
             ),
@@ -641,7 +665,7 @@ fn lenient_warns_and_renders_what_it_can() {
         r#"<shape type="torus"/>
     <shape type="sphere"><float name="bogus" value="1"/>
       <bsdf type="measured"/></shape>
-    <emitter type="projector"/>
+    <emitter type="sunsky"/>
     <shape type="obj"><string name="filename" value="missing.obj"/></shape>"#,
     );
     let strict = load(&text).unwrap_err();

@@ -1,15 +1,15 @@
 //! Mitsuba 3's `bitmap` and `checkerboard` textures (`raylab::texture`): values at uv points equal Mitsuba's,
 //! for both filters and every wrap mode, plus the storage rules (sRGB decoding, padding, half precision) and the
-//! uv orientation.
+//! uv orientation; and its `mesh_attribute` texture's lookups.
 
 mod common;
 
 use glam::{Mat3, Mat4, Vec2};
-use raylab::geometry::Vec3;
+use raylab::geometry::{Mesh, MeshAttribute, Vec3};
 use raylab::image::{SampleFormat, read_image, srgb_to_linear};
 use raylab::texture::{
-    BitmapCache, BitmapData, BitmapParams, BitmapTexture, Checkerboard, FilterType, StorageFormat, Texture, WrapMode,
-    to_uv_from_4x4,
+    BitmapCache, BitmapData, BitmapParams, BitmapTexture, Checkerboard, FilterType, MeshAttributeTexture, MeshPoint,
+    StorageFormat, TexPoint, Texture, WrapMode, to_uv_from_4x4,
 };
 use std::sync::Arc;
 
@@ -70,7 +70,7 @@ fn textures_equal_mitsubas_values() {
         assert!((tex.mean() - mean).abs() <= tol_mean * mean, "{case}: mean {} vs Mitsuba's {mean}", tex.mean());
         for &(u, v, rgb, mono) in points.iter() {
             let uv = Vec2::new(u, v);
-            let (c, m) = (tex.eval_rgb(uv), tex.eval_mono(uv));
+            let (c, m) = (tex.eval_rgb(uv.into()), tex.eval_mono(uv.into()));
             let ulps = |a: f32, b: f32| (i64::from(a.to_bits() as i32) - i64::from(b.to_bits() as i32)).abs();
             let worst =
                 [ulps(c.x, rgb[0]), ulps(c.y, rgb[1]), ulps(c.z, rgb[2]), ulps(m, mono)].into_iter().max().unwrap();
@@ -177,9 +177,9 @@ fn cache_shares_texels() {
 #[test]
 fn constants_and_names() {
     let c = Texture::Rgb(Vec3::new(0.3, 0.6, 0.9));
-    assert_eq!(c.eval_rgb(Vec2::ZERO), Vec3::new(0.3, 0.6, 0.9));
-    assert!((c.eval_mono(Vec2::ZERO) - 0.6).abs() < 1e-7 && (c.mean() - 0.6).abs() < 1e-7);
-    assert_eq!(Texture::Uniform(0.25).eval_mono(Vec2::ONE), 0.25);
+    assert_eq!(c.eval_rgb(Vec2::ZERO.into()), Vec3::new(0.3, 0.6, 0.9));
+    assert!((c.eval_mono(Vec2::ZERO.into()) - 0.6).abs() < 1e-7 && (c.mean() - 0.6).abs() < 1e-7);
+    assert_eq!(Texture::Uniform(0.25).eval_mono(Vec2::ONE.into()), 0.25);
     assert!(!c.is_spatially_varying());
     assert_eq!(FilterType::from_name("trilinear"), None);
     assert_eq!(WrapMode::from_name("mirror"), Some(WrapMode::Mirror));
@@ -563,4 +563,57 @@ fn uniform(seed: u64) -> impl FnMut() -> f32 {
 /// `(M · (u, v, 1)).xy`.
 fn apply(m: Mat3, uv: Vec2) -> Vec2 {
     (m * glam::Vec3::new(uv.x, uv.y, 1.0)).truncate()
+}
+
+/// Two triangles sharing an edge, with a colour per vertex, a weight per vertex and a value per face.
+fn attributed_mesh() -> Mesh {
+    let attribute =
+        |name: &str, dim: usize, values: &[f32]| MeshAttribute { name: name.into(), dim, values: values.into() };
+    Mesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::ONE, Vec3::Y],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        attributes: vec![
+            attribute("vertex_color", 3, &[1., 0., 0., 0., 1., 0., 0., 0., 1., 0.5, 0.5, 0.5]),
+            attribute("vertex_weight", 1, &[0.0, 1.0, 0.5, 0.25]),
+            attribute("face_value", 1, &[0.2, 0.8]),
+            attribute("face_pair", 2, &[1.0, 2.0, 3.0, 4.0]),
+        ],
+        ..Default::default()
+    }
+}
+
+/// At `(mesh, face, bary)`.
+fn at(mesh: u32, face: u32, b1: f32, b2: f32) -> TexPoint {
+    TexPoint { uv: Vec2::ZERO, on: MeshPoint { mesh, face, bary: Vec2::new(b1, b2) } }
+}
+
+#[test]
+fn mesh_attributes_are_interpolated_per_vertex_and_constant_per_face() {
+    let mesh = attributed_mesh();
+    let bound = |name: &str, scale: f32| {
+        let mut t = MeshAttributeTexture::new(name.into(), scale);
+        // Mesh 1 of the scene has the attributes; mesh 0 does not.
+        t.bind(&[&Mesh::default(), &mesh]);
+        Texture::MeshAttribute(Box::new(t))
+    };
+    let color = bound("vertex_color", 1.0);
+    // Triangle 1 is vertices 0, 2, 3: at its corners their colours, inside the blend.
+    assert_eq!(color.eval_rgb(at(1, 1, 1.0, 0.0)), Vec3::new(0., 0., 1.));
+    assert_eq!(color.eval_rgb(at(1, 1, 0.0, 1.0)), Vec3::splat(0.5));
+    assert_eq!(color.eval_rgb(at(1, 0, 0.25, 0.5)), Vec3::new(0.25, 0.25, 0.5));
+    // A three-value attribute has no one-channel value (Mitsuba's eval_1 gives 0); off the mesh, zero.
+    assert_eq!(color.eval_mono(at(1, 0, 0.25, 0.5)), 0.0);
+    assert_eq!(color.eval_rgb(at(0, 0, 0.25, 0.5)), Vec3::ZERO);
+    assert_eq!(color.eval_rgb(TexPoint::from(Vec2::ZERO)), Vec3::ZERO);
+    let weight = bound("vertex_weight", 2.0);
+    assert_eq!(weight.eval_mono(at(1, 0, 0.5, 0.5)), 1.5);
+    assert_eq!(weight.eval_rgb(at(1, 0, 0.5, 0.5)), Vec3::splat(1.5));
+    let value = bound("face_value", 1.0);
+    assert_eq!(value.eval_mono(at(1, 1, 0.9, 0.05)), 0.8);
+    assert_eq!(value.eval_mono(at(1, 0, 0.0, 0.0)), 0.2);
+    assert!((value.mean() - 0.5).abs() < 1e-6);
+    assert!(value.is_spatially_varying());
+    // Widths other than 1 and 3 read zero, as in Mitsuba.
+    let pair = bound("face_pair", 1.0);
+    assert_eq!((pair.eval_rgb(at(1, 0, 0.0, 0.0)), pair.eval_mono(at(1, 0, 0.0, 0.0))), (Vec3::ZERO, 0.0));
 }

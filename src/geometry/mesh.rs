@@ -11,6 +11,28 @@ pub struct Mesh {
     pub indices: Vec<[u32; 3]>,
     /// Optional per-vertex texture coordinates (same length as `positions`).
     pub uvs: Option<Vec<glam::Vec2>>,
+    /// Named values per vertex or per triangle, as a PLY file's extra properties give them (Mitsuba's mesh
+    /// attributes, which its `mesh_attribute` texture reads).
+    pub attributes: Vec<MeshAttribute>,
+}
+
+/// A mesh attribute, Mitsuba's convention: its name starts with `vertex_` (one value per vertex,
+/// interpolated over a triangle with its barycentrics) or `face_` (one value per triangle).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshAttribute {
+    /// `vertex_…` or `face_…`.
+    pub name: String,
+    /// Values per vertex or triangle, 1 to 4.
+    pub dim: usize,
+    /// `dim` values per vertex (in `positions` order) or per triangle (in `indices` order).
+    pub values: Vec<f32>,
+}
+
+impl MeshAttribute {
+    /// Whether it holds a value per vertex (else per triangle).
+    pub fn per_vertex(&self) -> bool {
+        self.name.starts_with("vertex_")
+    }
 }
 
 impl Mesh {

@@ -13,7 +13,7 @@ mod sphere;
 mod triangle;
 
 pub use aabb::Aabb;
-pub use mesh::Mesh;
+pub use mesh::{Mesh, MeshAttribute};
 pub use ray::{Ray, offset_ray_origin};
 pub use robust::SupportedRange;
 pub use sphere::Sphere;

@@ -1,4 +1,4 @@
-//! Light sources prepared for sampling, in Mitsuba 3's terms: point, spot, directional, constant and
+//! Light sources prepared for sampling, in Mitsuba 3's terms: point, spot, projector, directional, constant and
 //! environment emitters, and area emitters on spheres (sampled by solid angle) and triangle meshes (sampled by
 //! area with a per-mesh distribution).
 //!
@@ -15,7 +15,8 @@ pub use distribution::{Discrete, PiecewiseConstant2D};
 pub use envmap::EnvMap;
 
 use crate::geometry::{Triangle, Vec3};
-use crate::scene::{EmitterDesc, Scene, Texture};
+use crate::scene::{EmitterDesc, Scene, SpectrumParam, Texture};
+use crate::texture::{MeshPoint, TexPoint};
 use glam::{Mat3, Vec2};
 use std::f32::consts::{FRAC_1_PI, PI};
 
@@ -51,6 +52,8 @@ pub enum Light {
     },
     /// `spot`: a point light limited to a cone.
     Spot(Spot),
+    /// `projector`: a point light projecting an image.
+    Projector(Box<Projector>),
     /// `directional`: irradiance from one direction.
     Directional {
         /// Direction the light travels.
@@ -96,6 +99,81 @@ pub struct Spot {
     pub texture: Option<u32>,
 }
 
+/// A projector (Mitsuba's `projector`): the reciprocal of a pinhole camera. A point at `local` (in the
+/// projector's frame, looking along +z) lies at image coordinates
+/// `(0.5 − 0.5 · cot · x/z, 0.5 − 0.5 · aspect · cot · y/z)` (Mitsuba's perspective projection, `cot` the
+/// cotangent of half the horizontal field of view) and receives `π · scale · irradiance(uv) / (z² · cos α)`
+/// (α from the axis), so that a plane facing the projector at distance 1 receives `π · scale · irradiance`.
+#[derive(Clone, Debug)]
+pub struct Projector {
+    /// Position.
+    pub position: Vec3,
+    /// World-to-projector transform.
+    to_local: glam::Mat4,
+    /// The projector's +z in the world (not normalised: Mitsuba's cosine is with it as it is).
+    axis: Vec3,
+    /// The irradiance where there is no texture.
+    irradiance: Vec3,
+    /// The projected texture, if any.
+    pub texture: Option<u32>,
+    /// π times the scale.
+    pi_scale: f32,
+    cot: f32,
+    aspect: f32,
+    /// The power, for choosing among lights.
+    power: f32,
+}
+
+impl Projector {
+    /// The light of a `projector` description; `textures` are the scene's.
+    fn new(desc: &EmitterDesc, textures: &[Texture]) -> Option<Self> {
+        let EmitterDesc::Projector { to_world, irradiance, scale, tan_half_fov_x, aspect } = desc else { return None };
+        let (irradiance, texture, mean) = match irradiance {
+            SpectrumParam::Constant(c) => (*c, None, luminance(*c)),
+            SpectrumParam::Texture(t) => (Vec3::ONE, Some(*t), textures.get(*t as usize).map_or(0.0, Texture::mean)),
+        };
+        // The image's area on the plane at distance 1 is 4 tan² / aspect.
+        let area = 4.0 * tan_half_fov_x * tan_half_fov_x / aspect;
+        Some(Projector {
+            position: to_world.transform_point3(glam::Vec3::ZERO).into(),
+            to_local: to_world.inverse(),
+            axis: to_world.transform_vector3(glam::Vec3::Z).into(),
+            irradiance,
+            texture,
+            pi_scale: PI * scale,
+            cot: 1.0 / tan_half_fov_x,
+            aspect: *aspect,
+            power: PI * scale * area * mean,
+        })
+    }
+
+    /// The light arriving at `p` (irradiance on a surface facing it, over the unit density), with the
+    /// direction towards the projector.
+    #[inline]
+    fn sample(&self, p: Vec3, textures: &[Texture]) -> Option<LightSample> {
+        let local = self.to_local.transform_point3(p.into());
+        let uv =
+            Vec2::new(0.5 - 0.5 * self.cot * local.x / local.z, 0.5 - 0.5 * self.aspect * self.cot * local.y / local.z);
+        if !(local.z > 0.0 && (0.0..=1.0).contains(&uv.x) && (0.0..=1.0).contains(&uv.y)) {
+            return None;
+        }
+        let d = self.position - p;
+        let dist = d.length();
+        let wi = d / dist;
+        // Not positive, or NaN (a point at the projector): no light.
+        let cos = -self.axis.dot(wi);
+        if cos.is_nan() || cos <= 0.0 {
+            return None;
+        }
+        let value = match self.texture.and_then(|t| textures.get(t as usize)) {
+            Some(t) => t.eval_rgb(uv.into()),
+            None => self.irradiance,
+        };
+        let weight = value * (self.pi_scale / (local.z * local.z * cos));
+        Some(LightSample { wi, point: Some(self.position), normal: Vec3::ZERO, weight, pdf: 1.0, delta: true })
+    }
+}
+
 /// An emitting mesh: its triangles (world space) with their normals, chosen by area.
 #[derive(Clone, Debug)]
 pub struct MeshLight {
@@ -125,6 +203,8 @@ pub struct EmissionTexture {
     pub uvs: Vec<Option<[Vec2; 3]>>,
     /// The texture's mean (grey), which scales the light's power when lights are chosen.
     pub mean: f32,
+    /// The mesh's index in the scene, for a texture of its attributes.
+    pub mesh: u32,
 }
 
 fn luminance(c: Vec3) -> f32 {
@@ -229,7 +309,7 @@ impl LightSet {
                         m.mesh.uvs.as_ref().map(|uv| [uv[a as usize], uv[b as usize], uv[c as usize]])
                     });
                 let mean = scene.textures.get(t as usize).map_or(1.0, Texture::mean);
-                EmissionTexture { texture: t, uvs: uvs.collect(), mean }
+                EmissionTexture { texture: t, uvs: uvs.collect(), mean, mesh: i as u32 }
             });
             lights.push(Light::Mesh(MeshLight {
                 triangles,
@@ -266,6 +346,10 @@ impl LightSet {
                 }
                 EmitterDesc::Directional { direction, irradiance } => {
                     Light::Directional { direction: *direction, irradiance: *irradiance }
+                }
+                EmitterDesc::Projector { .. } => {
+                    let Some(p) = Projector::new(e, &scene.textures) else { continue };
+                    Light::Projector(Box::new(p))
                 }
                 EmitterDesc::Constant { radiance } => {
                     environment.push(lights.len() as u32);
@@ -369,6 +453,7 @@ impl Light {
         match self {
             Light::Point { intensity, .. } => 4.0 * PI * luminance(*intensity),
             Light::Spot(s) => 2.0 * PI * (1.0 - 0.5 * (s.cos_cutoff + s.cos_beam)) * luminance(s.intensity),
+            Light::Projector(p) => p.power,
             Light::Directional { irradiance, .. } => PI * radius * radius * luminance(*irradiance),
             Light::Constant { radiance } => 4.0 * PI * PI * radius * radius * luminance(*radiance),
             Light::Envmap(e) => 4.0 * PI * PI * radius * radius * e.mean_luminance(),
@@ -405,7 +490,7 @@ impl Light {
                 }
                 let mut value = s.intensity * (falloff / d2);
                 if let Some(t) = s.texture.and_then(|t| textures.get(t as usize)) {
-                    value *= t.eval_rgb(s.uv(local));
+                    value *= t.eval_rgb(s.uv(local).into());
                 }
                 Some(LightSample {
                     wi,
@@ -416,6 +501,7 @@ impl Light {
                     delta: true,
                 })
             }
+            Light::Projector(pr) => pr.sample(p, textures),
             Light::Directional { direction, irradiance } => Some(LightSample {
                 wi: -*direction,
                 point: None,
@@ -504,7 +590,8 @@ impl Light {
                         Some([ta, tb, tc]) => ta * (1.0 - b1 - b2) + tb * b1 + tc * b2,
                         None => Vec2::new(b1, b2),
                     };
-                    radiance *= textures.get(e.texture as usize).map_or(Vec3::ONE, |t| t.eval_rgb(uv));
+                    let on = MeshPoint { mesh: e.mesh, face: i as u32, bary: Vec2::new(b1, b2) };
+                    radiance *= textures.get(e.texture as usize).map_or(Vec3::ONE, |t| t.eval_rgb(TexPoint { uv, on }));
                 }
                 Some(LightSample { wi, point: Some(q), normal: n, weight: radiance / pdf, pdf, delta: false })
             }
@@ -515,7 +602,7 @@ impl Light {
     #[inline]
     fn pdf(&self, p: Vec3, wi: Vec3, q: Vec3, n: Vec3) -> f32 {
         match self {
-            Light::Point { .. } | Light::Spot(_) | Light::Directional { .. } => 0.0,
+            Light::Point { .. } | Light::Spot(_) | Light::Projector(_) | Light::Directional { .. } => 0.0,
             Light::Constant { .. } => 0.25 * FRAC_1_PI,
             Light::Envmap(e) => e.pdf(wi),
             Light::Sphere { center, radius, .. } => {

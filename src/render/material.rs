@@ -9,6 +9,7 @@ use crate::bsdf::{
 use crate::geometry::Vec3;
 use crate::render::integrator::shading::Frame;
 use crate::scene::{BsdfDesc, FloatParam, Interaction, MicrofacetKind, SpectrumParam, Texture};
+use crate::texture::TexPoint;
 use glam::Vec2;
 
 /// A BSDF ready to be evaluated at any surface point: the description plus what it precomputes.
@@ -143,23 +144,23 @@ fn param_mean(p: &SpectrumParam, textures: &[Texture]) -> f32 {
 }
 
 #[inline]
-fn spectrum(p: &SpectrumParam, uv: Vec2, textures: &[Texture]) -> Vec3 {
+fn spectrum(p: &SpectrumParam, point: TexPoint, textures: &[Texture]) -> Vec3 {
     match p {
         SpectrumParam::Constant(c) => *c,
-        SpectrumParam::Texture(t) => spectrum_of(*t, uv, textures),
+        SpectrumParam::Texture(t) => spectrum_of(*t, point, textures),
     }
 }
 
 #[inline]
-/// The RGB value of texture `t` at `uv` (black for a missing texture).
-fn spectrum_of(t: u32, uv: Vec2, textures: &[Texture]) -> Vec3 {
-    textures.get(t as usize).map_or(Vec3::ZERO, |t| t.eval_rgb(uv))
+/// The RGB value of texture `t` at `point` (black for a missing texture).
+fn spectrum_of(t: u32, point: TexPoint, textures: &[Texture]) -> Vec3 {
+    textures.get(t as usize).map_or(Vec3::ZERO, |t| t.eval_rgb(point))
 }
 
-fn scalar(p: &FloatParam, uv: Vec2, textures: &[Texture]) -> f32 {
+fn scalar(p: &FloatParam, point: TexPoint, textures: &[Texture]) -> f32 {
     match p {
         FloatParam::Constant(c) => *c,
-        FloatParam::Texture(t) => textures.get(*t as usize).map_or(0.0, |t| t.eval_mono(uv)),
+        FloatParam::Texture(t) => textures.get(*t as usize).map_or(0.0, |t| t.eval_mono(point)),
     }
 }
 
@@ -196,13 +197,13 @@ impl Leaf {
         Leaf { desc: desc.clone(), plastic, rough_plastic, fixed_diffuse }
     }
 
-    /// The local-frame BSDF at texture coordinates `uv`.
+    /// The local-frame BSDF at `point`.
     #[inline]
-    fn at(&self, uv: Vec2, textures: &[Texture]) -> Bsdf<'_> {
+    fn at(&self, point: TexPoint, textures: &[Texture]) -> Bsdf<'_> {
         if let Some(d) = self.fixed_diffuse {
             return Bsdf::Diffuse(d);
         }
-        let sp = |p: &SpectrumParam| spectrum(p, uv, textures);
+        let sp = |p: &SpectrumParam| spectrum(p, point, textures);
         let index = |eta: &Option<SpectrumParam>, k: &Option<SpectrumParam>| match (eta, k) {
             // Mitsuba's material "none": eta 0, k 1, reflectance 1 at every angle.
             (None, None) => (Vec3::ZERO, Vec3::ONE),
@@ -227,8 +228,8 @@ impl Leaf {
                 let (eta, k) = index(eta, k);
                 Bsdf::RoughConductor(RoughConductor {
                     distribution: microfacet(*distribution),
-                    alpha_u: scalar(alpha_u, uv, textures),
-                    alpha_v: scalar(alpha_v, uv, textures),
+                    alpha_u: scalar(alpha_u, point, textures),
+                    alpha_v: scalar(alpha_v, point, textures),
                     sample_visible: *sample_visible,
                     eta,
                     k,
@@ -260,8 +261,8 @@ impl Leaf {
                 sample_visible,
             } => Bsdf::RoughDielectric(RoughDielectric {
                 distribution: microfacet(*distribution),
-                alpha_u: scalar(alpha_u, uv, textures),
-                alpha_v: scalar(alpha_v, uv, textures),
+                alpha_u: scalar(alpha_u, point, textures),
+                alpha_v: scalar(alpha_v, point, textures),
                 sample_visible: *sample_visible,
                 eta: int_ior / ext_ior,
                 specular_reflectance: sp(specular_reflectance),
@@ -276,7 +277,7 @@ impl Leaf {
                 }
             }
             BsdfDesc::Principled(d) => {
-                let f = |p: &FloatParam| scalar(p, uv, textures);
+                let f = |p: &FloatParam| scalar(p, point, textures);
                 Bsdf::Principled(Principled {
                     base_color: sp(&d.base_color),
                     roughness: f(&d.roughness),
@@ -297,7 +298,7 @@ impl Leaf {
                 })
             }
             BsdfDesc::PrincipledThin(d) => {
-                let f = |p: &FloatParam| scalar(p, uv, textures);
+                let f = |p: &FloatParam| scalar(p, point, textures);
                 Bsdf::PrincipledThin(PrincipledThin {
                     base_color: sp(&d.base_color),
                     roughness: f(&d.roughness),
@@ -358,25 +359,25 @@ impl PreparedBsdf {
     /// the shading frame); a leaf's textures are looked up once here.
     #[inline]
     pub fn at<'a>(&'a self, uv: Vec2, textures: &'a [Texture]) -> SurfaceBsdf<'a> {
-        self.at_point(uv, None, textures)
+        self.at_point(uv.into(), None, textures)
     }
 
     /// The BSDF at surface point `si` with shading frame `frame` (`Frame::of(si)`), for the integrators.
     #[inline]
     pub fn at_surface<'a>(&'a self, si: &'a Interaction, frame: &'a Frame, textures: &'a [Texture]) -> SurfaceBsdf<'a> {
-        self.at_point(si.uv, Some((si, frame)), textures)
+        self.at_point(si.tex_point(), Some((si, frame)), textures)
     }
 
     #[inline]
     fn at_point<'a>(
         &'a self,
-        uv: Vec2,
+        point: TexPoint,
         surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
     ) -> SurfaceBsdf<'a> {
         match self {
-            PreparedBsdf::Leaf(l) => SurfaceBsdf::Leaf(l.at(uv, textures)),
-            _ => SurfaceBsdf::Composite { prepared: self, uv, surface, textures },
+            PreparedBsdf::Leaf(l) => SurfaceBsdf::Leaf(l.at(point, textures)),
+            _ => SurfaceBsdf::Composite { prepared: self, point, surface, textures },
         }
     }
 }
@@ -390,8 +391,8 @@ pub enum SurfaceBsdf<'a> {
     Composite {
         /// The composite.
         prepared: &'a PreparedBsdf,
-        /// Texture coordinates of the point.
-        uv: Vec2,
+        /// Where its textures are evaluated.
+        point: TexPoint,
         /// The surface and its shading frame, for a `bumpmap` (children see the same, unperturbed, surface).
         surface: Option<(&'a Interaction, &'a Frame)>,
         /// The scene's textures.
@@ -406,23 +407,23 @@ fn flip_z(v: Vec3) -> Vec3 {
 
 impl<'a> SurfaceBsdf<'a> {
     fn child(
-        uv: Vec2,
+        point: TexPoint,
         surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
         p: &'a PreparedBsdf,
     ) -> SurfaceBsdf<'a> {
-        p.at_point(uv, surface, textures)
+        p.at_point(point, surface, textures)
     }
 
     /// The lobes it has.
     pub fn lobes(&self) -> Lobes {
-        let (prepared, uv, surface, textures) = match *self {
+        let (prepared, point, surface, textures) = match *self {
             SurfaceBsdf::Leaf(b) => return b.lobes(),
-            SurfaceBsdf::Composite { prepared, uv, surface, textures } => (prepared, uv, surface, textures),
+            SurfaceBsdf::Composite { prepared, point, surface, textures } => (prepared, point, surface, textures),
         };
-        let child = |p| Self::child(uv, surface, textures, p).lobes();
+        let child = |p| Self::child(point, surface, textures, p).lobes();
         match prepared {
-            PreparedBsdf::Leaf(l) => l.at(uv, textures).lobes(),
+            PreparedBsdf::Leaf(l) => l.at(point, textures).lobes(),
             PreparedBsdf::TwoSided { front, back } => {
                 let f = child(front);
                 back.as_ref().map_or(f, |b| f | child(b))
@@ -444,8 +445,8 @@ impl<'a> SurfaceBsdf<'a> {
     pub fn eval_pdf(&self, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
         match *self {
             SurfaceBsdf::Leaf(b) => b.eval_pdf(wi, wo),
-            SurfaceBsdf::Composite { prepared, uv, surface, textures } => {
-                Self::composite_eval_pdf(prepared, uv, surface, textures, wi, wo)
+            SurfaceBsdf::Composite { prepared, point, surface, textures } => {
+                Self::composite_eval_pdf(prepared, point, surface, textures, wi, wo)
             }
         }
     }
@@ -455,15 +456,15 @@ impl<'a> SurfaceBsdf<'a> {
     #[inline(never)]
     fn composite_eval_pdf(
         prepared: &'a PreparedBsdf,
-        uv: Vec2,
+        point: TexPoint,
         surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
         wi: Vec3,
         wo: Vec3,
     ) -> (Vec3, f32) {
-        let child = |p| Self::child(uv, surface, textures, p);
+        let child = |p| Self::child(point, surface, textures, p);
         match prepared {
-            PreparedBsdf::Leaf(l) => l.at(uv, textures).eval_pdf(wi, wo),
+            PreparedBsdf::Leaf(l) => l.at(point, textures).eval_pdf(wi, wo),
             PreparedBsdf::TwoSided { front, back } => match back {
                 // One BSDF on both sides: mirror the pair onto the front side.
                 None => {
@@ -475,24 +476,24 @@ impl<'a> SurfaceBsdf<'a> {
                 Some(_) => (Vec3::ZERO, 0.0),
             },
             PreparedBsdf::Mask { opacity, inner } => {
-                let o = scalar(opacity, uv, textures).clamp(0.0, 1.0);
+                let o = scalar(opacity, point, textures).clamp(0.0, 1.0);
                 let (v, p) = child(inner).eval_pdf(wi, wo);
                 (v * o, p * o)
             }
             PreparedBsdf::Blend { weight, first, second } => {
-                let w = scalar(weight, uv, textures).clamp(0.0, 1.0);
+                let w = scalar(weight, point, textures).clamp(0.0, 1.0);
                 let (v0, p0) = child(first).eval_pdf(wi, wo);
                 let (v1, p1) = child(second).eval_pdf(wi, wo);
                 (v0 * (1.0 - w) + v1 * w, p0 * (1.0 - w) + p1 * w)
             }
             PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
-                let Some(f) = tilted_frame(spectrum_of(*normalmap, uv, textures), wi, *flip) else {
+                let Some(f) = tilted_frame(spectrum_of(*normalmap, point, textures), wi, *flip) else {
                     return (Vec3::ZERO, 0.0);
                 };
                 Self::tilted_eval_pdf(child(inner), &f, *shadowing, wi, wo)
             }
             PreparedBsdf::BumpMap { texture, scale, flip, shadowing, inner } => {
-                let Some(f) = Self::bump_frame(*texture, *scale, *flip, uv, surface, textures, wi) else {
+                let Some(f) = Self::bump_frame(*texture, *scale, *flip, point, surface, textures, wi) else {
                     return (Vec3::ZERO, 0.0);
                 };
                 Self::tilted_eval_pdf(child(inner), &f, *shadowing, wi, wo)
@@ -506,8 +507,8 @@ impl<'a> SurfaceBsdf<'a> {
     pub fn sample(&self, wi: Vec3, u1: f32, u2: Vec2) -> Option<BsdfSample> {
         match *self {
             SurfaceBsdf::Leaf(b) => b.sample(wi, u1, u2),
-            SurfaceBsdf::Composite { prepared, uv, surface, textures } => {
-                Self::composite_sample(prepared, uv, surface, textures, wi, u1, u2)
+            SurfaceBsdf::Composite { prepared, point, surface, textures } => {
+                Self::composite_sample(prepared, point, surface, textures, wi, u1, u2)
             }
         }
     }
@@ -516,16 +517,16 @@ impl<'a> SurfaceBsdf<'a> {
     #[inline(never)]
     fn composite_sample(
         prepared: &'a PreparedBsdf,
-        uv: Vec2,
+        point: TexPoint,
         surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
         wi: Vec3,
         u1: f32,
         u2: Vec2,
     ) -> Option<BsdfSample> {
-        let child = |p| Self::child(uv, surface, textures, p);
+        let child = |p| Self::child(point, surface, textures, p);
         match prepared {
-            PreparedBsdf::Leaf(l) => l.at(uv, textures).sample(wi, u1, u2),
+            PreparedBsdf::Leaf(l) => l.at(point, textures).sample(wi, u1, u2),
             PreparedBsdf::TwoSided { front, back } => match back {
                 None => {
                     let mut s = child(front).sample(Vec3::new(wi.x, wi.y, wi.z.abs()), u1, u2)?;
@@ -543,7 +544,7 @@ impl<'a> SurfaceBsdf<'a> {
                 Some(_) => None,
             },
             PreparedBsdf::Mask { opacity, inner } => {
-                let o = scalar(opacity, uv, textures).clamp(0.0, 1.0);
+                let o = scalar(opacity, point, textures).clamp(0.0, 1.0);
                 if u1 < o {
                     let mut s = child(inner).sample(wi, u1 / o, u2)?;
                     s.pdf *= o;
@@ -553,7 +554,7 @@ impl<'a> SurfaceBsdf<'a> {
                 }
             }
             PreparedBsdf::Blend { weight, first, second } => {
-                let w = scalar(weight, uv, textures).clamp(0.0, 1.0);
+                let w = scalar(weight, point, textures).clamp(0.0, 1.0);
                 let (chosen, other, pc, u1) =
                     if u1 > w { (first, second, 1.0 - w, (u1 - w) / (1.0 - w)) } else { (second, first, w, u1 / w) };
                 let mut s = child(chosen).sample(wi, u1.min(ONE_MINUS_EPSILON), u2)?;
@@ -573,11 +574,11 @@ impl<'a> SurfaceBsdf<'a> {
                 Some(s)
             }
             PreparedBsdf::NormalMap { normalmap, flip, shadowing, inner } => {
-                let f = tilted_frame(spectrum_of(*normalmap, uv, textures), wi, *flip)?;
+                let f = tilted_frame(spectrum_of(*normalmap, point, textures), wi, *flip)?;
                 Self::tilted_sample(child(inner), &f, *shadowing, wi, u1, u2)
             }
             PreparedBsdf::BumpMap { texture, scale, flip, shadowing, inner } => {
-                let f = Self::bump_frame(*texture, *scale, *flip, uv, surface, textures, wi)?;
+                let f = Self::bump_frame(*texture, *scale, *flip, point, surface, textures, wi)?;
                 Self::tilted_sample(child(inner), &f, *shadowing, wi, u1, u2)
             }
             PreparedBsdf::Null => {
@@ -588,19 +589,19 @@ impl<'a> SurfaceBsdf<'a> {
 }
 
 impl<'a> SurfaceBsdf<'a> {
-    /// The frame of a `bumpmap` at `uv`: its texture's gradient scaled by `scale`, on the surface (the shading
+    /// The frame of a `bumpmap` at `point`: its texture's gradient scaled by `scale`, on the surface (the shading
     /// frame kept where the surface is not known).
     fn bump_frame(
         texture: u32,
         scale: f32,
         flip: bool,
-        uv: Vec2,
+        point: TexPoint,
         surface: Option<(&'a Interaction, &'a Frame)>,
         textures: &'a [Texture],
         wi: Vec3,
     ) -> Option<Frame> {
         let Some((si, shading)) = surface else { return Some(Frame::from_normal_and_tangent(Vec3::Z, Vec3::X)) };
-        let grad = textures.get(texture as usize).map_or(Vec2::ZERO, |t| t.eval_1_grad(uv)) * scale;
+        let grad = textures.get(texture as usize).map_or(Vec2::ZERO, |t| t.eval_1_grad(point.uv)) * scale;
         bumped_frame(grad, si, shading, wi, flip)
     }
 

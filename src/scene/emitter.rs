@@ -50,6 +50,21 @@ pub enum EmitterDesc {
         /// Environment-to-world rotation.
         to_world: Mat4,
     },
+    /// `projector`: a pinhole projecting `irradiance` (a colour or an image) along `to_world`'s +z, the
+    /// reciprocal of the perspective camera (Mitsuba's projector): the value at image coordinates `uv` is the
+    /// irradiance, times π and `scale`, on a plane facing the projector at distance 1.
+    Projector {
+        /// Projector-to-world transform (position and axis).
+        to_world: Mat4,
+        /// A colour, or a texture looked up at the image coordinates.
+        irradiance: crate::scene::SpectrumParam,
+        /// Factor on the irradiance.
+        scale: f32,
+        /// Tangent of half the horizontal field of view.
+        tan_half_fov_x: f32,
+        /// Width over height of the projected image (the texture's, 1 for a colour).
+        aspect: f32,
+    },
 }
 
 impl EmitterDesc {

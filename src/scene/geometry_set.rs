@@ -3,6 +3,7 @@ use crate::accel::lanes::Lanes;
 use crate::accel::{Hit, PrimitiveSet};
 use crate::geometry::packs::{LaneSink, Packs};
 use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3, offset_ray_origin};
+use crate::texture::{MeshPoint, TexPoint};
 use glam::Vec2;
 
 /// The primitives of a scene in the flat form the acceleration structures index: spheres first (indices
@@ -81,6 +82,8 @@ pub struct Interaction {
     /// local −z pole); zero when the surface has no texture coordinates. With `dpdu`, what a bump map
     /// differentiates its texture along.
     pub dpdv: Vec3,
+    /// Where on its mesh the point lies ([`MeshPoint::NONE`] on a sphere), for textures of mesh attributes.
+    pub mesh_point: MeshPoint,
     /// Material index.
     pub material: u32,
     /// The light this surface is, or [`crate::light::NO_LIGHT`].
@@ -94,6 +97,12 @@ pub struct Interaction {
 }
 
 impl Interaction {
+    /// Where textures are evaluated at this point.
+    #[inline]
+    pub fn tex_point(&self) -> TexPoint {
+        TexPoint { uv: self.uv, on: self.mesh_point }
+    }
+
     /// The origin for a ray leaving the surface in direction `dir`: moved off the surface to the side `dir`
     /// goes to, by the position error and then the ulp offset of Wächter and Binder (Ray Tracing Gems, ch. 6).
     #[inline]
@@ -286,6 +295,7 @@ impl Geometry {
                 uv: Vec2::new(u, v),
                 dpdu: to_world(tangent),
                 dpdv: to_world(polar * (std::f32::consts::PI * s.radius)),
+                mesh_point: MeshPoint::NONE,
                 material: self.sphere_materials[i],
                 light: self.sphere_lights.get(i).copied().unwrap_or(crate::light::NO_LIGHT),
                 primitive: hit.prim,
@@ -333,6 +343,7 @@ impl Geometry {
             uv,
             dpdu,
             dpdv,
+            mesh_point: MeshPoint { mesh: mesh_index, face, bary: Vec2::new(b1, b2) },
             material: self.mesh_materials[mesh_index as usize],
             light: self.mesh_lights.get(mesh_index as usize).copied().unwrap_or(crate::light::NO_LIGHT),
             primitive: hit.prim,

@@ -162,6 +162,15 @@ impl PhongView {
                     let position = to_world.transform_point3(glam::Vec3::ZERO).into();
                     v.point_lights.push(PhongLight { position, intensity: *intensity * 4.0 });
                 }
+                EmitterDesc::Projector { to_world, irradiance, scale, .. } => {
+                    v.warnings.push(
+                        "a projector is a point light of its mean on-axis intensity in the phong integrator".into(),
+                    );
+                    let position = to_world.transform_point3(glam::Vec3::ZERO).into();
+                    // On its axis a projector's intensity is π · scale · irradiance.
+                    let intensity = self::constant(irradiance, &texture_mean) * (std::f32::consts::PI * *scale);
+                    v.point_lights.push(PhongLight { position, intensity: intensity * 4.0 });
+                }
                 EmitterDesc::Directional { direction, irradiance } => {
                     let dist = 1000.0 * radius;
                     v.point_lights.push(PhongLight {

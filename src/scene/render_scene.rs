@@ -71,7 +71,12 @@ pub fn build_accel(
 
 impl RenderScene {
     /// Flattens `scene` and builds the acceleration structure `accel_name` over it.
-    pub fn build(scene: Scene, accel_name: &str, params: &AccelParams) -> Result<Self, AccelError> {
+    pub fn build(mut scene: Scene, accel_name: &str, params: &AccelParams) -> Result<Self, AccelError> {
+        // Mesh-attribute textures read the meshes by their index here, which is their index in the geometry.
+        let meshes: Vec<&crate::geometry::Mesh> = scene.meshes.iter().map(|m| &m.mesh).collect();
+        for t in &mut scene.textures {
+            t.bind_meshes(&meshes);
+        }
         let phong = PhongView::of(&scene);
         let (lights, sphere_lights, mesh_lights) = LightSet::new(&scene);
         let bsdfs = scene.materials.iter().map(|m| PreparedBsdf::new(&m.bsdf, &scene.textures)).collect();
@@ -98,7 +103,8 @@ impl RenderScene {
             .into_iter()
             .chain(scene.emitters.iter().filter_map(|e| match e {
                 crate::scene::EmitterDesc::Point { position, .. } => Some(*position),
-                crate::scene::EmitterDesc::Spot { to_world, .. } => {
+                crate::scene::EmitterDesc::Spot { to_world, .. }
+                | crate::scene::EmitterDesc::Projector { to_world, .. } => {
                     Some(to_world.transform_point3(glam::Vec3::ZERO).into())
                 }
                 _ => None,

@@ -11,7 +11,7 @@
 //! Mitsuba's one-channel evaluation (`eval_1`) uses the opposite assignment — `color0` where they *differ* —
 //! and [`Checkerboard::eval_mono`] reproduces that as it is. `mean()` is the average of the two means.
 
-use super::{Texture, apply_to_uv};
+use super::{TexPoint, Texture, apply_to_uv};
 use crate::geometry::Vec3;
 use glam::{Mat3, Vec2};
 
@@ -41,16 +41,16 @@ impl Checkerboard {
         (p.x - p.x.floor() > 0.5) == (p.y - p.y.floor() > 0.5)
     }
 
-    /// Linear RGB at `uv`, as Mitsuba's `eval`.
+    /// Linear RGB at `p`, as Mitsuba's `eval`.
     #[inline]
-    pub fn eval_rgb(&self, uv: Vec2) -> Vec3 {
-        if self.same_halves(uv) { self.color0.eval_rgb(uv) } else { self.color1.eval_rgb(uv) }
+    pub fn eval_rgb(&self, p: TexPoint) -> Vec3 {
+        if self.same_halves(p.uv) { self.color0.eval_rgb(p) } else { self.color1.eval_rgb(p) }
     }
 
-    /// One channel at `uv`, as Mitsuba's `eval_1` (with its swapped squares).
+    /// One channel at `p`, as Mitsuba's `eval_1` (with its swapped squares).
     #[inline]
-    pub fn eval_mono(&self, uv: Vec2) -> f32 {
-        if self.same_halves(uv) { self.color1.eval_mono(uv) } else { self.color0.eval_mono(uv) }
+    pub fn eval_mono(&self, p: TexPoint) -> f32 {
+        if self.same_halves(p.uv) { self.color1.eval_mono(p) } else { self.color0.eval_mono(p) }
     }
 
     /// `0.5 · (mean(color0) + mean(color1))`.

@@ -1,6 +1,8 @@
-//! Textures as Mitsuba 3 defines them: [`bitmap`] (an image looked up in uv space), [`checkerboard`] and
-//! constant values, evaluated as linear RGB ([`Texture::eval_rgb`], Mitsuba's `eval` in its RGB variants) or as
-//! one channel ([`Texture::eval_mono`], Mitsuba's `eval_1`, which a `mask` BSDF's opacity or a roughness reads).
+//! Textures as Mitsuba 3 defines them: [`bitmap`] (an image looked up in uv space), [`checkerboard`],
+//! [`mesh_attribute`] (a mesh's own per-vertex or per-face values) and constant values, evaluated at a
+//! [`TexPoint`] (texture coordinates, and the point on its mesh) as linear RGB ([`Texture::eval_rgb`],
+//! Mitsuba's `eval` in its RGB variants) or as one channel ([`Texture::eval_mono`], Mitsuba's `eval_1`, which a
+//! `mask` BSDF's opacity or a roughness reads).
 //!
 //! # uv conventions (what a shape or mesh loader must follow)
 //! - A bitmap maps `u` to columns and `v` to rows **counted from the first row stored in the file**, which is
@@ -20,14 +22,50 @@
 
 pub mod bitmap;
 pub mod checkerboard;
+pub mod mesh_attribute;
 
 pub use bitmap::{BitmapCache, BitmapData, BitmapParams, BitmapTexture, FilterType, StorageFormat, WrapMode};
 pub use checkerboard::Checkerboard;
+pub use mesh_attribute::MeshAttributeTexture;
 
 use crate::geometry::Vec3;
 use glam::{Mat3, Mat4, Vec2};
 
-/// A texture: a value that varies (or not) over a surface's uv coordinates. Cheap to clone (bitmap data is
+/// Where on a mesh a surface point lies, for textures that read the mesh's own values
+/// ([`MeshAttributeTexture`]): the mesh (its index among the scene's meshes), the triangle and the barycentrics
+/// of the triangle's second and third corners. [`MeshPoint::NONE`] off meshes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshPoint {
+    /// The mesh, or `u32::MAX` for none.
+    pub mesh: u32,
+    /// The triangle within the mesh.
+    pub face: u32,
+    /// Barycentrics of the second and third corners.
+    pub bary: Vec2,
+}
+
+impl MeshPoint {
+    /// Not on a mesh.
+    pub const NONE: MeshPoint = MeshPoint { mesh: u32::MAX, face: 0, bary: Vec2::ZERO };
+}
+
+/// Where a texture is evaluated: texture coordinates, and the point on its mesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexPoint {
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// The point on its mesh ([`MeshPoint::NONE`] where there is none).
+    pub on: MeshPoint,
+}
+
+impl From<Vec2> for TexPoint {
+    /// A point known by its texture coordinates only.
+    fn from(uv: Vec2) -> Self {
+        TexPoint { uv, on: MeshPoint::NONE }
+    }
+}
+
+/// A texture: a value that varies (or not) over a surface. Cheap to clone (bitmap data and mesh attributes are
 /// shared); evaluation allocates nothing.
 #[derive(Clone, Debug)]
 pub enum Texture {
@@ -39,38 +77,42 @@ pub enum Texture {
     Bitmap(BitmapTexture),
     /// Two alternating textures.
     Checkerboard(Box<Checkerboard>),
+    /// A mesh's own values.
+    MeshAttribute(Box<MeshAttributeTexture>),
 }
 
 impl Texture {
-    /// The linear RGB value at `uv`.
+    /// The linear RGB value at `p`.
     #[inline]
-    pub fn eval_rgb(&self, uv: Vec2) -> Vec3 {
+    pub fn eval_rgb(&self, p: TexPoint) -> Vec3 {
         match self {
             Self::Rgb(c) => *c,
             Self::Uniform(v) => Vec3::splat(*v),
-            Self::Bitmap(b) => b.eval_rgb(uv),
-            Self::Checkerboard(c) => c.eval_rgb(uv),
+            Self::Bitmap(b) => b.eval_rgb(p.uv),
+            Self::Checkerboard(c) => c.eval_rgb(p),
+            Self::MeshAttribute(m) => m.eval_rgb(&p.on),
         }
     }
 
-    /// One channel at `uv`, as Mitsuba's `eval_1`.
+    /// One channel at `p`, as Mitsuba's `eval_1`.
     #[inline]
-    pub fn eval_mono(&self, uv: Vec2) -> f32 {
+    pub fn eval_mono(&self, p: TexPoint) -> f32 {
         match self {
             Self::Rgb(c) => rgb_mean(*c),
             Self::Uniform(v) => *v,
-            Self::Bitmap(b) => b.eval_mono(uv),
-            Self::Checkerboard(c) => c.eval_mono(uv),
+            Self::Bitmap(b) => b.eval_mono(p.uv),
+            Self::Checkerboard(c) => c.eval_mono(p),
+            Self::MeshAttribute(m) => m.eval_mono(&p.on),
         }
     }
 
     /// The gradient of [`Texture::eval_mono`] with respect to `(u, v)`, as Mitsuba's `eval_1_grad`: a bitmap's
     /// (see [`BitmapTexture::eval_1_grad`]); zero for constants, and for a checkerboard, whose value is
-    /// constant almost everywhere (Mitsuba defines the gradient for bitmaps only).
+    /// constant almost everywhere, and for mesh attributes (Mitsuba defines the gradient for bitmaps only).
     pub fn eval_1_grad(&self, uv: Vec2) -> Vec2 {
         match self {
             Self::Bitmap(b) => b.eval_1_grad(uv),
-            Self::Rgb(_) | Self::Uniform(_) | Self::Checkerboard(_) => Vec2::ZERO,
+            Self::Rgb(_) | Self::Uniform(_) | Self::Checkerboard(_) | Self::MeshAttribute(_) => Vec2::ZERO,
         }
     }
 
@@ -82,12 +124,35 @@ impl Texture {
             Self::Uniform(v) => *v,
             Self::Bitmap(b) => b.mean(),
             Self::Checkerboard(c) => c.mean(),
+            Self::MeshAttribute(m) => m.mean(),
         }
     }
 
-    /// Whether the value depends on uv.
+    /// Whether the value varies over a surface.
     pub fn is_spatially_varying(&self) -> bool {
-        matches!(self, Self::Bitmap(_) | Self::Checkerboard(_))
+        matches!(self, Self::Bitmap(_) | Self::Checkerboard(_) | Self::MeshAttribute(_))
+    }
+
+    /// Binds every mesh-attribute texture in it (nested ones too) to the scene's meshes (see
+    /// [`MeshAttributeTexture::bind`]).
+    pub fn bind_meshes(&mut self, meshes: &[&crate::geometry::Mesh]) {
+        match self {
+            Self::MeshAttribute(m) => m.bind(meshes),
+            Self::Checkerboard(c) => {
+                c.color0.bind_meshes(meshes);
+                c.color1.bind_meshes(meshes);
+            }
+            Self::Rgb(_) | Self::Uniform(_) | Self::Bitmap(_) => {}
+        }
+    }
+
+    /// The names of the mesh attributes it reads (nested textures' too).
+    pub fn mesh_attributes(&self) -> Vec<&str> {
+        match self {
+            Self::MeshAttribute(m) => vec![m.name.as_str()],
+            Self::Checkerboard(c) => [c.color0.mesh_attributes(), c.color1.mesh_attributes()].concat(),
+            Self::Rgb(_) | Self::Uniform(_) | Self::Bitmap(_) => Vec::new(),
+        }
     }
 }
 

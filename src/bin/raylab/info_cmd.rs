@@ -145,6 +145,10 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
             }
             EmitterDesc::Constant { radiance } => out!(o, "    constant radiance {}", v3(*radiance)),
             EmitterDesc::Envmap { scale, .. } => out!(o, "    envmap scale {scale}"),
+            EmitterDesc::Projector { scale, tan_half_fov_x, .. } => {
+                let fov = 2.0 * tan_half_fov_x.atan().to_degrees();
+                out!(o, "    projector scale {scale} horizontal fov {fov:.1} deg")
+            }
         }
     }
     for w in &view.warnings {

@@ -75,7 +75,7 @@ pub fn emitted(scene: &RenderScene, si: &Interaction, wo: Vec3) -> Vec3 {
     let m = &scene.materials[si.material as usize];
     match m.emission {
         Some(l) if si.ns.dot(wo) > 0.0 => match m.emission_texture.and_then(|t| scene.textures.get(t as usize)) {
-            Some(t) => l * t.eval_rgb(si.uv),
+            Some(t) => l * t.eval_rgb(si.tex_point()),
             None => l,
         },
         _ => Vec3::ZERO,

@@ -82,7 +82,9 @@ fn check_decoded_size(path: &Path, file_len: usize, decoded: u64) -> Result<(), 
         return Err(LoadError::file(
             path,
             format!(
-                "would decode to {decoded} bytes of vertices and triangles, over the limit of {limit} bytes                  ({DECODE_RATIO} times the file's size plus {DECODE_SLACK}): faces with very many corners, or                  values stored in fewer bytes than they decode to"
+                "would decode to {decoded} bytes of vertices and triangles, over the limit of {limit} bytes \
+                 ({DECODE_RATIO} times the file's size plus {DECODE_SLACK}): faces with very many corners, or \
+                 values stored in fewer bytes than they decode to"
             ),
         ));
     }

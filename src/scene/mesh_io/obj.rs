@@ -152,7 +152,7 @@ pub fn parse_obj(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         with_normals.then(|| keys().map(|(_, n)| if n == NONE { Vec3::ZERO } else { normals[n as usize] }).collect());
     let out_uvs =
         with_uvs.then(|| keys().map(|(t, _)| if t == NONE { Vec2::ZERO } else { texcoords[t as usize] }).collect());
-    let mesh = Mesh { positions, normals: out_normals, indices, uvs: out_uvs };
+    let mesh = Mesh { positions, normals: out_normals, indices, uvs: out_uvs, attributes: Vec::new() };
     Ok(LoadedMesh { mesh, file_vertices, format: "OBJ" })
 }
 

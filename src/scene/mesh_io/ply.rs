@@ -5,8 +5,10 @@
 //! Elements read: `vertex` (`x`, `y`, `z` of any scalar type; `nx`, `ny`, `nz` when all three are present;
 //! texture coordinates `u`, `v` or `s`, `t`, or with a `texture_` prefix, as Mitsuba's reader accepts them),
 //! `face` (list `vertex_indices` or `vertex_index`, polygons of any size fan-triangulated) and `tristrips` (list
-//! `vertex_indices`, strips separated by −1, as in igea.ply). Other elements and properties (colours, edges,
-//! ...) are read past and ignored. A file with only a `vertex` element is a point cloud.
+//! `vertex_indices`, strips separated by −1, as in igea.ply). The other scalar properties of `vertex` and
+//! `face` become mesh attributes by Mitsuba's rules ([`attribute_groups`]): colours, weights and other values
+//! that its `mesh_attribute` texture reads. Other elements and properties are read past and ignored. A file
+//! with only a `vertex` element is a point cloud.
 //!
 //! Memory is bounded by the file's size: the element counts the header claims are checked against the bytes
 //! that follow it before anything is allocated (every entry needs at least one byte per scalar in binary, two
@@ -17,7 +19,7 @@
 //! 12-byte triangle) is refused before it is allocated.
 
 use super::{LoadedMesh, check_decoded_size};
-use crate::geometry::{Mesh, Vec3};
+use crate::geometry::{Mesh, MeshAttribute, Vec3};
 use crate::scene::error::{LoadError, Position, line_col};
 use crate::text::{plural, quote_bytes};
 use ply_rs_bw::parser::Parser;
@@ -25,7 +27,8 @@ use ply_rs_bw::ply::{ElementDef, Encoding, Header, Property, PropertyAccess, Pro
 use std::path::Path;
 
 /// What is kept of one entry: a vertex's position and normal (bit i of `has` set when component i was
-/// present), or a face's or strip's index list.
+/// present), or a face's or strip's index list; and the entry's other scalars, in the header's order (the first
+/// [`MAX_EXTRA`]), for its attributes.
 #[derive(Clone, Debug, Default)]
 struct Entry {
     p: [f64; 3],
@@ -33,6 +36,112 @@ struct Entry {
     t: [f64; 2],
     has: u8,
     list: Vec<i64>,
+    extra: [f64; MAX_EXTRA],
+    extra_count: usize,
+}
+
+/// Scalars of an entry beyond the position, normal and texture coordinates that are kept for attributes; the
+/// rest are read past.
+const MAX_EXTRA: usize = 16;
+
+/// The names [`Entry::set_scalar`] reads into the position, normal and texture coordinates.
+fn is_standard_scalar(name: &str) -> bool {
+    matches!(
+        name,
+        "x" | "y"
+            | "z"
+            | "nx"
+            | "ny"
+            | "nz"
+            | "u"
+            | "v"
+            | "s"
+            | "t"
+            | "texture_u"
+            | "texture_v"
+            | "texture_s"
+            | "texture_t"
+    )
+}
+
+/// A mesh attribute made of some of an element's extra scalars.
+#[derive(Clone, Debug, PartialEq)]
+struct AttributeGroup {
+    /// `vertex_…` or `face_…`.
+    name: String,
+    /// Positions of its values among the entry's extra scalars.
+    fields: Vec<usize>,
+}
+
+/// The attributes Mitsuba's PLY reader makes of an element's extra scalar properties `names` (in the header's
+/// order), named with `kind` (`vertex_` or `face_`): `r`, `g`, `b` (and `a`), or `red`, `green`, `blue` (and
+/// `alpha`), anywhere in the list, give `{kind}color`; then runs of consecutive properties sharing a prefix
+/// and numbered by one of the sequences `x y z w`, `r g b a`, `0 1 2 3` or `1 2 3 4` after an underscore give
+/// `{kind}{prefix}` (`{kind}{prefix}_color` for `r g b`), when the run has 1 or 3 of them; anything else is
+/// read past (Mitsuba warns). So `color_0 color_1 color_2` is `vertex_color` and `weight_0` is `face_weight`.
+fn attribute_groups(kind: &str, names: &[&str]) -> Vec<AttributeGroup> {
+    const SEQUENCES: [[char; 4]; 4] =
+        [['x', 'y', 'z', 'w'], ['r', 'g', 'b', 'a'], ['0', '1', '2', '3'], ['1', '2', '3', '4']];
+    let mut groups = Vec::new();
+    let find = |n: &str| names.iter().position(|&m| m == n);
+    let bare = [["r", "g", "b", "a"], ["red", "green", "blue", "alpha"]]
+        .into_iter()
+        .find_map(|set| Some(([find(set[0])?, find(set[1])?, find(set[2])?], find(set[3]))));
+    if let Some((rgb, alpha)) = bare {
+        groups.push(AttributeGroup { name: format!("{kind}color"), fields: rgb.into_iter().chain(alpha).collect() });
+    }
+    let reserved = |n: &str| {
+        matches!(n, "r" | "g" | "b" | "a") || (bare.is_some() && matches!(n, "red" | "green" | "blue" | "alpha"))
+    };
+    // The run being read: its prefix, sequence and fields.
+    let mut run: Run = None;
+    let mut seen: Vec<&str> = Vec::new();
+    type Run<'a> = Option<(&'a str, usize, Vec<usize>)>;
+    fn flush<'a>(run: &mut Run<'a>, seen: &mut Vec<&'a str>, groups: &mut Vec<AttributeGroup>, kind: &str) {
+        if let Some((prefix, sequence, fields)) = run.take() {
+            seen.push(prefix);
+            if fields.len() == 1 || fields.len() == 3 {
+                let color = if sequence == 1 { "_color" } else { "" };
+                groups.push(AttributeGroup { name: format!("{kind}{prefix}{color}"), fields });
+            }
+        }
+    }
+    for (i, &name) in names.iter().enumerate() {
+        if reserved(name) {
+            continue;
+        }
+        let split = name.rsplit_once('_').and_then(|(prefix, post)| {
+            let mut c = post.chars();
+            let (Some(ch), None) = (c.next(), c.next()) else { return None };
+            Some((prefix, ch))
+        });
+        let Some((prefix, ch)) = split else {
+            flush(&mut run, &mut seen, &mut groups, kind);
+            continue;
+        };
+        if run.as_ref().is_some_and(|(p, ..)| *p != prefix) {
+            flush(&mut run, &mut seen, &mut groups, kind);
+        }
+        match &mut run {
+            None if seen.contains(&prefix) => {}
+            None => {
+                if let Some(sequence) = SEQUENCES.iter().position(|s| s[0] == ch) {
+                    run = Some((prefix, sequence, vec![i]));
+                }
+            }
+            Some((_, sequence, fields)) => {
+                if fields.len() < 4 && SEQUENCES[*sequence][fields.len()] == ch {
+                    fields.push(i);
+                } else {
+                    // Out of sequence: the attribute is dropped.
+                    seen.push(prefix);
+                    run = None;
+                }
+            }
+        }
+    }
+    flush(&mut run, &mut seen, &mut groups, kind);
+    groups
 }
 
 fn scalar(p: &Property) -> Option<f64> {
@@ -60,7 +169,13 @@ impl Entry {
             "nz" => (&mut self.n[2], 5),
             "u" | "s" | "texture_u" | "texture_s" => (&mut self.t[0], 6),
             "v" | "t" | "texture_v" | "texture_t" => (&mut self.t[1], 7),
-            _ => return,
+            _ => {
+                if let Some(slot) = self.extra.get_mut(self.extra_count) {
+                    *slot = v;
+                    self.extra_count += 1;
+                }
+                return;
+            }
         };
         *slot = v;
         self.has |= 1 << bit;
@@ -386,6 +501,19 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         }
     }
     let n = vdef.count;
+    let extra_names = |e: &ElementDef| -> Vec<String> {
+        let scalars = e.properties.values().filter(|p| matches!(p.data_type, PropertyType::Scalar(_)));
+        scalars.filter(|p| !is_standard_scalar(&p.name)).take(MAX_EXTRA).map(|p| p.name.clone()).collect()
+    };
+    let groups_of = |kind: &str, e: &ElementDef| {
+        let names = extra_names(e);
+        attribute_groups(kind, &names.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let vertex_groups = groups_of("vertex_", vdef);
+    let face_groups = header.elements.get("face").map_or_else(Vec::new, |f| groups_of("face_", f));
+    let dims = |g: &[AttributeGroup]| g.iter().map(|g| g.fields.len() as u64).sum::<u64>();
+    let mut vertex_attributes: Vec<Vec<f32>> = vec![Vec::new(); vertex_groups.len()];
+    let mut face_attributes: Vec<Vec<f32>> = vec![Vec::new(); face_groups.len()];
 
     // First pass: check every entry and count the triangles; the vertices, allocated at their exact count, are
     // filled on the way. Where each element starts is remembered for the second pass.
@@ -403,7 +531,11 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         if kind == Kind::Vertex {
             decoded += (n as u64) * (std::mem::size_of::<Vec3>() as u64) * if has_normals { 2 } else { 1 };
             decoded += if has_uvs { n as u64 * 8 } else { 0 };
+            decoded += n as u64 * 4 * dims(&vertex_groups);
             check_decoded_size(path, bytes.len(), decoded)?;
+            for (values, g) in vertex_attributes.iter_mut().zip(&vertex_groups) {
+                values.reserve_exact(n * g.fields.len());
+            }
             positions.reserve_exact(n);
             if has_normals {
                 normals.reserve_exact(n);
@@ -432,6 +564,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
                         let t = glam::Vec2::new(v.t[0] as f32, v.t[1] as f32);
                         uvs.push(if t.is_finite() { t } else { glam::Vec2::ZERO });
                     }
+                    for (values, g) in vertex_attributes.iter_mut().zip(&vertex_groups) {
+                        values.extend(g.fields.iter().map(|&f| v.extra[f] as f32));
+                    }
                 }
                 Kind::Face | Kind::Strips => {
                     triangles(kind, &entry.list, n, |_| triangle_count += 1).map_err(|m| reader.error(at, e, k, m))?;
@@ -440,12 +575,16 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
             }
         }
     }
-    decoded += triangle_count * 12;
+    decoded += triangle_count * (12 + 4 * dims(&face_groups));
     check_decoded_size(path, bytes.len(), decoded)?;
 
-    // Second pass: the triangles, into an array of the exact size.
+    // Second pass: the triangles, into an array of the exact size, each with its face's attributes (a
+    // polygon's for each triangle of its fan; zeros for a strip's, which has none).
     let mut indices: Vec<[u32; 3]> = Vec::new();
     indices.reserve_exact(triangle_count as usize);
+    for (values, g) in face_attributes.iter_mut().zip(&face_groups) {
+        values.reserve_exact(triangle_count as usize * g.fields.len());
+    }
     for (e, &start) in header.elements.values().zip(&starts) {
         let kind = kind_of(e);
         if !matches!(kind, Kind::Face | Kind::Strips) {
@@ -454,10 +593,22 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         reader.at = start;
         for k in 0..e.count {
             let at = reader.next(e, k, &mut entry)?;
-            triangles(kind, &entry.list, n, |t| indices.push(t)).map_err(|m| reader.error(at, e, k, m))?;
+            let emit = |t| {
+                indices.push(t);
+                for (values, g) in face_attributes.iter_mut().zip(&face_groups) {
+                    let face = kind == Kind::Face;
+                    values.extend(g.fields.iter().map(|&f| if face { entry.extra[f] as f32 } else { 0.0 }));
+                }
+            };
+            triangles(kind, &entry.list, n, emit).map_err(|m| reader.error(at, e, k, m))?;
         }
     }
-    let mesh = Mesh { positions, normals: has_normals.then_some(normals), indices, uvs: has_uvs.then_some(uvs) };
+    let attributes = (vertex_groups.into_iter().zip(vertex_attributes))
+        .chain(face_groups.into_iter().zip(face_attributes))
+        .map(|(g, values)| MeshAttribute { name: g.name, dim: g.fields.len(), values })
+        .collect();
+    let mesh =
+        Mesh { positions, normals: has_normals.then_some(normals), indices, uvs: has_uvs.then_some(uvs), attributes };
     Ok(LoadedMesh { mesh, file_vertices: n, format })
 }
 

@@ -51,6 +51,7 @@ pub(super) fn build(r: &Resolved, name: &str, options: &super::LoadOptions) -> R
         instantiated: HashSet::new(),
     };
     b.run()?;
+    b.check_mesh_attributes()?;
     Ok(LoadedScene { scene: b.scene, warnings: b.warnings, fov: b.fov, files: b.files })
 }
 

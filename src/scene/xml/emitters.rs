@@ -1,4 +1,4 @@
-//! Stage 3, emitters that are not shapes: `point`, `spot`, `directional`, `constant` and `envmap`.
+//! Stage 3, emitters that are not shapes: `point`, `spot`, `directional`, `constant`, `envmap` and `projector`.
 
 use super::build::Builder;
 use super::props::{Obj, Props};
@@ -110,10 +110,30 @@ impl Builder<'_> {
                 self.scene.textures.push(Texture::Bitmap(t));
                 EmitterDesc::Envmap { texture, scale, to_world }
             }
+            "projector" => {
+                let to_world = p.transform("to_world")?.unwrap_or(Mat4::IDENTITY);
+                let irradiance = self.spectrum(&mut p, "irradiance", SpectrumUse::Emission)?;
+                let irradiance = irradiance.unwrap_or(SpectrumParam::Constant(Vec3::ONE));
+                let scale = p.float("scale")?.unwrap_or(1.0);
+                if !(scale >= 0.0 && scale.is_finite()) {
+                    return Err(node.error(format!("projector scale {scale} must be finite and not negative")));
+                }
+                // Mitsuba's field of view applies to the texture's resolution (1 × 1 for other textures).
+                let (w, h) = match irradiance {
+                    SpectrumParam::Texture(t) => match self.scene.textures.get(t as usize) {
+                        Some(Texture::Bitmap(b)) => (b.data().width(), b.data().height()),
+                        _ => (1, 1),
+                    },
+                    SpectrumParam::Constant(_) => (1, 1),
+                };
+                let aspect = w as f32 / h.max(1) as f32;
+                let tan_half_fov_x = self.field_of_view(&mut p, node)?.half_tan_x(aspect);
+                EmitterDesc::Projector { to_world, irradiance, scale, tan_half_fov_x, aspect }
+            }
             _ => {
                 drop(p);
                 let e = node.error(format!(
-                    "unsupported emitter type {ty} (supported: area, point, spot, directional, constant, envmap)",
+                    "unsupported emitter type {ty} (supported: area, point, spot, directional, constant, envmap, projector)",
                     ty = crate::text::quote(ty)
                 ));
                 return self.unsupported(e);

@@ -103,11 +103,13 @@
 //!   `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
 //!   (float, Phong `k_s`) and `raylab_shininess` (float, Phong exponent).
 //! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`), `checkerboard`
-//!   (`color0`, `color1`, `to_uv`) and `rawconstant` (`value`, a float or a vector, taken as it is); see
-//!   [`crate::texture`].
+//!   (`color0`, `color1`, `to_uv`), `mesh_attribute` (`name`, `scale`; a PLY file's extra properties) and
+//!   `rawconstant` (`value`, a float or a vector, taken as it is); see [`crate::texture`].
 //! - `emitter`: `point` (`position` or `to_world`, `intensity`), `spot` (`to_world`, `intensity`,
 //!   `cutoff_angle` 20, `beam_width` 3/4 of it, `texture`), `directional` (`direction` or `to_world`,
-//!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `area` inside a shape
+//!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `projector`
+//!   (`irradiance`, a colour or a texture, `scale`, `to_world`, and `fov` with `fov_axis` or `focal_length`, the
+//!   field of view applying to the texture's resolution as for a sensor's film), `area` inside a shape
 //!   (`radiance`, a colour or, on meshes, a texture evaluated at the surface's texture coordinates). The other
 //!   emitters' colours, and an area light's on a sphere, are constants: a texture there is refused, or when
 //!   lenient replaced by its mean.
@@ -179,6 +181,11 @@ impl FieldOfView {
     /// The vertical field of view, in degrees, for a `width × height` image (Mitsuba's `parse_fov`).
     pub fn vertical(&self, width: u32, height: u32) -> f32 {
         let aspect = width as f32 / height.max(1) as f32;
+        (2.0 * (self.half_tan_x(aspect) / aspect).atan()).to_degrees()
+    }
+
+    /// The tangent of half the horizontal field of view, for an image of width over height `aspect`.
+    pub fn half_tan_x(&self, aspect: f32) -> f32 {
         let half_tan = (self.degrees.to_radians() * 0.5).tan();
         let axis = match self.axis {
             FovAxis::Smaller if aspect > 1.0 => FovAxis::Y,
@@ -187,13 +194,11 @@ impl FieldOfView {
             FovAxis::Larger => FovAxis::Y,
             a => a,
         };
-        // Half-tangent of the horizontal angle, then of the vertical one.
-        let tx = match axis {
+        match axis {
             FovAxis::Y => half_tan * aspect,
             FovAxis::Diagonal => half_tan / (1.0 + 1.0 / (aspect * aspect)).sqrt(),
             _ => half_tan,
-        };
-        (2.0 * (tx / aspect).atan()).to_degrees()
+        }
     }
 }
 

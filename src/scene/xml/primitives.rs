@@ -47,7 +47,7 @@ pub fn disk() -> Mesh {
         uvs.push(Vec2::new(0.0, (i as f32 + 0.5) / n as f32));
         indices.push([centre, i, i + 1]);
     }
-    Mesh { positions, normals: None, indices, uvs: Some(uvs) }
+    Mesh { positions, normals: None, indices, uvs: Some(uvs), attributes: Vec::new() }
 }
 
 /// Mitsuba's `coordinate_system`: two unit vectors completing the unit `n` to a right-handed orthonormal basis
@@ -94,7 +94,7 @@ pub fn cylinder(p0: Vec3, p1: Vec3, radius: f32) -> Option<Mesh> {
         indices.push([a, b, c]);
         indices.push([a, c, d]);
     }
-    Some(Mesh { positions, normals: Some(normals), indices, uvs: Some(uvs) })
+    Some(Mesh { positions, normals: Some(normals), indices, uvs: Some(uvs), attributes: Vec::new() })
 }
 
 #[cfg(test)]

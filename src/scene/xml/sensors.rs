@@ -87,9 +87,9 @@ impl Builder<'_> {
         Ok(())
     }
 
-    /// A perspective sensor's field of view: `fov` along `fov_axis`, or `focal_length` (35 mm film equivalent,
-    /// Mitsuba's default 50 mm), and the principal point (only the centre is supported).
-    fn field_of_view(&mut self, p: &mut Props, node: &Node) -> Result<FieldOfView, LoadError> {
+    /// A perspective sensor's (or a projector's) field of view: `fov` along `fov_axis`, or `focal_length` (35 mm
+    /// film equivalent, Mitsuba's default 50 mm), and the principal point (only the centre is supported).
+    pub(super) fn field_of_view(&mut self, p: &mut Props, node: &Node) -> Result<FieldOfView, LoadError> {
         let fov = p.float("fov")?;
         let axis = p.string("fov_axis")?;
         let focal = p.string("focal_length")?;

@@ -1,5 +1,5 @@
-//! Stage 3, textures: `bitmap` and `checkerboard` (Mitsuba 3's plugins; their parameters are documented in
-//! [`crate::texture`]).
+//! Stage 3, textures: `bitmap`, `checkerboard` and `mesh_attribute` (Mitsuba 3's plugins; their parameters
+//! are documented in [`crate::texture`]).
 
 use super::build::Builder;
 use super::props::{Obj, Props};
@@ -7,7 +7,9 @@ use crate::scene::SpectrumParam;
 use crate::scene::Texture;
 use crate::scene::error::LoadError;
 use crate::scene::spectrum::SpectrumUse;
-use crate::texture::{BitmapParams, Checkerboard, FilterType, StorageFormat, WrapMode, to_uv_from_4x4};
+use crate::texture::{
+    BitmapParams, Checkerboard, FilterType, MeshAttributeTexture, StorageFormat, WrapMode, to_uv_from_4x4,
+};
 use glam::Mat4;
 
 /// Nesting depth of textures inside textures (a checkerboard of checkerboards) beyond which a file is refused.
@@ -91,9 +93,25 @@ impl Builder<'_> {
                     _ => return Err(node.error("rawconstant needs a value: a <float> or a <vector>")),
                 }
             }
+            "mesh_attribute" => {
+                let Some((name, name_node)) = p.string("name")? else {
+                    return Err(node.error("a mesh_attribute texture needs the attribute's name"));
+                };
+                if !(name.starts_with("vertex_") || name.starts_with("face_")) {
+                    return Err(name_node.error(format!(
+                        "bad mesh attribute name {n}: it starts with vertex_ or face_",
+                        n = crate::text::quote(&name)
+                    )));
+                }
+                let scale = p.float("scale")?.unwrap_or(1.0);
+                if !scale.is_finite() {
+                    return Err(node.error(format!("the scale must be finite, not {scale}")));
+                }
+                Texture::MeshAttribute(Box::new(MeshAttributeTexture::new(name, scale)))
+            }
             _ => {
                 let e = node.error(format!(
-                    "unsupported texture type {ty} (supported: bitmap, checkerboard, rawconstant; lenient: the parameter's default)",
+                    "unsupported texture type {ty} (supported: bitmap, checkerboard, mesh_attribute, rawconstant; lenient: the parameter's default)",
                     ty = crate::text::quote(ty)
                 ));
                 self.unsupported(e)?;
@@ -105,5 +123,29 @@ impl Builder<'_> {
         self.scene.textures.push(texture);
         self.textures.insert(o.node, i);
         Ok(Some(i))
+    }
+
+    /// Refuses a `mesh_attribute` texture whose attribute no mesh of the scene has (Mitsuba fails at the first
+    /// lookup, in the render), naming the texture and the attributes the meshes do have.
+    pub(super) fn check_mesh_attributes(&self) -> Result<(), LoadError> {
+        let mut uses: Vec<(usize, u32)> = self.textures.iter().map(|(&node, &i)| (node, i)).collect();
+        uses.sort_unstable();
+        let on_meshes: Vec<&str> =
+            self.scene.meshes.iter().flat_map(|m| m.mesh.attributes.iter().map(|a| a.name.as_str())).collect();
+        for (node, i) in uses {
+            for name in self.scene.textures[i as usize].mesh_attributes() {
+                if !on_meshes.contains(&name) {
+                    let mut have: Vec<&str> = on_meshes.clone();
+                    have.sort_unstable();
+                    have.dedup();
+                    let have = if have.is_empty() { "none".to_string() } else { have.join(", ") };
+                    return Err(self.r.node(node).error(format!(
+                        "no mesh of the scene has the attribute {n} (the meshes' attributes: {have})",
+                        n = crate::text::quote(name)
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 }
