@@ -34,6 +34,7 @@ pub mod bsdf;
 pub mod geometry;
 pub mod image;
 pub mod light;
+pub mod medium;
 pub mod render;
 pub mod scene;
 pub mod settings;

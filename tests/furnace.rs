@@ -83,6 +83,7 @@ fn furnace_point_light_at_the_centre() {
             },
             emission: None,
             emission_texture: None,
+            media: Default::default(),
         });
         scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 1.0), walls));
         scene.emitters.push(EmitterDesc::Point { position: Vec3::ZERO, intensity: Vec3::splat(std::f32::consts::PI) });
@@ -98,6 +99,7 @@ fn furnace_emitting_walls() {
             bsdf: BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() },
             emission: Some(Vec3::splat(0.5)),
             emission_texture: None,
+            media: Default::default(),
         });
         scene.meshes.push(MeshObject { mesh: inward_sphere(), material: walls });
         check(&render(scene, sampler), &format!("emitting walls, {sampler:?}"));

@@ -2,8 +2,9 @@
 //! at Mitsuba's sample budget (2,000,000 samples over the image) and compared with Mitsuba's reference image
 //! and per-sample variance by its z-test (`raylab::image::compare`), as `src/render/tests/test_renders.py` does.
 //! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, the thin-lens scene of
-//! `tests/references/thinlens_spheres.xml`, the mesh attributes of `tests/references/mesh_attributes.xml` and
-//! the projector of `tests/references/projector.xml`, against references rendered with Mitsuba 3.9.1
+//! `tests/references/thinlens_spheres.xml`, the mesh attributes of `tests/references/mesh_attributes.xml`, the
+//! projector of `tests/references/projector.xml` and the media of `tests/references/media.xml`, against
+//! references rendered with Mitsuba 3.9.1
 //! (`tests/references/README.md` gives the command).
 
 mod common;
@@ -117,39 +118,43 @@ fn cbox_passes_the_z_test_against_mitsuba() {
     }
 }
 
+/// Renders `tests/references/{name}.xml` at Mitsuba's budget and applies the z-test against
+/// `tests/references/{name}_ref.exr` and its variance image.
+fn reference_scene_passes(name: &str) {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    let msg = render_and_compare(&dir.join(format!("{name}.xml")), &dir.join(format!("{name}_ref")), None, None);
+    match msg {
+        Ok(m) => println!("{m}"),
+        Err(m) => panic!("{m}"),
+    }
+}
+
 /// Mesh attributes (`tests/references/mesh_attributes.xml`): a blend weighted by a face attribute of a diffuse
 /// coloured by the vertex colours and a rough conductor whose roughness is a one-value vertex attribute and
 /// whose tint a face colour, all read by `mesh_attribute` textures from a PLY file's extra properties.
 #[test]
 fn mesh_attributes_pass_the_z_test_against_mitsuba() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
-    let msg = render_and_compare(&dir.join("mesh_attributes.xml"), &dir.join("mesh_attributes_ref"), None, None);
-    match msg {
-        Ok(m) => println!("{m}"),
-        Err(m) => panic!("{m}"),
-    }
+    reference_scene_passes("mesh_attributes");
 }
 
 /// A `projector` (`tests/references/projector.xml`): a checkerboard projected at an angle onto a floor and a
 /// sphere, its field of view given along y, with a scale.
 #[test]
 fn projector_passes_the_z_test_against_mitsuba() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
-    let msg = render_and_compare(&dir.join("projector.xml"), &dir.join("projector_ref"), None, None);
-    match msg {
-        Ok(m) => println!("{m}"),
-        Err(m) => panic!("{m}"),
-    }
+    reference_scene_passes("projector");
 }
 
+/// Participating media under `volpath` (`tests/references/media.xml`): a chromatic medium with a Henyey–Greenstein
+/// phase function in a `null` sphere and a grey one in a glass sphere.
+#[test]
+fn media_pass_the_z_test_against_mitsuba() {
+    reference_scene_passes("media");
+}
+
+/// A `thinlens` sensor (`tests/references/thinlens_spheres.xml`).
 #[test]
 fn thinlens_passes_the_z_test_against_mitsuba() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/references");
-    let msg = render_and_compare(&dir.join("thinlens_spheres.xml"), &dir.join("thinlens_spheres_ref"), None, None);
-    match msg {
-        Ok(m) => println!("{m}"),
-        Err(m) => panic!("{m}"),
-    }
+    reference_scene_passes("thinlens_spheres");
 }
 
 /// The filters with negative lobes (`mitchell`, `catmullrom`, `lanczos`) against Mitsuba's renders of

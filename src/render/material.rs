@@ -355,6 +355,33 @@ impl PreparedBsdf {
         }
     }
 
+    /// The fraction of light that passes straight through the surface at `point` (Mitsuba's
+    /// `eval_null_transmission`), for `wi` the direction towards where it goes in the local shading frame: 1
+    /// for `null`, a thin dielectric's transmittance, a `mask`'s transparency, and blends and two-sided BSDFs of
+    /// those; 0 for every other BSDF. What a shadow ray through participating media carries across a surface.
+    pub fn null_transmission(&self, point: TexPoint, wi: Vec3, textures: &[Texture]) -> Vec3 {
+        match self {
+            PreparedBsdf::Null => Vec3::ONE,
+            PreparedBsdf::Mask { opacity, inner } => {
+                let o = scalar(opacity, point, textures).clamp(0.0, 1.0);
+                Vec3::ONE - o * (Vec3::ONE - inner.null_transmission(point, wi, textures))
+            }
+            PreparedBsdf::Blend { weight, first, second } => {
+                let w = scalar(weight, point, textures).clamp(0.0, 1.0);
+                first.null_transmission(point, wi, textures) * (1.0 - w)
+                    + second.null_transmission(point, wi, textures) * w
+            }
+            PreparedBsdf::TwoSided { front, back } => match back {
+                Some(b) if wi.z < 0.0 => b.null_transmission(point, flip_z(wi), textures),
+                _ => front.null_transmission(point, Vec3::new(wi.x, wi.y, wi.z.abs()), textures),
+            },
+            PreparedBsdf::NormalMap { inner, .. } | PreparedBsdf::BumpMap { inner, .. } => {
+                inner.null_transmission(point, wi, textures)
+            }
+            PreparedBsdf::Leaf(l) => l.at(point, textures).eval_null_transmission(wi),
+        }
+    }
+
     /// The BSDF at texture coordinates `uv` of a surface whose geometry does not matter (a `bumpmap` there keeps
     /// the shading frame); a leaf's textures are looked up once here.
     #[inline]

@@ -16,6 +16,16 @@ pub enum IntegratorDesc {
         /// Do not show emitters seen directly by the camera.
         hide_emitters: bool,
     },
+    /// `volpath` (and `volpathmis`): `path` through participating media (homogeneous), as Mitsuba's volumetric
+    /// path tracer; the same as `path` in a scene without media.
+    VolPath {
+        /// Longest path, in scattering events (surfaces and media) after the camera (−1: unbounded).
+        max_depth: i32,
+        /// Depth from which Russian roulette may end paths (default 5).
+        rr_depth: u32,
+        /// Do not show emitters seen directly by the camera.
+        hide_emitters: bool,
+    },
     /// `direct`: direct illumination only, by emitter and BSDF sampling combined with MIS.
     Direct {
         /// Emitter samples per shading point (default 1).
@@ -37,6 +47,7 @@ impl IntegratorDesc {
         match self {
             IntegratorDesc::Phong => "phong",
             IntegratorDesc::Path { .. } => "path",
+            IntegratorDesc::VolPath { .. } => "volpath",
             IntegratorDesc::Direct { .. } => "direct",
             IntegratorDesc::Depth => "depth",
             IntegratorDesc::Normals => "normals",
@@ -45,7 +56,7 @@ impl IntegratorDesc {
 
     /// True for the integrators that compute radiance in Mitsuba's physical units.
     pub fn is_physically_based(&self) -> bool {
-        matches!(self, IntegratorDesc::Path { .. } | IntegratorDesc::Direct { .. })
+        matches!(self, IntegratorDesc::Path { .. } | IntegratorDesc::VolPath { .. } | IntegratorDesc::Direct { .. })
     }
 
     /// Mitsuba's `path` with its defaults.
@@ -81,6 +92,15 @@ pub const INTEGRATORS: &[IntegratorInfo] = &[
         summary: "path tracing with next-event estimation, MIS (power heuristic) and Russian roulette (Mitsuba's)",
         params: &[
             ("max_depth", "-1", "longest path in vertices (-1 unbounded, 1 only emitters seen directly)"),
+            ("rr_depth", "5", "depth from which Russian roulette may end a path"),
+            ("hide_emitters", "false", "hide emitters seen directly from the camera"),
+        ],
+    },
+    IntegratorInfo {
+        name: "volpath",
+        summary: "path tracing through homogeneous participating media (Mitsuba's volpath; path without media)",
+        params: &[
+            ("max_depth", "-1", "longest path in scattering events, surfaces and media (-1 unbounded)"),
             ("rr_depth", "5", "depth from which Russian roulette may end a path"),
             ("hide_emitters", "false", "hide emitters seen directly from the camera"),
         ],

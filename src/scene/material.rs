@@ -319,12 +319,20 @@ pub struct Material {
     /// A texture (index into [`crate::scene::Scene::textures`]) the emitted radiance is multiplied by at the
     /// surface's texture coordinates: an area light's textured `radiance`, on meshes.
     pub emission_texture: Option<u32>,
+    /// The media on its two sides (vacuum on both by default). A shape's media are kept with its material, so
+    /// shapes of one BSDF that separate different media have different materials.
+    pub media: crate::scene::ShapeMedia,
 }
 
 impl Material {
     /// A Lambertian surface of albedo `color`.
     pub fn diffuse(color: Vec3) -> Self {
-        Self { bsdf: BsdfDesc::Diffuse { reflectance: color.into() }, emission: None, emission_texture: None }
+        Self {
+            bsdf: BsdfDesc::Diffuse { reflectance: color.into() },
+            emission: None,
+            emission_texture: None,
+            media: Default::default(),
+        }
     }
 
     /// The report's glossy surface: Mitsuba's `roughplastic` with diffuse albedo `color`, whose Phong view is
@@ -345,6 +353,7 @@ impl Material {
             },
             emission: None,
             emission_texture: None,
+            media: Default::default(),
         }
     }
 
@@ -368,7 +377,7 @@ impl Material {
                 }),
             }
         };
-        Self { bsdf, emission: None, emission_texture: None }
+        Self { bsdf, emission: None, emission_texture: None, media: Default::default() }
     }
 
     /// Smooth glass of relative index `ior` (in a vacuum), its transmission tinted by `color`.
@@ -382,6 +391,7 @@ impl Material {
             },
             emission: None,
             emission_texture: None,
+            media: Default::default(),
         }
     }
 
@@ -391,6 +401,7 @@ impl Material {
             bsdf: BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() },
             emission: Some(radiance),
             emission_texture: None,
+            media: Default::default(),
         }
     }
 

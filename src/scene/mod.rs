@@ -8,6 +8,7 @@ pub mod error;
 mod geometry_set;
 mod integrator;
 mod material;
+mod medium;
 pub mod mesh_io;
 pub mod models;
 pub mod phong;
@@ -26,6 +27,7 @@ pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{
     BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
 };
+pub use medium::{MediumDesc, PhaseDesc, ShapeMedia};
 pub use render_scene::{RenderScene, build_accel};
 pub use sensor::{CameraDesc, FilterDesc, Projection, SamplerKind};
 
@@ -89,6 +91,10 @@ pub struct Scene {
     pub emitters: Vec<EmitterDesc>,
     /// Textures, referenced by index.
     pub textures: Vec<Texture>,
+    /// Participating media, referenced by index (from [`Material::media`] and `camera_medium`).
+    pub media: Vec<MediumDesc>,
+    /// The medium the camera is in (`None`: vacuum).
+    pub camera_medium: Option<u32>,
     /// Ambient light `I_a` of the report's Phong model (its eq. 6), when the scene sets it; otherwise the
     /// Phong view uses the constant emitters' radiance.
     pub phong_ambient: Option<Vec3>,
@@ -110,6 +116,8 @@ impl Scene {
             meshes: Vec::new(),
             emitters: Vec::new(),
             textures: Vec::new(),
+            media: Vec::new(),
+            camera_medium: None,
             phong_ambient: None,
         }
     }

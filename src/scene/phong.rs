@@ -151,6 +151,9 @@ impl PhongView {
         } else {
             (bounds.center(), (bounds.extent().length() * 0.5).max(1e-3))
         };
+        if !scene.media.is_empty() {
+            v.warnings.push("participating media are ignored by the phong integrator (render with volpath)".into());
+        }
         let mut constant = Vec3::ZERO;
         for e in &scene.emitters {
             match e {

@@ -36,6 +36,10 @@ pub struct RenderScene {
     pub sampler: SamplerKind,
     /// The integrator the scene asked for.
     pub integrator: IntegratorDesc,
+    /// The participating media ([`Material::media`] indexes them).
+    pub media: Vec<crate::medium::Medium>,
+    /// The medium the camera is in.
+    pub camera_medium: Option<u32>,
 }
 
 /// Builds the structure `accel_name` over `g` and lays the primitives of `g` out in the structure's leaf order
@@ -129,6 +133,8 @@ impl RenderScene {
             filter: scene.filter,
             sampler: scene.sampler,
             integrator: scene.integrator,
+            media: scene.media.iter().map(crate::medium::Medium::new).collect(),
+            camera_medium: scene.camera_medium,
         })
     }
 }

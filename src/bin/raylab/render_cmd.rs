@@ -370,6 +370,7 @@ fn choose_integrator(scene: &mut Scene, args: &RenderArgs) -> Result<(), CmdErro
             n if n == current.name() => current,
             "phong" => IntegratorDesc::Phong,
             "path" => IntegratorDesc::DEFAULT_PATH,
+            "volpath" => IntegratorDesc::VolPath { max_depth: -1, rr_depth: 5, hide_emitters: false },
             "direct" => IntegratorDesc::DEFAULT_DIRECT,
             "depth" => IntegratorDesc::Depth,
             "normals" => IntegratorDesc::Normals,
@@ -381,7 +382,7 @@ fn choose_integrator(scene: &mut Scene, args: &RenderArgs) -> Result<(), CmdErro
     }
     if let Some(d) = args.max_depth {
         match &mut scene.integrator {
-            IntegratorDesc::Path { max_depth, .. } => {
+            IntegratorDesc::Path { max_depth, .. } | IntegratorDesc::VolPath { max_depth, .. } => {
                 if !(-1..=i64::from(i32::MAX)).contains(&d) {
                     return Err(usage(format!("--max-depth {d}: path takes -1 (unbounded) or a depth of at least 0")));
                 }

@@ -6,11 +6,13 @@ mod direct;
 mod path;
 mod phong;
 pub mod shading;
+mod volpath;
 
 pub use aov::{Aov, AovIntegrator};
 pub use direct::DirectIntegrator;
 pub use path::PathIntegrator;
 pub use phong::{PhongIntegrator, fresnel_dielectric, reflect, refract};
+pub use volpath::VolPathIntegrator;
 
 use super::Sampler;
 use crate::accel::{Hit, RayQuery, TraversalCounters};
@@ -129,6 +131,9 @@ pub fn create(desc: &IntegratorDesc, settings: &Settings) -> Box<dyn Integrator>
         }
         IntegratorDesc::Path { max_depth, rr_depth, hide_emitters } => {
             Box::new(PathIntegrator::new(max_depth, rr_depth, hide_emitters))
+        }
+        IntegratorDesc::VolPath { max_depth, rr_depth, hide_emitters } => {
+            Box::new(VolPathIntegrator { path: PathIntegrator::new(max_depth, rr_depth, hide_emitters) })
         }
         IntegratorDesc::Direct { emitter_samples, bsdf_samples, hide_emitters } => {
             Box::new(DirectIntegrator { emitter_samples, bsdf_samples, hide_emitters })

@@ -7,8 +7,9 @@
 //! `face` (list `vertex_indices` or `vertex_index`, polygons of any size fan-triangulated) and `tristrips` (list
 //! `vertex_indices`, strips separated by −1, as in igea.ply). The other scalar properties of `vertex` and
 //! `face` become mesh attributes by Mitsuba's rules ([`attribute_groups`]): colours, weights and other values
-//! that its `mesh_attribute` texture reads. Other elements and properties are read past and ignored. A file
-//! with only a `vertex` element is a point cloud.
+//! that its `mesh_attribute` texture reads (a value that is not finite reads zero, as a texture coordinate
+//! does). Other elements and properties are read past and ignored. A file with only a `vertex` element is a
+//! point cloud.
 //!
 //! Memory is bounded by the file's size: the element counts the header claims are checked against the bytes
 //! that follow it before anything is allocated (every entry needs at least one byte per scalar in binary, two
@@ -62,6 +63,12 @@ fn is_standard_scalar(name: &str) -> bool {
             | "texture_s"
             | "texture_t"
     )
+}
+
+/// An attribute value as stored: a value that is not finite in 32 bits reads zero, as a texture coordinate does.
+fn finite_or_zero(v: f64) -> f32 {
+    let v = v as f32;
+    if v.is_finite() { v } else { 0.0 }
 }
 
 /// A mesh attribute made of some of an element's extra scalars.
@@ -565,7 +572,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
                         uvs.push(if t.is_finite() { t } else { glam::Vec2::ZERO });
                     }
                     for (values, g) in vertex_attributes.iter_mut().zip(&vertex_groups) {
-                        values.extend(g.fields.iter().map(|&f| v.extra[f] as f32));
+                        values.extend(g.fields.iter().map(|&f| finite_or_zero(v.extra[f])));
                     }
                 }
                 Kind::Face | Kind::Strips => {
@@ -597,7 +604,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
                 indices.push(t);
                 for (values, g) in face_attributes.iter_mut().zip(&face_groups) {
                     let face = kind == Kind::Face;
-                    values.extend(g.fields.iter().map(|&f| if face { entry.extra[f] as f32 } else { 0.0 }));
+                    values.extend(g.fields.iter().map(|&f| if face { finite_or_zero(entry.extra[f]) } else { 0.0 }));
                 }
             };
             triangles(kind, &entry.list, n, emit).map_err(|m| reader.error(at, e, k, m))?;

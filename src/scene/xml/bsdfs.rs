@@ -6,7 +6,8 @@ use crate::geometry::Vec3;
 use crate::scene::error::LoadError;
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::{
-    BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
+    BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, ShapeMedia,
+    SpectrumParam,
 };
 
 /// Nesting depth of composite BSDFs (twosided, mask, blendbsdf) beyond which a file is refused.
@@ -415,14 +416,15 @@ impl Builder<'_> {
     }
 
     /// The index of the material for bsdf node `bsdf` emitting `emission` (a radiance and the texture that
-    /// multiplies it). Without a bsdf, Mitsuba's default (`Shape`'s constructor): diffuse 0.5, or diffuse 0 on
-    /// an area light, whose surface then only emits.
+    /// multiplies it) between `media`. Without a bsdf, Mitsuba's default (`Shape`'s constructor): diffuse 0.5,
+    /// or diffuse 0 on an area light, whose surface then only emits.
     pub(super) fn material(
         &mut self,
         bsdf: Option<usize>,
         emission: Option<(Vec3, Option<u32>)>,
+        media: ShapeMedia,
     ) -> Result<u32, LoadError> {
-        let key = (bsdf, emission.map(|(e, t)| (e.to_array().map(f32::to_bits), t)));
+        let key = (bsdf, emission.map(|(e, t)| (e.to_array().map(f32::to_bits), t)), media);
         if let Some(&m) = self.materials.get(&key) {
             return Ok(m);
         }
@@ -432,7 +434,7 @@ impl Builder<'_> {
             (None, Some(_)) => BsdfDesc::Diffuse { reflectance: Vec3::ZERO.into() },
         };
         let (emission, emission_texture) = (emission.map(|e| e.0), emission.and_then(|e| e.1));
-        let idx = self.scene.add_material(Material { bsdf, emission, emission_texture });
+        let idx = self.scene.add_material(Material { bsdf, emission, emission_texture, media });
         self.materials.insert(key, idx);
         Ok(idx)
     }

@@ -49,14 +49,16 @@ pub(super) fn build(r: &Resolved, name: &str, options: &super::LoadOptions) -> R
         serialized: HashMap::new(),
         instance_to_world: Mat4::IDENTITY,
         instantiated: HashSet::new(),
+        media: HashMap::new(),
     };
     b.run()?;
     b.check_mesh_attributes()?;
     Ok(LoadedScene { scene: b.scene, warnings: b.warnings, fov: b.fov, files: b.files })
 }
 
-/// What makes two shapes' materials the same: the bsdf node, and the emitted radiance's bits with its texture.
-pub(super) type MaterialKey = (Option<usize>, Option<([u32; 3], Option<u32>)>);
+/// What makes two shapes' materials the same: the bsdf node, the emitted radiance's bits with its texture, and
+/// the media on the two sides.
+pub(super) type MaterialKey = (Option<usize>, Option<([u32; 3], Option<u32>)>, crate::scene::ShapeMedia);
 
 pub(super) struct Builder<'r> {
     pub(super) r: &'r Resolved,
@@ -89,6 +91,8 @@ pub(super) struct Builder<'r> {
     pub(super) instance_to_world: Mat4,
     /// Shape groups some instance used.
     pub(super) instantiated: HashSet<usize>,
+    /// Medium node to its index in the scene's media.
+    pub(super) media: HashMap<usize, u32>,
 }
 
 impl<'r> Builder<'r> {
@@ -218,7 +222,7 @@ impl<'r> Builder<'r> {
                 }
             }
         }
-        for tag in ["bsdf", "texture"] {
+        for tag in ["bsdf", "texture", "medium"] {
             for o in p.objects(tag) {
                 if !self.referenced.contains(&o.node) {
                     let n = r.node(o.node);
@@ -386,7 +390,12 @@ impl<'r> Builder<'r> {
                     Some(d) => return Err(node.error(format!("rr_depth {d} must be positive"))),
                 };
                 let hide_emitters = p.bool("hide_emitters")?.unwrap_or(false);
-                IntegratorDesc::Path { max_depth, rr_depth, hide_emitters }
+                if ty == "path" {
+                    IntegratorDesc::Path { max_depth, rr_depth, hide_emitters }
+                } else {
+                    // `volpathmis`'s spectral MIS only lowers the noise of chromatic media; the image is the same.
+                    IntegratorDesc::VolPath { max_depth, rr_depth, hide_emitters }
+                }
             }
             "direct" => {
                 let shading = p.int("shading_samples")?;

@@ -45,8 +45,8 @@
 //! The scene is described one plugin to one description, in Mitsuba's parameter names, defaults and units
 //! ([`crate::scene::BsdfDesc`], [`crate::scene::EmitterDesc`], [`crate::scene::IntegratorDesc`]); each
 //! BSDF's maths is documented in its file under [`crate::bsdf`].
-//! - `integrator`: `path`, `volpath`, `volpathmis` (as `path`: `max_depth` −1, `rr_depth` 5,
-//!   `hide_emitters`), `direct` (`emitter_samples`, `bsdf_samples`, `shading_samples`, `hide_emitters`),
+//! - `integrator`: `path`, `volpath` and `volpathmis` (`max_depth` −1, `rr_depth` 5, `hide_emitters`; the
+//!   two volumetric ones render participating media, `path` ignores them as Mitsuba's does), `direct` (`emitter_samples`, `bsdf_samples`, `shading_samples`, `hide_emitters`),
 //!   `moment` (its inner integrator is rendered; `--variance` gives the second moments), `depth`, `aov` with one
 //!   AOV (`name:depth` or `name:sh_normal`), and raylab's `phong` (`max_depth`, recursion levels;
 //!   `light_samples`). A file without an integrator is rendered with `path`, as Mitsuba does. For a `phong`
@@ -102,6 +102,10 @@
 //!   `bumpmap` (one texture of any name, `scale`, `flip_invalid_normals`, `use_shadowing_function`, one nested),
 //!   `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
 //!   (float, Phong `k_s`) and `raylab_shininess` (float, Phong exponent).
+//! - `medium`: `homogeneous` (`sigma_t` and `albedo`, a number or a colour, `scale`, `sample_emitters`, one
+//!   `phase`: `isotropic` or `hg` with `g`), given to a shape as its `interior` or `exterior` (a `<ref>` or a
+//!   nested `<medium name="interior">`) or to the sensor as its `medium`; see [`crate::scene::ShapeMedia`] for
+//!   how rays change medium. Other media (`heterogeneous`) are errors, or when lenient vacuum.
 //! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`), `checkerboard`
 //!   (`color0`, `color1`, `to_uv`), `mesh_attribute` (`name`, `scale`; a PLY file's extra properties) and
 //!   `rawconstant` (`value`, a float or a vector, taken as it is); see [`crate::texture`].
@@ -126,6 +130,7 @@ mod bsdfs;
 pub mod build;
 mod emitters;
 mod instances;
+mod media;
 pub mod parse;
 pub mod primitives;
 pub mod props;

@@ -36,6 +36,7 @@ impl Builder<'_> {
             let spec = self.field_of_view(&mut p, node)?;
             (Some(spec), if ty == "thinlens" { thin_lens_aperture(&mut p, node, focus_distance)? } else { 0.0 })
         };
+        self.scene.camera_medium = self.medium_named(&mut p, "medium")?;
         let films = p.objects("film");
         if let Some(f) = self.at_most_one(films, "<film>")? {
             self.film(f)?;

@@ -8,7 +8,7 @@ use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
 use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh, parse_serialized};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
-use crate::scene::{MeshObject, SpectrumParam, SphereObject, Texture};
+use crate::scene::{MeshObject, ShapeMedia, SpectrumParam, SphereObject, Texture};
 use glam::{Mat3, Mat4, Vec3 as V3};
 
 /// The shape plugins, for messages.
@@ -32,6 +32,8 @@ struct Shape<'a> {
     /// An area emitter's radiance, and the texture that multiplies it.
     radiance: Option<(Vec3, Option<u32>)>,
     flip: bool,
+    /// The media on its two sides.
+    media: ShapeMedia,
 }
 
 impl Builder<'_> {
@@ -65,8 +67,9 @@ impl Builder<'_> {
             Some(e) => self.area_emitter(e)?,
         };
         let flip = p.bool("flip_normals")?.unwrap_or(false);
+        let media = self.shape_media(&mut p)?;
 
-        let shape = Shape { node, to_world, bsdf, radiance, flip };
+        let shape = Shape { node, to_world, bsdf, radiance, flip, media };
         if ty == "sphere" {
             return self.sphere(p, &shape);
         }
@@ -75,7 +78,7 @@ impl Builder<'_> {
 
     /// A `sphere` shape.
     fn sphere(&mut self, mut p: Props, s: &Shape) -> Result<(), LoadError> {
-        let Shape { node, to_world, bsdf, radiance, flip } = *s;
+        let Shape { node, to_world, bsdf, radiance, flip, media } = *s;
         let center = p.vec3("center", "point")?.unwrap_or(Vec3::ZERO);
         let radius = p.float("radius")?.unwrap_or(1.0);
         self.finish(&p)?;
@@ -105,7 +108,7 @@ impl Builder<'_> {
             }
             r => r,
         };
-        let material = self.material(bsdf, radiance)?;
+        let material = self.material(bsdf, radiance, media)?;
         let sphere = Sphere::new(c.into(), radius * scale);
         if !sphere.center.is_finite() || !sphere.radius.is_finite() {
             return Err(node.error("the sphere is not finite"));
@@ -124,7 +127,7 @@ impl Builder<'_> {
     /// A shape made of triangles (`obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk`, `cylinder`), or of
     /// one sphere per vertex of a mesh file.
     fn mesh_shape(&mut self, mut p: Props, ty: &str, o: Obj, s: &Shape) -> Result<(), LoadError> {
-        let Shape { node, to_world, bsdf, radiance, flip } = *s;
+        let Shape { node, to_world, bsdf, radiance, flip, media } = *s;
         let (mut mesh, file_vertices, as_spheres, radius) = match ty {
             "rectangle" => (rectangle(), 4, false, None),
             "cube" => (cube(), 24, false, None),
@@ -171,7 +174,7 @@ impl Builder<'_> {
             if !(radius > 0.0 && radius.is_finite()) {
                 return Err(node.error(format!("the sphere radius {radius} is not a positive finite number")));
             }
-            let material = self.material(bsdf, None)?;
+            let material = self.material(bsdf, None, media)?;
             self.add_geometry(node, (points.len() * std::mem::size_of::<SphereObject>()) as u64)?;
             let spheres = vertex_spheres(points, radius);
             self.scene.spheres.extend(spheres.into_iter().map(|sphere| SphereObject::new(sphere, material)));
@@ -184,9 +187,10 @@ impl Builder<'_> {
         let bytes = v * 16
             + mesh.normals.as_ref().map_or(0, |_| v * 16)
             + mesh.uvs.as_ref().map_or(0, |_| v * 8)
-            + mesh.indices.len() as u64 * 12;
+            + mesh.indices.len() as u64 * 12
+            + mesh.attributes.iter().map(|a| a.values.len() as u64 * 4).sum::<u64>();
         self.add_geometry(node, bytes)?;
-        let material = self.material(bsdf, radiance)?;
+        let material = self.material(bsdf, radiance, media)?;
         self.scene.meshes.push(MeshObject { mesh, material });
         Ok(())
     }

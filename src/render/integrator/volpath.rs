@@ -1,0 +1,274 @@
+//! `volpath`: Mitsuba 3's volumetric path tracer (its `volpath` plugin), for homogeneous media, with the
+//! parameters of `path` (`max_depth`, `rr_depth`, `hide_emitters`). In a scene without media it is `path`.
+//!
+//! Free-flight distances in a medium are drawn with the extinction of one colour channel, chosen at random for
+//! each distance, and weighted by the mean of the three channels' densities (one-sample MIS with the balance
+//! heuristic, Veach 1997): the same image as Mitsuba's `volpath`, which keeps one channel per path and
+//! divides by its density alone, with far less noise in chromatic media, as its `volpathmis` (also rendered
+//! this way). A collision scatters by the medium's phase function after next-event estimation (when the medium
+//! samples emitters); a collision counts as a vertex of the path, as a surface does, and passing through a
+//! `null` surface does not. Shadow rays carry the transmittance of the media they cross, in closed form, and
+//! pass through `null` surfaces (and the transparent part of a `mask`), switching media there; any other
+//! surface blocks them. An emitter found by a BSDF or phase-function sample is weighted against emitter
+//! sampling from the last scattering vertex; after a chain of delta lobes from the camera it counts fully.
+//! Which medium a ray is in follows the surfaces it crosses ([`crate::scene::ShapeMedia::target`]).
+
+use super::shading::{Frame, emitted, mis_weight};
+use super::{Integrator, PathIntegrator, RayCounters, TracedRay};
+use crate::accel::Hit;
+use crate::bsdf::Lobes;
+use crate::geometry::{Ray, Vec3, offset_ray_origin};
+use crate::light::{LightSample, NO_LIGHT};
+use crate::medium::Medium;
+use crate::render::Sampler;
+use crate::scene::{Interaction, RenderScene};
+
+/// The largest float below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// Most `null` surfaces a shadow ray crosses before it counts as blocked.
+const MAX_NULL_CROSSINGS: u32 = 256;
+
+/// The volumetric path tracer.
+#[derive(Clone, Copy, Debug)]
+pub struct VolPathIntegrator {
+    /// Its parameters, and the integrator for scenes without media.
+    pub path: PathIntegrator,
+}
+
+/// Where a shadow ray starts: a surface (whose own primitive it must not hit again) or a point in a medium.
+enum From<'a> {
+    Surface(&'a Interaction),
+    Medium(Vec3),
+}
+
+impl Integrator for VolPathIntegrator {
+    fn radiance_traced(
+        &self,
+        scene: &RenderScene,
+        camera: &TracedRay,
+        sampler: &mut Sampler,
+        c: &mut RayCounters,
+    ) -> Vec3 {
+        if scene.media.is_empty() {
+            return self.path.radiance_traced(scene, camera, sampler, c);
+        }
+        let PathIntegrator { max_depth, rr_depth, hide_emitters } = self.path;
+        if max_depth == 0 {
+            return Vec3::ZERO;
+        }
+        let lights = &scene.lights;
+        let mut ray = camera.ray;
+        let mut hit = camera.hit;
+        let mut medium = scene.camera_medium;
+        let (mut throughput, mut result, mut eta) = (Vec3::ONE, Vec3::ZERO, 1.0f32);
+        let mut depth = 0u32;
+        let mut valid = !hide_emitters && !lights.environment.is_empty();
+        // Whether an emitter reached now counts without MIS: from the camera, or after delta lobes only.
+        let mut specular_chain = !hide_emitters;
+        // The last scattering vertex and the density of the direction it sampled.
+        let (mut last_p, mut last_pdf) = (ray.origin, 1.0f32);
+        let trace = |ray: &Ray, c: &mut RayCounters| {
+            scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal)
+        };
+        let mut skips = 0u32;
+        loop {
+            let m = throughput.max_element();
+            if m.is_nan() || m <= 0.0 {
+                break;
+            }
+            if depth > rr_depth {
+                let q = (m * eta * eta).min(0.95);
+                if sampler.next_1d() >= q {
+                    break;
+                }
+                throughput /= q;
+            }
+            if depth >= max_depth {
+                break;
+            }
+            let dir = ray.dir;
+            if let Some(med) = medium.map(|i| &scene.media[i as usize]) {
+                let t_surface = hit.map_or(f32::INFINITY, |h: Hit| h.t);
+                // The channel whose extinction the distance is drawn with, chosen anew for each distance, so
+                // that its density is the mean of the three channels' (one-sample MIS, the balance heuristic).
+                let u = sampler.next_1d() * 3.0;
+                let channel = (u as usize).min(2);
+                let t = med.sample_distance((u - channel as f32).min(ONE_MINUS_EPSILON), channel);
+                if t < t_surface {
+                    // A collision: transmittance over the density of stopping here, times the scattering.
+                    let tr = med.transmittance(t);
+                    let pdf = (tr * med.sigma_t).element_sum() / 3.0;
+                    throughput *= tr * med.sigma_s / pdf;
+                    depth += 1;
+                    if depth >= max_depth {
+                        break;
+                    }
+                    let p = ray.at(t);
+                    valid = true;
+                    specular_chain = !med.sample_emitters;
+                    if med.sample_emitters && !lights.is_empty() {
+                        let u = sampler.next_2d();
+                        if let Some(ls) = lights.sample(p, u, &scene.textures) {
+                            let f = med.phase.eval(dir, ls.wi);
+                            if ls.pdf > 0.0 && ls.weight != Vec3::ZERO {
+                                let tr = shadow_transmittance(scene, From::Medium(p), medium, &ls, c);
+                                let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, f) };
+                                result += throughput * ls.weight * tr * (f * mis);
+                            }
+                        }
+                    }
+                    let (wo, pdf) = med.phase.sample(dir, sampler.next_2d());
+                    (last_p, last_pdf) = (p, pdf);
+                    ray = Ray::new(p, wo);
+                    c.bsdf += 1;
+                    hit = trace(&ray, c);
+                    continue;
+                }
+                // No collision before the surface (or the end of the ray): transmittance over its probability.
+                let tr = med.transmittance(t_surface);
+                let p = tr.element_sum() / 3.0;
+                if p.is_nan() || p <= 0.0 {
+                    break;
+                }
+                throughput *= tr / p;
+            }
+            let Some(h) = hit else {
+                let hidden = hide_emitters && depth == 0;
+                if !lights.environment.is_empty() && !hidden {
+                    let l = lights.environment_radiance(dir);
+                    let w = if depth == 0 || specular_chain {
+                        1.0
+                    } else {
+                        mis_weight(last_pdf, lights.environment_pdf(dir))
+                    };
+                    result += throughput * l * w;
+                }
+                break;
+            };
+            let si = scene.geometry.interaction(&ray, &h);
+            if si.light != NO_LIGHT {
+                if hide_emitters && depth == 0 && skips < 64 {
+                    // The camera ray passes through emitters it sees directly.
+                    skips += 1;
+                    ray = si.spawn_ray(dir);
+                    hit = trace(&ray, c);
+                    continue;
+                }
+                let l = emitted(scene, &si, -dir);
+                if l != Vec3::ZERO {
+                    let w = if depth == 0 || specular_chain {
+                        1.0
+                    } else {
+                        mis_weight(last_pdf, lights.pdf(si.light, last_p, dir, si.p, si.ns))
+                    };
+                    result += throughput * l * w;
+                }
+            }
+            let media = scene.materials[si.material as usize].media;
+            let frame = Frame::of(&si);
+            let bsdf = scene.bsdfs[si.material as usize].at_surface(&si, &frame, &scene.textures);
+            let wi = frame.to_local(-dir);
+            if bsdf.lobes().intersects(Lobes::SMOOTH) && depth + 1 < max_depth && !lights.is_empty() {
+                let u = sampler.next_2d();
+                if let Some(ls) = lights.sample(si.p, u, &scene.textures)
+                    && ls.pdf > 0.0
+                    && ls.weight != Vec3::ZERO
+                {
+                    let (f, pdf) = bsdf.eval_pdf(wi, frame.to_local(ls.wi));
+                    if f != Vec3::ZERO {
+                        let start = if media.is_transition() { media.target(ls.wi, si.ng) } else { medium };
+                        let tr = shadow_transmittance(scene, From::Surface(&si), start, &ls, c);
+                        let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, pdf) };
+                        result += throughput * f * ls.weight * tr * mis;
+                    }
+                }
+            }
+            let (u1, u2) = (sampler.next_1d(), sampler.next_2d());
+            let Some(bs) = bsdf.sample(wi, u1, u2) else { break };
+            let wo = frame.to_world(bs.wo);
+            throughput *= bs.weight;
+            eta *= bs.eta;
+            let null = bs.lobe.intersects(Lobes::NULL);
+            if !null {
+                depth += 1;
+                (last_p, last_pdf) = (si.p, bs.pdf);
+                valid = true;
+                specular_chain |= bs.lobe.intersects(Lobes::DELTA);
+            }
+            if bs.lobe.intersects(Lobes::SMOOTH) {
+                specular_chain = false;
+            }
+            if media.is_transition() {
+                medium = media.target(wo, si.ng);
+            }
+            ray = si.spawn_ray(wo);
+            c.bsdf += 1;
+            hit = trace(&ray, c);
+        }
+        if valid { result } else { Vec3::ZERO }
+    }
+}
+
+/// The fraction of the light sample `ls`'s light that reaches `from`, travelling from the light through the
+/// media on the way (`medium` at the start) and across `null` surfaces; zero when any other surface blocks it.
+fn shadow_transmittance(
+    scene: &RenderScene,
+    from: From,
+    mut medium: Option<u32>,
+    ls: &LightSample,
+    c: &mut RayCounters,
+) -> Vec3 {
+    c.shadow += 1;
+    // Towards a point, the target moved off the light's surface towards the shading point (as
+    // `shading::unoccluded`), reached at t = 1 by an unnormalised ray; else an infinitely long ray.
+    let target = ls.point.map(|q| {
+        if ls.normal == Vec3::ZERO {
+            q
+        } else {
+            let n = if ls.normal.dot(-ls.wi) >= 0.0 { ls.normal } else { -ls.normal };
+            let err = 8.0 * f32::EPSILON * q.abs().max_element();
+            offset_ray_origin(q + n * err, n)
+        }
+    });
+    let segment = |o: Vec3| match target {
+        Some(q) => (q - o, 1.0),
+        None => (ls.wi, f32::INFINITY),
+    };
+    let mut ray = match from {
+        From::Surface(si) => {
+            let o = si.spawn_origin(ls.wi);
+            let d = segment(o).0;
+            if !si.sphere || d.dot(si.ng) > 0.0 { Ray::leaving(o, d, si.primitive) } else { Ray::new(o, d) }
+        }
+        From::Medium(p) => Ray::new(p, segment(p).0),
+    };
+    let mut tr = Vec3::ONE;
+    let along = |med: Option<u32>, t: f32, ray: &Ray| {
+        med.map_or(Vec3::ONE, |m| {
+            let media: &Medium = &scene.media[m as usize];
+            media.transmittance(t * ray.dir.length())
+        })
+    };
+    for _ in 0..MAX_NULL_CROSSINGS {
+        let t_max = segment(ray.origin).1;
+        let Some(h) = scene.accel.closest_hit(&scene.geometry, &ray, 0.0, t_max, &mut c.traversal) else {
+            return tr * along(medium, t_max, &ray);
+        };
+        tr *= along(medium, h.t, &ray);
+        let si = scene.geometry.interaction(&ray, &h);
+        let wi = Frame::of(&si).to_local(-ray.dir.normalize_or_zero());
+        tr *= scene.bsdfs[si.material as usize].null_transmission(si.tex_point(), wi, &scene.textures);
+        if tr == Vec3::ZERO {
+            return Vec3::ZERO;
+        }
+        let media = scene.materials[si.material as usize].media;
+        if media.is_transition() {
+            medium = media.target(ray.dir, si.ng);
+        }
+        let o = si.spawn_origin(ray.dir);
+        let d = segment(o).0;
+        ray = if !si.sphere || d.dot(si.ng) > 0.0 { Ray::leaving(o, d, si.primitive) } else { Ray::new(o, d) };
+    }
+    Vec3::ZERO
+}
