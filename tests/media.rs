@@ -1,6 +1,7 @@
 //! Participating media under `volpath`: a furnace test (a conservative medium under uniform light stays at the
 //! light's radiance, whatever its phase function or chromatic extinction), Beer–Lambert absorption along a
-//! chord, a camera inside a medium, `path` ignoring media as Mitsuba's does, and the loader's errors. The
+//! chord, a camera inside a medium, `path` ignoring media as Mitsuba's does, heterogeneous media (a constant
+//! volume as a homogeneous medium, absorption through a grid), and the loader's errors. The
 //! agreement with Mitsuba's own renders is in `tests/mitsuba_refs.rs` (`tests/references/media.xml`).
 
 use raylab::accel::AccelParams;
@@ -11,11 +12,19 @@ use raylab::scene::xml::{LoadOptions, load_scene_str};
 use std::path::Path;
 
 fn load(xml: &str) -> Result<raylab::scene::Scene, String> {
-    load_scene_str(xml, Path::new("media.xml"), &LoadOptions::default()).map(|l| l.scene).map_err(|e| e.to_string())
+    load_in(Path::new("."), xml)
+}
+
+/// Loads scene text as if it were `dir/media.xml`.
+fn load_in(dir: &Path, xml: &str) -> Result<raylab::scene::Scene, String> {
+    load_scene_str(xml, &dir.join("media.xml"), &LoadOptions::default()).map(|l| l.scene).map_err(|e| e.to_string())
 }
 
 fn render_xml(xml: &str) -> Image {
-    let s = load(xml).unwrap();
+    render_scene(load(xml).unwrap())
+}
+
+fn render_scene(s: raylab::scene::Scene) -> Image {
     let settings = s.settings.clone();
     let rs = RenderScene::build(s, "bvh", &AccelParams::default()).unwrap();
     let integrator = render::integrator::create(&rs.integrator, &settings);
@@ -120,8 +129,10 @@ fn media_errors_name_the_file_and_line() {
         );
         load(&xml).unwrap_err()
     };
-    let e = bad("heterogeneous", "");
-    assert!(e.contains("media.xml:2:1") && e.contains("unsupported medium type 'heterogeneous'"), "{e}");
+    let e = bad("nested", "");
+    assert!(e.contains("media.xml:2:1") && e.contains("unsupported medium type 'nested'"), "{e}");
+    let e = bad("homogeneous", "<volume type=\"gridvolume\" name=\"sigma_t\"/>\n");
+    assert!(e.contains("media.xml:3:1") && e.contains("a gridvolume needs a filename"), "{e}");
     let e = bad("homogeneous", "<phase type=\"hg\"><float name=\"g\" value=\"1\"/></phase>\n");
     assert!(e.contains("media.xml:3:") && e.contains("g 1 must be strictly between -1 and 1"), "{e}");
     let e = bad("homogeneous", "<float name=\"scale\" value=\"-2\"/>\n");
@@ -131,4 +142,75 @@ fn media_errors_name_the_file_and_line() {
     let xml = "<scene version=\"3.0.0\">\n<bsdf type=\"diffuse\" id=\"b\"/>\n<shape type=\"sphere\"><ref name=\"interior\" id=\"b\"/></shape>\n</scene>";
     let e = load(xml).unwrap_err();
     assert!(e.contains("media.xml:3:") && e.contains("'interior' must be a medium, found <bsdf>"), "{e}");
+}
+
+/// A Mitsuba `.vol` file of `res` voxels of one channel, x fastest.
+fn vol(res: [i32; 3], values: &[f32]) -> Vec<u8> {
+    let mut b = b"VOL".to_vec();
+    b.push(3);
+    for v in [1, res[0], res[1], res[2], 1] {
+        b.extend(v.to_le_bytes());
+    }
+    for v in [0f32, 0.0, 0.0, 1.0, 1.0, 1.0].iter().chain(values) {
+        b.extend(v.to_le_bytes());
+    }
+    b
+}
+
+fn mean(img: &Image) -> Vec3 {
+    img.pixels.iter().fold(Vec3::ZERO, |a, p| a + *p) / img.pixels.len() as f32
+}
+
+/// A `heterogeneous` medium of a constant volume covering the sphere renders as the `homogeneous` medium of the
+/// same coefficients (delta tracking against a majorant equal to the extinction never takes a null collision).
+#[test]
+fn a_constant_heterogeneous_medium_is_the_homogeneous_one() {
+    let light = r#"<shape type="rectangle"><transform name="to_world"><scale value="0.5"/><rotate x="1" angle="90"/><translate y="2"/></transform><emitter type="area"><rgb name="radiance" value="8"/></emitter></shape>"#;
+    let homogeneous = r#"<rgb name="sigma_t" value="1.5, 0.8, 2"/><rgb name="albedo" value="0.8, 0.6, 0.9"/><phase type="hg"><float name="g" value="0.4"/></phase>"#;
+    let heterogeneous = r#"<volume type="constvolume" name="sigma_t"><rgb name="value" value="1.5, 0.8, 2"/><transform name="to_world"><scale value="4"/><translate value="-2, -2, -2"/></transform></volume><volume type="constvolume" name="albedo"><rgb name="value" value="0.8, 0.6, 0.9"/></volume><phase type="hg"><float name="g" value="0.4"/></phase>"#;
+    let a = mean(&render_xml(
+        &scene(VOLPATH, r#"<bsdf type="null"/>"#, homogeneous, "0, 0, 4", "")
+            .replace("</scene>", &format!("{light}</scene>")),
+    ));
+    let xml = scene(VOLPATH, r#"<bsdf type="null"/>"#, heterogeneous, "0, 0, 4", "")
+        .replace(r#"type="homogeneous" id="m""#, r#"type="heterogeneous" id="m""#)
+        .replace("</scene>", &format!("{light}</scene>"));
+    let b = mean(&render_xml(&xml));
+    assert!(((a - b) / a).abs().max_element() < 0.02, "homogeneous {a}, heterogeneous {b}");
+}
+
+/// Absorption through a grid: two voxels along x of extinction `a` and `b`, interpolated between their centres
+/// (x = 1/4 and 3/4) and clamped beyond, integrate to `(a + b) / 2` across the unit cube, so a ray along x sees
+/// the sky through it dimmed to `exp(−(a + b) / 2)`; the cube is a `null` shape whose interior is the medium.
+#[test]
+fn absorption_through_a_grid_volume() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (0.4f32, 2.0f32);
+    std::fs::write(dir.path().join("g.vol"), vol([2, 1, 1], &[a, b])).unwrap();
+    let xml = r#"<scene version="3.0.0">
+  <integrator type="volpath"/>
+  <sensor type="perspective"><float name="fov" value="0.5"/>
+    <transform name="to_world"><lookat origin="-40, 0.5, 0.5" target="0.5, 0.5, 0.5" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="1024"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/><rfilter type="box"/></film>
+  </sensor>
+  <medium type="heterogeneous" id="m">
+    <volume type="gridvolume" name="sigma_t"><string name="filename" value="g.vol"/></volume>
+    <rgb name="albedo" value="0"/>
+  </medium>
+  <shape type="cube"><transform name="to_world"><scale value="0.5"/><translate value="0.5, 0.5, 0.5"/></transform>
+    <bsdf type="null"/><ref name="interior" id="m"/></shape>
+  <emitter type="constant"><rgb name="radiance" value="1"/></emitter>
+</scene>"#;
+    let img = render_scene(load_in(dir.path(), xml).unwrap());
+    let want = (-(a + b) / 2.0).exp();
+    let m = mean(&img);
+    assert!((m - Vec3::splat(want)).abs().max_element() < 0.02, "mean {m}, want {want}");
+    // A file shorter than its header says, or missing, is an error naming it.
+    std::fs::write(dir.path().join("g.vol"), &vol([2, 1, 1], &[a, b])[..50]).unwrap();
+    let e = load_in(dir.path(), xml).unwrap_err();
+    assert!(e.contains("g.vol") && e.contains("but the file has 50"), "{e}");
+    std::fs::remove_file(dir.path().join("g.vol")).unwrap();
+    let e = load_in(dir.path(), xml).unwrap_err();
+    assert!(e.contains("g.vol") && e.contains("not found"), "{e}");
 }

@@ -3,8 +3,8 @@
 //! and per-sample variance by its z-test (`raylab::image::compare`), as `src/render/tests/test_renders.py` does.
 //! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, the thin-lens scene of
 //! `tests/references/thinlens_spheres.xml`, the mesh attributes of `tests/references/mesh_attributes.xml`, the
-//! projector of `tests/references/projector.xml` and the media of `tests/references/media.xml`, against
-//! references rendered with Mitsuba 3.9.1
+//! projector of `tests/references/projector.xml` and the media of `tests/references/media.xml` and
+//! `media_grid.xml`, against references rendered with Mitsuba 3.9.1
 //! (`tests/references/README.md` gives the command).
 
 mod common;
@@ -149,6 +149,13 @@ fn projector_passes_the_z_test_against_mitsuba() {
 #[test]
 fn media_pass_the_z_test_against_mitsuba() {
     reference_scene_passes("media");
+}
+
+/// A heterogeneous medium (`tests/references/media_grid.xml`): extinction and albedo from grid volumes, rotated
+/// and scaled, in a `null` cube.
+#[test]
+fn grid_media_pass_the_z_test_against_mitsuba() {
+    reference_scene_passes("media_grid");
 }
 
 /// A `thinlens` sensor (`tests/references/thinlens_spheres.xml`).

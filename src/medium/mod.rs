@@ -1,22 +1,36 @@
 //! Participating media prepared for rendering: Mitsuba 3's `homogeneous` medium (free-flight distances
-//! sampled on one colour channel, transmittance in closed form) and its phase functions.
+//! sampled on one colour channel, transmittance in closed form), its `heterogeneous` medium (delta tracking
+//! against a constant majorant, ratio tracking for transmittance: Novák et al., "Monte Carlo methods for
+//! volumetric light transport simulation", 2018), and the phase functions.
 
-use crate::geometry::Vec3;
+mod grid;
+
+pub use grid::VolumeGrid;
+
+use crate::geometry::{Ray, Vec3};
 use crate::light::coordinate_system;
-use crate::scene::{MediumDesc, PhaseDesc};
+use crate::scene::{HeterogeneousDesc, MediumDesc, PhaseDesc};
+use std::sync::Arc;
+
 use std::f32::consts::PI;
 
-/// A homogeneous medium.
+/// A medium.
 #[derive(Clone, Debug)]
 pub struct Medium {
-    /// Extinction coefficient per channel.
+    /// Extinction coefficient per channel (homogeneous).
     pub sigma_t: Vec3,
-    /// Scattering coefficient per channel (`sigma_t · albedo`).
+    /// Scattering coefficient per channel, `sigma_t · albedo` (homogeneous).
     pub sigma_s: Vec3,
     /// The phase function.
     pub phase: Phase,
     /// Whether scattering events sample emitters.
     pub sample_emitters: bool,
+    /// A heterogeneous medium's coefficients, and the majorant of its extinction (grey: Mitsuba's
+    /// `scale · max(sigma_t)` over every channel).
+    pub heterogeneous: Option<(Arc<HeterogeneousDesc>, f32)>,
+    /// Where a heterogeneous medium is: the world-space axis-aligned box around its extinction volume's unit
+    /// cube (Mitsuba's `Volume::bbox`; inside the box and outside the cube a grid reads its edge values).
+    bounds: (Vec3, Vec3),
 }
 
 impl Medium {
@@ -26,7 +40,51 @@ impl Medium {
             PhaseDesc::Isotropic => Phase::Isotropic,
             PhaseDesc::HenyeyGreenstein { g } => Phase::HenyeyGreenstein(g),
         };
-        Medium { sigma_t: d.sigma_t, sigma_s: d.sigma_t * d.albedo, phase, sample_emitters: d.sample_emitters }
+        let heterogeneous = d.heterogeneous.as_ref().map(|h| (h.clone(), h.scale * h.sigma_t.max()));
+        let bounds = d.heterogeneous.as_ref().map_or((Vec3::ZERO, Vec3::ZERO), |h| {
+            let to_world = h.sigma_t.to_local.inverse();
+            (0..8).fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), k| {
+                let corner = glam::Vec3::new((k & 1) as f32, (k >> 1 & 1) as f32, (k >> 2 & 1) as f32);
+                let p: Vec3 = to_world.transform_point3(corner).into();
+                (lo.min(p), hi.max(p))
+            })
+        });
+        Medium {
+            sigma_t: d.sigma_t,
+            sigma_s: d.sigma_t * d.albedo,
+            phase,
+            sample_emitters: d.sample_emitters,
+            heterogeneous,
+            bounds,
+        }
+    }
+
+    /// A heterogeneous medium's extinction and scattering coefficients at `p`.
+    #[inline]
+    pub fn coefficients(h: &HeterogeneousDesc, p: Vec3) -> (Vec3, Vec3) {
+        let sigma_t = h.sigma_t.eval(p) * h.scale;
+        (sigma_t, sigma_t * h.albedo.eval(p))
+    }
+
+    /// The part `[t0, t1]` of `ray` (its parameter, from 0) inside a heterogeneous medium's bounds, if any.
+    pub fn range(&self, ray: &Ray) -> Option<(f32, f32)> {
+        let (lo, hi) = self.bounds;
+        let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
+        for a in 0..3 {
+            let (o, d) = (ray.origin[a], ray.dir[a]);
+            if d == 0.0 {
+                // Parallel to the slab: inside it or not at all.
+                if o < lo[a] || o > hi[a] {
+                    return None;
+                }
+                continue;
+            }
+            let (near, far) = ((lo[a] - o) / d, (hi[a] - o) / d);
+            let (near, far) = if near <= far { (near, far) } else { (far, near) };
+            t0 = t0.max(near);
+            t1 = t1.min(far);
+        }
+        (t0 <= t1).then_some((t0, t1))
     }
 
     /// The fraction of light that crosses a distance `t` (`+∞` allowed) without a collision, per channel.
@@ -135,6 +193,7 @@ mod tests {
             albedo: Vec3::splat(0.5),
             phase: PhaseDesc::Isotropic,
             sample_emitters: true,
+            heterogeneous: None,
         });
         assert_eq!(m.transmittance(f32::INFINITY), Vec3::new(0.0, 1.0, 0.0));
         assert!((m.transmittance(1.0) - Vec3::new((-2f32).exp(), 1.0, (-0.5f32).exp())).abs().max_element() < 1e-6);

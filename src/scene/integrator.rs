@@ -16,8 +16,8 @@ pub enum IntegratorDesc {
         /// Do not show emitters seen directly by the camera.
         hide_emitters: bool,
     },
-    /// `volpath` (and `volpathmis`): `path` through participating media (homogeneous), as Mitsuba's volumetric
-    /// path tracer; the same as `path` in a scene without media.
+    /// `volpath` (and `volpathmis`): `path` through participating media, as Mitsuba's volumetric path tracer;
+    /// the same as `path` in a scene without media.
     VolPath {
         /// Longest path, in scattering events (surfaces and media) after the camera (−1: unbounded).
         max_depth: i32,
@@ -98,7 +98,7 @@ pub const INTEGRATORS: &[IntegratorInfo] = &[
     },
     IntegratorInfo {
         name: "volpath",
-        summary: "path tracing through homogeneous participating media (Mitsuba's volpath; path without media)",
+        summary: "path tracing through participating media (Mitsuba's volpath; path without media)",
         params: &[
             ("max_depth", "-1", "longest path in scattering events, surfaces and media (-1 unbounded)"),
             ("rr_depth", "5", "depth from which Russian roulette may end a path"),

@@ -1,20 +1,75 @@
-//! Participating media in Mitsuba 3's terms: the `homogeneous` medium and its phase function, and which media
-//! a shape separates (its `interior` and `exterior`).
+//! Participating media in Mitsuba 3's terms: the `homogeneous` and `heterogeneous` media and their phase
+//! function, and which media a shape separates (its `interior` and `exterior`).
 
 use crate::geometry::Vec3;
+use crate::medium::VolumeGrid;
+use std::sync::Arc;
 
-/// A `homogeneous` medium: the same extinction and albedo everywhere (Mitsuba's plugin; its `scale` is
-/// folded into `sigma_t`).
+/// A medium: `homogeneous` (the same extinction and albedo everywhere; Mitsuba's `scale` folded into
+/// `sigma_t`) or, with `heterogeneous`, Mitsuba's `heterogeneous` medium, whose coefficients vary over space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MediumDesc {
-    /// Extinction coefficient per channel (per unit of distance), `sigma_t · scale`.
+    /// Extinction coefficient per channel (per unit of distance), `sigma_t · scale` (homogeneous).
     pub sigma_t: Vec3,
-    /// Single-scattering albedo per channel, `sigma_s / sigma_t`.
+    /// Single-scattering albedo per channel, `sigma_s / sigma_t` (homogeneous).
     pub albedo: Vec3,
+    /// The coefficients of a heterogeneous medium, which replace the two above.
+    pub heterogeneous: Option<Arc<HeterogeneousDesc>>,
     /// How light scatters at a collision.
     pub phase: PhaseDesc,
     /// Whether scattering events sample emitters (Mitsuba's `sample_emitters`, default true).
     pub sample_emitters: bool,
+}
+
+/// A heterogeneous medium's coefficients: `scale · sigma_t(p)` and `albedo(p)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeterogeneousDesc {
+    /// Extinction before the scale.
+    pub sigma_t: VolumeDesc,
+    /// Single-scattering albedo.
+    pub albedo: VolumeDesc,
+    /// Factor on the extinction.
+    pub scale: f32,
+}
+
+/// A quantity over space (Mitsuba's volume plugins): `constvolume` or `gridvolume`, with the transform
+/// `to_local` taking world points to its unit cube (a grid spans it). A heterogeneous medium fills the
+/// world-space axis-aligned box around its extinction volume's cube, as Mitsuba's (`Volume::bbox`): where the
+/// volume is rotated, the box's corners outside the cube read the grid's edge values (its lookups clamp).
+#[derive(Clone, Debug, PartialEq)]
+pub struct VolumeDesc {
+    /// The values.
+    pub values: VolumeValues,
+    /// World to the volume's unit cube.
+    pub to_local: glam::Mat4,
+}
+
+/// A volume's values.
+#[derive(Clone, Debug, PartialEq)]
+pub enum VolumeValues {
+    /// The same value everywhere.
+    Constant(Vec3),
+    /// A grid, looked up trilinearly or (`nearest`) at the nearest voxel.
+    Grid(Arc<VolumeGrid>, bool),
+}
+
+impl VolumeDesc {
+    /// The value at world point `p`.
+    #[inline]
+    pub fn eval(&self, p: Vec3) -> Vec3 {
+        match &self.values {
+            VolumeValues::Constant(c) => *c,
+            VolumeValues::Grid(grid, nearest) => grid.eval(self.to_local.transform_point3(p.into()).into(), *nearest),
+        }
+    }
+
+    /// The largest value of any channel.
+    pub fn max(&self) -> f32 {
+        match &self.values {
+            VolumeValues::Constant(c) => c.max_element(),
+            VolumeValues::Grid(grid, _) => grid.max,
+        }
+    }
 }
 
 /// A phase function.

@@ -27,7 +27,7 @@ pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{
     BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
 };
-pub use medium::{MediumDesc, PhaseDesc, ShapeMedia};
+pub use medium::{HeterogeneousDesc, MediumDesc, PhaseDesc, ShapeMedia, VolumeDesc, VolumeValues};
 pub use render_scene::{RenderScene, build_accel};
 pub use sensor::{CameraDesc, FilterDesc, Projection, SamplerKind};
 

@@ -1,16 +1,18 @@
-//! `volpath`: Mitsuba 3's volumetric path tracer (its `volpath` plugin), for homogeneous media, with the
-//! parameters of `path` (`max_depth`, `rr_depth`, `hide_emitters`). In a scene without media it is `path`.
+//! `volpath`: Mitsuba 3's volumetric path tracer (its `volpath` plugin), with the parameters of `path`
+//! (`max_depth`, `rr_depth`, `hide_emitters`). In a scene without media it is `path`.
 //!
-//! Free-flight distances in a medium are drawn with the extinction of one colour channel, chosen at random for
-//! each distance, and weighted by the mean of the three channels' densities (one-sample MIS with the balance
-//! heuristic, Veach 1997): the same image as Mitsuba's `volpath`, which keeps one channel per path and
-//! divides by its density alone, with far less noise in chromatic media, as its `volpathmis` (also rendered
-//! this way). A collision scatters by the medium's phase function after next-event estimation (when the medium
-//! samples emitters); a collision counts as a vertex of the path, as a surface does, and passing through a
-//! `null` surface does not. Shadow rays carry the transmittance of the media they cross, in closed form, and
-//! pass through `null` surfaces (and the transparent part of a `mask`), switching media there; any other
-//! surface blocks them. An emitter found by a BSDF or phase-function sample is weighted against emitter
-//! sampling from the last scattering vertex; after a chain of delta lobes from the camera it counts fully.
+//! In a homogeneous medium, free-flight distances are drawn with the extinction of one colour channel, chosen
+//! at random for each distance, and weighted by the mean of the three channels' densities (one-sample MIS
+//! with the balance heuristic, Veach 1997): the same image as Mitsuba's `volpath`, which keeps one channel per
+//! path and divides by its density alone, with far less noise in chromatic media, as its `volpathmis` (also
+//! rendered this way). A heterogeneous medium is crossed by delta tracking against its grey majorant, and
+//! shadow rays by ratio tracking (`delta_tracking` and `ratio_tracking` below). A collision scatters by the
+//! medium's phase function after next-event estimation (when the medium samples emitters); a collision counts
+//! as a vertex of the path, as a surface does, and passing through a `null` surface does not. Shadow rays
+//! carry the transmittance of the media they cross and pass through `null` surfaces, thin dielectrics (their
+//! transmittance) and the transparent part of a `mask`, switching media there; any other surface blocks them.
+//! An emitter found by a BSDF or phase-function sample is weighted against emitter sampling from the last
+//! scattering vertex; after a chain of delta lobes from the camera it counts fully.
 //! Which medium a ray is in follows the surfaces it crosses ([`crate::scene::ShapeMedia::target`]).
 
 use super::shading::{Frame, emitted, mis_weight};
@@ -21,7 +23,7 @@ use crate::geometry::{Ray, Vec3, offset_ray_origin};
 use crate::light::{LightSample, NO_LIGHT};
 use crate::medium::Medium;
 use crate::render::Sampler;
-use crate::scene::{Interaction, RenderScene};
+use crate::scene::{HeterogeneousDesc, Interaction, RenderScene};
 
 /// The largest float below 1.
 const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
@@ -90,21 +92,20 @@ impl Integrator for VolPathIntegrator {
             let dir = ray.dir;
             if let Some(med) = medium.map(|i| &scene.media[i as usize]) {
                 let t_surface = hit.map_or(f32::INFINITY, |h: Hit| h.t);
-                // The channel whose extinction the distance is drawn with, chosen anew for each distance, so
-                // that its density is the mean of the three channels' (one-sample MIS, the balance heuristic).
-                let u = sampler.next_1d() * 3.0;
-                let channel = (u as usize).min(2);
-                let t = med.sample_distance((u - channel as f32).min(ONE_MINUS_EPSILON), channel);
-                if t < t_surface {
-                    // A collision: transmittance over the density of stopping here, times the scattering.
-                    let tr = med.transmittance(t);
-                    let pdf = (tr * med.sigma_t).element_sum() / 3.0;
-                    throughput *= tr * med.sigma_s / pdf;
+                let collision = match &med.heterogeneous {
+                    None => homogeneous_flight(med, &ray, t_surface, &mut throughput, sampler),
+                    Some((h, majorant)) => delta_tracking(med, h, *majorant, &ray, t_surface, &mut throughput, sampler),
+                };
+                let m = throughput.max_element();
+                if m.is_nan() || m <= 0.0 {
+                    break;
+                }
+                // Without a collision before the surface (or the end of the ray), on to the surface below.
+                if let Some(p) = collision {
                     depth += 1;
                     if depth >= max_depth {
                         break;
                     }
-                    let p = ray.at(t);
                     valid = true;
                     specular_chain = !med.sample_emitters;
                     if med.sample_emitters && !lights.is_empty() {
@@ -112,7 +113,7 @@ impl Integrator for VolPathIntegrator {
                         if let Some(ls) = lights.sample(p, u, &scene.textures) {
                             let f = med.phase.eval(dir, ls.wi);
                             if ls.pdf > 0.0 && ls.weight != Vec3::ZERO {
-                                let tr = shadow_transmittance(scene, From::Medium(p), medium, &ls, c);
+                                let tr = shadow_transmittance(scene, From::Medium(p), medium, &ls, sampler, c);
                                 let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, f) };
                                 result += throughput * ls.weight * tr * (f * mis);
                             }
@@ -125,13 +126,6 @@ impl Integrator for VolPathIntegrator {
                     hit = trace(&ray, c);
                     continue;
                 }
-                // No collision before the surface (or the end of the ray): transmittance over its probability.
-                let tr = med.transmittance(t_surface);
-                let p = tr.element_sum() / 3.0;
-                if p.is_nan() || p <= 0.0 {
-                    break;
-                }
-                throughput *= tr / p;
             }
             let Some(h) = hit else {
                 let hidden = hide_emitters && depth == 0;
@@ -178,7 +172,7 @@ impl Integrator for VolPathIntegrator {
                     let (f, pdf) = bsdf.eval_pdf(wi, frame.to_local(ls.wi));
                     if f != Vec3::ZERO {
                         let start = if media.is_transition() { media.target(ls.wi, si.ng) } else { medium };
-                        let tr = shadow_transmittance(scene, From::Surface(&si), start, &ls, c);
+                        let tr = shadow_transmittance(scene, From::Surface(&si), start, &ls, sampler, c);
                         let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, pdf) };
                         result += throughput * f * ls.weight * tr * mis;
                     }
@@ -217,6 +211,7 @@ fn shadow_transmittance(
     from: From,
     mut medium: Option<u32>,
     ls: &LightSample,
+    sampler: &mut Sampler,
     c: &mut RayCounters,
 ) -> Vec3 {
     c.shadow += 1;
@@ -244,10 +239,13 @@ fn shadow_transmittance(
         From::Medium(p) => Ray::new(p, segment(p).0),
     };
     let mut tr = Vec3::ONE;
-    let along = |med: Option<u32>, t: f32, ray: &Ray| {
+    let mut along = |med: Option<u32>, t: f32, ray: &Ray| {
         med.map_or(Vec3::ONE, |m| {
             let media: &Medium = &scene.media[m as usize];
-            media.transmittance(t * ray.dir.length())
+            match &media.heterogeneous {
+                None => media.transmittance(t * ray.dir.length()),
+                Some((h, majorant)) => ratio_tracking(media, h, *majorant, ray, t, sampler),
+            }
         })
     };
     for _ in 0..MAX_NULL_CROSSINGS {
@@ -271,4 +269,98 @@ fn shadow_transmittance(
         ray = if !si.sphere || d.dot(si.ng) > 0.0 { Ray::leaving(o, d, si.primitive) } else { Ray::new(o, d) };
     }
     Vec3::ZERO
+}
+
+/// A free flight through a homogeneous medium along `ray` (unit direction) towards a surface at `t_surface`:
+/// the collision point, with `throughput` weighted by the transmittance over the density of stopping there
+/// and by the scattering coefficient, or `None`, weighted by the transmittance over the probability of getting
+/// through. The distance is drawn with the extinction of one colour channel, chosen anew for each distance,
+/// so that its density is the mean of the three channels' (one-sample MIS, the balance heuristic).
+fn homogeneous_flight(
+    med: &Medium,
+    ray: &Ray,
+    t_surface: f32,
+    throughput: &mut Vec3,
+    sampler: &mut Sampler,
+) -> Option<Vec3> {
+    let u = sampler.next_1d() * 3.0;
+    let channel = (u as usize).min(2);
+    let t = med.sample_distance((u - channel as f32).min(ONE_MINUS_EPSILON), channel);
+    if t < t_surface {
+        let tr = med.transmittance(t);
+        let pdf = (tr * med.sigma_t).element_sum() / 3.0;
+        *throughput *= tr * med.sigma_s / pdf;
+        return Some(ray.at(t));
+    }
+    let tr = med.transmittance(t_surface);
+    *throughput *= tr / (tr.element_sum() / 3.0);
+    None
+}
+
+/// Delta tracking through a heterogeneous medium (Woodcock et al. 1965; in Mitsuba's spectral form, Novák et
+/// al. 2018): tentative collisions at the rate of the (grey) `majorant` within the medium's volume and before
+/// `t_surface`; each is real with the probability `mean(σt) / majorant` (`throughput` then weighted by
+/// `σs / mean(σt)`) or null (weighted by `σn / mean(σn)`, `σn = majorant − σt`). Returns the real collision.
+fn delta_tracking(
+    med: &Medium,
+    h: &HeterogeneousDesc,
+    majorant: f32,
+    ray: &Ray,
+    t_surface: f32,
+    throughput: &mut Vec3,
+    sampler: &mut Sampler,
+) -> Option<Vec3> {
+    let (t0, t1) = med.range(ray)?;
+    if majorant <= 0.0 {
+        return None;
+    }
+    let end = t1.min(t_surface);
+    let mut t = t0;
+    loop {
+        t += -(1.0 - sampler.next_1d()).ln() / majorant;
+        if t >= end {
+            return None;
+        }
+        let p = ray.at(t);
+        let (sigma_t, sigma_s) = Medium::coefficients(h, p);
+        let sigma_n = (Vec3::splat(majorant) - sigma_t).max(Vec3::ZERO);
+        let mean_n = sigma_n.element_sum() / 3.0;
+        if sampler.next_1d() < mean_n / majorant {
+            *throughput *= sigma_n / mean_n;
+            continue;
+        }
+        *throughput *= sigma_s / (sigma_t.element_sum() / 3.0);
+        return Some(p);
+    }
+}
+
+/// Ratio tracking (Cramer 1978; Novák et al. 2014) of the transmittance along `ray` from 0 to parameter `t`:
+/// the product of `1 − σt / majorant` at tentative collisions drawn at the majorant's rate, per channel.
+fn ratio_tracking(
+    med: &Medium,
+    h: &HeterogeneousDesc,
+    majorant: f32,
+    ray: &Ray,
+    t: f32,
+    sampler: &mut Sampler,
+) -> Vec3 {
+    let Some((t0, t1)) = med.range(ray) else { return Vec3::ONE };
+    if majorant <= 0.0 {
+        return Vec3::ONE;
+    }
+    // Ray parameters to distances: the ray's direction need not be unit.
+    let len = ray.dir.length();
+    let (end, mut s) = (t1.min(t) * len, t0 * len);
+    let mut tr = Vec3::ONE;
+    loop {
+        s += -(1.0 - sampler.next_1d()).ln() / majorant;
+        if s >= end {
+            return tr;
+        }
+        let (sigma_t, _) = Medium::coefficients(h, ray.at(s / len));
+        tr *= (Vec3::ONE - sigma_t / majorant).max(Vec3::ZERO);
+        if tr == Vec3::ZERO {
+            return tr;
+        }
+    }
 }
