@@ -151,6 +151,17 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
             }
         }
     }
+    if !s.media.is_empty() {
+        out!(o, "  media: {} (rendered by volpath)", s.media.len());
+        for m in &s.media {
+            match &m.heterogeneous {
+                None => out!(o, "    homogeneous sigma_t {} albedo {}", v3(m.sigma_t), v3(m.albedo)),
+                Some(h) => {
+                    out!(o, "    heterogeneous, scale {}, largest sigma_t {}", h.scale, h.sigma_t.max() * h.scale)
+                }
+            }
+        }
+    }
     for w in &view.warnings {
         out!(o, "  phong view: {w}");
     }
