@@ -316,4 +316,4 @@ fn sobol_2(mut i: u32, mut scramble: u32) -> f32 {
 }
 
 /// The largest float below 1.
-const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+pub(crate) const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;

@@ -115,7 +115,13 @@ impl Interaction {
     /// primitive when it cannot hit it again (a triangle, or a sphere left outward).
     #[inline(always)]
     pub fn spawn_ray(&self, dir: Vec3) -> Ray {
-        let origin = self.spawn_origin(dir);
+        self.ray_from(self.spawn_origin(dir), dir)
+    }
+
+    /// A ray from `origin` (a [`Interaction::spawn_origin`]) along `dir` (any length), marked as leaving this
+    /// primitive when it cannot hit it again (a triangle, or a sphere left outward).
+    #[inline(always)]
+    pub fn ray_from(&self, origin: Vec3, dir: Vec3) -> Ray {
         if !self.sphere || dir.dot(self.ng) > 0.0 {
             Ray::leaving(origin, dir, self.primitive)
         } else {

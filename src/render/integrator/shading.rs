@@ -2,7 +2,7 @@
 //! MIS weight.
 
 use super::RayCounters;
-use crate::geometry::{Ray, Vec3, offset_ray_origin};
+use crate::geometry::{Vec3, offset_ray_origin};
 use crate::light::{LightSample, coordinate_system};
 use crate::render::material::SurfaceBsdf;
 use crate::scene::{Interaction, RenderScene};
@@ -87,26 +87,29 @@ pub fn emitted(scene: &RenderScene, si: &Interaction, wo: Vec3) -> Vec3 {
 pub fn unoccluded(scene: &RenderScene, si: &Interaction, ls: &LightSample, c: &mut RayCounters) -> bool {
     c.shadow += 1;
     let origin = si.spawn_origin(ls.wi);
-    let leaving = |o: Vec3, d: Vec3| {
-        if !si.sphere || d.dot(si.ng) > 0.0 { Ray::leaving(o, d, si.primitive) } else { Ray::new(o, d) }
-    };
-    match ls.point {
+    match shadow_target(ls) {
         // Infinitely far: any hit along the direction occludes.
-        None => !scene.accel.any_hit(&scene.geometry, &leaving(origin, ls.wi), 0.0, f32::INFINITY, &mut c.traversal),
-        Some(q) => {
-            // The target moved off the light's surface towards the shading point, so the light's own
-            // primitive does not count; then an unnormalised ray reaching it at t = 1.
-            let target = if ls.normal == Vec3::ZERO {
-                q
-            } else {
-                let n = if ls.normal.dot(-ls.wi) >= 0.0 { ls.normal } else { -ls.normal };
-                let err = 8.0 * f32::EPSILON * q.abs().max_element();
-                offset_ray_origin(q + n * err, n)
-            };
-            let d = target - origin;
-            !scene.accel.any_hit(&scene.geometry, &leaving(origin, d), 0.0, 1.0, &mut c.traversal)
+        None => {
+            !scene.accel.any_hit(&scene.geometry, &si.ray_from(origin, ls.wi), 0.0, f32::INFINITY, &mut c.traversal)
+        }
+        // An unnormalised ray reaching the target at t = 1.
+        Some(target) => {
+            !scene.accel.any_hit(&scene.geometry, &si.ray_from(origin, target - origin), 0.0, 1.0, &mut c.traversal)
         }
     }
+}
+
+/// Where a shadow ray towards the light sample `ls` ends: its point moved off the light's surface towards the
+/// shading point, so that the light's own primitive does not count; `None` for a light infinitely far away.
+#[inline]
+pub fn shadow_target(ls: &LightSample) -> Option<Vec3> {
+    let q = ls.point?;
+    if ls.normal == Vec3::ZERO {
+        return Some(q);
+    }
+    let n = if ls.normal.dot(-ls.wi) >= 0.0 { ls.normal } else { -ls.normal };
+    let err = 8.0 * f32::EPSILON * q.abs().max_element();
+    Some(offset_ray_origin(q + n * err, n))
 }
 
 /// Next-event estimation at `si` for one light sample drawn from `u`: the light's contribution through the

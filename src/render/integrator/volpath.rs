@@ -15,18 +15,16 @@
 //! scattering vertex; after a chain of delta lobes from the camera it counts fully.
 //! Which medium a ray is in follows the surfaces it crosses ([`crate::scene::ShapeMedia::target`]).
 
-use super::shading::{Frame, emitted, mis_weight};
+use super::shading::{Frame, emitted, mis_weight, shadow_target};
 use super::{Integrator, PathIntegrator, RayCounters, TracedRay};
 use crate::accel::Hit;
 use crate::bsdf::Lobes;
-use crate::geometry::{Ray, Vec3, offset_ray_origin};
+use crate::geometry::{Ray, Vec3};
 use crate::light::{LightSample, NO_LIGHT};
 use crate::medium::Medium;
 use crate::render::Sampler;
+use crate::render::sampler::ONE_MINUS_EPSILON;
 use crate::scene::{HeterogeneousDesc, Interaction, RenderScene};
-
-/// The largest float below 1.
-const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// Most `null` surfaces a shadow ray crosses before it counts as blocked.
 const MAX_NULL_CROSSINGS: u32 = 256;
@@ -215,17 +213,8 @@ fn shadow_transmittance(
     c: &mut RayCounters,
 ) -> Vec3 {
     c.shadow += 1;
-    // Towards a point, the target moved off the light's surface towards the shading point (as
-    // `shading::unoccluded`), reached at t = 1 by an unnormalised ray; else an infinitely long ray.
-    let target = ls.point.map(|q| {
-        if ls.normal == Vec3::ZERO {
-            q
-        } else {
-            let n = if ls.normal.dot(-ls.wi) >= 0.0 { ls.normal } else { -ls.normal };
-            let err = 8.0 * f32::EPSILON * q.abs().max_element();
-            offset_ray_origin(q + n * err, n)
-        }
-    });
+    // Towards a point, an unnormalised ray reaching the target at t = 1; else an infinitely long one.
+    let target = shadow_target(ls);
     let segment = |o: Vec3| match target {
         Some(q) => (q - o, 1.0),
         None => (ls.wi, f32::INFINITY),
@@ -233,8 +222,7 @@ fn shadow_transmittance(
     let mut ray = match from {
         From::Surface(si) => {
             let o = si.spawn_origin(ls.wi);
-            let d = segment(o).0;
-            if !si.sphere || d.dot(si.ng) > 0.0 { Ray::leaving(o, d, si.primitive) } else { Ray::new(o, d) }
+            si.ray_from(o, segment(o).0)
         }
         From::Medium(p) => Ray::new(p, segment(p).0),
     };
@@ -265,8 +253,7 @@ fn shadow_transmittance(
             medium = media.target(ray.dir, si.ng);
         }
         let o = si.spawn_origin(ray.dir);
-        let d = segment(o).0;
-        ray = if !si.sphere || d.dot(si.ng) > 0.0 { Ray::leaving(o, d, si.primitive) } else { Ray::new(o, d) };
+        ray = si.ray_from(o, segment(o).0);
     }
     Vec3::ZERO
 }

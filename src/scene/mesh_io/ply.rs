@@ -45,24 +45,20 @@ struct Entry {
 /// rest are read past.
 const MAX_EXTRA: usize = 16;
 
-/// The names [`Entry::set_scalar`] reads into the position, normal and texture coordinates.
-fn is_standard_scalar(name: &str) -> bool {
-    matches!(
-        name,
-        "x" | "y"
-            | "z"
-            | "nx"
-            | "ny"
-            | "nz"
-            | "u"
-            | "v"
-            | "s"
-            | "t"
-            | "texture_u"
-            | "texture_v"
-            | "texture_s"
-            | "texture_t"
-    )
+/// The slot (0–7: x, y, z, nx, ny, nz, u, v) a standard scalar property fills, under the names Mitsuba's reader
+/// accepts; `None` for the other properties, which are kept for attributes.
+fn standard_slot(name: &str) -> Option<usize> {
+    Some(match name {
+        "x" => 0,
+        "y" => 1,
+        "z" => 2,
+        "nx" => 3,
+        "ny" => 4,
+        "nz" => 5,
+        "u" | "s" | "texture_u" | "texture_s" => 6,
+        "v" | "t" | "texture_v" | "texture_t" => 7,
+        _ => return None,
+    })
 }
 
 /// An attribute value as stored: a value that is not finite in 32 bits reads zero, as a texture coordinate does.
@@ -167,25 +163,19 @@ fn scalar(p: &Property) -> Option<f64> {
 
 impl Entry {
     fn set_scalar(&mut self, name: &str, v: f64) {
-        let (slot, bit) = match name {
-            "x" => (&mut self.p[0], 0),
-            "y" => (&mut self.p[1], 1),
-            "z" => (&mut self.p[2], 2),
-            "nx" => (&mut self.n[0], 3),
-            "ny" => (&mut self.n[1], 4),
-            "nz" => (&mut self.n[2], 5),
-            "u" | "s" | "texture_u" | "texture_s" => (&mut self.t[0], 6),
-            "v" | "t" | "texture_v" | "texture_t" => (&mut self.t[1], 7),
-            _ => {
-                if let Some(slot) = self.extra.get_mut(self.extra_count) {
-                    *slot = v;
-                    self.extra_count += 1;
-                }
-                return;
+        let Some(slot) = standard_slot(name) else {
+            if let Some(e) = self.extra.get_mut(self.extra_count) {
+                *e = v;
+                self.extra_count += 1;
             }
+            return;
         };
-        *slot = v;
-        self.has |= 1 << bit;
+        match slot {
+            0..=2 => self.p[slot] = v,
+            3..=5 => self.n[slot - 3] = v,
+            _ => self.t[slot - 6] = v,
+        }
+        self.has |= 1 << slot;
     }
 }
 
@@ -510,7 +500,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
     let n = vdef.count;
     let extra_names = |e: &ElementDef| -> Vec<String> {
         let scalars = e.properties.values().filter(|p| matches!(p.data_type, PropertyType::Scalar(_)));
-        scalars.filter(|p| !is_standard_scalar(&p.name)).take(MAX_EXTRA).map(|p| p.name.clone()).collect()
+        scalars.filter(|p| standard_slot(&p.name).is_none()).take(MAX_EXTRA).map(|p| p.name.clone()).collect()
     };
     let groups_of = |kind: &str, e: &ElementDef| {
         let names = extra_names(e);
