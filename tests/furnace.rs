@@ -1,7 +1,9 @@
 //! pbrt-v4's furnace test for the path tracer: a camera inside a closed diffuse sphere of reflectance 1/2 sees
 //! radiance exactly 1 everywhere when the sphere is lit by a point light of intensity π at its centre (direct
 //! light 1/2, which the walls reflect with albedo 1/2 without end: 1/2 + 1/4 + ... = 1), or when its walls
-//! emit radiance 1/2 themselves. Every pixel must be within 0.025 of 1, for every sampler.
+//! emit radiance 1/2 themselves. Every pixel must be within 0.025 of 1, for every sampler. The particle tracer,
+//! which starts its paths on the light (the point, or the walls) and joins every bounce to the camera, must
+//! give the same.
 
 use raylab::accel::AccelParams;
 use raylab::geometry::{Mesh, Sphere, Vec3};
@@ -18,12 +20,22 @@ fn camera() -> CameraDesc {
     CameraDesc::looking_at(Vec3::new(0.1, -0.2, 0.3), Vec3::new(0.5, 0.1, -1.0), Vec3::Y, 80.0)
 }
 
-fn render(mut scene: Scene, sampler: SamplerKind) -> Vec<f32> {
-    scene.integrator = IntegratorDesc::DEFAULT_PATH;
+fn render(scene: Scene, sampler: SamplerKind) -> Vec<f32> {
+    render_with(scene, sampler, IntegratorDesc::DEFAULT_PATH, SPP)
+}
+
+/// The particle tracer's light paths per pixel. Its estimate of a pixel gathers the joins that land there, so at
+/// the same noise it would need far more paths than the path tracer needs samples (measured: at 8,192 the
+/// worst pixel is off by 0.05, at 32,768 by 0.03, and the test would take 20 s); it is held to the furnace's
+/// 0.025 on 3 × 3 blocks of pixels instead, and its whole image's mean to 0.005.
+const PARTICLE_SPP: u32 = 8192;
+
+fn render_with(mut scene: Scene, sampler: SamplerKind, integrator: IntegratorDesc, spp: u32) -> Vec<f32> {
+    scene.integrator = integrator;
     scene.sampler = sampler;
     scene.filter = FilterDesc::Box;
     scene.camera = camera();
-    (scene.settings.width, scene.settings.height, scene.settings.samples_per_pixel) = (SIZE, SIZE, SPP);
+    (scene.settings.width, scene.settings.height, scene.settings.samples_per_pixel) = (SIZE, SIZE, spp);
     let settings = scene.settings.clone();
     let rs = RenderScene::build(scene, "bvh", &AccelParams::default()).unwrap();
     let integrator = render::integrator::create(&rs.integrator, &settings);
@@ -72,36 +84,68 @@ const SAMPLERS: [SamplerKind; 5] = [
     SamplerKind::Orthogonal,
 ];
 
+fn point_light_furnace() -> Scene {
+    let mut scene = Scene::new("furnace");
+    let walls = scene.add_material(Material {
+        bsdf: BsdfDesc::TwoSided {
+            front: Box::new(BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() }),
+            back: Box::new(BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() }),
+        },
+        emission: None,
+        emission_texture: None,
+        media: Default::default(),
+    });
+    scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 1.0), walls));
+    scene.emitters.push(EmitterDesc::Point { position: Vec3::ZERO, intensity: Vec3::splat(std::f32::consts::PI) });
+    scene
+}
+
+fn emitting_walls_furnace() -> Scene {
+    let mut scene = Scene::new("furnace");
+    let walls = scene.add_material(Material {
+        bsdf: BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() },
+        emission: Some(Vec3::splat(0.5)),
+        emission_texture: None,
+        media: Default::default(),
+    });
+    scene.meshes.push(MeshObject { mesh: inward_sphere(), material: walls });
+    scene
+}
+
+/// [`check`] on the means of 3 × 3 blocks of pixels, and the whole image's mean within 0.005.
+fn check_blocks(values: &[f32], what: &str) {
+    let n = SIZE as usize;
+    let mut worst = 0.0f32;
+    for (by, bx) in (0..n / 3).flat_map(|y| (0..n / 3).map(move |x| (y, x))) {
+        for c in 0..3 {
+            let sum: f32 = (0..9).map(|k| values[((by * 3 + k / 3) * n + bx * 3 + k % 3) * 3 + c]).sum();
+            worst = worst.max((sum / 9.0 - 1.0).abs());
+        }
+    }
+    let mean = values.iter().sum::<f32>() / values.len() as f32;
+    assert!(worst < 0.025 && (mean - 1.0).abs() < 0.005, "{what}: worst block off by {worst}, mean {mean}");
+}
+
+#[test]
+fn furnace_particle_tracer() {
+    let ptracer = IntegratorDesc::ParticleTracer { max_depth: -1, rr_depth: 5, hide_emitters: false };
+    let spp = PARTICLE_SPP;
+    let point = render_with(point_light_furnace(), SamplerKind::Independent, ptracer, spp);
+    check_blocks(&point, "particles, point light");
+    let walls = render_with(emitting_walls_furnace(), SamplerKind::Independent, ptracer, spp);
+    check_blocks(&walls, "particles, emitting walls");
+}
+
 #[test]
 fn furnace_point_light_at_the_centre() {
     for sampler in SAMPLERS {
-        let mut scene = Scene::new("furnace");
-        let walls = scene.add_material(Material {
-            bsdf: BsdfDesc::TwoSided {
-                front: Box::new(BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() }),
-                back: Box::new(BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() }),
-            },
-            emission: None,
-            emission_texture: None,
-            media: Default::default(),
-        });
-        scene.spheres.push(SphereObject::new(Sphere::new(Vec3::ZERO, 1.0), walls));
-        scene.emitters.push(EmitterDesc::Point { position: Vec3::ZERO, intensity: Vec3::splat(std::f32::consts::PI) });
-        check(&render(scene, sampler), &format!("point light, {sampler:?}"));
+        check(&render(point_light_furnace(), sampler), &format!("point light, {sampler:?}"));
     }
 }
 
 #[test]
 fn furnace_emitting_walls() {
     for sampler in SAMPLERS {
-        let mut scene = Scene::new("furnace");
-        let walls = scene.add_material(Material {
-            bsdf: BsdfDesc::Diffuse { reflectance: Vec3::splat(0.5).into() },
-            emission: Some(Vec3::splat(0.5)),
-            emission_texture: None,
-            media: Default::default(),
-        });
-        scene.meshes.push(MeshObject { mesh: inward_sphere(), material: walls });
-        check(&render(scene, sampler), &format!("emitting walls, {sampler:?}"));
+        check(&render(emitting_walls_furnace(), sampler), &format!("emitting walls, {sampler:?}"));
     }
 }

@@ -636,7 +636,7 @@ fn errors_name_file_line_and_column() {
             "wavelengths must increase",
         ),
         (&scene("<integrator type=\"aov\"/>"), "test.xml:2:1", "needs an 'aovs' string"),
-        (&scene("<integrator type=\"ptracer\"/>"), "test.xml:2:1", "unsupported integrator"),
+        (&scene("<integrator type=\"photonmapper\"/>"), "test.xml:2:1", "unsupported integrator"),
         (
             &scene("<boolean name=\"raylab_spheres\" value=\"maybe\"/>"),
             "test.xml:2:1",

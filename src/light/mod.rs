@@ -9,16 +9,18 @@
 //! changes the noise, not the expected image.
 
 pub mod distribution;
+mod emission;
 mod envmap;
 mod projector;
 
 pub use distribution::{Discrete, PiecewiseConstant2D};
+pub(crate) use emission::off_surface;
+pub use emission::{EmissionSample, VisibleEmitter};
 pub use envmap::EnvMap;
 pub use projector::Projector;
 
 use crate::geometry::{Triangle, Vec3};
 use crate::scene::{EmitterDesc, Scene, Texture};
-use crate::texture::{MeshPoint, TexPoint};
 use glam::{Mat3, Vec2};
 use std::f32::consts::{FRAC_1_PI, PI};
 
@@ -90,6 +92,8 @@ pub struct Spot {
     pub position: Vec3,
     /// World-to-light rotation (the light looks along its local +z).
     pub to_local: Mat3,
+    /// Light-to-world, its inverse.
+    pub to_world: Mat3,
     /// Intensity on the axis.
     pub intensity: Vec3,
     cos_cutoff: f32,
@@ -196,6 +200,9 @@ pub struct LightSet {
     pub choice: Discrete,
     /// The infinitely distant lights (constant, envmap), seen by rays that escape.
     pub environment: Vec<u32>,
+    /// The scene's bounding sphere (centre, radius), through which the infinitely distant lights send the
+    /// rays of [`LightSet::sample_emission`].
+    pub world: (Vec3, f32),
 }
 
 impl LightSet {
@@ -262,6 +269,7 @@ impl LightSet {
                     Light::Spot(Spot {
                         position: to_world.transform_point3(glam::Vec3::ZERO).into(),
                         to_local: rot.inverse(),
+                        to_world: rot,
                         intensity: *intensity,
                         cos_cutoff: cutoff.cos(),
                         cos_beam: beam.cos(),
@@ -294,7 +302,8 @@ impl LightSet {
             lights.push(light);
         }
         let choice = Self::choice(&lights, radius);
-        (Self { lights, choice, environment }, sphere_lights, mesh_lights)
+        let centre = if bounds.is_empty() { Vec3::ZERO } else { bounds.center() };
+        (Self { lights, choice, environment, world: (centre, radius) }, sphere_lights, mesh_lights)
     }
 
     /// The distribution that chooses a light (see the module documentation).
@@ -490,16 +499,7 @@ impl Light {
                 Some(LightSample { wi, point: Some(q), normal, weight: *radiance / pdf, pdf, delta: false })
             }
             Light::Mesh(m) => {
-                let (i, _, uy) = m.by_area.sample(u.y);
-                let t = &m.triangles[i];
-                // Uniform on the triangle (Mitsuba's square_to_uniform_triangle).
-                let s = (1.0 - u.x).max(0.0).sqrt();
-                let (b1, b2) = (1.0 - s, s * uy);
-                let q = t.v[0] + (t.v[1] - t.v[0]) * b1 + (t.v[2] - t.v[0]) * b2;
-                let n = match &m.normals[i] {
-                    Some(ns) => (ns[0] * (1.0 - b1 - b2) + ns[1] * b1 + ns[2] * b2).normalize_or(m.face_normals[i]),
-                    None => m.face_normals[i],
-                };
+                let (q, n, radiance) = m.sample_point(u, textures);
                 let d = q - p;
                 let dist2 = d.length_squared();
                 if dist2 == 0.0 {
@@ -511,15 +511,6 @@ impl Light {
                     return None;
                 }
                 let pdf = dist2 / (m.area * cos);
-                let mut radiance = m.radiance;
-                if let Some(e) = &m.texture {
-                    let uv = match e.uvs[i] {
-                        Some([ta, tb, tc]) => ta * (1.0 - b1 - b2) + tb * b1 + tc * b2,
-                        None => Vec2::new(b1, b2),
-                    };
-                    let on = MeshPoint { mesh: e.mesh, face: i as u32, bary: Vec2::new(b1, b2) };
-                    radiance *= textures.get(e.texture as usize).map_or(Vec3::ONE, |t| t.eval_rgb(TexPoint { uv, on }));
-                }
                 Some(LightSample { wi, point: Some(q), normal: n, weight: radiance / pdf, pdf, delta: false })
             }
         }

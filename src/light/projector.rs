@@ -17,6 +17,8 @@ pub struct Projector {
     pub position: Vec3,
     /// World-to-projector transform.
     to_local: glam::Mat4,
+    /// Projector-to-world, its inverse.
+    to_world: glam::Mat4,
     /// The projector's +z in the world (not normalised: Mitsuba's cosine is with it as it is).
     axis: Vec3,
     /// The irradiance where there is no texture.
@@ -44,6 +46,7 @@ impl Projector {
         Some(Projector {
             position: to_world.transform_point3(glam::Vec3::ZERO).into(),
             to_local: to_world.inverse(),
+            to_world: *to_world,
             axis: to_world.transform_vector3(glam::Vec3::Z).into(),
             irradiance,
             texture,
@@ -52,6 +55,23 @@ impl Projector {
             aspect: *aspect,
             power: PI * scale * area * mean,
         })
+    }
+
+    /// A direction of the light leaving the projector, through image coordinates `u` drawn uniformly, and the
+    /// flux it carries over its density: `π · scale · irradiance(uv)` times the image's area on the plane at
+    /// distance 1 (where the density of `uv` is one).
+    pub(super) fn sample_emission(&self, u: Vec2, textures: &[Texture]) -> Option<(Vec3, Vec3)> {
+        let local = glam::Vec3::new((1.0 - 2.0 * u.x) / self.cot, (1.0 - 2.0 * u.y) / (self.aspect * self.cot), 1.0);
+        let dir: Vec3 = self.to_world.transform_vector3(local).normalize_or_zero().into();
+        if dir == Vec3::ZERO {
+            return None;
+        }
+        let value = match self.texture.and_then(|t| textures.get(t as usize)) {
+            Some(t) => t.eval_rgb(u.into()),
+            None => self.irradiance,
+        };
+        let area = 4.0 / (self.cot * self.cot * self.aspect);
+        Some((dir, value * (self.pi_scale * area)))
     }
 
     /// The light arriving at `p` (irradiance on a surface facing it, over the unit density), with the

@@ -126,6 +126,56 @@ impl Camera {
         (Ray::new(self.origin + dir * near_t, dir), far_t - near_t)
     }
 
+    /// True for a pinhole: perspective, without an aperture (the camera [`Camera::connect`] can join).
+    #[inline]
+    pub fn is_pinhole(&self) -> bool {
+        self.orthographic.is_none() && !self.has_lens()
+    }
+
+    /// Where the pinhole camera sees point `p`, for joining a light path to it (Mitsuba's perspective
+    /// `sample_direction`): the image coordinates `(s, t)` in `[0, 1]²` and the importance the camera sends
+    /// towards `p`, `1 / (A · cos³θ · d²)` (A the image's area on the plane at unit distance, θ the angle from
+    /// the view axis, d the distance; the camera's cosine is included, as in Mitsuba, so a surface's own cosine
+    /// is all that remains). `None` outside the image, before the near or beyond the far clip plane, and for
+    /// cameras that are not pinholes.
+    #[inline]
+    pub fn connect(&self, p: Vec3) -> Option<(Vec2, f32)> {
+        let d = p - self.origin;
+        let z = d.dot(self.forward);
+        if !(z >= self.near_clip && z <= self.far_clip) {
+            return None;
+        }
+        let dist2 = d.length_squared();
+        self.connect_direction(d / dist2.sqrt()).map(|(st, importance)| (st, importance / dist2))
+    }
+
+    /// [`Camera::connect`] for a point infinitely far in unit direction `dir` (clip planes aside): the
+    /// importance towards it without the distance's `1 / d²`, which a density over directions cancels.
+    #[inline]
+    pub fn connect_direction(&self, dir: Vec3) -> Option<(Vec2, f32)> {
+        if !self.is_pinhole() {
+            return None;
+        }
+        let cos = dir.dot(self.forward);
+        if cos.is_nan() || cos <= 0.0 {
+            return None;
+        }
+        let q = dir / cos - self.corner;
+        let (h2, v2) = (self.horizontal.length_squared(), self.vertical.length_squared());
+        let st = Vec2::new(q.dot(self.horizontal) / h2, q.dot(self.vertical) / v2);
+        if !((0.0..=1.0).contains(&st.x) && (0.0..=1.0).contains(&st.y)) {
+            return None;
+        }
+        let area = (h2 * v2).sqrt();
+        Some((st, 1.0 / (area * cos * cos * cos)))
+    }
+
+    /// The camera's position (a pinhole's).
+    #[inline]
+    pub fn position(&self) -> Vec3 {
+        self.origin
+    }
+
     /// The ray through `(s, t)` from the point of the lens that `lens` (in `[0, 1)²`) picks, as Mitsuba's
     /// `thinlens` sensor makes it: the pinhole ray's point on the plane in focus (at `focus_distance` along the
     /// view axis), seen from a point uniformly distributed over the aperture (Shirley and Chiu's concentric

@@ -77,6 +77,9 @@ pub fn render(
     integrator: &dyn Integrator,
     options: RenderOptions,
 ) -> Result<RenderOutput, rayon::ThreadPoolBuildError> {
+    if let Some(tracer) = integrator.particle_tracer() {
+        return super::integrator::ptracer::render(scene, settings, tracer, options);
+    }
     let (w, h) = (settings.width as usize, settings.height as usize);
     let camera = Camera::new(&scene.camera, settings.width, settings.height);
     // The report's integrator keeps the report's film and sample pattern: each pixel the mean of its samples
@@ -188,9 +191,7 @@ pub fn render(
             }
         }
         bad += flush(&mut group, &mut c, &mut tile);
-        if start.elapsed() >= PROGRESS_DELAY && bar.is_hidden() && options.progress {
-            bar.set_draw_target(ProgressDrawTarget::stderr());
-        }
+        show_progress(&bar, start, options);
         bar.inc(1);
         (tile, c, bad)
     };
@@ -266,9 +267,16 @@ impl CameraGroup {
     }
 }
 
+/// Draws `bar` on stderr once the render begun at `start` has run for [`PROGRESS_DELAY`], if progress is wanted.
+pub(crate) fn show_progress(bar: &ProgressBar, start: Instant, options: RenderOptions) {
+    if start.elapsed() >= PROGRESS_DELAY && bar.is_hidden() && options.progress {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+    }
+}
+
 /// A bar that stays hidden until the render has run for [`PROGRESS_DELAY`] (then drawn on stderr), or always
 /// hidden when progress is not wanted.
-fn progress_bar(progress: bool, bands: u64) -> ProgressBar {
+pub(crate) fn progress_bar(progress: bool, bands: u64) -> ProgressBar {
     let bar = ProgressBar::with_draw_target(Some(bands), ProgressDrawTarget::hidden());
     if progress && let Ok(style) = ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed_precise} eta {eta}") {
         bar.set_style(style);

@@ -30,6 +30,8 @@ pub struct RayTotals {
     pub refraction: u64,
     /// Rays continuing paths in BSDF-sampled directions.
     pub bsdf: u64,
+    /// Rays leaving the lights (the particle tracer's).
+    pub light: u64,
     /// All rays.
     pub total: u64,
 }
@@ -45,6 +47,8 @@ pub struct RayRates {
     pub specular: f64,
     /// BSDF-sampled rays per second.
     pub bsdf: f64,
+    /// Rays leaving the lights per second.
+    pub light: f64,
 }
 
 /// The acceleration structure's statistics with the traversal work of this render.
@@ -114,6 +118,7 @@ impl RenderStats {
             reflection: c.reflection,
             refraction: c.refraction,
             bsdf: c.bsdf,
+            light: c.light,
             total: c.total(),
         };
         let TraversalCounters { nodes_visited, intersection_tests } = c.traversal;
@@ -132,6 +137,7 @@ impl RenderStats {
             shadow: rate(c.shadow),
             specular: rate(c.reflection + c.refraction),
             bsdf: rate(c.bsdf),
+            light: rate(c.light),
         };
     }
 
@@ -143,7 +149,7 @@ impl RenderStats {
             "scene      {} ({} primitives: {} spheres, {} triangles)\n\
              image      {}x{}, {} spp, {} threads, integrator {}\n\
              phases     scene {:.3} s, build {:.3} s, render {:.3} s, write {:.3} s\n\
-             rays       {} total: {} camera, {} shadow, {} reflection, {} refraction, {} bsdf ({:.2} M rays/s)\n\
+             rays       {} total: {} camera, {} shadow, {} reflection, {} refraction, {} bsdf, {} light ({:.2} M rays/s)\n\
              accel      {}: {} nodes, {} leaves, depth {}, {:.1} KiB, {:.1} prims/leaf",
             self.scene,
             self.primitives,
@@ -164,6 +170,7 @@ impl RenderStats {
             self.rays.reflection,
             self.rays.refraction,
             self.rays.bsdf,
+            self.rays.light,
             self.rays_per_second / 1e6,
             self.accel,
             a.build.nodes,

@@ -26,6 +26,15 @@ pub enum IntegratorDesc {
         /// Do not show emitters seen directly by the camera.
         hide_emitters: bool,
     },
+    /// `ptracer`: particle tracing, paths from the lights joined to the camera at every surface.
+    ParticleTracer {
+        /// Longest path, in vertices as for `path` (−1: unbounded; 1: only emitters seen directly).
+        max_depth: i32,
+        /// Depth after which Russian roulette may end paths (default 5).
+        rr_depth: u32,
+        /// Do not show emitters seen directly by the camera.
+        hide_emitters: bool,
+    },
     /// `direct`: direct illumination only, by emitter and BSDF sampling combined with MIS.
     Direct {
         /// Emitter samples per shading point (default 1).
@@ -48,6 +57,7 @@ impl IntegratorDesc {
             IntegratorDesc::Phong => "phong",
             IntegratorDesc::Path { .. } => "path",
             IntegratorDesc::VolPath { .. } => "volpath",
+            IntegratorDesc::ParticleTracer { .. } => "ptracer",
             IntegratorDesc::Direct { .. } => "direct",
             IntegratorDesc::Depth => "depth",
             IntegratorDesc::Normals => "normals",
@@ -56,7 +66,13 @@ impl IntegratorDesc {
 
     /// True for the integrators that compute radiance in Mitsuba's physical units.
     pub fn is_physically_based(&self) -> bool {
-        matches!(self, IntegratorDesc::Path { .. } | IntegratorDesc::VolPath { .. } | IntegratorDesc::Direct { .. })
+        matches!(
+            self,
+            IntegratorDesc::Path { .. }
+                | IntegratorDesc::VolPath { .. }
+                | IntegratorDesc::ParticleTracer { .. }
+                | IntegratorDesc::Direct { .. }
+        )
     }
 
     /// Mitsuba's `path` with its defaults.
@@ -102,6 +118,15 @@ pub const INTEGRATORS: &[IntegratorInfo] = &[
         params: &[
             ("max_depth", "-1", "longest path in scattering events, surfaces and media (-1 unbounded)"),
             ("rr_depth", "5", "depth from which Russian roulette may end a path"),
+            ("hide_emitters", "false", "hide emitters seen directly from the camera"),
+        ],
+    },
+    IntegratorInfo {
+        name: "ptracer",
+        summary: "particle tracing: paths from the lights joined to the camera at every surface (Mitsuba's ptracer)",
+        params: &[
+            ("max_depth", "-1", "longest path in vertices as for path (-1 unbounded, 1 only emitters seen directly)"),
+            ("rr_depth", "5", "depth after which Russian roulette may end a path"),
             ("hide_emitters", "false", "hide emitters seen directly from the camera"),
         ],
     },

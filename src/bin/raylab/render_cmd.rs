@@ -178,6 +178,21 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         }
     };
     choose_integrator(&mut scene, args)?;
+    if let IntegratorDesc::ParticleTracer { .. } = scene.integrator {
+        if args.variance.is_some() {
+            return Err(usage(
+                "--variance does not apply to the particle tracer (ptracer): its pixels are sums of \
+                              splats, not means of samples, so there is no per-sample variance",
+            ));
+        }
+        let c = &scene.camera;
+        if c.aperture_radius > 0.0 || !matches!(c.projection, raylab::scene::Projection::Perspective) {
+            return Err(usage(
+                "the particle tracer (ptracer) joins light paths to a pinhole camera only: use a \
+                              perspective sensor without an aperture, or another integrator",
+            ));
+        }
+    }
     let s = &mut scene.settings;
     if args.width.is_some() || args.height.is_some() {
         s.crop = None;
@@ -371,6 +386,7 @@ fn choose_integrator(scene: &mut Scene, args: &RenderArgs) -> Result<(), CmdErro
             "phong" => IntegratorDesc::Phong,
             "path" => IntegratorDesc::DEFAULT_PATH,
             "volpath" => IntegratorDesc::VolPath { max_depth: -1, rr_depth: 5, hide_emitters: false },
+            "ptracer" => IntegratorDesc::ParticleTracer { max_depth: -1, rr_depth: 5, hide_emitters: false },
             "direct" => IntegratorDesc::DEFAULT_DIRECT,
             "depth" => IntegratorDesc::Depth,
             "normals" => IntegratorDesc::Normals,
@@ -382,7 +398,9 @@ fn choose_integrator(scene: &mut Scene, args: &RenderArgs) -> Result<(), CmdErro
     }
     if let Some(d) = args.max_depth {
         match &mut scene.integrator {
-            IntegratorDesc::Path { max_depth, .. } | IntegratorDesc::VolPath { max_depth, .. } => {
+            IntegratorDesc::Path { max_depth, .. }
+            | IntegratorDesc::VolPath { max_depth, .. }
+            | IntegratorDesc::ParticleTracer { max_depth, .. } => {
                 if !(-1..=i64::from(i32::MAX)).contains(&d) {
                     return Err(usage(format!("--max-depth {d}: path takes -1 (unbounded) or a depth of at least 0")));
                 }

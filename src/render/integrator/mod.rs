@@ -5,6 +5,7 @@ mod aov;
 mod direct;
 mod path;
 mod phong;
+pub mod ptracer;
 pub mod shading;
 mod volpath;
 
@@ -12,6 +13,7 @@ pub use aov::{Aov, AovIntegrator};
 pub use direct::DirectIntegrator;
 pub use path::PathIntegrator;
 pub use phong::{PhongIntegrator, fresnel_dielectric, reflect, refract};
+pub use ptracer::ParticleTracer;
 pub use volpath::VolPathIntegrator;
 
 use super::Sampler;
@@ -34,6 +36,8 @@ pub struct RayCounters {
     pub refraction: u64,
     /// Rays continuing a path in a direction its BSDF sampled.
     pub bsdf: u64,
+    /// Rays leaving the lights (the particle tracer's).
+    pub light: u64,
     /// Traversal work of all of them.
     #[serde(skip)]
     pub traversal: TraversalCounters,
@@ -42,7 +46,7 @@ pub struct RayCounters {
 impl RayCounters {
     /// All rays together.
     pub fn total(&self) -> u64 {
-        self.camera + self.shadow + self.reflection + self.refraction + self.bsdf
+        self.camera + self.shadow + self.reflection + self.refraction + self.bsdf + self.light
     }
 }
 
@@ -53,6 +57,7 @@ impl std::ops::AddAssign for RayCounters {
         self.reflection += o.reflection;
         self.refraction += o.refraction;
         self.bsdf += o.bsdf;
+        self.light += o.light;
         self.traversal += o.traversal;
     }
 }
@@ -92,6 +97,12 @@ pub trait Integrator: Sync {
     /// the same results.
     fn radiance_group(&self, scene: &RenderScene, group: SampleGroup, c: &mut RayCounters) {
         shade_each(self, scene, group, c);
+    }
+
+    /// The particle tracer this is, if it is one: its render traces paths from the lights, not camera samples,
+    /// and [`crate::render::render`] hands it over whole.
+    fn particle_tracer(&self) -> Option<&ParticleTracer> {
+        None
     }
 
     /// True for the report's integrator, which keeps the report's stratified pixel pattern and random stream
@@ -134,6 +145,9 @@ pub fn create(desc: &IntegratorDesc, settings: &Settings) -> Box<dyn Integrator>
         }
         IntegratorDesc::VolPath { max_depth, rr_depth, hide_emitters } => {
             Box::new(VolPathIntegrator { path: PathIntegrator::new(max_depth, rr_depth, hide_emitters) })
+        }
+        IntegratorDesc::ParticleTracer { max_depth, rr_depth, hide_emitters } => {
+            Box::new(ParticleTracer::new(max_depth, rr_depth, hide_emitters))
         }
         IntegratorDesc::Direct { emitter_samples, bsdf_samples, hide_emitters } => {
             Box::new(DirectIntegrator { emitter_samples, bsdf_samples, hide_emitters })

@@ -382,7 +382,7 @@ impl<'r> Builder<'r> {
                 }
                 IntegratorDesc::Phong
             }
-            "path" | "volpath" | "volpathmis" => {
+            "path" | "volpath" | "volpathmis" | "ptracer" => {
                 let max_depth = self.max_depth(&mut p, node)?;
                 let rr_depth = match p.int("rr_depth")? {
                     None => 5,
@@ -392,6 +392,10 @@ impl<'r> Builder<'r> {
                 let hide_emitters = p.bool("hide_emitters")?.unwrap_or(false);
                 if ty == "path" {
                     IntegratorDesc::Path { max_depth, rr_depth, hide_emitters }
+                } else if ty == "ptracer" {
+                    // Passes only split Mitsuba's work; the image is the same.
+                    let _ = p.int("samples_per_pass")?;
+                    IntegratorDesc::ParticleTracer { max_depth, rr_depth, hide_emitters }
                 } else {
                     // `volpathmis`'s spectral MIS only lowers the noise of chromatic media; the image is the same.
                     IntegratorDesc::VolPath { max_depth, rr_depth, hide_emitters }
@@ -432,7 +436,7 @@ impl<'r> Builder<'r> {
             },
             _ => {
                 let e = node.error(format!(
-                    "unsupported integrator type {ty} (supported: path, volpath, direct, moment, depth, aov, phong)",
+                    "unsupported integrator type {ty} (supported: path, volpath, ptracer, direct, moment, depth, aov, phong)",
                     ty = crate::text::quote(ty)
                 ));
                 return self.unsupported(e);

@@ -46,7 +46,9 @@
 //! ([`crate::scene::BsdfDesc`], [`crate::scene::EmitterDesc`], [`crate::scene::IntegratorDesc`]); each
 //! BSDF's maths is documented in its file under [`crate::bsdf`].
 //! - `integrator`: `path`, `volpath` and `volpathmis` (`max_depth` −1, `rr_depth` 5, `hide_emitters`; the
-//!   two volumetric ones render participating media, `path` ignores them as Mitsuba's does), `direct` (`emitter_samples`, `bsdf_samples`, `shading_samples`, `hide_emitters`),
+//!   two volumetric ones render participating media, `path` ignores them as Mitsuba's does), `ptracer` (the
+//!   same three and `samples_per_pass`, which only splits Mitsuba's work; see
+//!   [`crate::render::integrator::ptracer`]), `direct` (`emitter_samples`, `bsdf_samples`, `shading_samples`, `hide_emitters`),
 //!   `moment` (its inner integrator is rendered; `--variance` gives the second moments), `depth`, `aov` with one
 //!   AOV (`name:depth` or `name:sh_normal`), and raylab's `phong` (`max_depth`, recursion levels;
 //!   `light_samples`). A file without an integrator is rendered with `path`, as Mitsuba does. For a `phong`
