@@ -271,6 +271,36 @@ fn an_area_light_without_a_bsdf_reflects_nothing() {
     assert_eq!(s.materials[s.spheres[0].material as usize].bsdf, BsdfDesc::default_diffuse());
 }
 
+/// Values Mitsuba accepts that Bitterli's scenes use: a colour where one number is wanted (a `mask`'s opacity:
+/// the mean of its channels, as Mitsuba's `eval_1` reads it), and a conductor's `eta` and `k` with a channel
+/// below zero (an RGB fit of a measured spectrum; Mitsuba takes it as given). Other colours stay non-negative.
+#[test]
+fn colours_for_numbers_and_signed_conductor_indices() {
+    let l = load(&scene(
+        r#"<shape type="sphere"><bsdf type="mask"><rgb name="opacity" value="0.2, 0.6, 1.0"/><bsdf type="diffuse"/></bsdf></shape>
+    <shape type="sphere"><bsdf type="roughconductor"><rgb name="eta" value="-0.0485226, 4.14275, 4.66977"/>
+        <rgb name="k" value="-0.0363742, 2, 3"/></bsdf></shape>"#,
+    ))
+    .unwrap();
+    let s = &l.scene;
+    let opacity = match &s.materials[s.spheres[0].material as usize].bsdf {
+        BsdfDesc::Mask { opacity: FloatParam::Constant(x), .. } => *x,
+        other => panic!("{other:?}"),
+    };
+    assert!((opacity - 0.6).abs() < 1e-6, "{opacity}");
+    let BsdfDesc::RoughConductor { eta: Some(raylab::scene::SpectrumParam::Constant(eta)), .. } =
+        &s.materials[s.spheres[1].material as usize].bsdf
+    else {
+        panic!("{:?}", s.materials[s.spheres[1].material as usize].bsdf)
+    };
+    assert_eq!(eta.x, -0.0485226);
+    let e = load(&scene(
+        r#"<shape type="sphere"><bsdf type="diffuse"><rgb name="reflectance" value="-0.1, 0.5, 0.5"/></bsdf></shape>"#,
+    ))
+    .unwrap_err();
+    assert!(e.contains("must not be negative"), "{e}");
+}
+
 #[test]
 fn reconstruction_filters() {
     let filter = |f: &str| {

@@ -48,8 +48,8 @@ impl Builder<'_> {
     /// A conductor's `eta` and `k`, from `material` (a name, or "none") or given directly.
     fn conductor_index(&mut self, p: &mut Props) -> Result<(Option<SpectrumParam>, Option<SpectrumParam>), LoadError> {
         let material = p.string("material")?;
-        let eta = self.spectrum(p, "eta", SpectrumUse::Unbounded)?;
-        let k = self.spectrum(p, "k", SpectrumUse::Unbounded)?;
+        let eta = self.spectrum_signed(p, "eta", SpectrumUse::Unbounded, true)?;
+        let k = self.spectrum_signed(p, "k", SpectrumUse::Unbounded, true)?;
         match material {
             Some((_, n)) if eta.is_some() || k.is_some() => Err(n.error("give either material or eta and k, not both")),
             Some((m, _)) if m == "none" => Ok((None, None)),

@@ -265,6 +265,19 @@ impl<'r> Builder<'r> {
         name: &str,
         usage: SpectrumUse,
     ) -> Result<Option<SpectrumParam>, LoadError> {
+        self.spectrum_signed(p, name, usage, false)
+    }
+
+    /// [`Builder::spectrum`], with negative channels of an `<rgb>` kept when `signed`: a conductor's `eta` and
+    /// `k`, whose RGB fits of measured spectra can dip below zero (Bitterli's scenes have such values), and which
+    /// Mitsuba takes as given (its Fresnel term uses their squares).
+    pub(super) fn spectrum_signed(
+        &mut self,
+        p: &mut Props,
+        name: &str,
+        usage: SpectrumUse,
+        signed: bool,
+    ) -> Result<Option<SpectrumParam>, LoadError> {
         if let Some(o) = p.object_named(name) {
             return self.texture(o, name).map(|t| t.map(SpectrumParam::Texture));
         }
@@ -336,16 +349,25 @@ impl<'r> Builder<'r> {
                 )));
             }
         };
-        if c.min_element() < 0.0 {
+        if c.min_element() < 0.0 && !(signed && n.tag == "rgb") {
             return Err(n.error(format!("{name} must not be negative, got {c}", name = crate::text::quote(name))));
         }
         Ok(Some(SpectrumParam::Constant(c)))
     }
 
-    /// A scalar property that may be a texture (Mitsuba's `alpha`, `weight`, `opacity`).
+    /// A scalar property that may be a texture (Mitsuba's `alpha`, `weight`, `opacity`). A colour given for it
+    /// (`<rgb>`, `<spectrum>`) stands for the mean of its channels, as Mitsuba reads one there (a texture's
+    /// `eval_1`: `(0.2, 0.6, 1)` is 0.6).
     pub(super) fn float_param(&mut self, p: &mut Props, name: &str) -> Result<Option<FloatParam>, LoadError> {
         if let Some(o) = p.object_named(name) {
             return self.texture(o, name).map(|t| t.map(FloatParam::Texture));
+        }
+        if matches!(p.tag_of(name), Some("rgb" | "spectrum")) {
+            return Ok(match self.spectrum(p, name, SpectrumUse::Reflectance)? {
+                Some(SpectrumParam::Constant(c)) => Some(FloatParam::Constant((c.x + c.y + c.z) / 3.0)),
+                Some(SpectrumParam::Texture(t)) => Some(FloatParam::Texture(t)),
+                None => None,
+            });
         }
         Ok(p.float(name)?.map(FloatParam::Constant))
     }
