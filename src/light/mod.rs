@@ -3,10 +3,15 @@
 //! area with a per-mesh distribution).
 //!
 //! Choosing a light: the lights with a position are chosen among themselves in proportion to their power
-//! (pbrt-v4's `PowerLightSampler`); the lights without one (constant, envmap, directional), whose "power" over
-//! a scene-sized sphere says nothing about what they give one point, each take the share one more light would
-//! have, `1 / (infinite + 1)`, as pbrt-v4's `BVHLightSampler` treats them. Mitsuba chooses uniformly; either
-//! changes the noise, not the expected image.
+//! (pbrt-v4's `PowerLightSampler`), mixed half and half with the uniform choice (defensive importance sampling,
+//! Hesterberg 1995), so that no light gets less than half the samples Mitsuba's uniform choice gives it; the
+//! lights without one (constant, envmap, directional), whose "power" over a scene-sized sphere says nothing
+//! about what they give one point, each take the share one more light would have, `1 / (infinite + 1)`, as
+//! pbrt-v4's `BVHLightSampler` treats them. The choice changes the noise, not the expected image; the uniform
+//! half is there because power alone starves dim lights that light much of an image: on Mitsuba's
+//! `various_emitters` test scene (eight lights, path traced at its budget) their regions had 1.2 to 2 times the
+//! variance of Mitsuba's reference and the z-test failed (32,624.7 and 32,637.3 of 32,768 pixels, 32,686.1
+//! needed); half and half passes (32,700.3 and 32,713.0), uniform alone too (32,724.7 and 32,733.3).
 
 pub mod distribution;
 mod emission;
@@ -23,6 +28,9 @@ use crate::geometry::{Triangle, Vec3};
 use crate::scene::{EmitterDesc, Scene, Texture};
 use glam::{Mat3, Vec2};
 use std::f32::consts::{FRAC_1_PI, PI};
+
+/// The uniform part of the choice among lights with a position (see the module documentation).
+const UNIFORM_SHARE: f64 = 0.5;
 
 /// Index of "no light" in the per-primitive light tables.
 pub const NO_LIGHT: u32 = u32::MAX;
@@ -196,7 +204,7 @@ impl Spot {
 pub struct LightSet {
     /// The lights.
     pub lights: Vec<Light>,
-    /// Choice of a light, by power.
+    /// Choice of a light: by power and uniformly, half and half (see the module documentation).
     pub choice: Discrete,
     /// The infinitely distant lights (constant, envmap), seen by rays that escape.
     pub environment: Vec<u32>,
@@ -320,7 +328,8 @@ impl LightSet {
                 if infinite(l) {
                     share as f32
                 } else if finite_power > 0.0 {
-                    (share * f64::from(l.power(radius)) / finite_power) as f32
+                    let by_power = f64::from(l.power(radius)) / finite_power;
+                    (share * ((1.0 - UNIFORM_SHARE) * by_power + UNIFORM_SHARE / n_finite as f64)) as f32
                 } else {
                     (share / n_finite as f64) as f32
                 }

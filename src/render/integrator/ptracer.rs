@@ -10,9 +10,9 @@
 //! | `hide_emitters` | false | do not show emitters seen directly |
 //!
 //! As Mitsuba's: `spp × width × height` light paths in all, each splat divided by `spp`; the lights chosen as
-//! for next-event estimation (by power here, uniformly in Mitsuba: a different noise, the same image); the
-//! importance-transport BSDF is the radiance one transposed, with Veach's correction for shading normals
-//! (§5.3); only the pinhole camera can be joined. Unlike camera-sample renders, a crop window is the whole
+//! for next-event estimation (half by power, half uniformly here, uniformly in Mitsuba: a different noise, the
+//! same image); the importance-transport BSDF is the radiance one transposed, with Veach's correction for
+//! shading normals (§5.3); only the pinhole camera can be joined. Unlike camera-sample renders, a crop window is the whole
 //! image's render cut to the window, and no per-pixel variance is given.
 
 use super::shading::Frame;
