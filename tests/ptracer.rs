@@ -193,3 +193,20 @@ fn particle_tracing_is_deterministic_across_thread_counts() {
     assert_eq!(images[0].pixels, images[1].pixels);
     assert_eq!(images[0].pixels, images[2].pixels);
 }
+
+/// A reconstruction filter only spreads a splat over neighbouring pixels: away from the image's edges, a
+/// gaussian-filtered render has the box-filtered one's mean (the splat's weights sum to one).
+#[test]
+fn filtered_splats_keep_their_energy() {
+    let box_filter = scene(&lights()[0].1, "ptracer");
+    let gaussian = box_filter.replace(r#"<rfilter type="box"/>"#, r#"<rfilter type="gaussian"/>"#);
+    assert_ne!(box_filter, gaussian);
+    let interior = |img: &Image| {
+        let w = img.width as usize;
+        let inner: Vec<Vec3> =
+            (3..w - 3).flat_map(|y| (3..w - 3).map(move |x| (x, y))).map(|(x, y)| img.pixels[y * w + x]).collect();
+        inner.iter().copied().sum::<Vec3>() / inner.len() as f32
+    };
+    let (a, b) = (interior(&render_text(&box_filter, 2048, 5).image), interior(&render_text(&gaussian, 2048, 5).image));
+    assert!(((a / b) - Vec3::ONE).abs().max_element() < 0.01, "box {a}, gaussian {b}");
+}

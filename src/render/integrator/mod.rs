@@ -134,6 +134,11 @@ fn shade_each<I: Integrator + ?Sized>(integrator: &I, scene: &RenderScene, g: Sa
     }
 }
 
+/// Mitsuba's `max_depth` as a limit on vertices: −1 (or any negative value) is unbounded, `u32::MAX`.
+fn depth_limit(max_depth: i32) -> u32 {
+    u32::try_from(max_depth).unwrap_or(u32::MAX)
+}
+
 /// The integrator `desc` describes; the report's `phong` takes its depth and light samples from `settings`.
 pub fn create(desc: &IntegratorDesc, settings: &Settings) -> Box<dyn Integrator> {
     match *desc {

@@ -37,8 +37,7 @@ pub struct PathIntegrator {
 impl PathIntegrator {
     /// From Mitsuba's parameters (`max_depth` −1 for unbounded).
     pub fn new(max_depth: i32, rr_depth: u32, hide_emitters: bool) -> Self {
-        let max_depth = if max_depth < 0 { u32::MAX } else { max_depth as u32 };
-        Self { max_depth, rr_depth, hide_emitters }
+        Self { max_depth: super::depth_limit(max_depth), rr_depth, hide_emitters }
     }
 }
 

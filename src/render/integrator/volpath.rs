@@ -42,6 +42,48 @@ enum From<'a> {
     Medium(Vec3),
 }
 
+/// One path's state between its vertices.
+struct PathState {
+    ray: Ray,
+    hit: Option<Hit>,
+    medium: Option<u32>,
+    throughput: Vec3,
+    result: Vec3,
+    eta: f32,
+    depth: u32,
+    valid: bool,
+    /// Whether an emitter reached now counts without MIS: from the camera, or after delta lobes only.
+    specular_chain: bool,
+    /// The last scattering vertex and the density of the direction it sampled.
+    last_p: Vec3,
+    last_pdf: f32,
+    /// Emitters the camera ray has passed through (when they are hidden).
+    skips: u32,
+}
+
+/// What a path does after an event.
+enum Next {
+    /// Goes on from its new ray.
+    Continue,
+    /// Ends.
+    End,
+    /// Reaches the surface its ray hits (no collision in the medium before it).
+    Surface,
+}
+
+impl PathState {
+    /// Traces the path's new ray.
+    fn trace(&mut self, scene: &RenderScene, c: &mut RayCounters) {
+        self.hit = scene.accel.closest_hit(&scene.geometry, &self.ray, 0.0, f32::INFINITY, &mut c.traversal);
+    }
+
+    /// False once the throughput is zero or not a number.
+    fn alive(&self) -> bool {
+        let m = self.throughput.max_element();
+        !(m.is_nan() || m <= 0.0)
+    }
+}
+
 impl Integrator for VolPathIntegrator {
     fn radiance_traced(
         &self,
@@ -57,148 +99,184 @@ impl Integrator for VolPathIntegrator {
         if max_depth == 0 {
             return Vec3::ZERO;
         }
-        let lights = &scene.lights;
-        let mut ray = camera.ray;
-        let mut hit = camera.hit;
-        let mut medium = scene.camera_medium;
-        let (mut throughput, mut result, mut eta) = (Vec3::ONE, Vec3::ZERO, 1.0f32);
-        let mut depth = 0u32;
-        let mut valid = !hide_emitters && !lights.environment.is_empty();
-        // Whether an emitter reached now counts without MIS: from the camera, or after delta lobes only.
-        let mut specular_chain = !hide_emitters;
-        // The last scattering vertex and the density of the direction it sampled.
-        let (mut last_p, mut last_pdf) = (ray.origin, 1.0f32);
-        let trace = |ray: &Ray, c: &mut RayCounters| {
-            scene.accel.closest_hit(&scene.geometry, ray, 0.0, f32::INFINITY, &mut c.traversal)
+        let mut s = PathState {
+            ray: camera.ray,
+            hit: camera.hit,
+            medium: scene.camera_medium,
+            throughput: Vec3::ONE,
+            result: Vec3::ZERO,
+            eta: 1.0,
+            depth: 0,
+            valid: !hide_emitters && !scene.lights.environment.is_empty(),
+            specular_chain: !hide_emitters,
+            last_p: camera.ray.origin,
+            last_pdf: 1.0,
+            skips: 0,
         };
-        let mut skips = 0u32;
         loop {
-            let m = throughput.max_element();
-            if m.is_nan() || m <= 0.0 {
+            if !s.alive() {
                 break;
             }
-            if depth > rr_depth {
-                let q = (m * eta * eta).min(0.95);
+            if s.depth > rr_depth {
+                let q = (s.throughput.max_element() * s.eta * s.eta).min(0.95);
                 if sampler.next_1d() >= q {
                     break;
                 }
-                throughput /= q;
+                s.throughput /= q;
             }
-            if depth >= max_depth {
+            if s.depth >= max_depth {
                 break;
             }
-            let dir = ray.dir;
-            if let Some(med) = medium.map(|i| &scene.media[i as usize]) {
-                let t_surface = hit.map_or(f32::INFINITY, |h: Hit| h.t);
-                let collision = match &med.heterogeneous {
-                    None => homogeneous_flight(med, &ray, t_surface, &mut throughput, sampler),
-                    Some((h, majorant)) => delta_tracking(med, h, *majorant, &ray, t_surface, &mut throughput, sampler),
-                };
-                let m = throughput.max_element();
-                if m.is_nan() || m <= 0.0 {
-                    break;
-                }
-                // Without a collision before the surface (or the end of the ray), on to the surface below.
-                if let Some(p) = collision {
-                    depth += 1;
-                    if depth >= max_depth {
-                        break;
-                    }
-                    valid = true;
-                    specular_chain = !med.sample_emitters;
-                    if med.sample_emitters && !lights.is_empty() {
-                        let u = sampler.next_2d();
-                        if let Some(ls) = lights.sample(p, u, &scene.textures) {
-                            let f = med.phase.eval(dir, ls.wi);
-                            if ls.pdf > 0.0 && ls.weight != Vec3::ZERO {
-                                let tr = shadow_transmittance(scene, From::Medium(p), medium, &ls, sampler, c);
-                                let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, f) };
-                                result += throughput * ls.weight * tr * (f * mis);
-                            }
-                        }
-                    }
-                    let (wo, pdf) = med.phase.sample(dir, sampler.next_2d());
-                    (last_p, last_pdf) = (p, pdf);
-                    ray = Ray::new(p, wo);
-                    c.bsdf += 1;
-                    hit = trace(&ray, c);
-                    continue;
-                }
-            }
-            let Some(h) = hit else {
-                let hidden = hide_emitters && depth == 0;
-                if !lights.environment.is_empty() && !hidden {
-                    let l = lights.environment_radiance(dir);
-                    let w = if depth == 0 || specular_chain {
-                        1.0
-                    } else {
-                        mis_weight(last_pdf, lights.environment_pdf(dir))
-                    };
-                    result += throughput * l * w;
-                }
-                break;
+            let next = match s.medium {
+                Some(m) => self.medium_event(scene, &scene.media[m as usize], &mut s, sampler, c),
+                None => Next::Surface,
             };
-            let si = scene.geometry.interaction(&ray, &h);
-            if si.light != NO_LIGHT {
-                if hide_emitters && depth == 0 && skips < 64 {
-                    // The camera ray passes through emitters it sees directly.
-                    skips += 1;
-                    ray = si.spawn_ray(dir);
-                    hit = trace(&ray, c);
-                    continue;
-                }
-                let l = emitted(scene, &si, -dir);
-                if l != Vec3::ZERO {
-                    let w = if depth == 0 || specular_chain {
-                        1.0
-                    } else {
-                        mis_weight(last_pdf, lights.pdf(si.light, last_p, dir, si.p, si.ns))
-                    };
-                    result += throughput * l * w;
-                }
+            let next = match next {
+                Next::Surface => self.surface_event(scene, &mut s, sampler, c),
+                other => other,
+            };
+            match next {
+                Next::End => break,
+                _ => continue,
             }
-            let media = scene.materials[si.material as usize].media;
-            let frame = Frame::of(&si);
-            let bsdf = scene.bsdfs[si.material as usize].at_surface(&si, &frame, &scene.textures);
-            let wi = frame.to_local(-dir);
-            if bsdf.lobes().intersects(Lobes::SMOOTH) && depth + 1 < max_depth && !lights.is_empty() {
-                let u = sampler.next_2d();
-                if let Some(ls) = lights.sample(si.p, u, &scene.textures)
-                    && ls.pdf > 0.0
-                    && ls.weight != Vec3::ZERO
-                {
-                    let (f, pdf) = bsdf.eval_pdf(wi, frame.to_local(ls.wi));
-                    if f != Vec3::ZERO {
-                        let start = if media.is_transition() { media.target(ls.wi, si.ng) } else { medium };
-                        let tr = shadow_transmittance(scene, From::Surface(&si), start, &ls, sampler, c);
-                        let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, pdf) };
-                        result += throughput * f * ls.weight * tr * mis;
-                    }
-                }
-            }
-            let (u1, u2) = (sampler.next_1d(), sampler.next_2d());
-            let Some(bs) = bsdf.sample(wi, u1, u2) else { break };
-            let wo = frame.to_world(bs.wo);
-            throughput *= bs.weight;
-            eta *= bs.eta;
-            let null = bs.lobe.intersects(Lobes::NULL);
-            if !null {
-                depth += 1;
-                (last_p, last_pdf) = (si.p, bs.pdf);
-                valid = true;
-                specular_chain |= bs.lobe.intersects(Lobes::DELTA);
-            }
-            if bs.lobe.intersects(Lobes::SMOOTH) {
-                specular_chain = false;
-            }
-            if media.is_transition() {
-                medium = media.target(wo, si.ng);
-            }
-            ray = si.spawn_ray(wo);
-            c.bsdf += 1;
-            hit = trace(&ray, c);
         }
-        if valid { result } else { Vec3::ZERO }
+        if s.valid { s.result } else { Vec3::ZERO }
+    }
+}
+
+impl VolPathIntegrator {
+    /// The path's ray crossing medium `med` up to its surface: a free flight, and at a collision before the
+    /// surface next-event estimation (when the medium samples emitters) and a direction from the phase
+    /// function.
+    fn medium_event(
+        &self,
+        scene: &RenderScene,
+        med: &Medium,
+        s: &mut PathState,
+        sampler: &mut Sampler,
+        c: &mut RayCounters,
+    ) -> Next {
+        let lights = &scene.lights;
+        let dir = s.ray.dir;
+        let t_surface = s.hit.map_or(f32::INFINITY, |h: Hit| h.t);
+        let collision = match &med.heterogeneous {
+            None => homogeneous_flight(med, &s.ray, t_surface, &mut s.throughput, sampler),
+            Some((h, majorant)) => delta_tracking(med, h, *majorant, &s.ray, t_surface, &mut s.throughput, sampler),
+        };
+        if !s.alive() {
+            return Next::End;
+        }
+        // Without a collision before the surface (or the end of the ray), on to the surface.
+        let Some(p) = collision else { return Next::Surface };
+        s.depth += 1;
+        if s.depth >= self.path.max_depth {
+            return Next::End;
+        }
+        s.valid = true;
+        s.specular_chain = !med.sample_emitters;
+        if med.sample_emitters && !lights.is_empty() {
+            let u = sampler.next_2d();
+            if let Some(ls) = lights.sample(p, u, &scene.textures) {
+                let f = med.phase.eval(dir, ls.wi);
+                if ls.pdf > 0.0 && ls.weight != Vec3::ZERO {
+                    let tr = shadow_transmittance(scene, From::Medium(p), s.medium, &ls, sampler, c);
+                    let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, f) };
+                    s.result += s.throughput * ls.weight * tr * (f * mis);
+                }
+            }
+        }
+        let (wo, pdf) = med.phase.sample(dir, sampler.next_2d());
+        (s.last_p, s.last_pdf) = (p, pdf);
+        s.ray = Ray::new(p, wo);
+        c.bsdf += 1;
+        s.trace(scene, c);
+        Next::Continue
+    }
+
+    /// The surface the path's ray hits (or the environment it escapes to): the emission seen there,
+    /// next-event estimation, and the BSDF's sample, switching media where the surface bounds one.
+    fn surface_event(
+        &self,
+        scene: &RenderScene,
+        s: &mut PathState,
+        sampler: &mut Sampler,
+        c: &mut RayCounters,
+    ) -> Next {
+        let PathIntegrator { max_depth, hide_emitters, .. } = self.path;
+        let lights = &scene.lights;
+        let dir = s.ray.dir;
+        let Some(h) = s.hit else {
+            let hidden = hide_emitters && s.depth == 0;
+            if !lights.environment.is_empty() && !hidden {
+                let l = lights.environment_radiance(dir);
+                let w = if s.depth == 0 || s.specular_chain {
+                    1.0
+                } else {
+                    mis_weight(s.last_pdf, lights.environment_pdf(dir))
+                };
+                s.result += s.throughput * l * w;
+            }
+            return Next::End;
+        };
+        let si = scene.geometry.interaction(&s.ray, &h);
+        if si.light != NO_LIGHT {
+            if hide_emitters && s.depth == 0 && s.skips < 64 {
+                // The camera ray passes through emitters it sees directly.
+                s.skips += 1;
+                s.ray = si.spawn_ray(dir);
+                s.trace(scene, c);
+                return Next::Continue;
+            }
+            let l = emitted(scene, &si, -dir);
+            if l != Vec3::ZERO {
+                let w = if s.depth == 0 || s.specular_chain {
+                    1.0
+                } else {
+                    mis_weight(s.last_pdf, lights.pdf(si.light, s.last_p, dir, si.p, si.ns))
+                };
+                s.result += s.throughput * l * w;
+            }
+        }
+        let media = scene.materials[si.material as usize].media;
+        let frame = Frame::of(&si);
+        let bsdf = scene.bsdfs[si.material as usize].at_surface(&si, &frame, &scene.textures);
+        let wi = frame.to_local(-dir);
+        if bsdf.lobes().intersects(Lobes::SMOOTH) && s.depth + 1 < max_depth && !lights.is_empty() {
+            let u = sampler.next_2d();
+            if let Some(ls) = lights.sample(si.p, u, &scene.textures)
+                && ls.pdf > 0.0
+                && ls.weight != Vec3::ZERO
+            {
+                let (f, pdf) = bsdf.eval_pdf(wi, frame.to_local(ls.wi));
+                if f != Vec3::ZERO {
+                    let start = if media.is_transition() { media.target(ls.wi, si.ng) } else { s.medium };
+                    let tr = shadow_transmittance(scene, From::Surface(&si), start, &ls, sampler, c);
+                    let mis = if ls.delta { 1.0 } else { mis_weight(ls.pdf, pdf) };
+                    s.result += s.throughput * f * ls.weight * tr * mis;
+                }
+            }
+        }
+        let (u1, u2) = (sampler.next_1d(), sampler.next_2d());
+        let Some(bs) = bsdf.sample(wi, u1, u2) else { return Next::End };
+        let wo = frame.to_world(bs.wo);
+        s.throughput *= bs.weight;
+        s.eta *= bs.eta;
+        if !bs.lobe.intersects(Lobes::NULL) {
+            s.depth += 1;
+            (s.last_p, s.last_pdf) = (si.p, bs.pdf);
+            s.valid = true;
+            s.specular_chain |= bs.lobe.intersects(Lobes::DELTA);
+        }
+        if bs.lobe.intersects(Lobes::SMOOTH) {
+            s.specular_chain = false;
+        }
+        if media.is_transition() {
+            s.medium = media.target(wo, si.ng);
+        }
+        s.ray = si.spawn_ray(wo);
+        c.bsdf += 1;
+        s.trace(scene, c);
+        Next::Continue
     }
 }
 
