@@ -158,6 +158,13 @@ fn grid_media_pass_the_z_test_against_mitsuba() {
     reference_scene_passes("media_grid");
 }
 
+/// A rotated emitting sphere with a bitmap radiance (`tests/references/sphere_light_texture.xml`): the texture
+/// seen directly, and through next-event estimation on the floor and a sphere.
+#[test]
+fn textured_sphere_light_passes_the_z_test_against_mitsuba() {
+    reference_scene_passes("sphere_light_texture");
+}
+
 /// A `thinlens` sensor (`tests/references/thinlens_spheres.xml`).
 #[test]
 fn thinlens_passes_the_z_test_against_mitsuba() {

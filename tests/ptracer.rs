@@ -88,6 +88,14 @@ fn lights() -> Vec<(&'static str, String)> {
                 .into(),
         ),
         (
+            "textured sphere light",
+            format!(
+                r#"<shape type="sphere"><point name="center" x="-1.4" y="2.4" z="1.0"/><float name="radius" value="0.3"/>
+                <emitter type="area">{}</emitter></shape>"#,
+                checks("radiance")
+            ),
+        ),
+        (
             "textured rectangle light",
             format!(
                 r#"<shape type="rectangle"><transform name="to_world"><scale value="0.8"/><rotate x="1" angle="90"/>

@@ -8,7 +8,9 @@ use raylab::geometry::Vec3;
 use raylab::render::{self, Image, PhongIntegrator, RenderOptions};
 use raylab::scene::phong::{PhongKind, PhongView};
 use raylab::scene::xml::{FieldOfView, FovAxis, LoadOptions, LoadedScene, load_scene, load_scene_str};
-use raylab::scene::{BsdfDesc, Defines, FilterDesc, FloatParam, IntegratorDesc, Projection, RenderScene, Scene};
+use raylab::scene::{
+    BsdfDesc, Defines, EmitterDesc, FilterDesc, FloatParam, IntegratorDesc, Projection, RenderScene, Scene,
+};
 use std::path::{Path, PathBuf};
 
 fn opts() -> LoadOptions {
@@ -731,8 +733,8 @@ fn merge_builds_its_shapes_as_they_stand() {
 
 #[test]
 fn textured_emitters() {
-    // A mesh's area light takes a texture for its radiance (evaluated at the surface's uv); raylab refuses it
-    // on a sphere and on the other emitters, and when lenient emits the texture's mean (the checkerboard's
+    // An area light on a mesh or a sphere takes a texture for its radiance (evaluated at the surface's uv);
+    // raylab refuses one on the other emitters, and when lenient emits the texture's mean (the checkerboard's
     // default 0.4 and 0.2: 0.3).
     let textured = |shape: &str| {
         format!(
@@ -742,19 +744,17 @@ fn textured_emitters() {
     let l = load(&scene(&textured("rectangle"))).unwrap();
     let light = &l.scene.materials[l.scene.meshes[0].material as usize];
     assert_eq!((light.emission, light.emission_texture), (Some(Vec3::ONE), Some(0)));
-    let text = scene(&format!(
-        r#"{}
-    <emitter type="constant"><texture type="checkerboard" name="radiance"/></emitter>"#,
-        textured("sphere")
-    ));
+    let l = load(&scene(&textured("sphere"))).unwrap();
+    let light = &l.scene.materials[l.scene.spheres[0].material as usize];
+    assert_eq!((light.emission, light.emission_texture), (Some(Vec3::ONE), Some(0)));
+    let text = scene(r#"<emitter type="constant"><texture type="checkerboard" name="radiance"/></emitter>"#);
     let e = load(&text).unwrap_err();
-    assert!(e.contains("test.xml:2:") && e.contains("textured area light radiance on a sphere"), "{e}");
+    assert!(e.contains("test.xml:2:") && e.contains("textured radiance is not supported"), "{e}");
     let o = LoadOptions { lenient: true, ..Default::default() };
     let l = load_in(Path::new("/nonexistent-dir"), &text, &o).unwrap();
-    assert_eq!(l.warnings.len(), 2, "{:#?}", l.warnings);
-    assert!(l.warnings[1].to_string().contains("textured radiance is not supported"), "{:#?}", l.warnings);
-    let light = &l.scene.materials[l.scene.spheres[0].material as usize];
-    assert_eq!((light.emission, light.emission_texture), (Some(Vec3::splat(0.3)), None));
+    assert_eq!(l.warnings.len(), 1, "{:#?}", l.warnings);
+    let Some(EmitterDesc::Constant { radiance }) = l.scene.emitters.first() else { panic!("{:?}", l.scene.emitters) };
+    assert_eq!(*radiance, Vec3::splat(0.3));
     // The Phong view's scene colours are constants too.
     let e =
         load(&scene(r#"<texture type="checkerboard" name="raylab_background"/><shape type="sphere"/>"#)).unwrap_err();

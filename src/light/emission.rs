@@ -94,13 +94,14 @@ impl LightSet {
                 let ls = self.lights[i].sample(eye, u, textures)?;
                 Some(VisibleEmitter::Distant { dir: ls.wi, weight: ls.weight * scale })
             }
-            Light::Sphere { center, radius, radiance } => {
+            Light::Sphere { center, radius, radiance, texture } => {
                 let n = square_to_uniform_sphere(u);
                 let area = 4.0 * PI * radius * radius;
+                let radiance = super::sphere_radiance(*radiance, texture, n, textures);
                 Some(VisibleEmitter::Surface {
                     point: *center + n * *radius,
                     normal: n,
-                    weight: *radiance * area * scale,
+                    weight: radiance * area * scale,
                 })
             }
             Light::Mesh(m) => {
@@ -158,11 +159,12 @@ impl Light {
                 let origin = centre + ls.wi * radius + s * disk.x + t * disk.y;
                 (origin, -ls.wi, ls.weight * (PI * radius * radius))
             }
-            Light::Sphere { center, radius: r, radiance } => {
+            Light::Sphere { center, radius: r, radiance, texture } => {
                 let n = square_to_uniform_sphere(u_pos);
                 let q = *center + n * *r;
                 let dir = around(n, square_to_cosine_hemisphere(u_dir));
-                (off_surface(q, n), dir, *radiance * (PI * 4.0 * PI * r * r))
+                let radiance = super::sphere_radiance(*radiance, texture, n, textures);
+                (off_surface(q, n), dir, radiance * (PI * 4.0 * PI * r * r))
             }
             Light::Mesh(m) => {
                 let (q, n, radiance) = m.sample_point(u_pos, textures);

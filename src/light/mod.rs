@@ -88,6 +88,8 @@ pub enum Light {
         radius: f32,
         /// Emitted radiance (outward side).
         radiance: Vec3,
+        /// The texture multiplying the radiance, if any.
+        texture: Option<SphereTexture>,
     },
     /// An emitting triangle mesh, sampled by area.
     Mesh(MeshLight),
@@ -130,6 +132,35 @@ pub struct MeshLight {
     pub radiance: Vec3,
     /// The texture multiplying the radiance, if any.
     pub texture: Option<EmissionTexture>,
+}
+
+/// The texture of a textured emitting sphere, read at the sphere's texture coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct SphereTexture {
+    /// Index into the scene's textures.
+    pub texture: u32,
+    /// The sphere's local frame ([`crate::scene::SphereObject::to_local`]), in which its coordinates are defined.
+    pub to_local: Mat3,
+    /// The texture's mean (grey), which scales the light's power when lights are chosen.
+    pub mean: f32,
+}
+
+/// The radiance an emitting sphere of radiance `radiance` and texture `texture` sends out at the point of
+/// outward unit normal `n`.
+#[inline]
+fn sphere_radiance(radiance: Vec3, texture: &Option<SphereTexture>, n: Vec3, textures: &[Texture]) -> Vec3 {
+    match texture {
+        Some(t) => {
+            let l: Vec3 = (t.to_local * glam::Vec3::from(n)).normalize_or(glam::Vec3::Z).into();
+            let uv = crate::scene::sphere_uv(l);
+            let on = crate::texture::MeshPoint::NONE;
+            radiance
+                * textures
+                    .get(t.texture as usize)
+                    .map_or(Vec3::ONE, |x| x.eval_rgb(crate::texture::TexPoint { uv, on }))
+        }
+        None => radiance,
+    }
 }
 
 /// The texture of a textured area light, at the points its light samples land on.
@@ -221,9 +252,15 @@ impl LightSet {
         let mut sphere_lights = vec![NO_LIGHT; scene.spheres.len()];
         let mut mesh_lights = vec![NO_LIGHT; scene.meshes.len()];
         for (i, s) in scene.spheres.iter().enumerate() {
-            if let Some(radiance) = scene.materials[s.material as usize].emission.filter(|l| l.max_element() > 0.0) {
+            let material = &scene.materials[s.material as usize];
+            if let Some(radiance) = material.emission.filter(|l| l.max_element() > 0.0) {
                 sphere_lights[i] = lights.len() as u32;
-                lights.push(Light::Sphere { center: s.sphere.center, radius: s.sphere.radius, radiance });
+                let texture = material.emission_texture.map(|t| SphereTexture {
+                    texture: t,
+                    to_local: s.to_local,
+                    mean: scene.textures.get(t as usize).map_or(1.0, Texture::mean),
+                });
+                lights.push(Light::Sphere { center: s.sphere.center, radius: s.sphere.radius, radiance, texture });
             }
         }
         for (i, m) in scene.meshes.iter().enumerate() {
@@ -402,7 +439,9 @@ impl Light {
             Light::Directional { irradiance, .. } => PI * radius * radius * luminance(*irradiance),
             Light::Constant { radiance } => 4.0 * PI * PI * radius * radius * luminance(*radiance),
             Light::Envmap(e) => 4.0 * PI * PI * radius * radius * e.mean_luminance(),
-            Light::Sphere { radius: r, radiance, .. } => PI * 4.0 * PI * r * r * luminance(*radiance),
+            Light::Sphere { radius: r, radiance, texture, .. } => {
+                PI * 4.0 * PI * r * r * luminance(*radiance) * texture.as_ref().map_or(1.0, |t| t.mean)
+            }
             Light::Mesh(m) => PI * m.area * luminance(m.radiance) * m.texture.as_ref().map_or(1.0, |t| t.mean),
         }
     }
@@ -461,7 +500,7 @@ impl Light {
                 Some(LightSample { wi, point: None, normal: Vec3::ZERO, weight: *radiance / pdf, pdf, delta: false })
             }
             Light::Envmap(e) => e.sample(u),
-            Light::Sphere { center, radius, radiance } => {
+            Light::Sphere { center, radius, radiance, texture } => {
                 let dc = *center - p;
                 let dc2 = dc.length_squared();
                 if dc2 <= radius * radius * (1.0 + 1e-4) {
@@ -484,7 +523,7 @@ impl Light {
                         wi,
                         point: Some(q),
                         normal: n,
-                        weight: *radiance / pdf,
+                        weight: sphere_radiance(*radiance, texture, n, textures) / pdf,
                         pdf,
                         delta: false,
                     });
@@ -505,7 +544,8 @@ impl Light {
                 if !(pdf.is_finite() && pdf > 0.0) {
                     return None;
                 }
-                Some(LightSample { wi, point: Some(q), normal, weight: *radiance / pdf, pdf, delta: false })
+                let weight = sphere_radiance(*radiance, texture, normal, textures) / pdf;
+                Some(LightSample { wi, point: Some(q), normal, weight, pdf, delta: false })
             }
             Light::Mesh(m) => {
                 let (q, n, radiance) = m.sample_point(u, textures);

@@ -130,6 +130,15 @@ impl Interaction {
     }
 }
 
+/// Mitsuba's texture coordinates of the point of a sphere in unit direction `l` from its centre, in the sphere's
+/// local frame: u along the azimuth about the local z axis, v from the local +z pole.
+#[inline]
+pub fn sphere_uv(l: Vec3) -> Vec2 {
+    let phi = l.y.atan2(l.x);
+    let u = if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi } * (0.5 * std::f32::consts::FRAC_1_PI);
+    Vec2::new(u, l.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI)
+}
+
 /// What shading needs to know about a hit, reconstructed once for the winning primitive.
 #[derive(Clone, Copy, Debug)]
 pub struct SurfacePoint {
@@ -284,10 +293,7 @@ impl Geometry {
                 Some(m) => (m.mul_vec3a(n).normalize_or(Vec3::Z), Some(m)),
                 None => (n, None),
             };
-            let phi = l.y.atan2(l.x);
-            let u =
-                if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi } * (0.5 * std::f32::consts::FRAC_1_PI);
-            let v = l.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI;
+            let uv = sphere_uv(l);
             // Mitsuba's partials: dp/du = 2π·(−y, x, 0) and dp/dv = π·(z cos φ, z sin φ, −sin θ) on the unit
             // sphere (dp/dv = π·(1, 0, 0) at the poles), scaled by the radius and turned to the world.
             let rd = (l.x * l.x + l.y * l.y).sqrt();
@@ -298,7 +304,7 @@ impl Geometry {
                 p: s.center + n * s.radius,
                 ng: n,
                 ns: n,
-                uv: Vec2::new(u, v),
+                uv,
                 dpdu: to_world(tangent),
                 dpdv: to_world(polar * (std::f32::consts::PI * s.radius)),
                 mesh_point: MeshPoint::NONE,

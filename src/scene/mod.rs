@@ -22,7 +22,7 @@ pub use crate::texture::Texture;
 pub use defines::{DefineError, Defines};
 pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
-pub use geometry_set::{Geometry, Interaction, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint};
+pub use geometry_set::{Geometry, Interaction, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint, sphere_uv};
 pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{
     BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,

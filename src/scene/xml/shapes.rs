@@ -8,7 +8,7 @@ use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
 use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh, parse_serialized};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
-use crate::scene::{MeshObject, ShapeMedia, SpectrumParam, SphereObject, Texture};
+use crate::scene::{MeshObject, ShapeMedia, SpectrumParam, SphereObject};
 use glam::{Mat3, Mat4, Vec3 as V3};
 
 /// The shape plugins, for messages.
@@ -100,14 +100,6 @@ impl Builder<'_> {
         }
         let scale = if uniform { (scales[0] + scales[1] + scales[2]) / 3.0 } else { scales[0] };
         let c = to_world.transform_point3(center.into());
-        let radiance = match radiance {
-            Some((l, Some(t))) => {
-                let e = node.error("a textured area light radiance on a sphere is not supported (lenient: its mean)");
-                self.unsupported(e)?;
-                Some((l * self.scene.textures.get(t as usize).map_or(1.0, Texture::mean), None))
-            }
-            r => r,
-        };
         let material = self.material(bsdf, radiance, media)?;
         let sphere = Sphere::new(c.into(), radius * scale);
         if !sphere.center.is_finite() || !sphere.radius.is_finite() {
