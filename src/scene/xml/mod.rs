@@ -118,9 +118,9 @@
 //!   `irradiance`), `constant` (`radiance`), `envmap` (`filename`, `scale`, `to_world`), `projector`
 //!   (`irradiance`, a colour or a texture, `scale`, `to_world`, and `fov` with `fov_axis` or `focal_length`, the
 //!   field of view applying to the texture's resolution as for a sensor's film), `area` inside a shape
-//!   (`radiance`, a colour or, on meshes, a texture evaluated at the surface's texture coordinates). The other
-//!   emitters' colours, and an area light's on a sphere, are constants: a texture there is refused, or when
-//!   lenient replaced by its mean.
+//!   (`radiance`, a colour or a texture evaluated at the surface's texture coordinates, a sphere's in its
+//!   rotated frame). The other emitters' colours are constants: a texture there is refused, or when lenient
+//!   replaced by its mean.
 //! - Scene-level extras, as properties directly inside `<scene>`: `raylab_background` (rgb, the Phong view's
 //!   background), `raylab_ambient` (rgb, its ambient light), `raylab_accel` (string, an acceleration
 //!   structure name).
