@@ -165,6 +165,13 @@ fn textured_sphere_light_passes_the_z_test_against_mitsuba() {
     reference_scene_passes("sphere_light_texture");
 }
 
+/// A homogeneous medium whose albedo is a grid volume repeated beyond its cube
+/// (`tests/references/media_albedo_repeat.xml`): the albedo read at each collision, the grid's `wrap_mode`.
+#[test]
+fn repeated_albedo_grid_passes_the_z_test_against_mitsuba() {
+    reference_scene_passes("media_albedo_repeat");
+}
+
 /// A `thinlens` sensor (`tests/references/thinlens_spheres.xml`).
 #[test]
 fn thinlens_passes_the_z_test_against_mitsuba() {

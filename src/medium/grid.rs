@@ -7,6 +7,7 @@
 //! then the values, channels innermost and x fastest, little-endian.
 
 use crate::geometry::Vec3;
+use crate::texture::WrapMode;
 
 /// A grid of values.
 #[derive(Clone, Debug, PartialEq)]
@@ -67,8 +68,9 @@ impl VolumeGrid {
     }
 
     /// The value at local point `p` (the unit cube spans the grid): trilinear between voxel centres, or the
-    /// nearest voxel; a one-channel grid in all three channels.
-    pub fn eval(&self, p: Vec3, nearest: bool) -> Vec3 {
+    /// nearest voxel, the voxels beyond the grid's faces given by `wrap` (Mitsuba's `wrap_mode`: clamped,
+    /// repeated or mirrored, as Dr.Jit's texture lookup); a one-channel grid in all three channels.
+    pub fn eval(&self, p: Vec3, nearest: bool, wrap: WrapMode) -> Vec3 {
         let [rx, ry, rz] = self.res;
         let at = |ix: usize, iy: usize, iz: usize| -> Vec3 {
             let i = ((iz * ry + iy) * rx + ix) * self.channels;
@@ -79,15 +81,16 @@ impl VolumeGrid {
             }
         };
         let coord = |v: f32, r: usize| v * r as f32 - 0.5;
+        // Saturating casts: a point far outside the grid stays at the clamped edge (or wraps from there).
+        let index = |i: f32, r: usize| wrap.wrap(i as i64, r as i64);
         if nearest {
-            let idx = |v: f32, r: usize| ((v * r as f32).floor().max(0.0) as usize).min(r - 1);
+            let idx = |v: f32, r: usize| index((v * r as f32).floor(), r);
             return at(idx(p.x, rx), idx(p.y, ry), idx(p.z, rz));
         }
         let split = |v: f32, r: usize| {
             let x = coord(v, r);
             let f = x.floor();
-            let clamp = |i: f32| (i.max(0.0) as usize).min(r - 1);
-            (clamp(f), clamp(f + 1.0), x - f)
+            (index(f, r), index(f + 1.0, r), x - f)
         };
         let (x0, x1, fx) = split(p.x, rx);
         let (y0, y1, fy) = split(p.y, ry);
@@ -119,13 +122,35 @@ mod tests {
         // 2 × 1 × 1, one channel: 1 at x = 0.25, 3 at x = 0.75, clamped beyond.
         let g = VolumeGrid::parse(&file([2, 1, 1], 1, &[1.0, 3.0])).unwrap();
         assert_eq!((g.res, g.channels, g.max), ([2, 1, 1], 1, 3.0));
+        let clamp = WrapMode::Clamp;
         for (x, want) in [(0.0, 1.0), (0.25, 1.0), (0.5, 2.0), (0.625, 2.5), (0.75, 3.0), (1.0, 3.0)] {
-            assert!((g.eval(Vec3::new(x, 0.5, 0.5), false).x - want).abs() < 1e-6, "at {x}");
+            assert!((g.eval(Vec3::new(x, 0.5, 0.5), false, clamp).x - want).abs() < 1e-6, "at {x}");
         }
-        assert_eq!(g.eval(Vec3::new(0.49, 0.5, 0.5), true), Vec3::ONE);
-        assert_eq!(g.eval(Vec3::new(0.51, 0.5, 0.5), true), Vec3::splat(3.0));
+        assert_eq!(g.eval(Vec3::new(0.49, 0.5, 0.5), true, clamp), Vec3::ONE);
+        assert_eq!(g.eval(Vec3::new(0.51, 0.5, 0.5), true, clamp), Vec3::splat(3.0));
         let rgb = VolumeGrid::parse(&file([1, 1, 1], 3, &[0.1, 0.2, 0.3])).unwrap();
-        assert!((rgb.eval(Vec3::splat(0.3), false) - Vec3::new(0.1, 0.2, 0.3)).abs().max_element() < 1e-6);
+        assert!((rgb.eval(Vec3::splat(0.3), false, clamp) - Vec3::new(0.1, 0.2, 0.3)).abs().max_element() < 1e-6);
+    }
+
+    /// Beyond the grid's faces: the edge voxel (clamp), the grid again (repeat), or the grid reflected (mirror),
+    /// interpolated across the face as inside.
+    #[test]
+    fn wrap_modes_continue_the_grid_beyond_its_faces() {
+        let g = VolumeGrid::parse(&file([2, 1, 1], 1, &[1.0, 3.0])).unwrap();
+        let at = |x: f32, wrap| g.eval(Vec3::new(x, 0.5, 0.5), false, wrap).x;
+        let cases = [
+            (WrapMode::Clamp, [(1.0, 3.0), (1.25, 3.0), (-0.25, 1.0)]),
+            (WrapMode::Repeat, [(1.0, 2.0), (1.25, 1.0), (-0.25, 3.0)]),
+            (WrapMode::Mirror, [(1.0, 3.0), (1.25, 3.0), (-0.25, 1.0)]),
+        ];
+        for (wrap, points) in cases {
+            for (x, want) in points {
+                assert!((at(x, wrap) - want).abs() < 1e-6, "{wrap:?} at {x}: {}", at(x, wrap));
+            }
+        }
+        assert_eq!(at(1.75, WrapMode::Mirror), 1.0);
+        assert_eq!(g.eval(Vec3::new(1.3, 0.5, 0.5), true, WrapMode::Repeat), Vec3::ONE);
+        assert_eq!(g.eval(Vec3::new(1e30, 0.5, 0.5), false, WrapMode::Clamp), Vec3::splat(3.0));
     }
 
     #[test]

@@ -42,6 +42,9 @@ impl Medium {
         };
         let heterogeneous = d.heterogeneous.as_ref().map(|h| (h.clone(), h.scale * h.sigma_t.max()));
         let bounds = d.heterogeneous.as_ref().map_or((Vec3::ZERO, Vec3::ZERO), |h| {
+            if h.everywhere {
+                return (Vec3::splat(f32::NEG_INFINITY), Vec3::splat(f32::INFINITY));
+            }
             let to_world = h.sigma_t.to_local.inverse();
             (0..8).fold((Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), k| {
                 let corner = glam::Vec3::new((k & 1) as f32, (k >> 1 & 1) as f32, (k >> 2 & 1) as f32);

@@ -3,6 +3,7 @@
 
 use crate::geometry::Vec3;
 use crate::medium::VolumeGrid;
+use crate::texture::WrapMode;
 use std::sync::Arc;
 
 /// A medium: `homogeneous` (the same extinction and albedo everywhere; Mitsuba's `scale` folded into
@@ -30,6 +31,9 @@ pub struct HeterogeneousDesc {
     pub albedo: VolumeDesc,
     /// Factor on the extinction.
     pub scale: f32,
+    /// Fills all of space (a homogeneous medium whose albedo varies), not just the box around its
+    /// extinction volume's cube.
+    pub everywhere: bool,
 }
 
 /// A quantity over space (Mitsuba's volume plugins): `constvolume` or `gridvolume`, with the transform
@@ -49,8 +53,8 @@ pub struct VolumeDesc {
 pub enum VolumeValues {
     /// The same value everywhere.
     Constant(Vec3),
-    /// A grid, looked up trilinearly or (`nearest`) at the nearest voxel.
-    Grid(Arc<VolumeGrid>, bool),
+    /// A grid, looked up trilinearly or (`nearest`) at the nearest voxel, with its wrap mode.
+    Grid(Arc<VolumeGrid>, bool, WrapMode),
 }
 
 impl VolumeDesc {
@@ -59,7 +63,9 @@ impl VolumeDesc {
     pub fn eval(&self, p: Vec3) -> Vec3 {
         match &self.values {
             VolumeValues::Constant(c) => *c,
-            VolumeValues::Grid(grid, nearest) => grid.eval(self.to_local.transform_point3(p.into()).into(), *nearest),
+            VolumeValues::Grid(grid, nearest, wrap) => {
+                grid.eval(self.to_local.transform_point3(p.into()).into(), *nearest, *wrap)
+            }
         }
     }
 
@@ -67,7 +73,7 @@ impl VolumeDesc {
     pub fn max(&self) -> f32 {
         match &self.values {
             VolumeValues::Constant(c) => c.max_element(),
-            VolumeValues::Grid(grid, _) => grid.max,
+            VolumeValues::Grid(grid, ..) => grid.max,
         }
     }
 }

@@ -10,6 +10,7 @@ use crate::medium::VolumeGrid;
 use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::{HeterogeneousDesc, MediumDesc, PhaseDesc, ShapeMedia, SpectrumParam, VolumeDesc, VolumeValues};
+use crate::texture::WrapMode;
 use glam::Mat4;
 use std::sync::Arc;
 
@@ -72,13 +73,21 @@ impl Builder<'_> {
             ("homogeneous", Some(s), Some(a)) => {
                 MediumDesc { sigma_t: s * scale, albedo: a, phase, sample_emitters, heterogeneous: None }
             }
-            ("homogeneous", ..) => return Err(node.error("a homogeneous medium's sigma_t and albedo are constants")),
+            ("homogeneous", None, _) => return Err(node.error("a homogeneous medium's sigma_t is a constant")),
+            // A constant extinction with an albedo that varies (Mitsuba's homogeneous medium reads its albedo at
+            // each collision): rendered as a heterogeneous medium, whose delta tracking against the constant
+            // extinction as majorant never draws a null collision.
             _ => MediumDesc {
                 sigma_t: Vec3::ZERO,
                 albedo: Vec3::ZERO,
                 phase,
                 sample_emitters,
-                heterogeneous: Some(Arc::new(HeterogeneousDesc { sigma_t, albedo, scale })),
+                heterogeneous: Some(Arc::new(HeterogeneousDesc {
+                    sigma_t,
+                    albedo,
+                    scale,
+                    everywhere: ty == "homogeneous",
+                })),
             },
         };
         let i = self.scene.media.len() as u32;
@@ -115,7 +124,7 @@ impl Builder<'_> {
 
     /// A medium's coefficient `name`: a number or colour (a `constvolume` over all space), or a nested
     /// `<volume>`: `constvolume` (`value`, `to_world`) or `gridvolume` (`filename`, `to_world`, `use_grid_bbox`,
-    /// `filter_type` trilinear or nearest, `wrap_mode` clamp).
+    /// `filter_type` trilinear or nearest, `wrap_mode` clamp, repeat or mirror).
     fn volume(&mut self, p: &mut Props, name: &str, usage: SpectrumUse, default: f32) -> Result<VolumeDesc, LoadError> {
         let everywhere = |c: Vec3| VolumeDesc { values: VolumeValues::Constant(c), to_local: Mat4::IDENTITY };
         let Some(o) = p.object_named(name) else {
@@ -159,13 +168,12 @@ impl Builder<'_> {
                         }
                     },
                 };
-                if let Some((w, n)) = v.string("wrap_mode")?
-                    && w != "clamp"
-                {
-                    self.unsupported(
-                        n.error(format!("wrap_mode {} is not supported (clamp is)", crate::text::quote(&w))),
-                    )?;
-                }
+                let wrap = match v.string("wrap_mode")? {
+                    None => WrapMode::Clamp,
+                    Some((w, n)) => WrapMode::from_name(&w).ok_or_else(|| {
+                        n.error(format!("bad wrap_mode {} (repeat, mirror or clamp)", crate::text::quote(&w)))
+                    })?,
+                };
                 let use_bbox = v.bool("use_grid_bbox")?.unwrap_or(false);
                 self.finish(&v)?;
                 // With use_grid_bbox, the file's bounding box places the grid in the volume's frame.
@@ -175,7 +183,7 @@ impl Builder<'_> {
                 } else {
                     to_world
                 };
-                return finish_volume(node, VolumeValues::Grid(Arc::new(grid), nearest), to_world);
+                return finish_volume(node, VolumeValues::Grid(Arc::new(grid), nearest, wrap), to_world);
             }
             _ => {
                 return Err(

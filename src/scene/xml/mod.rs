@@ -104,10 +104,11 @@
 //!   `bumpmap` (one texture of any name, `scale`, `flip_invalid_normals`, `use_shadowing_function`, one nested),
 //!   `null`. Extras for the Phong view on plastic, roughplastic and roughconductor: `raylab_specular`
 //!   (float, Phong `k_s`) and `raylab_shininess` (float, Phong exponent).
-//! - `medium`: `homogeneous` (`sigma_t` and `albedo`, a number or a colour, `scale`, `sample_emitters`, one
-//!   `phase`: `isotropic` or `hg` with `g`) and `heterogeneous` (the same, `sigma_t` and `albedo` also a
-//!   `<volume>`: `constvolume` with `value`, or `gridvolume` with `filename` (a Mitsuba `.vol` file of 32-bit
-//!   floats), `filter_type`, `use_grid_bbox`; both with `to_world`), given to a shape as its `interior` or
+//! - `medium`: `homogeneous` (`sigma_t` and `albedo`, a number or a colour, the albedo also a `<volume>`,
+//!   `scale`, `sample_emitters`, one `phase`: `isotropic` or `hg` with `g`) and `heterogeneous` (the same,
+//!   `sigma_t` also a `<volume>`): `constvolume` with `value`, or `gridvolume` with `filename` (a Mitsuba `.vol`
+//!   file of 32-bit floats), `filter_type`, `wrap_mode`, `use_grid_bbox`; both with `to_world`; given to a
+//!   shape as its `interior` or
 //!   `exterior` (a `<ref>` or a nested `<medium name="interior">`) or to the sensor as its `medium`; see
 //!   [`crate::scene::ShapeMedia`] for how rays change medium.
 //! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`), `checkerboard`
