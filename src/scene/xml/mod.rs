@@ -108,9 +108,8 @@
 //!   `scale`, `sample_emitters`, one `phase`: `isotropic` or `hg` with `g`) and `heterogeneous` (the same,
 //!   `sigma_t` also a `<volume>`): `constvolume` with `value`, or `gridvolume` with `filename` (a Mitsuba `.vol`
 //!   file of 32-bit floats), `filter_type`, `wrap_mode`, `use_grid_bbox`; both with `to_world`; given to a
-//!   shape as its `interior` or
-//!   `exterior` (a `<ref>` or a nested `<medium name="interior">`) or to the sensor as its `medium`; see
-//!   [`crate::scene::ShapeMedia`] for how rays change medium.
+//!   shape as its `interior` or `exterior` (a `<ref>` or a nested `<medium name="interior">`) or to the sensor
+//!   as its `medium`; see [`crate::scene::ShapeMedia`] for how rays change medium.
 //! - `texture`: `bitmap` (`filename`, `filter_type`, `wrap_mode`, `raw`, `to_uv`, `format`), `checkerboard`
 //!   (`color0`, `color1`, `to_uv`), `mesh_attribute` (`name`, `scale`; a PLY file's extra properties) and
 //!   `rawconstant` (`value`, a float or a vector, taken as it is); see [`crate::texture`].
