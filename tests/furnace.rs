@@ -25,9 +25,9 @@ fn render(scene: Scene, sampler: SamplerKind) -> Vec<f32> {
 }
 
 /// The particle tracer's light paths per pixel. Its estimate of a pixel gathers the joins that land there, so at
-/// the same noise it would need far more paths than the path tracer needs samples (measured: at 8,192 the
-/// worst pixel is off by 0.05, at 32,768 by 0.03, and the test would take 20 s); it is held to the furnace's
-/// 0.025 on 3 × 3 blocks of pixels instead, and its whole image's mean to 0.005.
+/// the same noise it would need far more paths than the path tracer needs samples, more than a quick test can
+/// trace; it is held to the furnace's 0.025 on 3 × 3 blocks of pixels instead, and its whole image's mean to
+/// 0.005.
 const PARTICLE_SPP: u32 = 8192;
 
 fn render_with(mut scene: Scene, sampler: SamplerKind, integrator: IntegratorDesc, spp: u32) -> Vec<f32> {

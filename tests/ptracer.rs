@@ -134,9 +134,8 @@ fn quadrants(img: &Image) -> [Vec3; 4] {
 }
 
 /// The particle tracer's quadrant means (4,096 light paths a pixel) within 2.5 % of the path tracer's (1,024
-/// samples a pixel), each channel of each quadrant, for every light. Measured when written: the two within
-/// 0.2–1.7 % everywhere; the particle tracer's own noise at this budget about 0.5 % of a quadrant's mean, the
-/// path tracer's less.
+/// samples a pixel), each channel of each quadrant, for every light: several times the particle tracer's own
+/// noise at this budget.
 #[test]
 fn particle_tracing_agrees_with_path_tracing_for_every_light() {
     let mut failures = Vec::new();

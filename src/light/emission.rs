@@ -105,7 +105,8 @@ impl LightSet {
                 })
             }
             Light::Mesh(m) => {
-                let (q, n, radiance) = m.sample_point(u, textures);
+                let (q, n, at) = m.sample_point(u);
+                let radiance = m.radiance_at(at, textures);
                 Some(VisibleEmitter::Surface { point: q, normal: n, weight: radiance * m.area * scale })
             }
         }
@@ -167,7 +168,8 @@ impl Light {
                 (off_surface(q, n), dir, radiance * (PI * 4.0 * PI * r * r))
             }
             Light::Mesh(m) => {
-                let (q, n, radiance) = m.sample_point(u_pos, textures);
+                let (q, n, at) = m.sample_point(u_pos);
+                let radiance = m.radiance_at(at, textures);
                 let dir = around(n, square_to_cosine_hemisphere(u_dir));
                 (off_surface(q, n), dir, radiance * (PI * m.area))
             }
@@ -178,9 +180,10 @@ impl Light {
 
 impl super::MeshLight {
     /// A point drawn uniformly by area (Mitsuba's `square_to_uniform_triangle` on a triangle chosen by area),
-    /// its normal (interpolated where the mesh has normals) and the radiance emitted there.
+    /// its normal (interpolated where the mesh has normals) and where it lies on the mesh (for
+    /// [`MeshLight::radiance_at`](super::MeshLight::radiance_at)).
     #[inline]
-    pub(super) fn sample_point(&self, u: Vec2, textures: &[Texture]) -> (Vec3, Vec3, Vec3) {
+    pub(super) fn sample_point(&self, u: Vec2) -> (Vec3, Vec3, MeshPoint) {
         let (i, _, uy) = self.by_area.sample(u.y);
         let t = &self.triangles[i];
         let s = (1.0 - u.x).max(0.0).sqrt();
@@ -190,15 +193,19 @@ impl super::MeshLight {
             Some(ns) => (ns[0] * (1.0 - b1 - b2) + ns[1] * b1 + ns[2] * b2).normalize_or(self.face_normals[i]),
             None => self.face_normals[i],
         };
-        let mut radiance = self.radiance;
-        if let Some(e) = &self.texture {
-            let uv = match e.uvs[i] {
-                Some([ta, tb, tc]) => ta * (1.0 - b1 - b2) + tb * b1 + tc * b2,
-                None => Vec2::new(b1, b2),
-            };
-            let on = MeshPoint { mesh: e.mesh, face: i as u32, bary: Vec2::new(b1, b2) };
-            radiance *= textures.get(e.texture as usize).map_or(Vec3::ONE, |t| t.eval_rgb(TexPoint { uv, on }));
-        }
-        (q, n, radiance)
+        let mesh = self.texture.as_ref().map_or(0, |e| e.mesh);
+        (q, n, MeshPoint { mesh, face: i as u32, bary: Vec2::new(b1, b2) })
+    }
+
+    /// The radiance emitted at `at` (a point of [`MeshLight::sample_point`](super::MeshLight::sample_point)).
+    #[inline]
+    pub(super) fn radiance_at(&self, at: MeshPoint, textures: &[Texture]) -> Vec3 {
+        let Some(e) = &self.texture else { return self.radiance };
+        let (b1, b2) = (at.bary.x, at.bary.y);
+        let uv = match e.uvs[at.face as usize] {
+            Some([ta, tb, tc]) => ta * (1.0 - b1 - b2) + tb * b1 + tc * b2,
+            None => at.bary,
+        };
+        self.radiance * textures.get(e.texture as usize).map_or(Vec3::ONE, |t| t.eval_rgb(TexPoint { uv, on: at }))
     }
 }

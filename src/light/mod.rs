@@ -8,10 +8,8 @@
 //! lights without one (constant, envmap, directional), whose "power" over a scene-sized sphere says nothing
 //! about what they give one point, each take the share one more light would have, `1 / (infinite + 1)`, as
 //! pbrt-v4's `BVHLightSampler` treats them. The choice changes the noise, not the expected image; the uniform
-//! half is there because power alone starves dim lights that light much of an image: on Mitsuba's
-//! `various_emitters` test scene (eight lights, path traced at its budget) their regions had 1.2 to 2 times the
-//! variance of Mitsuba's reference and the z-test failed (32,624.7 and 32,637.3 of 32,768 pixels, 32,686.1
-//! needed); half and half passes (32,700.3 and 32,713.0), uniform alone too (32,724.7 and 32,733.3).
+//! half is there because power alone starves dim lights that light much of an image, whose regions then have
+//! more variance than Mitsuba's references, and fail its z-test (docs/scene-files.md, "What loads").
 
 pub mod distribution;
 mod emission;
@@ -548,7 +546,7 @@ impl Light {
                 Some(LightSample { wi, point: Some(q), normal, weight, pdf, delta: false })
             }
             Light::Mesh(m) => {
-                let (q, n, radiance) = m.sample_point(u, textures);
+                let (q, n, at) = m.sample_point(u);
                 let d = q - p;
                 let dist2 = d.length_squared();
                 if dist2 == 0.0 {
@@ -560,7 +558,8 @@ impl Light {
                     return None;
                 }
                 let pdf = dist2 / (m.area * cos);
-                Some(LightSample { wi, point: Some(q), normal: n, weight: radiance / pdf, pdf, delta: false })
+                let weight = m.radiance_at(at, textures) / pdf;
+                Some(LightSample { wi, point: Some(q), normal: n, weight, pdf, delta: false })
             }
         }
     }

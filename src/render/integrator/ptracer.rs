@@ -73,9 +73,7 @@ struct Splats<'a> {
 impl Splats<'_> {
     /// Adds `value` at image position `(px, py)` in pixels: to the pixel it lies in for the box filter, else
     /// over the filter's footprint with weights normalised to sum to one over the whole footprint, the part
-    /// beyond the image's edge lost (Mitsuba's image block for splats; measured against its `llvm_ad_rgb`,
-    /// which evaluates filters exactly as raylab does, the edge pixels of a gaussian-filtered render within
-    /// 0.5 %, where normalising over the part inside the image made them 20 % too bright).
+    /// beyond the image's edge lost (Mitsuba's image block for splats).
     fn add(&mut self, px: f32, py: f32, value: Vec3) {
         if !value.is_finite() {
             self.nonfinite += 1;
