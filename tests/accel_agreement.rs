@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, PrimitiveSet, TraversalCounters};
-use raylab::geometry::{Ray, Sphere, Triangle, Vec3};
+use raylab::geometry::{Ray, SdfGrid, Sphere, Triangle, Vec3};
 use raylab::scene::Geometry;
 
 fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
@@ -238,6 +238,65 @@ fn thousands_of_spheres_and_triangles() {
     assert_eq!(check_all(&g, &rays), Ok(()));
 }
 
+/// Voxels of signed distance grids (a sampled sphere turned and stretched, a torus with corners exactly on the
+/// surface) among spheres and triangles: each structure finds the same voxel at the same distance as brute
+/// force, rays from far away, from inside the grids' surfaces and along the voxels' faces.
+#[test]
+fn signed_distance_grids_agree_with_brute_force() {
+    use glam::Affine3A;
+    let n = 9usize;
+    let field = |f: &dyn Fn(Vec3) -> f32| -> std::sync::Arc<[f32]> {
+        let mut values = Vec::new();
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    values.push(f(v(i as f32, j as f32, k as f32) / (n - 1) as f32 - Vec3::splat(0.5)));
+                }
+            }
+        }
+        values.into()
+    };
+    let ball = field(&|p| p.length() - 0.3);
+    // Radius 0.25 about the axis, 0.125 across: grid points at distance 0.375 from the axis in the z = 0
+    // plane lie exactly on the surface, so voxels touch it at their corners.
+    let torus = field(&|p| ((p.x * p.x + p.y * p.y).sqrt() - 0.25).hypot(p.z) - 0.125);
+    let mut s = 11u64;
+    let spheres: Vec<Sphere> =
+        (0..40).map(|_| Sphere::new(v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 3.0, 0.2)).collect();
+    let triangles: Vec<Triangle> = (0..40)
+        .map(|_| {
+            let p = v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 3.0;
+            Triangle::new(p, p + v(lcg(&mut s), lcg(&mut s), lcg(&mut s)), p + v(lcg(&mut s), lcg(&mut s), lcg(&mut s)))
+        })
+        .collect();
+    let mut g = geometry(spheres, triangles);
+    let turned = Affine3A::from_rotation_y(0.4) * Affine3A::from_scale(glam::Vec3::new(2.0, 1.0, 1.5));
+    g.push_sdf_grid(SdfGrid::new([n, n, n], ball, turned, true).unwrap(), 0);
+    let moved =
+        Affine3A::from_translation(glam::Vec3::new(0.5, -1.0, 0.0)) * Affine3A::from_scale(glam::Vec3::splat(1.5));
+    g.push_sdf_grid(SdfGrid::new([n, n, n], torus, moved, false).unwrap(), 0);
+    assert!(g.voxels.len() > 100, "{} voxels", g.voxels.len());
+    let mut rays: Vec<Ray> = (0..1500)
+        .map(|_| Ray::new(v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 6.0, v(lcg(&mut s), lcg(&mut s), lcg(&mut s))))
+        .collect();
+    // From inside the ball, and along the torus grid's voxel faces (x = 0.5 + 1.5 i/8 in the world) through
+    // its middle.
+    rays.extend(
+        (0..300).map(|_| {
+            Ray::new(v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 0.2, v(lcg(&mut s), lcg(&mut s), lcg(&mut s)))
+        }),
+    );
+    rays.extend((0..=8).flat_map(|i| {
+        let x = 0.5 + 1.5 * (i as f32 / 8.0);
+        [
+            Ray::new(v(x, -3.0, 0.75), Vec3::Y),
+            Ray::new(v(x, -0.25, -3.0), Vec3::Z),
+            Ray::new(v(x, -4.0, 0.7), v(0.0, 1.0, 0.02)),
+        ]
+    }));
+    assert_eq!(check_all(&g, &rays), Ok(()));
+}
+
 /// The fixed cases above under every SIMD path this processor has. (Tests running meanwhile take whichever path
 /// is set; every path must answer exactly.)
 #[test]
@@ -246,6 +305,7 @@ fn every_simd_path_agrees_with_brute_force() {
         accel::simd::force(path).unwrap();
         one_primitive();
         thousands_of_spheres_and_triangles();
+        signed_distance_grids_agree_with_brute_force();
     }
 }
 

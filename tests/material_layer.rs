@@ -230,7 +230,7 @@ fn flat_surface(uv: Vec2) -> Interaction {
         material: 0,
         light: u32::MAX,
         primitive: 0,
-        sphere: false,
+        leaving: raylab::scene::Leaving::Any,
         position_error: 0.0,
     }
 }

@@ -3,8 +3,9 @@
 //! and per-sample variance by its z-test (`raylab::image::compare`), as `src/render/tests/test_renders.py` does.
 //! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, the thin-lens scene of
 //! `tests/references/thinlens_spheres.xml`, the mesh attributes of `tests/references/mesh_attributes.xml`, the
-//! projector of `tests/references/projector.xml` and the media of `tests/references/media.xml` and
-//! `media_grid.xml`, against references rendered with Mitsuba 3.9.1
+//! projector of `tests/references/projector.xml`, the media of `tests/references/media.xml` and
+//! `media_grid.xml` and the signed distance grids of `sdf_grid.xml`, against references rendered with Mitsuba
+//! 3.9.1
 //! (`tests/references/README.md` gives the command).
 
 mod common;
@@ -170,6 +171,13 @@ fn textured_sphere_light_passes_the_z_test_against_mitsuba() {
 #[test]
 fn repeated_albedo_grid_passes_the_z_test_against_mitsuba() {
     reference_scene_passes("media_albedo_repeat");
+}
+
+/// Signed distance grids (`tests/references/sdf_grid.xml`): Mitsuba's `sdfgrid` intersected voxel by voxel, with
+/// smooth normals through an instance's rotation and analytic ones under an uneven scale.
+#[test]
+fn sdf_grids_pass_the_z_test_against_mitsuba() {
+    reference_scene_passes("sdf_grid");
 }
 
 /// A `thinlens` sensor (`tests/references/thinlens_spheres.xml`).

@@ -398,3 +398,90 @@ fn rectangle_and_cube_have_mitsubas_texture_coordinates() {
     assert_eq!(c.positions[0], Vec3::new(1.0, -1.0, -1.0));
     assert_eq!((uvs[0].x, uvs[0].y), (0.0, 1.0));
 }
+
+// ----- sdfgrid ------------------------------------------------------------------------------------------------
+
+/// A `.vol` file of `res` samples with `channels` channels, each sample `value(x, y, z)` at grid point
+/// `(x, y, z) / (res − 1)`.
+fn vol_file(res: [usize; 3], channels: usize, value: impl Fn(Vec3) -> f32) -> Vec<u8> {
+    let mut b = b"VOL".to_vec();
+    b.push(3);
+    for v in [1, res[0] as i32, res[1] as i32, res[2] as i32, channels as i32] {
+        b.extend(v.to_le_bytes());
+    }
+    for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0] {
+        b.extend(v.to_le_bytes());
+    }
+    let at = |i: usize, r: usize| i as f32 / (r.max(2) - 1) as f32;
+    for z in 0..res[2] {
+        for y in 0..res[1] {
+            for x in 0..res[0] {
+                let f = value(Vec3::new(at(x, res[0]), at(y, res[1]), at(z, res[2])));
+                for _ in 0..channels {
+                    b.extend(f.to_le_bytes());
+                }
+            }
+        }
+    }
+    b
+}
+
+/// A sphere of radius 0.3 about the unit cube's centre.
+fn ball(p: Vec3) -> f32 {
+    (p - Vec3::splat(0.5)).length() - 0.3
+}
+
+#[test]
+fn sdf_grids_load_under_their_transforms_and_are_hit_where_their_surface_is() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("ball.vol"), vol_file([17, 17, 17], 1, ball)).unwrap();
+    let body = r#"
+        <shape type="shapegroup" id="g">
+            <shape type="sdfgrid"><string name="filename" value="ball.vol"/></shape>
+        </shape>
+        <shape type="instance"><ref id="g"/><transform name="to_world"><translate x="-5"/></transform></shape>
+        <shape type="sdfgrid">
+            <string name="filename" value="ball.vol"/><string name="normals" value="analytic"/>
+            <transform name="to_world"><scale value="2"/><translate x="5"/></transform>
+        </shape>"#;
+    let loaded = load_in(dir.path(), body, &LoadOptions::default()).unwrap();
+    assert_eq!(loaded.scene.sdf_grids.len(), 2);
+    let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).unwrap();
+    let mut c = raylab::accel::TraversalCounters::default();
+    // The instance's ball: centre (−4.5, 0.5, 0.5), radius 0.3; the other: centre (6, 1, 1), radius 0.6.
+    for (centre, r) in [(Vec3::new(-4.5, 0.5, 0.5), 0.3), (Vec3::new(6.0, 1.0, 1.0), 0.6)] {
+        let ray = raylab::geometry::Ray::new(centre + Vec3::new(0.0, 0.0, 10.0), Vec3::NEG_Z);
+        let hit = rs.accel.closest_hit(&rs.geometry, &ray, 0.0, f32::INFINITY, &mut c).expect("the ball is hit");
+        // The interpolant of a distance function lies within a small part of a voxel of the sphere.
+        assert!((hit.t - (10.0 - r)).abs() < 0.01 * r, "t {} for radius {r}", hit.t);
+        let si = rs.geometry.interaction(&ray, &hit);
+        // At the pole, a corner of four voxels: the geometric normal is one voxel's gradient (Mitsuba's), the
+        // smooth one blends the four; the analytic grid's shading normal is its geometric one.
+        assert!(si.ng.dot(Vec3::Z) > 0.98 && si.ns.dot(Vec3::Z) > 0.98, "{} {}", si.ng, si.ns);
+    }
+}
+
+#[test]
+fn bad_sdf_grids_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("rgb.vol"), vol_file([4, 4, 4], 3, ball)).unwrap();
+    std::fs::write(dir.path().join("flat.vol"), vol_file([4, 1, 4], 1, ball)).unwrap();
+    std::fs::write(dir.path().join("ball.vol"), vol_file([4, 4, 4], 1, ball)).unwrap();
+    std::fs::write(dir.path().join("cut.vol"), &vol_file([4, 4, 4], 1, ball)[..100]).unwrap();
+    let grid = |file: &str, extra: &str| {
+        let body = format!(r#"<shape type="sdfgrid"><string name="filename" value="{file}"/>{extra}</shape>"#);
+        load_in(dir.path(), &body, &LoadOptions::default()).unwrap_err()
+    };
+    let e = grid("missing.vol", "");
+    assert!(e.contains("missing.vol") && e.contains("not found"), "{e}");
+    let e = grid("rgb.vol", "");
+    assert!(e.contains("rgb.vol") && e.contains("one channel"), "{e}");
+    let e = grid("cut.vol", "");
+    assert!(e.contains("cut.vol") && e.contains("bytes"), "{e}");
+    assert!(grid("flat.vol", "").contains("at least 2 samples"));
+    assert!(grid("ball.vol", r#"<string name="normals" value="flat"/>"#).contains("smooth or analytic"));
+    let e = grid("ball.vol", r#"<emitter type="area"><rgb name="radiance" value="1"/></emitter>"#);
+    assert!(e.contains("area emitter"), "{e}");
+    let e = load("<shape type=\"sdfgrid\"/>").unwrap_err();
+    assert!(e.contains("needs a filename"), "{e}");
+}

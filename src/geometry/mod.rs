@@ -9,6 +9,7 @@ mod mesh;
 pub mod packs;
 mod ray;
 pub mod robust;
+mod sdf_grid;
 mod sphere;
 mod triangle;
 
@@ -16,6 +17,7 @@ pub use aabb::Aabb;
 pub use mesh::{Mesh, MeshAttribute};
 pub use ray::{Ray, offset_ray_origin};
 pub use robust::SupportedRange;
+pub use sdf_grid::{SdfGrid, SdfVoxel};
 pub use sphere::Sphere;
 pub use triangle::Triangle;
 

@@ -2,12 +2,12 @@ use crate::accel::Nearest;
 use crate::accel::lanes::Lanes;
 use crate::accel::{Hit, PrimitiveSet};
 use crate::geometry::packs::{LaneSink, Packs};
-use crate::geometry::{Aabb, Mesh, Ray, Sphere, Triangle, Vec3, offset_ray_origin};
+use crate::geometry::{Aabb, Mesh, Ray, SdfGrid, SdfVoxel, Sphere, Triangle, Vec3, offset_ray_origin};
 use crate::texture::{MeshPoint, TexPoint};
 use glam::Vec2;
 
 /// The primitives of a scene in the flat form the acceleration structures index: spheres first (indices
-/// `0..spheres.len()`), then triangles. Triangles are stored with their vertices copied out of the meshes, so
+/// `0..spheres.len()`), then triangles, then the voxels of signed distance grids. Triangles are stored with their vertices copied out of the meshes, so
 /// the intersection loop reads one contiguous record; the meshes are kept for shading normals.
 #[derive(Clone, Debug, Default)]
 pub struct Geometry {
@@ -44,6 +44,12 @@ pub struct Geometry {
     /// ray, whose frame and origin wait on it, starts that much sooner (a cross product, a square root and a
     /// division on the path from one bounce to the next).
     pub triangle_normals: Vec<Vec3>,
+    /// The signed distance grids, in the world.
+    pub sdf_grids: Vec<SdfGrid>,
+    /// Material of each grid.
+    pub sdf_materials: Vec<u32>,
+    /// The voxels the grids' surfaces pass through: the primitives after the triangles.
+    pub voxels: Vec<SdfVoxel>,
 }
 
 /// When a [`Geometry`]'s triangles are tested in packs.
@@ -90,8 +96,8 @@ pub struct Interaction {
     pub light: u32,
     /// The primitive hit.
     pub primitive: u32,
-    /// True for a sphere (convex: a ray leaving it outward cannot hit it again).
-    pub sphere: bool,
+    /// Which rays leaving the point cannot hit its primitive again.
+    pub leaving: Leaving,
     /// Bound on the absolute error of `p` in each coordinate (see [`SurfacePoint::position_error`]).
     pub position_error: f32,
 }
@@ -122,12 +128,24 @@ impl Interaction {
     /// primitive when it cannot hit it again (a triangle, or a sphere left outward).
     #[inline(always)]
     pub fn ray_from(&self, origin: Vec3, dir: Vec3) -> Ray {
-        if !self.sphere || dir.dot(self.ng) > 0.0 {
-            Ray::leaving(origin, dir, self.primitive)
-        } else {
-            Ray::new(origin, dir)
-        }
+        let leaves = match self.leaving {
+            Leaving::Any => true,
+            Leaving::Outward => dir.dot(self.ng) > 0.0,
+            Leaving::None => false,
+        };
+        if leaves { Ray::leaving(origin, dir, self.primitive) } else { Ray::new(origin, dir) }
     }
+}
+
+/// Which rays leaving a surface point cannot meet its primitive again, so that their test of it can be skipped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Leaving {
+    /// Every ray: a triangle is flat.
+    Any,
+    /// Rays leaving outward: a sphere is convex.
+    Outward,
+    /// None: a voxel's piece of a signed distance surface may curve back into the ray.
+    None,
 }
 
 /// Mitsuba's texture coordinates of the point of a sphere in unit direction `l` from its centre, in the sphere's
@@ -158,6 +176,8 @@ pub struct SurfacePoint {
     pub position_error: f32,
     /// The primitive hit.
     pub primitive: u32,
+    /// True for a voxel of a signed distance grid, whose surface may curve back into a ray leaving it.
+    pub curved: bool,
 }
 
 impl SurfacePoint {
@@ -176,7 +196,9 @@ impl SurfacePoint {
     /// below the surface) it is a plain ray.
     #[inline]
     pub fn leaving_ray(&self, origin: Vec3, dir: Vec3) -> Ray {
-        let prim = if self.front_face && dir.dot(self.normal) > 0.0 { self.primitive } else { Ray::NO_PRIM };
+        let flat_or_convex = !self.curved;
+        let prim =
+            if flat_or_convex && self.front_face && dir.dot(self.normal) > 0.0 { self.primitive } else { Ray::NO_PRIM };
         Ray::leaving(origin, dir, prim)
     }
 }
@@ -198,7 +220,15 @@ impl Geometry {
 
     /// Number of primitives.
     pub fn primitive_count(&self) -> usize {
-        self.spheres.len() + self.triangles.len()
+        self.spheres.len() + self.triangles.len() + self.voxels.len()
+    }
+
+    /// Appends a signed distance grid (of material `material`) and the voxels its surface passes through.
+    pub fn push_sdf_grid(&mut self, grid: SdfGrid, material: u32) {
+        let gi = self.sdf_grids.len() as u32;
+        self.voxels.extend(grid.voxels(gi));
+        self.sdf_grids.push(grid);
+        self.sdf_materials.push(material);
     }
 
     /// Appends the triangles of `mesh` (of material `material`), their vertices copied out, and keeps the mesh
@@ -219,23 +249,33 @@ impl Geometry {
     }
 
     /// Reorders the primitives to follow `order` (a permutation of all primitive indices, as given by
-    /// [`crate::accel::Accelerator::leaf_order`]): spheres among spheres and triangles among triangles, each
-    /// kind in the order it appears in `order`, so the primitives of a leaf sit side by side in memory.
+    /// [`crate::accel::Accelerator::leaf_order`]): spheres among spheres, triangles among triangles and voxels
+    /// among voxels, each kind in the order it appears in `order`, so the primitives of a leaf sit side by side
+    /// in memory.
     /// Returns `new_id`, where `new_id[old] = new`.
     pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
         // One serial sweep numbers the primitives (sequential reads, writes within a table that stays in cache)
         // and records which old primitive each new slot takes; the copies that follow are parallel gathers.
         let ns = self.spheres.len() as u32;
+        let nst = ns + self.triangles.len() as u32;
         let mut new_id = vec![0u32; order.len()];
         let mut old_of_new = vec![0u32; order.len()];
-        let (mut next_sphere, mut next_triangle) = (0u32, ns);
+        let (mut next_sphere, mut next_triangle, mut next_voxel) = (0u32, ns, nst);
         for &old in order {
-            let slot = if old < ns { &mut next_sphere } else { &mut next_triangle };
+            let slot = if old < ns {
+                &mut next_sphere
+            } else if old < nst {
+                &mut next_triangle
+            } else {
+                &mut next_voxel
+            };
             new_id[old as usize] = *slot;
             old_of_new[*slot as usize] = old;
             *slot += 1;
         }
-        let (sphere_olds, triangle_olds) = old_of_new.split_at(ns as usize);
+        let (sphere_olds, rest) = old_of_new.split_at(ns as usize);
+        let (triangle_olds, voxel_olds) = rest.split_at(self.triangles.len());
+        self.voxels = gather(&self.voxels, voxel_olds, |&o| (o - nst) as usize);
         let tri = |old: &u32| (*old - ns) as usize;
         self.spheres = gather(&self.spheres, sphere_olds, |&o| o as usize);
         self.sphere_materials = gather(&self.sphere_materials, sphere_olds, |&o| o as usize);
@@ -263,7 +303,7 @@ impl Geometry {
             PackPolicy::Always => !self.triangles.is_empty(),
             PackPolicy::Never => false,
         };
-        enough && self.spheres.is_empty()
+        enough && self.spheres.is_empty() && self.voxels.is_empty()
     }
 
     /// Rebuilds [`Geometry::packs`] from the primitives (empty when [`Geometry::packs_triangles`] is false).
@@ -311,11 +351,14 @@ impl Geometry {
                 material: self.sphere_materials[i],
                 light: self.sphere_lights.get(i).copied().unwrap_or(crate::light::NO_LIGHT),
                 primitive: hit.prim,
-                sphere: true,
+                leaving: Leaving::Outward,
                 position_error: ERR * (s.center.abs().max_element() + s.radius),
             };
         }
         let i = (hit.prim - ns_count) as usize;
+        if i >= self.triangles.len() {
+            return self.voxel_interaction(ray, hit, i - self.triangles.len());
+        }
         let packed = if self.batches_leaves() { self.packs.vertices(hit.prim) } else { None };
         let tri = Triangle { v: packed.unwrap_or_else(|| self.triangles[i].v) };
         let (mesh_index, face) = self.triangle_sources[i];
@@ -359,7 +402,7 @@ impl Geometry {
             material: self.mesh_materials[mesh_index as usize],
             light: self.mesh_lights.get(mesh_index as usize).copied().unwrap_or(crate::light::NO_LIGHT),
             primitive: hit.prim,
-            sphere: false,
+            leaving: Leaving::Any,
             position_error: ERR * tri.v[0].abs().max(tri.v[1].abs()).max(tri.v[2].abs()).max_element(),
         }
     }
@@ -375,6 +418,9 @@ impl Geometry {
             let n = (ray.at(hit.t) - s.center).normalize_or(Vec3::Z);
             let err = ERR * (s.center.abs().max_element() + s.radius);
             (s.center + n * s.radius, n, n, self.sphere_materials[hit.prim as usize], err)
+        } else if (hit.prim - ns) as usize >= self.triangles.len() {
+            let si = self.voxel_interaction(ray, hit, (hit.prim - ns) as usize - self.triangles.len());
+            (si.p, si.ng, si.ns, si.material, si.position_error)
         } else {
             let i = (hit.prim - ns) as usize;
             let tri = &self.triangles[i];
@@ -388,7 +434,17 @@ impl Geometry {
         let front_face = outward.dot(ray.dir) < 0.0;
         let normal = if front_face { outward } else { -outward };
         let shading_normal = if shading.dot(normal) < 0.0 { -shading } else { shading };
-        SurfacePoint { position, normal, shading_normal, front_face, material, position_error, primitive: hit.prim }
+        let curved = hit.prim >= ns + self.triangles.len() as u32;
+        SurfacePoint {
+            position,
+            normal,
+            shading_normal,
+            front_face,
+            material,
+            position_error,
+            primitive: hit.prim,
+            curved,
+        }
     }
 }
 
@@ -401,26 +457,35 @@ impl PrimitiveSet for Geometry {
     #[inline]
     fn bounds(&self, i: u32) -> Aabb {
         let ns = self.spheres.len() as u32;
-        if i < ns { self.spheres[i as usize].bounds() } else { self.triangles[(i - ns) as usize].bounds() }
+        if i < ns {
+            return self.spheres[i as usize].bounds();
+        }
+        match self.triangles.get((i - ns) as usize) {
+            Some(t) => t.bounds(),
+            None => self.voxels[(i - ns) as usize - self.triangles.len()].bounds,
+        }
     }
 
     #[inline]
     fn centroid(&self, i: u32) -> Vec3 {
         let ns = self.spheres.len() as u32;
         if i < ns {
-            self.spheres[i as usize].center
-        } else {
-            let t = &self.triangles[(i - ns) as usize];
-            (t.v[0] + t.v[1] + t.v[2]) * (1.0 / 3.0)
+            return self.spheres[i as usize].center;
+        }
+        match self.triangles.get((i - ns) as usize) {
+            Some(t) => (t.v[0] + t.v[1] + t.v[2]) * (1.0 / 3.0),
+            None => self.voxels[(i - ns) as usize - self.triangles.len()].bounds.center(),
         }
     }
 
     fn clipped_bounds(&self, i: u32, clip: &Aabb) -> Aabb {
         let ns = self.spheres.len() as u32;
         if i < ns {
-            self.spheres[i as usize].bounds().intersection(clip)
-        } else {
-            clip_triangle(&self.triangles[(i - ns) as usize], clip)
+            return self.spheres[i as usize].bounds().intersection(clip);
+        }
+        match self.triangles.get((i - ns) as usize) {
+            Some(t) => clip_triangle(t, clip),
+            None => PrimitiveSet::bounds(self, i).intersection(clip),
         }
     }
 
@@ -435,7 +500,10 @@ impl PrimitiveSet for Geometry {
             // the bounds check stays (it is predictable and cheap next to the sphere test).
             self.spheres[i as usize].intersect(ray, t_min, t_max).map(|t| (t, 0.0, 0.0))
         } else {
-            self.triangles[(i - ns) as usize].intersect(ray, t_min, t_max).map(|h| (h.t, h.u, h.v))
+            match self.triangles.get((i - ns) as usize) {
+                Some(t) => t.intersect(ray, t_min, t_max).map(|h| (h.t, h.u, h.v)),
+                None => self.intersect_voxel((i - ns) as usize - self.triangles.len(), ray, t_min, t_max),
+            }
         }
     }
 
@@ -497,6 +565,40 @@ impl PrimitiveSet for Geometry {
 }
 
 impl Geometry {
+    /// The test of voxel `j`: out of line, so that the sphere and triangle tests' callers stay as small.
+    #[cold]
+    #[inline(never)]
+    fn intersect_voxel(&self, j: usize, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+        let v = &self.voxels[j];
+        self.sdf_grids[v.grid as usize].intersect(v.cell, ray, t_min, t_max).map(|t| (t, 0.0, 0.0))
+    }
+
+    /// The surface at a hit of voxel `j`, as Mitsuba's `sdfgrid` defines it: no texture coordinates or tangents,
+    /// the normals of [`SdfGrid::normals`].
+    fn voxel_interaction(&self, ray: &Ray, hit: &Hit, j: usize) -> Interaction {
+        let v = &self.voxels[j];
+        let grid = &self.sdf_grids[v.grid as usize];
+        let p = ray.at(hit.t);
+        let (ng, ns) = grid.normals(p);
+        // The root is refined to a millionth of a voxel; a ten-thousandth more is margin for the rounding of
+        // the transforms and of the interpolant near it.
+        let position_error = 8.0 * f32::EPSILON * p.abs().max_element() + 1e-4 * grid.voxel_extent();
+        Interaction {
+            p,
+            ng,
+            ns,
+            uv: Vec2::ZERO,
+            dpdu: Vec3::ZERO,
+            dpdv: Vec3::ZERO,
+            mesh_point: MeshPoint::NONE,
+            material: self.sdf_materials[v.grid as usize],
+            light: crate::light::NO_LIGHT,
+            primitive: hit.prim,
+            leaving: Leaving::None,
+            position_error,
+        }
+    }
+
     /// Asks the cache for what [`Geometry::interaction`] reads of triangle primitive `prim` beyond its
     /// vertices (its source and normal) while the traversal goes on: on the path from one bounce to the next
     /// these would otherwise be cache misses in a large mesh. (The vertices come from the pack just tested.)

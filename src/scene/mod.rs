@@ -22,7 +22,7 @@ pub use crate::texture::Texture;
 pub use defines::{DefineError, Defines};
 pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
-pub use geometry_set::{Geometry, Interaction, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint, sphere_uv};
+pub use geometry_set::{Geometry, Interaction, Leaving, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint, sphere_uv};
 pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{
     BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
@@ -64,6 +64,15 @@ pub struct MeshObject {
     pub material: u32,
 }
 
+/// A signed distance grid in a scene (Mitsuba's `sdfgrid`), with its material.
+#[derive(Clone, Debug)]
+pub struct SdfGridObject {
+    /// The shape, placed in the world.
+    pub grid: crate::geometry::SdfGrid,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
 /// An editable scene, described in Mitsuba 3's terms and units: shapes with their materials (BSDF and area
 /// emission), the other emitters, textures, the sensor, film and sampler, the integrator, and the settings the
 /// scene suggests. The report's Phong terms are a view of it ([`phong::PhongView`]).
@@ -87,6 +96,8 @@ pub struct Scene {
     pub spheres: Vec<SphereObject>,
     /// Triangle meshes. Those whose material emits are area lights.
     pub meshes: Vec<MeshObject>,
+    /// Signed distance grids (they do not emit).
+    pub sdf_grids: Vec<SdfGridObject>,
     /// Emitters that are not shapes.
     pub emitters: Vec<EmitterDesc>,
     /// Textures, referenced by index.
@@ -114,6 +125,7 @@ impl Scene {
             materials: Vec::new(),
             spheres: Vec::new(),
             meshes: Vec::new(),
+            sdf_grids: Vec::new(),
             emitters: Vec::new(),
             textures: Vec::new(),
             media: Vec::new(),
@@ -136,6 +148,7 @@ impl Scene {
     /// Bounds of all shapes.
     pub fn bounds(&self) -> Aabb {
         let s = self.spheres.iter().fold(Aabb::EMPTY, |b, s| b.union(&s.sphere.bounds()));
-        self.meshes.iter().fold(s, |b, m| b.union(&m.mesh.bounds()))
+        let s = self.meshes.iter().fold(s, |b, m| b.union(&m.mesh.bounds()));
+        self.sdf_grids.iter().fold(s, |b, g| b.union(&g.grid.bounds()))
     }
 }

@@ -83,7 +83,10 @@
 //!   (`p0` (0, 0, 0), `p1` (0, 0, 1), `radius` 1; open ends, facing out), both tessellated (see
 //!   [`primitives`]); all with `to_world` and `flip_normals`, a nested or referenced `bsdf` (default diffuse
 //!   0.5, or black on a shape with an area emitter, as Mitsuba) and an `area` emitter (`radiance`); texture
-//!   coordinates as Mitsuba parameterises each shape. `merge` (its shapes, built as they stand).
+//!   coordinates as Mitsuba parameterises each shape. `sdfgrid` (`filename`: a one-channel `.vol` grid of
+//!   signed distances over the unit cube; `normals` `smooth` (default) or `analytic`; `to_world`, `bsdf`; no
+//!   emitter, no texture coordinates; see [`crate::geometry::SdfGrid`]). `merge` (its shapes, built as they
+//!   stand).
 //!   `shapegroup` (shapes built only through instances) and `instance` (a reference to a group, `to_world`):
 //!   each instance is flattened into copies of the group's shapes, counted against
 //!   [`LoadOptions::memory_limit`]. Extras on `obj`, `ply` and `serialized`: `raylab_spheres` (boolean: one

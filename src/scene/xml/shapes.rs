@@ -1,18 +1,21 @@
-//! Stage 3, shapes: `sphere`, `obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk` and `cylinder`, each with
-//! its BSDF and area emitter (`shapegroup` and `instance` are in [`super::instances`]).
+//! Stage 3, shapes: `sphere`, `obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk`, `cylinder` and `sdfgrid`,
+//! each with its BSDF and area emitter (`shapegroup` and `instance` are in [`super::instances`]).
 
 use super::build::Builder;
 use super::props::{Obj, Props};
+use crate::geometry::SdfGrid;
 use crate::geometry::{Mesh, Sphere, Vec3};
+use crate::medium::VolumeGrid;
 use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
 use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh, parse_serialized};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
-use crate::scene::{MeshObject, ShapeMedia, SpectrumParam, SphereObject};
-use glam::{Mat3, Mat4, Vec3 as V3};
+use crate::scene::{MeshObject, SdfGridObject, ShapeMedia, SpectrumParam, SphereObject};
+use glam::{Affine3A, Mat3, Mat4, Vec3 as V3};
 
 /// The shape plugins, for messages.
-const SHAPE_TYPES: &str = "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, shapegroup, instance, merge";
+const SHAPE_TYPES: &str =
+    "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, sdfgrid, shapegroup, instance, merge";
 
 /// A mesh read from a file: its vertices first (`file_vertices` of them), and whether to load it as one sphere
 /// per vertex (`raylab_spheres`, with `raylab_radius`).
@@ -41,7 +44,7 @@ impl Builder<'_> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
         match ty {
-            "sphere" | "obj" | "ply" | "serialized" | "rectangle" | "cube" | "disk" | "cylinder" => {}
+            "sphere" | "obj" | "ply" | "serialized" | "rectangle" | "cube" | "disk" | "cylinder" | "sdfgrid" => {}
             // Built only through the instances that use it.
             "shapegroup" => return Ok(()),
             "instance" => return self.instance(o),
@@ -72,6 +75,9 @@ impl Builder<'_> {
         let shape = Shape { node, to_world, bsdf, radiance, flip, media };
         if ty == "sphere" {
             return self.sphere(p, &shape);
+        }
+        if ty == "sdfgrid" {
+            return self.sdf_grid(p, o, &shape);
         }
         self.mesh_shape(p, ty, o, &shape)
     }
@@ -113,6 +119,44 @@ impl Builder<'_> {
             if to_local.is_finite() && !to_local.abs_diff_eq(Mat3::IDENTITY, 1e-6) { to_local } else { Mat3::IDENTITY };
         self.add_geometry(node, std::mem::size_of::<SphereObject>() as u64)?;
         self.scene.spheres.push(SphereObject { sphere, material, to_local });
+        Ok(())
+    }
+
+    /// An `sdfgrid` shape: a one-channel grid volume file of signed distances over the unit cube of its frame.
+    fn sdf_grid(&mut self, mut p: Props, o: Obj, s: &Shape) -> Result<(), LoadError> {
+        let Shape { node, to_world, bsdf, radiance, flip, media } = *s;
+        let Some((filename, fnode)) = p.string("filename")? else {
+            return Err(node.error("an sdfgrid needs a filename (a one-channel grid volume file)"));
+        };
+        let smooth = match p.string("normals")? {
+            None => true,
+            Some((m, n)) => match m.as_str() {
+                "smooth" => true,
+                "analytic" => false,
+                _ => return Err(n.error(format!("bad normals {} (smooth or analytic)", crate::text::quote(&m)))),
+            },
+        };
+        self.finish(&p)?;
+        if radiance.is_some() {
+            return Err(node.error("an sdfgrid cannot be an area emitter (nor can it in Mitsuba)"));
+        }
+        if flip {
+            self.unsupported(node.error("flip_normals on an sdfgrid is not supported"))?;
+        }
+        let path = self.find_named_file(o.node, fnode, &filename, "SDF grid", "")?;
+        let bytes = read_file_limited(&path, MESH_FILE_LIMIT)?;
+        self.input_bytes += bytes.len() as u64;
+        let vol = VolumeGrid::parse(&bytes).map_err(|e| LoadError::file(&path, e))?;
+        if vol.channels != 1 {
+            let e = format!("an SDF grid has one channel, this file has {}", vol.channels);
+            return Err(LoadError::file(&path, e));
+        }
+        let grid =
+            SdfGrid::new(vol.res, vol.data.into(), Affine3A::from_mat4(to_world), smooth).map_err(|e| node.error(e))?;
+        self.add_geometry(node, bytes.len() as u64)?;
+        let material = self.material(bsdf, None, media)?;
+        self.files.push(path);
+        self.scene.sdf_grids.push(SdfGridObject { grid, material });
         Ok(())
     }
 
