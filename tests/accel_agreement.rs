@@ -5,7 +5,7 @@
 
 use proptest::prelude::*;
 use raylab::accel::{self, AccelParams, Accelerator, BruteForce, Build, PrimitiveSet, TraversalCounters};
-use raylab::geometry::{Ray, SdfGrid, Sphere, Triangle, Vec3};
+use raylab::geometry::{LinearCurves, Ray, SdfGrid, Sphere, Triangle, Vec3};
 use raylab::scene::Geometry;
 
 fn geometry(spheres: Vec<Sphere>, triangles: Vec<Triangle>) -> Geometry {
@@ -239,10 +239,11 @@ fn thousands_of_spheres_and_triangles() {
 }
 
 /// Voxels of signed distance grids (a sampled sphere turned and stretched, a torus with corners exactly on the
-/// surface) among spheres and triangles: each structure finds the same voxel at the same distance as brute
-/// force, rays from far away, from inside the grids' surfaces and along the voxels' faces.
+/// surface) and segments of curves (tapering, with joints, and a segment inside its neighbour's sphere) among
+/// spheres and triangles: each structure finds the same primitive at the same distance as brute force, rays
+/// from far away, from inside the grids' surfaces and the tubes, along the voxels' faces and the curves' axes.
 #[test]
-fn signed_distance_grids_agree_with_brute_force() {
+fn sdf_grids_and_curves_agree_with_brute_force() {
     use glam::Affine3A;
     let n = 9usize;
     let field = |f: &dyn Fn(Vec3) -> f32| -> std::sync::Arc<[f32]> {
@@ -275,7 +276,17 @@ fn signed_distance_grids_agree_with_brute_force() {
     let moved =
         Affine3A::from_translation(glam::Vec3::new(0.5, -1.0, 0.0)) * Affine3A::from_scale(glam::Vec3::splat(1.5));
     g.push_sdf_grid(SdfGrid::new([n, n, n], torus, moved, false).unwrap(), 0);
-    assert!(g.voxels.len() > 100, "{} voxels", g.voxels.len());
+    let points = vec![
+        [-2.0, 1.0, -1.0, 0.3],
+        [-1.0, 1.5, 0.0, 0.2],
+        [0.0, 1.0, 1.0, 0.1],
+        [0.05, 1.0, 1.0, 0.25],
+        [1.0, 2.0, 1.0, 0.05],
+        [2.0, -2.0, 0.0, 0.2],
+        [2.0, -1.0, 0.0, 0.2],
+    ];
+    g.push_curves(LinearCurves::new(points, &[0, 5]).unwrap(), 0);
+    assert!(g.shapes.len() > 100, "{} voxels and segments", g.shapes.len());
     let mut rays: Vec<Ray> = (0..1500)
         .map(|_| Ray::new(v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 6.0, v(lcg(&mut s), lcg(&mut s), lcg(&mut s))))
         .collect();
@@ -286,6 +297,20 @@ fn signed_distance_grids_agree_with_brute_force() {
             Ray::new(v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 0.2, v(lcg(&mut s), lcg(&mut s), lcg(&mut s)))
         }),
     );
+    // Aimed at the voxels and segments.
+    let first = (g.spheres.len() + g.triangles.len()) as u32;
+    rays.extend((0..600).map(|k| {
+        let b = PrimitiveSet::bounds(&g, first + (k * 7919) % g.shapes.len() as u32);
+        let o = v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 8.0;
+        Ray::new(o, b.center() + b.extent() * v(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 0.5 - o)
+    }));
+    // Along the curves' axes, and from their control points.
+    rays.extend([
+        Ray::new(v(-3.0, 0.5, -2.0), v(1.0, 0.5, 1.0)),
+        Ray::new(v(2.0, -3.0, 0.0), Vec3::Y),
+        Ray::new(v(0.0, 1.0, 1.0), Vec3::X),
+        Ray::new(v(-1.0, 1.5, 0.0), v(0.3, -1.0, 0.2)),
+    ]);
     rays.extend((0..=8).flat_map(|i| {
         let x = 0.5 + 1.5 * (i as f32 / 8.0);
         [
@@ -294,6 +319,20 @@ fn signed_distance_grids_agree_with_brute_force() {
             Ray::new(v(x, -4.0, 0.7), v(0.0, 1.0, 0.02)),
         ]
     }));
+    // The rays meet every kind: count the closest hits on voxels and on segments.
+    let brute = BruteForce::build(&g, &AccelParams::default()).unwrap();
+    let mut c = TraversalCounters::default();
+    let first_shape = (g.spheres.len() + g.triangles.len()) as u32;
+    let (mut voxels, mut segments) = (0, 0);
+    for r in &rays {
+        if let Some(h) = brute.closest_hit(&g, r, 0.0, f32::INFINITY, &mut c).filter(|h| h.prim >= first_shape) {
+            match g.shapes[(h.prim - first_shape) as usize].kind {
+                raylab::geometry::ShapeKind::Voxel { .. } => voxels += 1,
+                raylab::geometry::ShapeKind::Segment { .. } => segments += 1,
+            }
+        }
+    }
+    assert!(voxels > 50 && segments > 20, "{voxels} voxel hits, {segments} segment hits");
     assert_eq!(check_all(&g, &rays), Ok(()));
 }
 
@@ -305,7 +344,7 @@ fn every_simd_path_agrees_with_brute_force() {
         accel::simd::force(path).unwrap();
         one_primitive();
         thousands_of_spheres_and_triangles();
-        signed_distance_grids_agree_with_brute_force();
+        sdf_grids_and_curves_agree_with_brute_force();
     }
 }
 

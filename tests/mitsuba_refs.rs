@@ -4,8 +4,8 @@
 //! Also the Cornell box of `mitsuba-data/scenes/cbox/cbox-rgb.xml`, the thin-lens scene of
 //! `tests/references/thinlens_spheres.xml`, the mesh attributes of `tests/references/mesh_attributes.xml`, the
 //! projector of `tests/references/projector.xml`, the media of `tests/references/media.xml` and
-//! `media_grid.xml` and the signed distance grids of `sdf_grid.xml`, against references rendered with Mitsuba
-//! 3.9.1
+//! `media_grid.xml`, the signed distance grids of `sdf_grid.xml` and the curves of `linear_curves.xml`, against
+//! references rendered with Mitsuba 3.9.1
 //! (`tests/references/README.md` gives the command).
 
 mod common;
@@ -178,6 +178,13 @@ fn repeated_albedo_grid_passes_the_z_test_against_mitsuba() {
 #[test]
 fn sdf_grids_pass_the_z_test_against_mitsuba() {
     reference_scene_passes("sdf_grid");
+}
+
+/// Linear curves (`tests/references/linear_curves.xml`): Mitsuba's `linearcurve`, tubes of constant and
+/// tapering radius with a texture read at their coordinates.
+#[test]
+fn linear_curves_pass_the_z_test_against_mitsuba() {
+    reference_scene_passes("linear_curves");
 }
 
 /// A `thinlens` sensor (`tests/references/thinlens_spheres.xml`).

@@ -446,6 +446,7 @@ fn sdf_grids_load_under_their_transforms_and_are_hit_where_their_surface_is() {
         </shape>"#;
     let loaded = load_in(dir.path(), body, &LoadOptions::default()).unwrap();
     assert_eq!(loaded.scene.sdf_grids.len(), 2);
+    assert_eq!(loaded.files.iter().filter(|f| f.ends_with("ball.vol")).count(), 1, "the file is read once");
     let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).unwrap();
     let mut c = raylab::accel::TraversalCounters::default();
     // The instance's ball: centre (−4.5, 0.5, 0.5), radius 0.3; the other: centre (6, 1, 1), radius 0.6.
@@ -484,4 +485,61 @@ fn bad_sdf_grids_are_clear_errors() {
     assert!(e.contains("area emitter"), "{e}");
     let e = load("<shape type=\"sdfgrid\"/>").unwrap_err();
     assert!(e.contains("needs a filename"), "{e}");
+
+    // Every instance has voxels of its own: 2000 copies of a finer ball (hundreds of voxels each, some 50 KB)
+    // are over a 16 MiB budget.
+    std::fs::write(dir.path().join("fine.vol"), vol_file([17, 17, 17], 1, ball)).unwrap();
+    let mut body = String::from(
+        r#"<shape type="shapegroup" id="g"><shape type="sdfgrid"><string name="filename" value="fine.vol"/></shape></shape>"#,
+    );
+    for i in 0..2000 {
+        body += &format!(
+            r#"<shape type="instance"><ref id="g"/><transform name="to_world"><translate x="{i}"/></transform></shape>"#
+        );
+    }
+    let small = LoadOptions { memory_limit: Some(16 << 20), ..Default::default() };
+    let e = load_in(dir.path(), &body, &small).unwrap_err();
+    assert!(e.contains("memory limit"), "{e}");
+}
+
+// ----- linearcurve --------------------------------------------------------------------------------------------
+
+#[test]
+fn linear_curves_load_under_their_transform_with_their_radii_as_given() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("c.txt"), "0 0 0 0.5\n2 0 0 0.5\n\n0 4 0 0.1\n0 4 1 0.1\n0 4 2 0.1\n").unwrap();
+    let body = r#"<shape type="linearcurve"><string name="filename" value="c.txt"/>
+        <transform name="to_world"><scale value="2"/><translate z="1"/></transform></shape>"#;
+    let loaded = load_in(dir.path(), body, &LoadOptions::default()).unwrap();
+    assert_eq!(loaded.scene.curves.len(), 1);
+    assert_eq!(loaded.scene.curves[0].curves.segment_count(), 3);
+    let rs = RenderScene::build(loaded.scene, "bvh", &AccelParams::default()).unwrap();
+    let mut c = raylab::accel::TraversalCounters::default();
+    // The first tube runs from (0, 0, 1) to (4, 0, 1), its radius still 0.5 (Mitsuba does not scale radii).
+    let ray = raylab::geometry::Ray::new(Vec3::new(3.0, 5.0, 1.0), Vec3::NEG_Y);
+    let hit = rs.accel.closest_hit(&rs.geometry, &ray, 0.0, f32::INFINITY, &mut c).expect("the tube is hit");
+    assert!((hit.t - 4.5).abs() < 1e-5, "{}", hit.t);
+    let si = rs.geometry.interaction(&ray, &hit);
+    assert!(si.ng.abs_diff_eq(Vec3::Y, 1e-5), "{}", si.ng);
+    // v runs over all three segments: this hit is three quarters along the first.
+    assert!((si.uv.y - 0.75 / 3.0).abs() < 1e-5, "{}", si.uv);
+}
+
+#[test]
+fn bad_curve_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let curve = |text: &[u8], extra: &str| {
+        std::fs::write(dir.path().join("c.txt"), text).unwrap();
+        let body = format!(r#"<shape type="linearcurve"><string name="filename" value="c.txt"/>{extra}</shape>"#);
+        load_in(dir.path(), &body, &LoadOptions::default()).unwrap_err()
+    };
+    let e = curve(b"0 0 0 1\n1 1 one 1\n", "");
+    assert!(e.contains("c.txt:2") && e.contains("x y z radius"), "{e}");
+    assert!(curve(b"0 0 0 1\n", "").contains("two control points"));
+    assert!(curve(b"\xff\xfe\n", "").contains("must be text"));
+    assert!(curve(b"", "").contains("no control points"));
+    let e = curve(b"0 0 0 1\n1 1 1 1\n", r#"<emitter type="area"><rgb name="radiance" value="1"/></emitter>"#);
+    assert!(e.contains("area emitter"), "{e}");
+    let e = load(r#"<shape type="linearcurve"><string name="filename" value="nowhere.txt"/></shape>"#).unwrap_err();
+    assert!(e.contains("nowhere.txt") && e.contains("not found"), "{e}");
 }

@@ -127,6 +127,12 @@ impl TraceScene {
         for m in scene.meshes {
             geometry.push_mesh(m.mesh, m.material);
         }
+        for o in scene.sdf_grids {
+            geometry.push_sdf_grid(o.grid, o.material);
+        }
+        for o in scene.curves {
+            geometry.push_curves(o.curves, o.material);
+        }
         let view = View { width, height, camera: super::raysets::ViewCamera::Scene(camera), light, bounds, seed: 1 };
         TraceScene { geometry, shapes: Shapes::Scene, view, fov }
     }

@@ -5,19 +5,23 @@
 //! winning hit (the two-phase hit of Tungsten and tinybvh).
 
 mod aabb;
+mod curve;
 mod mesh;
 pub mod packs;
 mod ray;
 pub mod robust;
 mod sdf_grid;
+mod shapes;
 mod sphere;
 mod triangle;
 
 pub use aabb::Aabb;
+pub use curve::{CurvePoint, LinearCurves};
 pub use mesh::{Mesh, MeshAttribute};
 pub use ray::{Ray, offset_ray_origin};
 pub use robust::SupportedRange;
-pub use sdf_grid::{SdfGrid, SdfVoxel};
+pub use sdf_grid::SdfGrid;
+pub use shapes::{ShapeKind, ShapePrimitive};
 pub use sphere::Sphere;
 pub use triangle::Triangle;
 

@@ -13,7 +13,7 @@
 //! Mitsuba pairs the grid's axes with its tensor's (z, y, x) order when it sizes voxels, which is the same
 //! for the cubic grids it is used with; here every axis has its own resolution.
 
-use super::{Aabb, Ray, Vec3};
+use super::{Aabb, Ray, ShapeKind, ShapePrimitive, Vec3};
 use glam::{Affine3A, Mat3A};
 use std::sync::Arc;
 
@@ -34,17 +34,6 @@ pub struct SdfGrid {
     normal_to_world: Mat3A,
     /// Shading normals blended across voxels (`smooth`) rather than the voxel's own gradient (`analytic`).
     smooth: bool,
-}
-
-/// A voxel of an [`SdfGrid`] that the surface passes through.
-#[derive(Clone, Copy, Debug)]
-pub struct SdfVoxel {
-    /// Its bounds in the world.
-    pub bounds: Aabb,
-    /// The grid, an index into the geometry's grids.
-    pub grid: u32,
-    /// The voxel's lowest corner, in samples.
-    pub cell: [u32; 3],
 }
 
 /// Most refinement steps of a root.
@@ -95,23 +84,30 @@ impl SdfGrid {
         })
     }
 
+    /// Whether the surface passes through voxel `c` (its eight samples are not all of one sign).
+    fn occupied(&self, c: [u32; 3]) -> bool {
+        let f = self.corners(c);
+        !(f.iter().all(|&v| v > 0.0) || f.iter().all(|&v| v < 0.0))
+    }
+
+    /// Every voxel's lowest corner, x fastest.
+    fn cells(&self) -> impl Iterator<Item = [u32; 3]> {
+        let [rx, ry, rz] = self.res;
+        (0..rz - 1).flat_map(move |z| (0..ry - 1).flat_map(move |y| (0..rx - 1).map(move |x| [x, y, z])))
+    }
+
+    /// How many voxels the surface passes through (the length of [`SdfGrid::voxels`]).
+    pub fn voxel_count(&self) -> usize {
+        self.cells().filter(|&c| self.occupied(c)).count()
+    }
+
     /// The voxels the surface passes through (not all eight samples of one sign), with their world bounds:
     /// the voxel's cube taken to the world and padded for rounding, since a hit lies within its voxel.
-    pub fn voxels(&self, grid: u32) -> Vec<SdfVoxel> {
-        let [rx, ry, rz] = self.res;
-        let mut out = Vec::new();
-        for z in 0..rz - 1 {
-            for y in 0..ry - 1 {
-                for x in 0..rx - 1 {
-                    let f = self.corners([x, y, z]);
-                    if f.iter().all(|&v| v > 0.0) || f.iter().all(|&v| v < 0.0) {
-                        continue;
-                    }
-                    out.push(SdfVoxel { bounds: self.cell_bounds([x, y, z]), grid, cell: [x, y, z] });
-                }
-            }
-        }
-        out
+    pub fn voxels(&self, grid: u32) -> Vec<ShapePrimitive> {
+        self.cells()
+            .filter(|&c| self.occupied(c))
+            .map(|cell| ShapePrimitive { bounds: self.cell_bounds(cell), kind: ShapeKind::Voxel { grid, cell } })
+            .collect()
     }
 
     /// World bounds of the whole grid.
@@ -379,8 +375,15 @@ mod tests {
         SdfGrid::new([n, n, n], v.into(), to_world, smooth).unwrap()
     }
 
+    fn cell(v: &ShapePrimitive) -> [u32; 3] {
+        match v.kind {
+            ShapeKind::Voxel { cell, .. } => cell,
+            ShapeKind::Segment { .. } => unreachable!("a grid's primitives are voxels"),
+        }
+    }
+
     fn first_hit(g: &SdfGrid, ray: &Ray) -> Option<f32> {
-        g.voxels(0).iter().filter_map(|v| g.intersect(v.cell, ray, 0.0, f32::INFINITY)).reduce(f32::min)
+        g.voxels(0).iter().filter_map(|v| g.intersect(cell(v), ray, 0.0, f32::INFINITY)).reduce(f32::min)
     }
 
     #[test]
@@ -416,7 +419,7 @@ mod tests {
         let toward = Ray::new(Vec3::new(0.5, 0.5, -1.0), Vec3::new(0.0, 0.0, 1.0));
         let t = first_hit(&g, &toward).unwrap();
         assert!((t - 1.25).abs() < 0.01, "{t}");
-        let short = g.voxels(0).iter().filter_map(|v| g.intersect(v.cell, &toward, 0.0, t)).count();
+        let short = g.voxels(0).iter().filter_map(|v| g.intersect(cell(v), &toward, 0.0, t)).count();
         assert_eq!(short, 0, "t_max excludes the hit");
         // From inside, the ray meets the far side.
         let inside = Ray::new(Vec3::splat(0.5), Vec3::new(0.0, 0.0, 1.0));
@@ -436,7 +439,7 @@ mod tests {
             let aim = rot.transform_point3a(Vec3::new(next(), next(), next()) * 0.5 + Vec3::splat(0.5));
             let ray = Ray::new(o, aim - o);
             for v in &voxels {
-                if let Some(t) = g.intersect(v.cell, &ray, 0.0, f32::INFINITY) {
+                if let Some(t) = g.intersect(cell(v), &ray, 0.0, f32::INFINITY) {
                     hits += 1;
                     assert!(v.bounds.contains_point(ray.at(t)));
                 }

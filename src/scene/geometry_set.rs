@@ -2,12 +2,15 @@ use crate::accel::Nearest;
 use crate::accel::lanes::Lanes;
 use crate::accel::{Hit, PrimitiveSet};
 use crate::geometry::packs::{LaneSink, Packs};
-use crate::geometry::{Aabb, Mesh, Ray, SdfGrid, SdfVoxel, Sphere, Triangle, Vec3, offset_ray_origin};
+use crate::geometry::{
+    Aabb, LinearCurves, Mesh, Ray, SdfGrid, ShapeKind, ShapePrimitive, Sphere, Triangle, Vec3, offset_ray_origin,
+};
 use crate::texture::{MeshPoint, TexPoint};
 use glam::Vec2;
 
 /// The primitives of a scene in the flat form the acceleration structures index: spheres first (indices
-/// `0..spheres.len()`), then triangles, then the voxels of signed distance grids. Triangles are stored with their vertices copied out of the meshes, so
+/// `0..spheres.len()`), then triangles, then the primitives of the other shapes (voxels of signed distance
+/// grids, segments of curves). Triangles are stored with their vertices copied out of the meshes, so
 /// the intersection loop reads one contiguous record; the meshes are kept for shading normals.
 #[derive(Clone, Debug, Default)]
 pub struct Geometry {
@@ -48,8 +51,12 @@ pub struct Geometry {
     pub sdf_grids: Vec<SdfGrid>,
     /// Material of each grid.
     pub sdf_materials: Vec<u32>,
-    /// The voxels the grids' surfaces pass through: the primitives after the triangles.
-    pub voxels: Vec<SdfVoxel>,
+    /// The linear curves, in the world.
+    pub curves: Vec<LinearCurves>,
+    /// Material of each set of curves.
+    pub curve_materials: Vec<u32>,
+    /// The primitives after the triangles: the voxels the grids' surfaces pass through, the curves' segments.
+    pub shapes: Vec<ShapePrimitive>,
 }
 
 /// When a [`Geometry`]'s triangles are tested in packs.
@@ -142,7 +149,7 @@ impl Interaction {
 pub enum Leaving {
     /// Every ray: a triangle is flat.
     Any,
-    /// Rays leaving outward: a sphere is convex.
+    /// Rays leaving outward: a sphere (or a curve's segment) is convex.
     Outward,
     /// None: a voxel's piece of a signed distance surface may curve back into the ray.
     None,
@@ -176,7 +183,8 @@ pub struct SurfacePoint {
     pub position_error: f32,
     /// The primitive hit.
     pub primitive: u32,
-    /// True for a voxel of a signed distance grid, whose surface may curve back into a ray leaving it.
+    /// True for a primitive of the shapes after the triangles (a voxel of a signed distance grid may curve back
+    /// into a ray leaving it), whose test a ray leaving it never skips.
     pub curved: bool,
 }
 
@@ -220,15 +228,23 @@ impl Geometry {
 
     /// Number of primitives.
     pub fn primitive_count(&self) -> usize {
-        self.spheres.len() + self.triangles.len() + self.voxels.len()
+        self.spheres.len() + self.triangles.len() + self.shapes.len()
     }
 
     /// Appends a signed distance grid (of material `material`) and the voxels its surface passes through.
     pub fn push_sdf_grid(&mut self, grid: SdfGrid, material: u32) {
         let gi = self.sdf_grids.len() as u32;
-        self.voxels.extend(grid.voxels(gi));
+        self.shapes.extend(grid.voxels(gi));
         self.sdf_grids.push(grid);
         self.sdf_materials.push(material);
+    }
+
+    /// Appends a set of linear curves (of material `material`) and their segments.
+    pub fn push_curves(&mut self, curves: LinearCurves, material: u32) {
+        let ci = self.curves.len() as u32;
+        self.shapes.extend(curves.primitives(ci));
+        self.curves.push(curves);
+        self.curve_materials.push(material);
     }
 
     /// Appends the triangles of `mesh` (of material `material`), their vertices copied out, and keeps the mesh
@@ -249,8 +265,8 @@ impl Geometry {
     }
 
     /// Reorders the primitives to follow `order` (a permutation of all primitive indices, as given by
-    /// [`crate::accel::Accelerator::leaf_order`]): spheres among spheres, triangles among triangles and voxels
-    /// among voxels, each kind in the order it appears in `order`, so the primitives of a leaf sit side by side
+    /// [`crate::accel::Accelerator::leaf_order`]): spheres among spheres, triangles among triangles and the
+    /// other shapes' primitives among theirs, each kind in the order it appears in `order`, so the primitives of a leaf sit side by side
     /// in memory.
     /// Returns `new_id`, where `new_id[old] = new`.
     pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
@@ -260,22 +276,22 @@ impl Geometry {
         let nst = ns + self.triangles.len() as u32;
         let mut new_id = vec![0u32; order.len()];
         let mut old_of_new = vec![0u32; order.len()];
-        let (mut next_sphere, mut next_triangle, mut next_voxel) = (0u32, ns, nst);
+        let (mut next_sphere, mut next_triangle, mut next_shape) = (0u32, ns, nst);
         for &old in order {
             let slot = if old < ns {
                 &mut next_sphere
             } else if old < nst {
                 &mut next_triangle
             } else {
-                &mut next_voxel
+                &mut next_shape
             };
             new_id[old as usize] = *slot;
             old_of_new[*slot as usize] = old;
             *slot += 1;
         }
         let (sphere_olds, rest) = old_of_new.split_at(ns as usize);
-        let (triangle_olds, voxel_olds) = rest.split_at(self.triangles.len());
-        self.voxels = gather(&self.voxels, voxel_olds, |&o| (o - nst) as usize);
+        let (triangle_olds, shape_olds) = rest.split_at(self.triangles.len());
+        self.shapes = gather(&self.shapes, shape_olds, |&o| (o - nst) as usize);
         let tri = |old: &u32| (*old - ns) as usize;
         self.spheres = gather(&self.spheres, sphere_olds, |&o| o as usize);
         self.sphere_materials = gather(&self.sphere_materials, sphere_olds, |&o| o as usize);
@@ -303,7 +319,7 @@ impl Geometry {
             PackPolicy::Always => !self.triangles.is_empty(),
             PackPolicy::Never => false,
         };
-        enough && self.spheres.is_empty() && self.voxels.is_empty()
+        enough && self.spheres.is_empty() && self.shapes.is_empty()
     }
 
     /// Rebuilds [`Geometry::packs`] from the primitives (empty when [`Geometry::packs_triangles`] is false).
@@ -357,7 +373,7 @@ impl Geometry {
         }
         let i = (hit.prim - ns_count) as usize;
         if i >= self.triangles.len() {
-            return self.voxel_interaction(ray, hit, i - self.triangles.len());
+            return self.shape_interaction(ray, hit, i - self.triangles.len());
         }
         let packed = if self.batches_leaves() { self.packs.vertices(hit.prim) } else { None };
         let tri = Triangle { v: packed.unwrap_or_else(|| self.triangles[i].v) };
@@ -419,7 +435,7 @@ impl Geometry {
             let err = ERR * (s.center.abs().max_element() + s.radius);
             (s.center + n * s.radius, n, n, self.sphere_materials[hit.prim as usize], err)
         } else if (hit.prim - ns) as usize >= self.triangles.len() {
-            let si = self.voxel_interaction(ray, hit, (hit.prim - ns) as usize - self.triangles.len());
+            let si = self.shape_interaction(ray, hit, (hit.prim - ns) as usize - self.triangles.len());
             (si.p, si.ng, si.ns, si.material, si.position_error)
         } else {
             let i = (hit.prim - ns) as usize;
@@ -462,7 +478,7 @@ impl PrimitiveSet for Geometry {
         }
         match self.triangles.get((i - ns) as usize) {
             Some(t) => t.bounds(),
-            None => self.voxels[(i - ns) as usize - self.triangles.len()].bounds,
+            None => self.shapes[(i - ns) as usize - self.triangles.len()].bounds,
         }
     }
 
@@ -474,7 +490,7 @@ impl PrimitiveSet for Geometry {
         }
         match self.triangles.get((i - ns) as usize) {
             Some(t) => (t.v[0] + t.v[1] + t.v[2]) * (1.0 / 3.0),
-            None => self.voxels[(i - ns) as usize - self.triangles.len()].bounds.center(),
+            None => self.shapes[(i - ns) as usize - self.triangles.len()].bounds.center(),
         }
     }
 
@@ -502,7 +518,7 @@ impl PrimitiveSet for Geometry {
         } else {
             match self.triangles.get((i - ns) as usize) {
                 Some(t) => t.intersect(ray, t_min, t_max).map(|h| (h.t, h.u, h.v)),
-                None => self.intersect_voxel((i - ns) as usize - self.triangles.len(), ray, t_min, t_max),
+                None => self.intersect_shape((i - ns) as usize - self.triangles.len(), ray, t_min, t_max),
             }
         }
     }
@@ -565,36 +581,59 @@ impl PrimitiveSet for Geometry {
 }
 
 impl Geometry {
-    /// The test of voxel `j`: out of line, so that the sphere and triangle tests' callers stay as small.
+    /// The test of the other shapes' primitive `j`: out of line, so that the sphere and triangle tests' callers
+    /// stay as small.
     #[cold]
     #[inline(never)]
-    fn intersect_voxel(&self, j: usize, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
-        let v = &self.voxels[j];
-        self.sdf_grids[v.grid as usize].intersect(v.cell, ray, t_min, t_max).map(|t| (t, 0.0, 0.0))
+    fn intersect_shape(&self, j: usize, ray: &Ray, t_min: f32, t_max: f32) -> Option<(f32, f32, f32)> {
+        match self.shapes[j].kind {
+            ShapeKind::Voxel { grid, cell } => {
+                self.sdf_grids[grid as usize].intersect(cell, ray, t_min, t_max).map(|t| (t, 0.0, 0.0))
+            }
+            ShapeKind::Segment { curves, segment } => {
+                self.curves[curves as usize].intersect(segment, ray, t_min, t_max).map(|(t, v)| (t, v, 0.0))
+            }
+        }
     }
 
-    /// The surface at a hit of voxel `j`, as Mitsuba's `sdfgrid` defines it: no texture coordinates or tangents,
-    /// the normals of [`SdfGrid::normals`].
-    fn voxel_interaction(&self, ray: &Ray, hit: &Hit, j: usize) -> Interaction {
-        let v = &self.voxels[j];
-        let grid = &self.sdf_grids[v.grid as usize];
+    /// The surface at a hit of the other shapes' primitive `j`: for a voxel, as Mitsuba's `sdfgrid` defines it
+    /// (no texture coordinates or tangents, the normals of [`SdfGrid::normals`]); for a curve segment, as its
+    /// `linearcurve` ([`LinearCurves::surface`]).
+    fn shape_interaction(&self, ray: &Ray, hit: &Hit, j: usize) -> Interaction {
         let p = ray.at(hit.t);
-        let (ng, ns) = grid.normals(p);
-        // The root is refined to a millionth of a voxel; a ten-thousandth more is margin for the rounding of
-        // the transforms and of the interpolant near it.
-        let position_error = 8.0 * f32::EPSILON * p.abs().max_element() + 1e-4 * grid.voxel_extent();
+        let (ng, ns, uv, dpdu, dpdv, material, position_error, leaving) = match self.shapes[j].kind {
+            ShapeKind::Voxel { grid: g, .. } => {
+                let grid = &self.sdf_grids[g as usize];
+                let (ng, ns) = grid.normals(p);
+                // The root is refined to a millionth of a voxel; a ten-thousandth more is margin for the
+                // rounding of the transforms and of the interpolant near it.
+                let err = 8.0 * f32::EPSILON * p.abs().max_element() + 1e-4 * grid.voxel_extent();
+                let material = self.sdf_materials[g as usize];
+                (ng, ns, Vec2::ZERO, Vec3::ZERO, Vec3::ZERO, material, err, Leaving::None)
+            }
+            ShapeKind::Segment { curves: c, segment } => {
+                let curves = &self.curves[c as usize];
+                let s = curves.surface(segment, p, hit.u);
+                // The entry is solved in double precision from single-precision inputs: the point is as
+                // uncertain as a few ulps of the control points' coordinates and of the distance.
+                let err = 8.0 * f32::EPSILON * (curves.magnitude(segment) + p.abs().max_element());
+                let material = self.curve_materials[c as usize];
+                // A segment is convex, so a ray leaving it outward cannot enter it again.
+                (s.normal, s.normal, s.uv, s.dpdu, s.dpdv, material, err, Leaving::Outward)
+            }
+        };
         Interaction {
             p,
             ng,
             ns,
-            uv: Vec2::ZERO,
-            dpdu: Vec3::ZERO,
-            dpdv: Vec3::ZERO,
+            uv,
+            dpdu,
+            dpdv,
             mesh_point: MeshPoint::NONE,
-            material: self.sdf_materials[v.grid as usize],
+            material,
             light: crate::light::NO_LIGHT,
             primitive: hit.prim,
-            leaving: Leaving::None,
+            leaving,
             position_error,
         }
     }

@@ -73,6 +73,15 @@ pub struct SdfGridObject {
     pub material: u32,
 }
 
+/// Linear curves in a scene (Mitsuba's `linearcurve`), with their material.
+#[derive(Clone, Debug)]
+pub struct CurvesObject {
+    /// The shape, in the world.
+    pub curves: crate::geometry::LinearCurves,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
 /// An editable scene, described in Mitsuba 3's terms and units: shapes with their materials (BSDF and area
 /// emission), the other emitters, textures, the sensor, film and sampler, the integrator, and the settings the
 /// scene suggests. The report's Phong terms are a view of it ([`phong::PhongView`]).
@@ -98,6 +107,8 @@ pub struct Scene {
     pub meshes: Vec<MeshObject>,
     /// Signed distance grids (they do not emit).
     pub sdf_grids: Vec<SdfGridObject>,
+    /// Linear curves (they do not emit).
+    pub curves: Vec<CurvesObject>,
     /// Emitters that are not shapes.
     pub emitters: Vec<EmitterDesc>,
     /// Textures, referenced by index.
@@ -126,6 +137,7 @@ impl Scene {
             spheres: Vec::new(),
             meshes: Vec::new(),
             sdf_grids: Vec::new(),
+            curves: Vec::new(),
             emitters: Vec::new(),
             textures: Vec::new(),
             media: Vec::new(),
@@ -149,6 +161,7 @@ impl Scene {
     pub fn bounds(&self) -> Aabb {
         let s = self.spheres.iter().fold(Aabb::EMPTY, |b, s| b.union(&s.sphere.bounds()));
         let s = self.meshes.iter().fold(s, |b, m| b.union(&m.mesh.bounds()));
-        self.sdf_grids.iter().fold(s, |b, g| b.union(&g.grid.bounds()))
+        let s = self.sdf_grids.iter().fold(s, |b, g| b.union(&g.grid.bounds()));
+        self.curves.iter().fold(s, |b, c| b.union(&c.curves.all_bounds()))
     }
 }

@@ -102,6 +102,9 @@ impl RenderScene {
         for o in scene.sdf_grids {
             g.push_sdf_grid(o.grid, o.material);
         }
+        for o in scene.curves {
+            g.push_curves(o.curves, o.material);
+        }
         // Queries are exact only within the supported range (see `geometry::robust`).
         let aspect = scene.settings.width as f32 / scene.settings.height.max(1) as f32;
         let points: Vec<Vec3> = scene

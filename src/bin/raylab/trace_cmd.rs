@@ -262,7 +262,15 @@ fn describe(s: &TraceScene, input: &Path) -> String {
     let what = match s.shapes {
         Shapes::Spheres { radius } => format!("{} spheres of radius {radius}", g.spheres.len()),
         Shapes::Triangles => format!("{} triangles", g.triangles.len()),
-        Shapes::Scene => format!("{} spheres and {} triangles", g.spheres.len(), g.triangles.len()),
+        Shapes::Scene if g.shapes.is_empty() => {
+            format!("{} spheres and {} triangles", g.spheres.len(), g.triangles.len())
+        }
+        Shapes::Scene => format!(
+            "{} spheres, {} triangles and {} other primitives (voxels, curve segments)",
+            g.spheres.len(),
+            g.triangles.len(),
+            g.shapes.len()
+        ),
     };
     format!("{}: {what}", input.display())
 }

@@ -7,10 +7,12 @@
 //! neither allocates more than [`decoded_limit`] of the file's size: with the file's own bytes, memory stays
 //! under four times the file's size plus [`DECODE_SLACK`].
 
+mod curves;
 mod obj;
 mod ply;
 mod serialized;
 
+pub use curves::{CurveFile, parse_curves};
 pub use obj::parse_obj;
 pub use ply::parse_ply;
 pub use serialized::parse_serialized;

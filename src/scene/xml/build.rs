@@ -47,6 +47,7 @@ pub(super) fn build(r: &Resolved, name: &str, options: &super::LoadOptions) -> R
         input_bytes: 0,
         memory_limit: options.memory_limit.unwrap_or(crate::settings::DEFAULT_MEMORY_LIMIT),
         serialized: HashMap::new(),
+        sdf_files: HashMap::new(),
         instance_to_world: Mat4::IDENTITY,
         instantiated: HashSet::new(),
         media: HashMap::new(),
@@ -87,6 +88,9 @@ pub(super) struct Builder<'r> {
     memory_limit: u64,
     /// Meshes read from `.serialized` files, by file and shape index.
     pub(super) serialized: HashMap<(PathBuf, u32), LoadedMesh>,
+    /// Signed distance grids read from files (values and resolution), shared by the shapes and instances
+    /// that use them.
+    pub(super) sdf_files: HashMap<PathBuf, (std::sync::Arc<[f32]>, [usize; 3])>,
     /// The transform of the instance whose shape group is being built (identity outside instances).
     pub(super) instance_to_world: Mat4,
     /// Shape groups some instance used.

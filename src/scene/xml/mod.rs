@@ -85,8 +85,9 @@
 //!   0.5, or black on a shape with an area emitter, as Mitsuba) and an `area` emitter (`radiance`); texture
 //!   coordinates as Mitsuba parameterises each shape. `sdfgrid` (`filename`: a one-channel `.vol` grid of
 //!   signed distances over the unit cube; `normals` `smooth` (default) or `analytic`; `to_world`, `bsdf`; no
-//!   emitter, no texture coordinates; see [`crate::geometry::SdfGrid`]). `merge` (its shapes, built as they
-//!   stand).
+//!   emitter, no texture coordinates; see [`crate::geometry::SdfGrid`]). `linearcurve` (`filename`: a text
+//!   file of `x y z radius` lines, blank lines between curves; `to_world` moves the points, not the radii;
+//!   `bsdf`; no emitter; see [`crate::geometry::LinearCurves`]). `merge` (its shapes, built as they stand).
 //!   `shapegroup` (shapes built only through instances) and `instance` (a reference to a group, `to_world`):
 //!   each instance is flattened into copies of the group's shapes, counted against
 //!   [`LoadOptions::memory_limit`]. Extras on `obj`, `ply` and `serialized`: `raylab_spheres` (boolean: one

@@ -1,21 +1,22 @@
-//! Stage 3, shapes: `sphere`, `obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk`, `cylinder` and `sdfgrid`,
-//! each with its BSDF and area emitter (`shapegroup` and `instance` are in [`super::instances`]).
+//! Stage 3, shapes: `sphere`, `obj`, `ply`, `serialized`, `rectangle`, `cube`, `disk`, `cylinder`, `sdfgrid`
+//! and `linearcurve`, each with its BSDF and area emitter (`shapegroup` and `instance` are in
+//! [`super::instances`]).
 
 use super::build::Builder;
 use super::props::{Obj, Props};
-use crate::geometry::SdfGrid;
+use crate::geometry::{LinearCurves, SdfGrid};
 use crate::geometry::{Mesh, Sphere, Vec3};
 use crate::medium::VolumeGrid;
 use crate::scene::error::{LoadError, MESH_FILE_LIMIT, read_file_limited};
 use crate::scene::mesh_io::{LoadedMesh, MeshFormat, parse_mesh, parse_serialized};
 use crate::scene::spectrum::SpectrumUse;
 use crate::scene::vertex_spheres::{auto_radius, vertex_spheres};
-use crate::scene::{MeshObject, SdfGridObject, ShapeMedia, SpectrumParam, SphereObject};
+use crate::scene::{CurvesObject, MeshObject, SdfGridObject, ShapeMedia, SpectrumParam, SphereObject};
 use glam::{Affine3A, Mat3, Mat4, Vec3 as V3};
 
 /// The shape plugins, for messages.
 const SHAPE_TYPES: &str =
-    "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, sdfgrid, shapegroup, instance, merge";
+    "sphere, obj, ply, serialized, rectangle, cube, disk, cylinder, sdfgrid, linearcurve, shapegroup, instance, merge";
 
 /// A mesh read from a file: its vertices first (`file_vertices` of them), and whether to load it as one sphere
 /// per vertex (`raylab_spheres`, with `raylab_radius`).
@@ -44,7 +45,8 @@ impl Builder<'_> {
         let ty = self.node_type(o.node)?;
         let node = self.r.node(o.node);
         match ty {
-            "sphere" | "obj" | "ply" | "serialized" | "rectangle" | "cube" | "disk" | "cylinder" | "sdfgrid" => {}
+            "sphere" | "obj" | "ply" | "serialized" | "rectangle" | "cube" | "disk" | "cylinder" | "sdfgrid"
+            | "linearcurve" => {}
             // Built only through the instances that use it.
             "shapegroup" => return Ok(()),
             "instance" => return self.instance(o),
@@ -78,6 +80,9 @@ impl Builder<'_> {
         }
         if ty == "sdfgrid" {
             return self.sdf_grid(p, o, &shape);
+        }
+        if ty == "linearcurve" {
+            return self.linear_curves(p, o, &shape);
         }
         self.mesh_shape(p, ty, o, &shape)
     }
@@ -122,9 +127,21 @@ impl Builder<'_> {
         Ok(())
     }
 
+    /// Refuses an area emitter on shape `s` (`what`, for the message), which neither raylab nor Mitsuba can
+    /// sample on an SDF grid or a curve, and its `flip_normals`.
+    fn neither_emitting_nor_flipped(&mut self, s: &Shape, what: &str) -> Result<(), LoadError> {
+        if s.radiance.is_some() {
+            return Err(s.node.error(format!("{what} cannot be an area emitter (nor can it in Mitsuba)")));
+        }
+        if s.flip {
+            self.unsupported(s.node.error(format!("flip_normals on {what} is not supported")))?;
+        }
+        Ok(())
+    }
+
     /// An `sdfgrid` shape: a one-channel grid volume file of signed distances over the unit cube of its frame.
     fn sdf_grid(&mut self, mut p: Props, o: Obj, s: &Shape) -> Result<(), LoadError> {
-        let Shape { node, to_world, bsdf, radiance, flip, media } = *s;
+        let Shape { node, to_world, bsdf, media, .. } = *s;
         let Some((filename, fnode)) = p.string("filename")? else {
             return Err(node.error("an sdfgrid needs a filename (a one-channel grid volume file)"));
         };
@@ -137,26 +154,62 @@ impl Builder<'_> {
             },
         };
         self.finish(&p)?;
-        if radiance.is_some() {
-            return Err(node.error("an sdfgrid cannot be an area emitter (nor can it in Mitsuba)"));
-        }
-        if flip {
-            self.unsupported(node.error("flip_normals on an sdfgrid is not supported"))?;
-        }
+        self.neither_emitting_nor_flipped(s, "an sdfgrid")?;
         let path = self.find_named_file(o.node, fnode, &filename, "SDF grid", "")?;
+        let (values, res) = match self.sdf_files.get(&path) {
+            Some(f) => f.clone(),
+            None => {
+                let bytes = read_file_limited(&path, MESH_FILE_LIMIT)?;
+                self.input_bytes += bytes.len() as u64;
+                let vol = VolumeGrid::parse(&bytes).map_err(|e| LoadError::file(&path, e))?;
+                if vol.channels != 1 {
+                    let e = format!("an SDF grid has one channel, this file has {}", vol.channels);
+                    return Err(LoadError::file(&path, e));
+                }
+                self.add_geometry(node, bytes.len() as u64)?;
+                self.files.push(path.clone());
+                let f: (std::sync::Arc<[f32]>, [usize; 3]) = (vol.data.into(), vol.res);
+                self.sdf_files.insert(path, f.clone());
+                f
+            }
+        };
+        let grid = SdfGrid::new(res, values, Affine3A::from_mat4(to_world), smooth).map_err(|e| node.error(e))?;
+        // Each copy (an instance) has voxels of its own; the samples are shared.
+        let voxel_bytes = grid.voxel_count() as u64 * std::mem::size_of::<crate::geometry::ShapePrimitive>() as u64;
+        self.add_geometry(node, voxel_bytes)?;
+        let material = self.material(bsdf, None, media)?;
+        self.scene.sdf_grids.push(SdfGridObject { grid, material });
+        Ok(())
+    }
+
+    /// A `linearcurve` shape: the curves of a text file of control points (`x y z radius` per line, blank
+    /// lines between curves), the positions under `to_world`, the radii as given (as in Mitsuba).
+    fn linear_curves(&mut self, mut p: Props, o: Obj, s: &Shape) -> Result<(), LoadError> {
+        let Shape { node, to_world, bsdf, media, .. } = *s;
+        let Some((filename, fnode)) = p.string("filename")? else {
+            return Err(node.error("a linearcurve needs a filename (a text file of x y z radius lines)"));
+        };
+        self.finish(&p)?;
+        self.neither_emitting_nor_flipped(s, "a linearcurve")?;
+        let path = self.find_named_file(o.node, fnode, &filename, "curve", "")?;
         let bytes = read_file_limited(&path, MESH_FILE_LIMIT)?;
         self.input_bytes += bytes.len() as u64;
-        let vol = VolumeGrid::parse(&bytes).map_err(|e| LoadError::file(&path, e))?;
-        if vol.channels != 1 {
-            let e = format!("an SDF grid has one channel, this file has {}", vol.channels);
-            return Err(LoadError::file(&path, e));
+        let text = std::str::from_utf8(&bytes).map_err(|_| LoadError::file(&path, "a curve file must be text"))?;
+        let (mut points, curves) = crate::scene::mesh_io::parse_curves(text, &path)?;
+        for q in &mut points {
+            let w = to_world.transform_point3(V3::new(q[0], q[1], q[2]));
+            if !w.is_finite() {
+                return Err(node.error("the curve's to_world takes a control point to infinity"));
+            }
+            (q[0], q[1], q[2]) = (w.x, w.y, w.z);
         }
-        let grid =
-            SdfGrid::new(vol.res, vol.data.into(), Affine3A::from_mat4(to_world), smooth).map_err(|e| node.error(e))?;
-        self.add_geometry(node, bytes.len() as u64)?;
-        let material = self.material(bsdf, None, media)?;
+        let curves = LinearCurves::new(points, &curves).map_err(|e| LoadError::file(&path, e))?;
+        let bytes = curves.segment_count() as u64
+            * (std::mem::size_of::<crate::geometry::ShapePrimitive>() + 2 * std::mem::size_of::<[f32; 4]>()) as u64;
+        self.add_geometry(node, bytes)?;
         self.files.push(path);
-        self.scene.sdf_grids.push(SdfGridObject { grid, material });
+        let material = self.material(bsdf, None, media)?;
+        self.scene.curves.push(CurvesObject { curves, material });
         Ok(())
     }
 
