@@ -179,6 +179,19 @@ impl Bsdf<'_> {
         dispatch!(self, b => b.lobes())
     }
 
+    /// The diffuse reflectance seen from `wi` (Mitsuba's `eval_diffuse_reflectance`, the `albedo` output
+    /// variable): the base's reflectance for the BSDFs that have one, else π times the value towards the
+    /// normal.
+    pub fn diffuse_reflectance(&self, wi: Vec3) -> Vec3 {
+        match self {
+            Bsdf::Diffuse(b) => b.reflectance,
+            Bsdf::Plastic(b) => b.diffuse_reflectance,
+            Bsdf::RoughPlastic(b) => b.diffuse_reflectance,
+            Bsdf::Principled(b) => b.base_color,
+            _ => self.eval(wi, Vec3::Z) * std::f32::consts::PI,
+        }
+    }
+
     /// BSDF value times `|cos θo|`, for the pair of local directions (zero where the BSDF has no density,
     /// including every delta lobe).
     #[inline]

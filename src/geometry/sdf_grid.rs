@@ -96,6 +96,12 @@ impl SdfGrid {
         (0..rz - 1).flat_map(move |z| (0..ry - 1).flat_map(move |y| (0..rx - 1).map(move |x| [x, y, z])))
     }
 
+    /// The index of voxel `c` among all of the grid's voxels, x fastest.
+    pub fn cell_index(&self, c: [u32; 3]) -> u32 {
+        let [rx, ry, _] = self.res;
+        c[0] + (rx - 1) * (c[1] + (ry - 1) * c[2])
+    }
+
     /// How many voxels the surface passes through (the length of [`SdfGrid::voxels`]).
     pub fn voxel_count(&self) -> usize {
         self.cells().filter(|&c| self.occupied(c)).count()

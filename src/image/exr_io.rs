@@ -50,8 +50,18 @@ fn exr_error(path: &Path, e: exr::error::Error) -> ImageError {
     }
 }
 
-/// Indices of the colour channels (R, G, B or Y) and whether there is an alpha channel.
+/// Indices of the colour channels (R, G, B or Y) and whether there is an alpha channel. A file with channels
+/// named exactly `R`, `G` and `B` (and perhaps `A`) beside channels of named layers (`nn.X`: output variables,
+/// as Mitsuba's `aov` integrator and raylab write them) is read as those three.
 fn layout(path: &Path, names: &[String]) -> Result<(Vec<usize>, ChannelLayout, bool), ImageError> {
+    let exact = |c: &str| names.iter().position(|n| n == c);
+    let layered = |n: &String| ["R", "G", "B", "A"].contains(&n.as_str()) || n.contains('.');
+    if let (Some(r), Some(g), Some(b)) = (exact("R"), exact("G"), exact("B"))
+        && names.iter().all(layered)
+        && names.iter().any(|n| n.contains('.'))
+    {
+        return Ok((vec![r, g, b], ChannelLayout::Rgb, exact("A").is_some()));
+    }
     let classes: Vec<Class> = names.iter().map(|n| class_of(n)).collect();
     let find = |c: Class| classes.iter().position(|&k| k == c);
     let count = |c: Class| classes.iter().filter(|&&k| k == c).count();
@@ -182,6 +192,48 @@ pub(super) fn encode(image: &Image, placement: Option<Placement>) -> Result<Vec<
             x::IntegerBounds::new((0, 0), (p.full_width as usize, p.full_height as usize))
         }
         None => x::IntegerBounds::new((0, 0), size),
+    };
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    x::Image::new(x::ImageAttributes::new(display), layer)
+        .write()
+        .to_buffered(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    Ok(bytes.into_inner())
+}
+
+/// [`encode`] with more channels: R, G and B from `image`, then each of `extra` (a name and one value per
+/// pixel), all 32-bit float.
+pub(super) fn encode_channels(
+    image: &Image,
+    extra: &[(String, Vec<f32>)],
+    placement: Option<Placement>,
+) -> Result<Vec<u8>, String> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    let plane = |f: fn(&Vec3) -> f32| x::FlatSamples::F32(image.pixels.iter().map(f).collect());
+    let mut list: Vec<x::AnyChannel<x::FlatSamples>> = vec![
+        x::AnyChannel::new("R", plane(|c| c.x)),
+        x::AnyChannel::new("G", plane(|c| c.y)),
+        x::AnyChannel::new("B", plane(|c| c.z)),
+    ];
+    for (name, values) in extra {
+        if values.len() != w * h {
+            return Err(format!("channel {name} has {} values for {w} x {h} pixels", values.len()));
+        }
+        list.push(x::AnyChannel::new(name.as_str(), x::FlatSamples::F32(values.clone())));
+    }
+    let channels = x::AnyChannels::sort(x::SmallVec::from_vec(list));
+    let encoding = x::Encoding {
+        compression: x::Compression::PIZ,
+        blocks: x::Blocks::ScanLines,
+        line_order: x::LineOrder::Increasing,
+    };
+    let mut layer = x::Layer::new((w, h), x::LayerAttributes::default(), encoding, channels);
+    let display = match placement {
+        Some(p) => {
+            layer.attributes.layer_position = x::Vec2(to_i32(p.x)?, to_i32(p.y)?);
+            x::IntegerBounds::new((0, 0), (p.full_width as usize, p.full_height as usize))
+        }
+        None => x::IntegerBounds::new((0, 0), (w, h)),
     };
     let mut bytes = std::io::Cursor::new(Vec::new());
     x::Image::new(x::ImageAttributes::new(display), layer)

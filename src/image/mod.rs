@@ -25,7 +25,7 @@ mod ldr;
 mod pfm;
 mod write;
 
-pub use write::{FloatFormat, write_float_image, write_float_image_at};
+pub use write::{FloatFormat, write_exr_channels, write_float_image, write_float_image_at};
 
 use crate::geometry::Vec3;
 use crate::render::Image;

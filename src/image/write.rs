@@ -38,6 +38,25 @@ pub fn write_float_image(path: &Path, image: &Image) -> Result<(), ImageError> {
     write_float_image_at(path, image, None)
 }
 
+/// Writes a linear RGB image with more channels beside it (`extra`: a name and one value per pixel, such as
+/// output variables) to `path`, an `.exr` file, atomically; `placement` as in [`write_float_image_at`].
+pub fn write_exr_channels(
+    path: &Path,
+    image: &Image,
+    extra: &[(String, Vec<f32>)],
+    placement: Option<Placement>,
+) -> Result<(), ImageError> {
+    if FloatFormat::for_path(path)? != FloatFormat::Exr {
+        return Err(ImageError::InvalidImage {
+            path: path.to_path_buf(),
+            detail: "channels beside RGB are written to .exr files only".into(),
+        });
+    }
+    let bytes = exr_io::encode_channels(image, extra, placement)
+        .map_err(|detail| ImageError::Write { path: path.to_path_buf(), detail })?;
+    write_atomic(path, &bytes).map_err(|e| ImageError::Write { path: path.to_path_buf(), detail: e.to_string() })
+}
+
 /// [`write_float_image`] of an image that is a window of a larger one at `placement`: an `.exr` file records
 /// it (its data window inside a display window of the larger image's size), a `.pfm` file cannot and holds the
 /// window alone.

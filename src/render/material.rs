@@ -462,6 +462,30 @@ impl<'a> SurfaceBsdf<'a> {
         }
     }
 
+    /// The diffuse reflectance seen from `wi` (see [`Bsdf::diffuse_reflectance`]): a `twosided` gives its side's,
+    /// the composites that perturb or hide a BSDF their inner one's, a blend π times its value towards the
+    /// normal (Mitsuba's default).
+    pub fn diffuse_reflectance(&self, wi: Vec3) -> Vec3 {
+        let (prepared, point, surface, textures) = match *self {
+            SurfaceBsdf::Leaf(b) => return b.diffuse_reflectance(wi),
+            SurfaceBsdf::Composite { prepared, point, surface, textures } => (prepared, point, surface, textures),
+        };
+        let child = |p| Self::child(point, surface, textures, p);
+        match prepared {
+            PreparedBsdf::Leaf(l) => l.at(point, textures).diffuse_reflectance(wi),
+            PreparedBsdf::TwoSided { front, back } => match back {
+                None => child(front).diffuse_reflectance(Vec3::new(wi.x, wi.y, wi.z.abs())),
+                Some(b) if wi.z < 0.0 => child(b).diffuse_reflectance(flip_z(wi)),
+                Some(_) => child(front).diffuse_reflectance(wi),
+            },
+            PreparedBsdf::Mask { inner, .. }
+            | PreparedBsdf::NormalMap { inner, .. }
+            | PreparedBsdf::BumpMap { inner, .. } => child(inner).diffuse_reflectance(wi),
+            PreparedBsdf::Blend { .. } => self.eval(wi, Vec3::Z) * std::f32::consts::PI,
+            PreparedBsdf::Null => Vec3::ZERO,
+        }
+    }
+
     /// BSDF times `|cos θo|` (see [`Bsdf::eval`]).
     pub fn eval(&self, wi: Vec3, wo: Vec3) -> Vec3 {
         self.eval_pdf(wi, wo).0

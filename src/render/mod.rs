@@ -17,6 +17,6 @@ pub use film::{
 };
 pub use heatmap::{HeatMap, LEGEND_MIN_HEIGHT, LEGEND_WIDTH, heatmap, legend_canvas, viridis};
 pub use integrator::{Integrator, PhongIntegrator, RayCounters, fresnel_dielectric, reflect, refract};
-pub use renderer::{RenderOptions, RenderOutput, render};
+pub use renderer::{RenderOptions, RenderOutput, render, render_aovs};
 pub use sampler::{Rng, Sampler, Strata, permute, stratified_offset};
 pub use stats::{Phases, RenderStats};

@@ -68,6 +68,26 @@ pub struct RenderOutput {
     pub samples_per_pixel: u32,
 }
 
+/// The scene's output variables ([`RenderScene::aovs`]), each rendered from the same camera samples as the
+/// image (the same seed and sample counts, so the same rays and filter weights), as named channels: the AOV's
+/// name, a dot and Mitsuba's suffix for each of its channels (`nn.X`, `nn.Y`, `nn.Z`), one value per pixel.
+pub fn render_aovs(
+    scene: &RenderScene,
+    settings: &Settings,
+) -> Result<Vec<(String, Vec<f32>)>, rayon::ThreadPoolBuildError> {
+    use super::integrator::{Aov, AovIntegrator};
+    let mut channels = Vec::new();
+    for a in &scene.aovs {
+        let integrator = AovIntegrator { aov: Aov::Raw(a.kind) };
+        let out = render(scene, settings, &integrator, RenderOptions::default())?;
+        for (k, suffix) in a.kind.channels().iter().enumerate() {
+            let values = out.image.pixels.iter().map(|p| p[k]).collect();
+            channels.push((format!("{}.{suffix}", a.name), values));
+        }
+    }
+    Ok(channels)
+}
+
 /// Renders `scene` with `integrator` on `settings.threads` threads. Every sample's random numbers depend only on
 /// its pixel, its index and the seed, and the tiles are merged in a fixed order, so the image is byte-identical
 /// whatever the thread count.

@@ -231,6 +231,24 @@ impl Geometry {
         self.spheres.len() + self.triangles.len() + self.shapes.len()
     }
 
+    /// The index of primitive `prim` within its shape, Mitsuba's `prim_index`: a triangle's face in its mesh, a
+    /// curve segment's place among its shape's, 0 for a sphere; for a voxel its cell's index in the grid, x
+    /// fastest (Mitsuba counts only the voxels the surface passes through, in the same order).
+    pub fn index_in_shape(&self, prim: u32) -> u32 {
+        let ns = self.spheres.len() as u32;
+        if prim < ns {
+            return 0;
+        }
+        let i = (prim - ns) as usize;
+        match self.triangle_sources.get(i) {
+            Some(&(_, face)) => face,
+            None => match self.shapes[i - self.triangles.len()].kind {
+                ShapeKind::Voxel { grid, cell } => self.sdf_grids[grid as usize].cell_index(cell),
+                ShapeKind::Segment { segment, .. } => segment,
+            },
+        }
+    }
+
     /// Appends a signed distance grid (of material `material`) and the voxels its surface passes through.
     pub fn push_sdf_grid(&mut self, grid: SdfGrid, material: u32) {
         let gi = self.sdf_grids.len() as u32;

@@ -48,6 +48,74 @@ pub enum IntegratorDesc {
     Depth,
     /// Shading normals at the first hit, as colours `(n + 1) / 2` (black for a miss).
     Normals,
+    /// One output variable of the first hit as the image (Mitsuba's `aov` integrator without an inner
+    /// integrator; its values raw, up to three channels).
+    Aov(AovKind),
+}
+
+/// A quantity of the first surface a camera ray meets, as Mitsuba's `aov` integrator names them (zero where
+/// the ray meets nothing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AovKind {
+    /// The material's diffuse reflectance (Mitsuba's `eval_diffuse_reflectance`).
+    Albedo,
+    /// Distance along the camera ray.
+    Depth,
+    /// World-space position.
+    Position,
+    /// Texture coordinates.
+    Uv,
+    /// Geometric normal.
+    GeoNormal,
+    /// Shading normal.
+    ShNormal,
+    /// Derivative of the position along u.
+    DpDu,
+    /// Derivative of the position along v.
+    DpDv,
+    /// Index of the primitive within its shape (a mesh's face; 0 for a sphere).
+    PrimIndex,
+}
+
+impl AovKind {
+    /// The kind of Mitsuba's name, or `None` (`duv_dx`, `duv_dy` and `shape_index` are not supported).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "albedo" => AovKind::Albedo,
+            "depth" => AovKind::Depth,
+            "position" => AovKind::Position,
+            "uv" => AovKind::Uv,
+            "geo_normal" => AovKind::GeoNormal,
+            "sh_normal" => AovKind::ShNormal,
+            "dp_du" => AovKind::DpDu,
+            "dp_dv" => AovKind::DpDv,
+            "prim_index" => AovKind::PrimIndex,
+            _ => return None,
+        })
+    }
+
+    /// The suffixes of its channels, as Mitsuba names them after the AOV's name and a dot.
+    pub fn channels(&self) -> &'static [&'static str] {
+        match self {
+            AovKind::Albedo => &["R", "G", "B"],
+            AovKind::Depth => &["T"],
+            AovKind::Uv => &["U", "V"],
+            AovKind::PrimIndex => &["I"],
+            AovKind::Position | AovKind::GeoNormal | AovKind::ShNormal | AovKind::DpDu | AovKind::DpDv => {
+                &["X", "Y", "Z"]
+            }
+        }
+    }
+}
+
+/// An output variable a scene asks for beside its image: its name and kind (Mitsuba's `aovs` entry
+/// `name:kind`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AovChannel {
+    /// The name its channels start with.
+    pub name: String,
+    /// What it holds.
+    pub kind: AovKind,
 }
 
 impl IntegratorDesc {
@@ -61,6 +129,7 @@ impl IntegratorDesc {
             IntegratorDesc::Direct { .. } => "direct",
             IntegratorDesc::Depth => "depth",
             IntegratorDesc::Normals => "normals",
+            IntegratorDesc::Aov(_) => "aov",
         }
     }
 

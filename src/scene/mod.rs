@@ -23,7 +23,7 @@ pub use defines::{DefineError, Defines};
 pub use emitter::EmitterDesc;
 pub use error::{LoadError, Location, Position};
 pub use geometry_set::{Geometry, Interaction, Leaving, PACKED_MIN_TRIANGLES, PackPolicy, SurfacePoint, sphere_uv};
-pub use integrator::{INTEGRATORS, IntegratorDesc, IntegratorInfo};
+pub use integrator::{AovChannel, AovKind, INTEGRATORS, IntegratorDesc, IntegratorInfo};
 pub use material::{
     BsdfDesc, FloatParam, Material, MicrofacetKind, PhongHint, PrincipledDesc, PrincipledThinDesc, SpectrumParam,
 };
@@ -99,6 +99,9 @@ pub struct Scene {
     pub sampler: SamplerKind,
     /// The integrator the scene asks for.
     pub integrator: IntegratorDesc,
+    /// Output variables of the first hit to write beside the image (Mitsuba's `aov` integrator), each
+    /// rendered from the same camera samples.
+    pub aovs: Vec<AovChannel>,
     /// Materials, referenced by index.
     pub materials: Vec<Material>,
     /// Spheres. Those whose material emits are area lights.
@@ -133,6 +136,7 @@ impl Scene {
             filter: FilterDesc::Box,
             sampler: SamplerKind::Independent,
             integrator: IntegratorDesc::Phong,
+            aovs: Vec::new(),
             materials: Vec::new(),
             spheres: Vec::new(),
             meshes: Vec::new(),

@@ -36,6 +36,8 @@ pub struct RenderScene {
     pub sampler: SamplerKind,
     /// The integrator the scene asked for.
     pub integrator: IntegratorDesc,
+    /// The output variables to write beside the image.
+    pub aovs: Vec<super::AovChannel>,
     /// The participating media ([`Material::media`] indexes them).
     pub media: Vec<crate::medium::Medium>,
     /// The medium the camera is in.
@@ -139,6 +141,7 @@ impl RenderScene {
             filter: scene.filter,
             sampler: scene.sampler,
             integrator: scene.integrator,
+            aovs: scene.aovs,
             media: scene.media.iter().map(crate::medium::Medium::new).collect(),
             camera_medium: scene.camera_medium,
         })

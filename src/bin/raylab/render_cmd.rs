@@ -334,6 +334,16 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             );
         }
 
+        // The output variables, from the same camera samples (.exr files hold them beside the image).
+        let exr = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        let aovs = if !rs.aovs.is_empty() && exr {
+            let t_aovs = Instant::now();
+            let aovs = render::render_aovs(&rs, &settings).map_err(|e| CmdError::Runtime(e.to_string()))?;
+            stats.phases.render += t_aovs.elapsed().as_secs_f64();
+            Some(aovs)
+        } else {
+            None
+        };
         let t_write = Instant::now();
         // A window records where it lies in the whole image (in .exr files), for `raylab assemble`.
         let placement = settings.crop.map(|c| Placement {
@@ -342,7 +352,19 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             full_width: settings.width,
             full_height: settings.height,
         });
-        render::write_image_at(&output, &out.image, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        if let Some(aovs) = &aovs {
+            raylab::image::write_exr_channels(&output, &out.image, aovs, placement)
+                .map_err(|e| CmdError::Runtime(e.to_string()))?;
+        } else {
+            if !rs.aovs.is_empty() && !args.quiet {
+                eprintln!(
+                    "raylab: warning: the scene's output variables (aovs) are written to .exr files only; {} \
+                     holds the image alone",
+                    output.display()
+                );
+            }
+            render::write_image_at(&output, &out.image, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
+        }
         if let (Some(path), Some(var)) = (&args.variance, &out.variance) {
             render::write_image_at(path, var, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
         }

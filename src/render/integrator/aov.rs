@@ -1,10 +1,10 @@
-//! Debugging views of the first hit (Mitsuba's `depth` and `aov` integrators): its distance, or its shading
-//! normal as a colour.
+//! Views of the first hit (Mitsuba's `depth` and `aov` integrators): its distance or its shading normal as a
+//! colour, for debugging, and the output variables written beside an image (albedo, position, normals, ...).
 
 use super::{Integrator, RayCounters, TracedRay};
 use crate::geometry::Vec3;
 use crate::render::Sampler;
-use crate::scene::RenderScene;
+use crate::scene::{AovKind, RenderScene};
 
 /// Which quantity to show.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -13,6 +13,8 @@ pub enum Aov {
     Depth,
     /// The shading normal `n` at the first hit as `(n + 1) / 2` (black for a miss).
     Normals,
+    /// An output variable's values, raw (channels beyond its count zero).
+    Raw(AovKind),
 }
 
 /// The AOV integrator.
@@ -30,6 +32,27 @@ impl Integrator for AovIntegrator {
         match self.aov {
             Aov::Depth => Vec3::splat(hit.t * ray.dir.length()),
             Aov::Normals => (scene.geometry.interaction(ray, &hit).ns + Vec3::ONE) * 0.5,
+            Aov::Raw(kind) => raw(scene, ray, &hit, kind),
+        }
+    }
+}
+
+/// Output variable `kind` at a camera ray's first hit.
+fn raw(scene: &RenderScene, ray: &crate::geometry::Ray, hit: &crate::accel::Hit, kind: AovKind) -> Vec3 {
+    let si = scene.geometry.interaction(ray, hit);
+    match kind {
+        AovKind::Depth => Vec3::new(hit.t * ray.dir.length(), 0.0, 0.0),
+        AovKind::Position => si.p,
+        AovKind::Uv => Vec3::new(si.uv.x, si.uv.y, 0.0),
+        AovKind::GeoNormal => si.ng,
+        AovKind::ShNormal => si.ns,
+        AovKind::DpDu => si.dpdu,
+        AovKind::DpDv => si.dpdv,
+        AovKind::PrimIndex => Vec3::new(scene.geometry.index_in_shape(hit.prim) as f32, 0.0, 0.0),
+        AovKind::Albedo => {
+            let frame = super::shading::Frame::of(&si);
+            let bsdf = scene.bsdfs[si.material as usize].at_surface(&si, &frame, &scene.textures);
+            bsdf.diffuse_reflectance(frame.to_local(-ray.dir))
         }
     }
 }

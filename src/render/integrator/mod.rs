@@ -159,5 +159,6 @@ pub fn create(desc: &IntegratorDesc, settings: &Settings) -> Box<dyn Integrator>
         }
         IntegratorDesc::Depth => Box::new(AovIntegrator { aov: Aov::Depth }),
         IntegratorDesc::Normals => Box::new(AovIntegrator { aov: Aov::Normals }),
+        IntegratorDesc::Aov(kind) => Box::new(AovIntegrator { aov: Aov::Raw(kind) }),
     }
 }

@@ -11,7 +11,10 @@ use crate::geometry::Vec3;
 use crate::scene::error::LoadError;
 use crate::scene::mesh_io::LoadedMesh;
 use crate::scene::spectrum::{SpectrumUse, spectrum_list_to_srgb, uniform_spectrum};
-use crate::scene::{BsdfDesc, CameraDesc, EmitterDesc, FilterDesc, FloatParam, IntegratorDesc, Scene, SpectrumParam};
+use crate::scene::{
+    AovChannel, AovKind, BsdfDesc, CameraDesc, EmitterDesc, FilterDesc, FloatParam, IntegratorDesc, Scene,
+    SpectrumParam,
+};
 use crate::texture::BitmapCache;
 use glam::Mat4;
 use std::collections::{HashMap, HashSet};
@@ -445,21 +448,43 @@ impl<'r> Builder<'r> {
                 IntegratorDesc::Direct { emitter_samples, bsdf_samples, hide_emitters }
             }
             "depth" => IntegratorDesc::Depth,
-            "aov" => match p.string("aovs")? {
-                Some((v, n)) => match v.split_once(':').map(|(_, kind)| kind.trim()) {
-                    Some("depth") if !v.contains(',') => IntegratorDesc::Depth,
-                    Some("sh_normal") if !v.contains(',') => IntegratorDesc::Normals,
-                    _ => {
-                        let e = n.error(format!(
-                            "aovs {v}: raylab renders one AOV, NAME:depth or NAME:sh_normal",
-                            v = crate::text::quote(&v)
-                        ));
-                        self.unsupported(e)?;
-                        return self.finish(&p);
+            "aov" => {
+                let spec = p.string("aovs")?;
+                let inner = p.objects("integrator");
+                self.finish(&p)?;
+                let inner = self.at_most_one(inner, "integrator inside an aov (raylab renders one)")?;
+                let mut aovs = Vec::new();
+                if let Some((v, n)) = spec {
+                    for item in v.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+                        let bad = |m: &str| n.error(format!("aovs entry {}: {m}", crate::text::quote(item)));
+                        let Some((name, kind)) = item.split_once(':').map(|(a, b)| (a.trim(), b.trim())) else {
+                            return Err(bad("expected name:type"));
+                        };
+                        match AovKind::from_name(kind) {
+                            Some(kind) if !name.is_empty() => aovs.push(AovChannel { name: name.to_string(), kind }),
+                            Some(_) => return Err(bad("the name is empty")),
+                            None => self.unsupported(bad(
+                                "unsupported type (albedo, depth, position, uv, geo_normal, sh_normal, dp_du, dp_dv, \
+                                 prim_index; not duv_dx, duv_dy, shape_index)",
+                            ))?,
+                        }
                     }
-                },
-                None => return Err(node.error("the aov integrator needs an 'aovs' string")),
-            },
+                }
+                if aovs.is_empty() && inner.is_none() {
+                    return Err(node.error("an aov integrator needs an 'aovs' string or an integrator inside it"));
+                }
+                self.scene.aovs = aovs.clone();
+                // The image is the inner integrator's; without one, the first output variable's (a depth or a
+                // shading normal shown as the `depth` and `normals` integrators show them).
+                if let Some(i) = inner {
+                    return self.integrator(i);
+                }
+                match aovs[0].kind {
+                    AovKind::Depth => IntegratorDesc::Depth,
+                    AovKind::ShNormal => IntegratorDesc::Normals,
+                    kind => IntegratorDesc::Aov(kind),
+                }
+            }
             _ => {
                 let e = node.error(format!(
                     "unsupported integrator type {ty} (supported: path, volpath, ptracer, direct, moment, depth, aov, phong)",

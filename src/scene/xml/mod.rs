@@ -49,8 +49,10 @@
 //!   two volumetric ones render participating media, `path` ignores them as Mitsuba's does), `ptracer` (the
 //!   same three and `samples_per_pass`, which only splits Mitsuba's work; see
 //!   [`crate::render::integrator::ptracer`]), `direct` (`emitter_samples`, `bsdf_samples`, `shading_samples`, `hide_emitters`),
-//!   `moment` (its inner integrator is rendered; `--variance` gives the second moments), `depth`, `aov` with one
-//!   AOV (`name:depth` or `name:sh_normal`), and raylab's `phong` (`max_depth`, recursion levels;
+//!   `moment` (its inner integrator is rendered; `--variance` gives the second moments), `depth`, `aov` (`aovs`:
+//!   `name:type` entries of `albedo`, `depth`, `position`, `uv`, `geo_normal`, `sh_normal`, `dp_du`, `dp_dv`,
+//!   `prim_index`, written as channels `name.X`... beside the image of the one integrator inside it, or
+//!   without one the first entry as the image; see [`crate::render::render_aovs`]), and raylab's `phong` (`max_depth`, recursion levels;
 //!   `light_samples`). A file without an integrator is rendered with `path`, as Mitsuba does. For a `phong`
 //!   render of a path-traced scene, `max_depth` D becomes depth D − 1 (−1: [`build::UNBOUNDED_DEPTH`]); extra
 //!   `raylab_light_samples` (integer, shadow rays per spherical area light).
