@@ -174,31 +174,7 @@ fn placement(path: &Path, h: &exr::meta::header::Header, limits: &ReadLimits) ->
 /// The image as the bytes of a 32-bit float RGB EXR file (PIZ-compressed scan lines); with `placement`, its data
 /// window lies there in a display window of the larger image's size.
 pub(super) fn encode(image: &Image, placement: Option<Placement>) -> Result<Vec<u8>, String> {
-    let w = image.width as usize;
-    let channels = x::SpecificChannels::rgb(|p: x::Vec2<usize>| {
-        let c = image.pixels[p.1 * w + p.0];
-        (c.x, c.y, c.z)
-    });
-    let encoding = x::Encoding {
-        compression: x::Compression::PIZ,
-        blocks: x::Blocks::ScanLines,
-        line_order: x::LineOrder::Increasing,
-    };
-    let size = (w, image.height as usize);
-    let mut layer = x::Layer::new(size, x::LayerAttributes::default(), encoding, channels);
-    let display = match placement {
-        Some(p) => {
-            layer.attributes.layer_position = x::Vec2(to_i32(p.x)?, to_i32(p.y)?);
-            x::IntegerBounds::new((0, 0), (p.full_width as usize, p.full_height as usize))
-        }
-        None => x::IntegerBounds::new((0, 0), size),
-    };
-    let mut bytes = std::io::Cursor::new(Vec::new());
-    x::Image::new(x::ImageAttributes::new(display), layer)
-        .write()
-        .to_buffered(&mut bytes)
-        .map_err(|e| e.to_string())?;
-    Ok(bytes.into_inner())
+    encode_channels(image, &[], placement)
 }
 
 /// [`encode`] with more channels: R, G and B from `image`, then each of `extra` (a name and one value per

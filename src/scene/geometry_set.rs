@@ -284,8 +284,8 @@ impl Geometry {
 
     /// Reorders the primitives to follow `order` (a permutation of all primitive indices, as given by
     /// [`crate::accel::Accelerator::leaf_order`]): spheres among spheres, triangles among triangles and the
-    /// other shapes' primitives among theirs, each kind in the order it appears in `order`, so the primitives of a leaf sit side by side
-    /// in memory.
+    /// other shapes' primitives among theirs, each kind in the order it appears in `order`, so the primitives
+    /// of a leaf sit side by side in memory.
     /// Returns `new_id`, where `new_id[old] = new`.
     pub fn reorder(&mut self, order: &[u32]) -> Vec<u32> {
         // One serial sweep numbers the primitives (sequential reads, writes within a table that stays in cache)

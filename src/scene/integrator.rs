@@ -78,20 +78,37 @@ pub enum AovKind {
 }
 
 impl AovKind {
+    /// Every kind, in Mitsuba's order.
+    pub const ALL: [AovKind; 9] = [
+        AovKind::Albedo,
+        AovKind::Depth,
+        AovKind::Position,
+        AovKind::Uv,
+        AovKind::GeoNormal,
+        AovKind::ShNormal,
+        AovKind::DpDu,
+        AovKind::DpDv,
+        AovKind::PrimIndex,
+    ];
+
+    /// Mitsuba's name of the kind.
+    pub fn name(&self) -> &'static str {
+        match self {
+            AovKind::Albedo => "albedo",
+            AovKind::Depth => "depth",
+            AovKind::Position => "position",
+            AovKind::Uv => "uv",
+            AovKind::GeoNormal => "geo_normal",
+            AovKind::ShNormal => "sh_normal",
+            AovKind::DpDu => "dp_du",
+            AovKind::DpDv => "dp_dv",
+            AovKind::PrimIndex => "prim_index",
+        }
+    }
+
     /// The kind of Mitsuba's name, or `None` (`duv_dx`, `duv_dy` and `shape_index` are not supported).
     pub fn from_name(name: &str) -> Option<Self> {
-        Some(match name {
-            "albedo" => AovKind::Albedo,
-            "depth" => AovKind::Depth,
-            "position" => AovKind::Position,
-            "uv" => AovKind::Uv,
-            "geo_normal" => AovKind::GeoNormal,
-            "sh_normal" => AovKind::ShNormal,
-            "dp_du" => AovKind::DpDu,
-            "dp_dv" => AovKind::DpDv,
-            "prim_index" => AovKind::PrimIndex,
-            _ => return None,
-        })
+        Self::ALL.into_iter().find(|k| k.name() == name)
     }
 
     /// The suffixes of its channels, as Mitsuba names them after the AOV's name and a dot.

@@ -67,7 +67,7 @@ fn info(args: &InfoArgs, o: &mut String) -> Result<(), CmdError> {
     let secs = t.elapsed().as_secs_f64();
     print_scene(o, &loaded.scene, secs);
     for f in &loaded.files {
-        out!(o, "  mesh file: {}", f.display());
+        out!(o, "  file:      {}", f.display());
     }
     Ok(())
 }
@@ -78,6 +78,14 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
     out!(o, "scene '{}', loaded in {:.1} ms", s.name, secs * 1e3);
     out!(o, "  spheres:   {} ({area_lights} emissive: area lights)", s.spheres.len());
     out!(o, "  meshes:    {} with {} triangles", s.meshes.len(), s.triangle_count());
+    if !s.sdf_grids.is_empty() {
+        let voxels: usize = s.sdf_grids.iter().map(|g| g.grid.voxel_count()).sum();
+        out!(o, "  SDF grids: {} with {voxels} voxels on their surfaces", s.sdf_grids.len());
+    }
+    if !s.curves.is_empty() {
+        let segments: usize = s.curves.iter().map(|c| c.curves.segment_count()).sum();
+        out!(o, "  curves:    {} linearcurve shapes with {segments} segments", s.curves.len());
+    }
     out!(o, "  bounds:    {}", bounds(&s.bounds()));
     out!(
         o,
@@ -101,6 +109,10 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         v3(st.background),
         v3(view.ambient)
     );
+    if !s.aovs.is_empty() {
+        let names: Vec<String> = s.aovs.iter().map(|a| format!("{}:{}", a.name, a.kind.name())).collect();
+        out!(o, "  outputs:   {} (written beside the image in .exr files)", names.join(", "));
+    }
     let c = &s.camera;
     let projection = match c.projection {
         Projection::Perspective => format!("vertical fov {:.2} deg", c.vfov_degrees),
