@@ -11,7 +11,7 @@
 //! inputs per parser, minutes). The `cargo fuzz` targets in `fuzz/` run the same parsers under libFuzzer.
 
 use proptest::prelude::*;
-use raylab::scene::mesh_io::{parse_obj, parse_ply, parse_serialized};
+use raylab::scene::mesh_io::{parse_curves, parse_obj, parse_ply, parse_serialized};
 use raylab::scene::xml::{LoadOptions, load_scene_str};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -314,7 +314,70 @@ fn run_all(data: &[u8]) {
     let _ = parse_ply(data, Path::new("f.ply"));
     run_serialized(data);
     run_xml(data);
+    run_curves(data);
+    run_sdf(data);
 }
+
+/// A curve file: parsed, and if it parses, its curves built and crossed by a few rays.
+fn run_curves(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else { return };
+    let Ok((points, curves)) = parse_curves(text, Path::new("f.txt")) else { return };
+    if let Ok(c) = raylab::geometry::LinearCurves::new(points, &curves) {
+        for s in 0..c.segment_count() as u32 {
+            for ray in rays() {
+                let _ = c.intersect(s, &ray, 0.0, f32::INFINITY);
+            }
+        }
+    }
+}
+
+/// A grid volume file: parsed, and if it has one channel, built as an SDF grid whose voxels a few rays cross.
+fn run_sdf(data: &[u8]) {
+    let Ok(v) = raylab::medium::VolumeGrid::parse(data) else { return };
+    if v.channels != 1 {
+        return;
+    }
+    let Ok(g) = raylab::geometry::SdfGrid::new(v.res, v.data.into(), glam::Affine3A::IDENTITY, true) else { return };
+    for p in g.voxels(0) {
+        if let raylab::geometry::ShapeKind::Voxel { cell, .. } = p.kind {
+            for ray in rays() {
+                if let Some(t) = g.intersect(cell, &ray, 0.0, f32::INFINITY) {
+                    let _ = g.normals(ray.at(t));
+                }
+            }
+        }
+    }
+}
+
+/// Rays through the unit cube from several sides.
+fn rays() -> [raylab::geometry::Ray; 3] {
+    use raylab::geometry::{Ray, Vec3};
+    [
+        Ray::new(Vec3::new(0.5, 0.5, -1.0), Vec3::Z),
+        Ray::new(Vec3::new(-1.0, 0.3, 0.7), Vec3::new(1.0, 0.1, -0.2)),
+        Ray::new(Vec3::new(2.0, 2.0, 2.0), Vec3::new(-1.0, -1.1, -0.9)),
+    ]
+}
+
+/// A 3 x 3 x 3 grid of distances to a sphere about the unit cube's centre, as a `.vol` file.
+fn sdf_seed() -> Vec<u8> {
+    let mut b = b"VOL".to_vec();
+    b.push(3);
+    for v in [1i32, 3, 3, 3, 1] {
+        b.extend(v.to_le_bytes());
+    }
+    for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0] {
+        b.extend(v.to_le_bytes());
+    }
+    for k in 0..27 {
+        let p = [(k % 3) as f32 / 2.0 - 0.5, ((k / 3) % 3) as f32 / 2.0 - 0.5, (k / 9) as f32 / 2.0 - 0.5];
+        b.extend(((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 0.4).to_le_bytes());
+    }
+    b
+}
+
+/// A curve file of two curves.
+const CURVE_SEED: &str = "-1 0 -1 0.1\n-0.5 0 1 0.2\n0 0 -1 0.05\n\n0 1 0 0.3\n1 1 1 0.3\n";
 
 fn run_xml(data: &[u8]) {
     if let Ok(text) = std::str::from_utf8(data) {
@@ -530,6 +593,18 @@ proptest! {
     }
 
     #[test]
+    fn mutated_sdf_grids_never_panic(edits in prop::collection::vec(edit(), 1..6)) {
+        let data = apply(sdf_seed(), &edits);
+        budgeted(&data, || run_sdf(&data))?;
+    }
+
+    #[test]
+    fn mutated_curve_files_never_panic(edits in prop::collection::vec(edit(), 1..6)) {
+        let data = apply(CURVE_SEED.as_bytes().to_vec(), &edits);
+        budgeted(&data, || run_curves(&data))?;
+    }
+
+    #[test]
     fn generated_xml_never_panics(text in xml_scene()) {
         budgeted(text.as_bytes(), || run_xml(text.as_bytes()))?;
     }
@@ -554,6 +629,11 @@ fn the_seeds_are_valid() {
         assert!(m.mesh.normals.is_some() && m.mesh.uvs.is_some());
     }
     assert!(parse_obj(OBJ_SEED.as_bytes(), Path::new("s.obj")).is_ok());
+    let (points, curves) = parse_curves(CURVE_SEED, Path::new("s.txt")).unwrap();
+    assert_eq!(raylab::geometry::LinearCurves::new(points, &curves).unwrap().segment_count(), 3);
+    let v = raylab::medium::VolumeGrid::parse(&sdf_seed()).unwrap();
+    let g = raylab::geometry::SdfGrid::new(v.res, v.data.into(), glam::Affine3A::IDENTITY, true).unwrap();
+    assert_eq!(g.voxel_count(), 8);
     for seed in [ply_ascii_seed(), ply_binary_seed(true), ply_binary_seed(false)] {
         let m = parse_ply(&seed, Path::new("s.ply")).unwrap();
         assert_eq!(m.file_vertices, 4);

@@ -51,7 +51,8 @@ impl SdfGrid {
                 res[0], res[1], res[2]
             ));
         }
-        if res.iter().any(|&r| r > u32::MAX as usize / 4) || res[0] * res[1] * res[2] != values.len() {
+        let count = res[0].checked_mul(res[1]).and_then(|n| n.checked_mul(res[2]));
+        if res.iter().any(|&r| r > u32::MAX as usize / 4) || count != Some(values.len()) {
             return Err("the SDF grid's values do not match its resolution".into());
         }
         let det = to_world.matrix3.determinant();
