@@ -10,6 +10,8 @@
 //! long campaign `RAYLAB_FUZZ_CASES=100000 cargo test --release --test fuzz_loaders` (several hundred thousand
 //! inputs per parser, minutes). The `cargo fuzz` targets in `fuzz/` run the same parsers under libFuzzer.
 
+mod common;
+
 use proptest::prelude::*;
 use raylab::scene::mesh_io::{parse_curves, parse_obj, parse_ply, parse_serialized};
 use raylab::scene::xml::{LoadOptions, load_scene_str};
@@ -361,19 +363,13 @@ fn rays() -> [raylab::geometry::Ray; 3] {
 
 /// A 3 x 3 x 3 grid of distances to a sphere about the unit cube's centre, as a `.vol` file.
 fn sdf_seed() -> Vec<u8> {
-    let mut b = b"VOL".to_vec();
-    b.push(3);
-    for v in [1i32, 3, 3, 3, 1] {
-        b.extend(v.to_le_bytes());
-    }
-    for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0] {
-        b.extend(v.to_le_bytes());
-    }
-    for k in 0..27 {
-        let p = [(k % 3) as f32 / 2.0 - 0.5, ((k / 3) % 3) as f32 / 2.0 - 0.5, (k / 9) as f32 / 2.0 - 0.5];
-        b.extend(((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 0.4).to_le_bytes());
-    }
-    b
+    let values: Vec<f32> = (0..27)
+        .map(|k| {
+            let p = [(k % 3) as f32 / 2.0 - 0.5, ((k / 3) % 3) as f32 / 2.0 - 0.5, (k / 9) as f32 / 2.0 - 0.5];
+            (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 0.4
+        })
+        .collect();
+    common::vol_file([3, 3, 3], 1, &values)
 }
 
 /// A curve file of two curves.

@@ -4,6 +4,8 @@
 //! volume as a homogeneous medium, absorption through a grid), and the loader's errors. The
 //! agreement with Mitsuba's own renders is in `tests/mitsuba_refs.rs` (`tests/references/media.xml`).
 
+mod common;
+
 use raylab::accel::AccelParams;
 use raylab::geometry::Vec3;
 use raylab::render::{self, Image, RenderOptions};
@@ -145,16 +147,8 @@ fn media_errors_name_the_file_and_line() {
 }
 
 /// A Mitsuba `.vol` file of `res` voxels of one channel, x fastest.
-fn vol(res: [i32; 3], values: &[f32]) -> Vec<u8> {
-    let mut b = b"VOL".to_vec();
-    b.push(3);
-    for v in [1, res[0], res[1], res[2], 1] {
-        b.extend(v.to_le_bytes());
-    }
-    for v in [0f32, 0.0, 0.0, 1.0, 1.0, 1.0].iter().chain(values) {
-        b.extend(v.to_le_bytes());
-    }
-    b
+fn vol(res: [usize; 3], values: &[f32]) -> Vec<u8> {
+    common::vol_file(res, 1, values)
 }
 
 fn mean(img: &Image) -> Vec3 {

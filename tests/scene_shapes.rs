@@ -2,6 +2,8 @@
 //! written here in Mitsuba's serialized format (versions 3 and 4, single and double precision, several meshes
 //! per file) and hostile ones, and instancing within the memory budget.
 
+mod common;
+
 use flate2::Compression;
 use flate2::write::ZlibEncoder;
 use raylab::accel::AccelParams;
@@ -404,26 +406,17 @@ fn rectangle_and_cube_have_mitsubas_texture_coordinates() {
 /// A `.vol` file of `res` samples with `channels` channels, each sample `value(x, y, z)` at grid point
 /// `(x, y, z) / (res − 1)`.
 fn vol_file(res: [usize; 3], channels: usize, value: impl Fn(Vec3) -> f32) -> Vec<u8> {
-    let mut b = b"VOL".to_vec();
-    b.push(3);
-    for v in [1, res[0] as i32, res[1] as i32, res[2] as i32, channels as i32] {
-        b.extend(v.to_le_bytes());
-    }
-    for v in [0.0f32, 0.0, 0.0, 1.0, 1.0, 1.0] {
-        b.extend(v.to_le_bytes());
-    }
     let at = |i: usize, r: usize| i as f32 / (r.max(2) - 1) as f32;
+    let mut values = Vec::new();
     for z in 0..res[2] {
         for y in 0..res[1] {
             for x in 0..res[0] {
                 let f = value(Vec3::new(at(x, res[0]), at(y, res[1]), at(z, res[2])));
-                for _ in 0..channels {
-                    b.extend(f.to_le_bytes());
-                }
+                values.extend(std::iter::repeat_n(f, channels));
             }
         }
     }
-    b
+    common::vol_file(res, channels, &values)
 }
 
 /// A sphere of radius 0.3 about the unit cube's centre.

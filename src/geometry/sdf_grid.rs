@@ -26,9 +26,13 @@ pub struct SdfGrid {
     values: Arc<[f32]>,
     /// Local frame (the grid spans the unit cube) to world.
     to_world: Affine3A,
-    /// World to the grid's own coordinates, in which voxel `(i, j, k)` is the cube `[i, i+1] × [j, j+1] ×
-    /// [k, k+1]`.
+    /// The grid's own coordinates, in which voxel `(i, j, k)` is the cube `[i, i+1] × [j, j+1] × [k, k+1]`, to
+    /// world.
+    grid_to_world: Affine3A,
+    /// Its inverse.
     to_grid: Affine3A,
+    /// The longest edge of a voxel in the world.
+    voxel_extent: f32,
     /// Takes a gradient in the grid's coordinates to a world normal (the inverse transpose of the linear
     /// part of grid-to-world).
     normal_to_world: Mat3A,
@@ -61,11 +65,14 @@ impl SdfGrid {
         }
         let cells = Vec3::new((res[0] - 1) as f32, (res[1] - 1) as f32, (res[2] - 1) as f32);
         let grid_to_world = to_world * Affine3A::from_scale((Vec3::ONE / cells).into());
+        let m = grid_to_world.matrix3;
         Ok(SdfGrid {
             res: [res[0] as u32, res[1] as u32, res[2] as u32],
             values,
             to_world,
+            grid_to_world,
             to_grid: grid_to_world.inverse(),
+            voxel_extent: m.x_axis.length().max(m.y_axis.length()).max(m.z_axis.length()),
             normal_to_world: grid_to_world.matrix3.inverse().transpose(),
             smooth,
         })
@@ -128,7 +135,7 @@ impl SdfGrid {
 
     /// World bounds of voxel `c`.
     fn cell_bounds(&self, c: [u32; 3]) -> Aabb {
-        let grid_to_world = self.to_grid.inverse();
+        let grid_to_world = self.grid_to_world;
         let lo = Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
         let b = (0..8).fold(Aabb::EMPTY, |b, i| {
             let corner = lo + Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, (i >> 2) as f32);
@@ -244,8 +251,7 @@ impl SdfGrid {
 
     /// The size of a voxel in the world (its longest edge), for the hit point's error.
     pub fn voxel_extent(&self) -> f32 {
-        let m = self.to_grid.inverse().matrix3;
-        m.x_axis.length().max(m.y_axis.length()).max(m.z_axis.length())
+        self.voxel_extent
     }
 }
 

@@ -33,3 +33,17 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
     eprintln!("SKIPPED: {msg}");
     None
 }
+
+/// A Mitsuba `.vol` file (version 3, 32-bit floats) of `res` voxels of `channels` channels, `values` channels
+/// innermost then x fastest, its bounding box the unit cube.
+pub fn vol_file(res: [usize; 3], channels: usize, values: &[f32]) -> Vec<u8> {
+    let mut b = b"VOL".to_vec();
+    b.push(3);
+    for v in [1, res[0] as i32, res[1] as i32, res[2] as i32, channels as i32] {
+        b.extend(v.to_le_bytes());
+    }
+    for v in [0f32, 0.0, 0.0, 1.0, 1.0, 1.0].iter().chain(values) {
+        b.extend(v.to_le_bytes());
+    }
+    b
+}
