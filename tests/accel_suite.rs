@@ -535,7 +535,16 @@ fn coherent_groups_share_their_node_tests() {
         // camera: several origins, close together.
         let mut c = TraversalCounters::default();
         let light = Vec3::new(3.0, 4.0, -40.0);
-        let target = if g.spheres.is_empty() { g.triangles[0].v[0] } else { g.spheres[0].center };
+        // Aimed at the middle of the largest primitive, so that the whole fine grid hits it or what lies in
+        // front of it, whatever order the build left the primitives in.
+        let area = |t: &Triangle| (t.v[1] - t.v[0]).cross(t.v[2] - t.v[0]).length();
+        let target = match g.spheres.iter().max_by(|a, b| a.radius.total_cmp(&b.radius)) {
+            Some(s) => s.center,
+            None => {
+                let t = g.triangles.iter().max_by(|a, b| area(a).total_cmp(&area(b))).expect("triangles");
+                t.v.iter().copied().sum::<Vec3>() / 3.0
+            }
+        };
         let aim = (target - o).normalize();
         let (s, t) = (aim.any_orthonormal_vector(), aim.cross(aim.any_orthonormal_vector()));
         let shadow: Vec<RayQuery> = (0..64)

@@ -2,6 +2,7 @@
 
 use crate::geometry::{Aabb, Vec3};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Deepest tree the traversal stack can hold; builders stop splitting below this depth.
 pub(crate) const MAX_DEPTH: usize = 64;
@@ -172,12 +173,10 @@ pub(crate) struct NodeArray {
 
 impl NodeArray {
     /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the wide
-    /// tree: each wide node takes a binary node's children and keeps replacing the interior child of largest
-    /// surface area by its two children until it has `WIDTH`, the greedy rule of Embree's wide builders.
-    /// `ids` are the primitive indices the binary leaves point into; returns the tree and the indices
+    /// tree of least surface area cost under `costs` ([`WideChoice`]). `ids` are the primitive indices the binary leaves point into; returns the tree and the indices
     /// regrouped so that the leaf children of every wide node hold adjacent ranges in slot order (see
     /// [`group_leaves`], which this does in the same pass).
-    pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>) -> (Self, Vec<u32>) {
+    pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>, costs: Costs) -> (Self, Vec<u32>) {
         // Filled in parallel (`place` then overwrites every slot), so that no thread waits on a serial fill.
         let mut binary: Vec<BvhNode> = (0..tree.len()).into_par_iter().map(|_| BvhNode::default()).collect();
         binary[0] = place(tree, &mut binary[1..], 1);
@@ -186,7 +185,8 @@ impl NodeArray {
             return (NodeArray { root: Some(root.as_child(0)), wide: Vec::new() }, ids);
         }
         let mut grouped = vec![0; ids.len()];
-        let wide = collapse_parallel(&binary, &ids, &mut grouped, 0, 0, 0);
+        let choice = WideChoice::new(&binary, costs);
+        let wide = collapse_parallel(&binary, &choice, &ids, &mut grouped, 0, 0, 0);
         (NodeArray { root: Some(root.as_child(0)), wide }, grouped)
     }
 
@@ -216,24 +216,136 @@ impl NodeArray {
     }
 }
 
-/// The binary nodes that become the children of the wide node for binary interior node `i`: its two children,
-/// the interior one of largest surface area replaced by its own two until there are `WIDTH` (or only leaves), in
-/// ascending order of area, so that any-hit queries, which visit the last hit child first, try the largest.
-pub(crate) fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], usize) {
+/// Which binary nodes become each wide node's children: of all ways of cutting the binary tree into wide nodes
+/// of at most `WIDTH` children, its leaves kept as they are, the one of least surface area cost, found by a
+/// dynamic programme bottom-up over the binary nodes (Ylitie, Karras and Laine, "Efficient Incoherent Ray
+/// Traversal on GPUs Through Compressed Wide BVHs", HPG 2017, section 3.1), with the builder's [`Costs`]. Opening the child of largest
+/// area until a node is full, the usual greedy collapse, leaves many nodes near the leaves with two or three
+/// children; BENCHMARKS.md has the trees and times of both.
+pub(crate) struct WideChoice {
+    /// Per binary interior node, eight cut codes `k | r << 4` (`k` roots taken from the left child's subtree,
+    /// `r` from the right's): byte 0 the cut of its subtree into the `WIDTH` slots of its own wide node, byte
+    /// `i − 1` (for `i` ≥ 2) its cut into at most `i` roots, 0 there meaning the node itself as the one root.
+    cuts: Vec<AtomicU64>,
+}
+
+/// The surface area costs the collapse weighs: a wide node's and a primitive's in a leaf, each per unit of
+/// area (the SAH builder's traversal and intersection costs).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Costs {
+    /// A wide node's.
+    pub(crate) node: f32,
+    /// A primitive's.
+    pub(crate) primitive: f32,
+}
+
+/// Levels of the binary tree whose two subtrees [`WideChoice::new`] solves in parallel.
+const PARALLEL_CHOICE_LEVELS: usize = 6;
+
+impl WideChoice {
+    /// The choice for `binary` (root at 0, each interior node's children after it).
+    pub(crate) fn new(binary: &[BvhNode], costs: Costs) -> Self {
+        let cuts: Vec<AtomicU64> = std::iter::repeat_with(|| AtomicU64::new(0)).take(binary.len()).collect();
+        Self::solve(binary, 0, costs, &cuts, 0);
+        WideChoice { cuts }
+    }
+
+    /// The least cost of binary node `n`'s subtree cut into at most `i` roots, for each `i` (index `i − 1`),
+    /// and the number of its leaves (at most `WIDTH`); the cut codes of the interior nodes go to `cuts`. A leaf
+    /// is answered here, without a call.
+    #[inline(always)]
+    fn solve(binary: &[BvhNode], n: usize, costs: Costs, cuts: &[AtomicU64], level: usize) -> ([f32; WIDTH], usize) {
+        let node = &binary[n];
+        if node.is_leaf() {
+            return ([node.bounds().surface_area() * costs.primitive * node.count() as f32; WIDTH], 1);
+        }
+        Self::solve_interior(binary, n, costs, cuts, level)
+    }
+
+    /// [`WideChoice::solve`] of an interior node.
+    fn solve_interior(
+        binary: &[BvhNode],
+        n: usize,
+        costs: Costs,
+        cuts: &[AtomicU64],
+        level: usize,
+    ) -> ([f32; WIDTH], usize) {
+        let node = &binary[n];
+        let own = node.bounds().surface_area() * costs.node;
+        let l = node.first() as usize;
+        let ((cl, nl), (cr, nr)) = if level < PARALLEL_CHOICE_LEVELS {
+            rayon::join(
+                || Self::solve(binary, l, costs, cuts, level + 1),
+                || Self::solve(binary, l + 1, costs, cuts, level + 1),
+            )
+        } else {
+            (Self::solve(binary, l, costs, cuts, level + 1), Self::solve(binary, l + 1, costs, cuts, level + 1))
+        };
+        // The best share of at most j roots between the children, k from the left (fixed loops, unrolled).
+        let mut dist = [(f32::INFINITY, 0u8); WIDTH + 1];
+        if nl == 1 && nr == 1 {
+            dist = [(cl[0] + cr[0], 1 | 1 << 4); WIDTH + 1];
+        } else {
+            for (j, d) in dist.iter_mut().enumerate().skip(2) {
+                // Starting from a share of one root on the left keeps the code valid when no cost compares
+                // (infinite or not-a-number areas of boxes at the edge of the range).
+                let (mut best_c, mut best_k) = (f32::INFINITY, 1);
+                for k in 1..j {
+                    let c = cl[k - 1] + cr[j - k - 1];
+                    if c < best_c {
+                        (best_c, best_k) = (c, k);
+                    }
+                }
+                *d = (best_c, (best_k | (j - best_k) << 4) as u8);
+            }
+        }
+        let leaves = (nl + nr).min(WIDTH);
+        let mut codes = [0u8; WIDTH];
+        codes[0] = dist[WIDTH].1;
+        let mut row = [0f32; WIDTH];
+        let mut best = (own + dist[WIDTH].0, 0u8);
+        row[0] = best.0;
+        for i in 2..=WIDTH {
+            if dist[i].0 < best.0 {
+                best = dist[i];
+            }
+            (row[i - 1], codes[i - 1]) = best;
+        }
+        cuts[n].store(u64::from_le_bytes(codes), Ordering::Relaxed);
+        (row, leaves)
+    }
+
+    /// Byte `byte` of binary interior node `n`'s cut codes.
+    fn code(&self, n: usize, byte: usize) -> u8 {
+        self.cuts[n].load(Ordering::Relaxed).to_le_bytes()[byte]
+    }
+
+    /// Appends to `out` the roots of binary node `n`'s subtree as cut by code `c`.
+    fn roots(&self, binary: &[BvhNode], n: usize, c: u8, out: &mut [usize; WIDTH], len: &mut usize) {
+        if c == 0 || binary[n].is_leaf() {
+            out[*len] = n;
+            *len += 1;
+            return;
+        }
+        let (k, r) = ((c & 15) as usize, (c >> 4) as usize);
+        let first = binary[n].first() as usize;
+        let at = |b: usize, i: usize| if binary[b].is_leaf() { 0 } else { self.code(b, i - 1) };
+        // A share of one root is the child itself.
+        let (ck, cr) = (if k == 1 { 0 } else { at(first, k) }, if r == 1 { 0 } else { at(first + 1, r) });
+        self.roots(binary, first, ck, out, len);
+        self.roots(binary, first + 1, cr, out, len);
+    }
+}
+
+/// The binary nodes that become the children of the wide node for binary interior node `i` ([`WideChoice`]),
+/// in ascending order of area, so that any-hit queries, which visit the last hit child first, try the largest.
+pub(crate) fn wide_children(binary: &[BvhNode], choice: &WideChoice, i: usize) -> ([usize; WIDTH], usize) {
+    let (mut kids, mut n) = ([0; WIDTH], 0);
+    choice.roots(binary, i, choice.code(i, 0), &mut kids, &mut n);
     let area = |b: usize| binary[b].bounds().surface_area();
-    let first = binary[i].first() as usize;
-    let (mut kids, mut n) = ([0; WIDTH], 2);
     let mut areas = [0.0; WIDTH];
-    (kids[0], kids[1]) = (first, first + 1);
-    (areas[0], areas[1]) = (area(first), area(first + 1));
-    while n < WIDTH {
-        let open =
-            (0..n).filter(|&k| !binary[kids[k]].is_leaf()).reduce(|a, b| if areas[b] > areas[a] { b } else { a });
-        let Some(open) = open else { break };
-        let c = binary[kids[open]].first() as usize;
-        (kids[open], kids[n]) = (c, c + 1);
-        (areas[open], areas[n]) = (area(c), area(c + 1));
-        n += 1;
+    for k in 0..n {
+        areas[k] = area(kids[k]);
     }
     // Insertion sort by area.
     for k in 1..n {
@@ -254,18 +366,19 @@ pub(crate) fn wide_children(binary: &[BvhNode], i: usize) -> ([usize; WIDTH], us
 pub(crate) fn collapse(
     wide: &mut Vec<WideNode>,
     binary: &[BvhNode],
+    choice: &WideChoice,
     ids: &[u32],
     (out, base, at): (&mut [u32], u32, &mut usize),
     i: usize,
 ) -> u32 {
-    let (kids, n) = wide_children(binary, i);
+    let (kids, n) = wide_children(binary, choice, i);
     let slot = wide.len();
     wide.push(WideNode::EMPTY);
     *at += set_leaves(&mut wide[slot], binary, ids, &kids[..n], &mut out[*at..], base + *at as u32);
     for (k, &b) in kids[..n].iter().enumerate() {
         let node = &binary[b];
         if !node.is_leaf() {
-            let first = collapse(wide, binary, ids, (&mut *out, base, &mut *at), b);
+            let first = collapse(wide, binary, choice, ids, (&mut *out, base, &mut *at), b);
             wide[slot].set(k, &node.as_child(first));
         }
     }
@@ -319,6 +432,7 @@ pub(crate) const PARALLEL_COLLAPSE_LEVELS: usize = 2;
 /// thread count.
 pub(crate) fn collapse_parallel(
     binary: &[BvhNode],
+    choice: &WideChoice,
     ids: &[u32],
     out: &mut [u32],
     base: u32,
@@ -329,10 +443,10 @@ pub(crate) fn collapse_parallel(
         // At most one wide node per binary interior node, of which a tree over n primitives has at most n − 1:
         // reserved (address space, not touched memory) so that the array never moves while it grows.
         let mut wide = Vec::with_capacity(out.len().saturating_sub(1).max(1));
-        collapse(&mut wide, binary, ids, (out, base, &mut 0), i);
+        collapse(&mut wide, binary, choice, ids, (out, base, &mut 0), i);
         return wide;
     }
-    let (kids, n) = wide_children(binary, i);
+    let (kids, n) = wide_children(binary, choice, i);
     let mut root = WideNode::EMPTY;
     let leaves = set_leaves(&mut root, binary, ids, &kids[..n], out, base);
     // Each interior child's part of `out`, in slot order after the leaves.
@@ -351,7 +465,7 @@ pub(crate) fn collapse_parallel(
     debug_assert!(rest.is_empty(), "the subtrees' ranges cover the node's");
     let below: Vec<(usize, Vec<WideNode>)> = parts
         .into_par_iter()
-        .map(|(k, b, part, start)| (k, collapse_parallel(binary, ids, part, start, b, level + 1)))
+        .map(|(k, b, part, start)| (k, collapse_parallel(binary, choice, ids, part, start, b, level + 1)))
         .collect();
     let mut wide = Vec::with_capacity(1 + below.iter().map(|(_, sub)| sub.len()).sum::<usize>());
     wide.push(root);
@@ -486,4 +600,138 @@ pub(crate) fn group_leaves(nodes: &mut NodeArray, ids: &mut Vec<u32>) {
     }
     debug_assert_eq!(out.len(), ids.len());
     *ids = out;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A random binary tree of `leaves` leaves laid out as the builders do (root at 0, each interior node's
+    /// two children adjacent and after it); leaf boxes random, interior boxes their children's union.
+    fn random_tree(leaves: usize, seed: u64) -> Vec<BvhNode> {
+        let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        fn grow(nodes: &mut Vec<BvhNode>, at: usize, leaves: usize, next: &mut dyn FnMut() -> f32) -> Aabb {
+            if leaves == 1 {
+                let c = Vec3::new(next(), next(), next()) * 10.0;
+                let b = Aabb { min: c, max: c + Vec3::new(next(), next(), next()) + Vec3::splat(0.01) };
+                nodes[at] = BvhNode::leaf_node(&b, 0, 1 + (next() * 3.0) as u32);
+                return b;
+            }
+            let first = nodes.len();
+            nodes.extend([BvhNode::default(); 2]);
+            let left = 1 + ((next() * (leaves - 1) as f32) as usize).min(leaves - 2);
+            let b = grow(nodes, first, left, next).union(&grow(nodes, first + 1, leaves - left, next));
+            nodes[at] = BvhNode::interior(&b, first as u32);
+            b
+        }
+        let mut nodes = vec![BvhNode::default()];
+        grow(&mut nodes, 0, leaves, &mut next);
+        nodes
+    }
+
+    fn leaf_cost(n: &BvhNode, costs: Costs) -> f64 {
+        f64::from(n.bounds().surface_area() * costs.primitive) * f64::from(n.count())
+    }
+
+    fn node_cost(n: &BvhNode, costs: Costs) -> f64 {
+        f64::from(n.bounds().surface_area() * costs.node)
+    }
+
+    /// The least cost of a wide node at interior node `n`, by trying every set of at most `WIDTH` nodes that
+    /// cuts its subtree (independently of the dynamic programme's recurrence).
+    fn brute_force(binary: &[BvhNode], n: usize, costs: Costs) -> f64 {
+        // Every cut of the subtree of `b` as (number of roots, their summed cost), `b` itself allowed.
+        fn cuts(binary: &[BvhNode], b: usize, costs: Costs, own: bool) -> Vec<(usize, f64)> {
+            let node = &binary[b];
+            if node.is_leaf() {
+                return vec![(1, leaf_cost(node, costs))];
+            }
+            let mut out = Vec::new();
+            if own {
+                out.push((1, brute_force(binary, b, costs)));
+            }
+            let f = node.first() as usize;
+            for (kl, cl) in cuts(binary, f, costs, true) {
+                for (kr, cr) in cuts(binary, f + 1, costs, true) {
+                    if kl + kr <= WIDTH {
+                        out.push((kl + kr, cl + cr));
+                    }
+                }
+            }
+            out
+        }
+        let below = cuts(binary, n, costs, false).into_iter().map(|(_, c)| c).fold(f64::INFINITY, f64::min);
+        node_cost(&binary[n], costs) + below
+    }
+
+    /// The cost of the wide tree the choice makes at `n`, checking that each node's children cut its subtree.
+    fn chosen_cost(binary: &[BvhNode], choice: &WideChoice, n: usize, costs: Costs) -> f64 {
+        let (kids, k) = wide_children(binary, choice, n);
+        assert!((1..=WIDTH).contains(&k));
+        let leaves = |b: usize| {
+            let mut stack = vec![b];
+            let mut found = Vec::new();
+            while let Some(x) = stack.pop() {
+                match binary[x].is_leaf() {
+                    true => found.push(x),
+                    false => stack.extend([binary[x].first() as usize, binary[x].first() as usize + 1]),
+                }
+            }
+            found.sort_unstable();
+            found
+        };
+        let mut covered: Vec<usize> = kids[..k].iter().flat_map(|&b| leaves(b)).collect();
+        covered.sort_unstable();
+        assert_eq!(covered, leaves(n), "the children cut the subtree exactly");
+        let below: f64 = kids[..k]
+            .iter()
+            .map(|&b| match binary[b].is_leaf() {
+                true => leaf_cost(&binary[b], costs),
+                false => chosen_cost(binary, choice, b, costs),
+            })
+            .sum();
+        node_cost(&binary[n], costs) + below
+    }
+
+    #[test]
+    fn the_collapse_is_the_least_cost_cut() {
+        for seed in 0..60u64 {
+            let leaves = 2 + (seed as usize * 7) % 15;
+            let binary = random_tree(leaves, seed);
+            for (node, primitive) in [(1.0f32, 0.3f32), (1.0, 1.0), (0.5, 4.0), (0.0, 1.0)] {
+                let costs = Costs { node, primitive };
+                let choice = WideChoice::new(&binary, costs);
+                let (best, got) = (brute_force(&binary, 0, costs), chosen_cost(&binary, &choice, 0, costs));
+                assert!(
+                    (got - best).abs() <= 1e-4 * best,
+                    "seed {seed}, {leaves} leaves, {costs:?}: {got} against {best}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_collapse_cuts_every_subtree_when_its_costs_overflow() {
+        // Boxes near the largest float: their areas, and so every cost, are infinite, and no cost compares.
+        for seed in 0..10u64 {
+            let mut binary = random_tree(13, seed);
+            for n in &mut binary {
+                let b = n.bounds();
+                let big = Aabb { min: b.min * 3e37, max: b.max * 3e37 };
+                *n = if n.is_leaf() {
+                    BvhNode::leaf_node(&big, 0, n.count())
+                } else {
+                    BvhNode::interior(&big, n.first())
+                };
+            }
+            let costs = Costs { node: 1.0, primitive: 1.0 };
+            assert!(chosen_cost(&binary, &WideChoice::new(&binary, costs), 0, costs).is_infinite());
+        }
+    }
 }
