@@ -281,14 +281,19 @@ impl WideChoice {
         } else {
             (Self::solve(binary, l, costs, cuts, level + 1), Self::solve(binary, l + 1, costs, cuts, level + 1))
         };
-        // The best share of at most j roots between the children, k from the left (fixed loops, unrolled).
+        // The best share of at most j roots between the children, k from the left.
+        let share = |k: usize, j: usize| (k | (j - k) << 4) as u8;
         let mut dist = [(f32::INFINITY, 0u8); WIDTH + 1];
-        if nl == 1 && nr == 1 {
-            dist = [(cl[0] + cr[0], 1 | 1 << 4); WIDTH + 1];
+        if nl == 1 || nr == 1 {
+            // A leaf is one root whatever its share, and a row never rises with more roots: the other child
+            // takes all the others.
+            for (j, d) in dist.iter_mut().enumerate().skip(2) {
+                *d = if nl == 1 { (cl[0] + cr[j - 2], share(1, j)) } else { (cl[j - 2] + cr[0], share(j - 1, j)) };
+            }
         } else {
             for (j, d) in dist.iter_mut().enumerate().skip(2) {
                 // Starting from a share of one root on the left keeps the code valid when no cost compares
-                // (infinite or not-a-number areas of boxes at the edge of the range).
+                // (infinite or not-a-number areas of boxes at the edge of the range). Fixed loops, unrolled.
                 let (mut best_c, mut best_k) = (f32::INFINITY, 1);
                 for k in 1..j {
                     let c = cl[k - 1] + cr[j - k - 1];
@@ -296,7 +301,7 @@ impl WideChoice {
                         (best_c, best_k) = (c, k);
                     }
                 }
-                *d = (best_c, (best_k | (j - best_k) << 4) as u8);
+                *d = (best_c, share(best_k, j));
             }
         }
         let leaves = (nl + nr).min(WIDTH);
