@@ -19,9 +19,7 @@ pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -
     }
     let root = Range::over(&refs, 0, refs.len());
     let tree = build_sah(&mut refs, 0, root, cfg, 0);
-    // The collapse weighs leaves against wide nodes with the split's own costs.
-    let costs = Costs { node: cfg.traversal_cost, primitive: cfg.intersection_cost };
-    NodeArray::from_subtree(tree, refs.par_iter().map(BuildRef::id).collect(), costs)
+    NodeArray::from_subtree(tree, refs.par_iter().map(BuildRef::id).collect())
 }
 
 /// Cost model and limits of the SAH builder.

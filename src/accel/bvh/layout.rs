@@ -173,10 +173,10 @@ pub(crate) struct NodeArray {
 
 impl NodeArray {
     /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the wide
-    /// tree of least surface area cost under `costs` ([`WideChoice`]). `ids` are the primitive indices the binary leaves point into; returns the tree and the indices
-    /// regrouped so that the leaf children of every wide node hold adjacent ranges in slot order (see
-    /// [`group_leaves`], which this does in the same pass).
-    pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>, costs: Costs) -> (Self, Vec<u32>) {
+    /// tree of least surface area ([`WideChoice`]). `ids` are the primitive indices the binary leaves point
+    /// into; returns the tree and the indices regrouped so that the leaf children of every wide node hold
+    /// adjacent ranges in slot order (see [`group_leaves`], which this does in the same pass).
+    pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>) -> (Self, Vec<u32>) {
         // Filled in parallel (`place` then overwrites every slot), so that no thread waits on a serial fill.
         let mut binary: Vec<BvhNode> = (0..tree.len()).into_par_iter().map(|_| BvhNode::default()).collect();
         binary[0] = place(tree, &mut binary[1..], 1);
@@ -185,7 +185,7 @@ impl NodeArray {
             return (NodeArray { root: Some(root.as_child(0)), wide: Vec::new() }, ids);
         }
         let mut grouped = vec![0; ids.len()];
-        let choice = WideChoice::new(&binary, costs);
+        let choice = WideChoice::new(&binary);
         let wide = collapse_parallel(&binary, &choice, &ids, &mut grouped, 0, 0, 0);
         (NodeArray { root: Some(root.as_child(0)), wide }, grouped)
     }
@@ -217,11 +217,12 @@ impl NodeArray {
 }
 
 /// Which binary nodes become each wide node's children: of all ways of cutting the binary tree into wide nodes
-/// of at most `WIDTH` children, its leaves kept as they are, the one of least surface area cost, found by a
+/// of at most `WIDTH` children, the builder's leaves kept, the one whose wide nodes have the least total surface
+/// area. That is the surface area heuristic's optimum, the leaves costing the same in every cut, found by a
 /// dynamic programme bottom-up over the binary nodes (Ylitie, Karras and Laine, "Efficient Incoherent Ray
-/// Traversal on GPUs Through Compressed Wide BVHs", HPG 2017, section 3.1), with the builder's [`Costs`]. Opening the child of largest
-/// area until a node is full, the usual greedy collapse, leaves many nodes near the leaves with two or three
-/// children; BENCHMARKS.md has the trees and times of both.
+/// Traversal on GPUs Through Compressed Wide BVHs", HPG 2017, section 3.1, with the leaves fixed). Opening the
+/// child of largest area until a node is full, the usual greedy collapse, leaves many nodes near the leaves with
+/// two or three children; BENCHMARKS.md has the trees and times of both.
 pub(crate) struct WideChoice {
     /// Per binary interior node, eight cut codes `k | r << 4` (`k` roots taken from the left child's subtree,
     /// `r` from the right's): byte 0 the cut of its subtree into the `WIDTH` slots of its own wide node, byte
@@ -229,57 +230,37 @@ pub(crate) struct WideChoice {
     cuts: Vec<AtomicU64>,
 }
 
-/// The surface area costs the collapse weighs: a wide node's and a primitive's in a leaf, each per unit of
-/// area (the SAH builder's traversal and intersection costs).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Costs {
-    /// A wide node's.
-    pub(crate) node: f32,
-    /// A primitive's.
-    pub(crate) primitive: f32,
-}
-
 /// Levels of the binary tree whose two subtrees [`WideChoice::new`] solves in parallel.
 const PARALLEL_CHOICE_LEVELS: usize = 6;
 
 impl WideChoice {
     /// The choice for `binary` (root at 0, each interior node's children after it).
-    pub(crate) fn new(binary: &[BvhNode], costs: Costs) -> Self {
+    pub(crate) fn new(binary: &[BvhNode]) -> Self {
         let cuts: Vec<AtomicU64> = std::iter::repeat_with(|| AtomicU64::new(0)).take(binary.len()).collect();
-        Self::solve(binary, 0, costs, &cuts, 0);
+        Self::solve(binary, 0, &cuts, 0);
         WideChoice { cuts }
     }
 
-    /// The least cost of binary node `n`'s subtree cut into at most `i` roots, for each `i` (index `i − 1`),
-    /// and the number of its leaves (at most `WIDTH`); the cut codes of the interior nodes go to `cuts`. A leaf
-    /// is answered here, without a call.
+    /// The least total area of the wide nodes of binary node `n`'s subtree cut into at most `i` roots, for
+    /// each `i` (index `i − 1`), and the number of its leaves (at most `WIDTH`); the cut codes of the interior
+    /// nodes go to `cuts`. A leaf, a root of no area of its own, is answered here, without a call.
     #[inline(always)]
-    fn solve(binary: &[BvhNode], n: usize, costs: Costs, cuts: &[AtomicU64], level: usize) -> ([f32; WIDTH], usize) {
-        let node = &binary[n];
-        if node.is_leaf() {
-            return ([node.bounds().surface_area() * costs.primitive * node.count() as f32; WIDTH], 1);
+    fn solve(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> ([f32; WIDTH], usize) {
+        if binary[n].is_leaf() {
+            return ([0.0; WIDTH], 1);
         }
-        Self::solve_interior(binary, n, costs, cuts, level)
+        Self::solve_interior(binary, n, cuts, level)
     }
 
     /// [`WideChoice::solve`] of an interior node.
-    fn solve_interior(
-        binary: &[BvhNode],
-        n: usize,
-        costs: Costs,
-        cuts: &[AtomicU64],
-        level: usize,
-    ) -> ([f32; WIDTH], usize) {
+    fn solve_interior(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> ([f32; WIDTH], usize) {
         let node = &binary[n];
-        let own = node.bounds().surface_area() * costs.node;
+        let own = node.bounds().surface_area();
         let l = node.first() as usize;
         let ((cl, nl), (cr, nr)) = if level < PARALLEL_CHOICE_LEVELS {
-            rayon::join(
-                || Self::solve(binary, l, costs, cuts, level + 1),
-                || Self::solve(binary, l + 1, costs, cuts, level + 1),
-            )
+            rayon::join(|| Self::solve(binary, l, cuts, level + 1), || Self::solve(binary, l + 1, cuts, level + 1))
         } else {
-            (Self::solve(binary, l, costs, cuts, level + 1), Self::solve(binary, l + 1, costs, cuts, level + 1))
+            (Self::solve(binary, l, cuts, level + 1), Self::solve(binary, l + 1, cuts, level + 1))
         };
         // The best share of at most j roots between the children, k from the left.
         let share = |k: usize, j: usize| (k | (j - k) << 4) as u8;
@@ -640,30 +621,28 @@ mod tests {
         nodes
     }
 
-    fn leaf_cost(n: &BvhNode, costs: Costs) -> f64 {
-        f64::from(n.bounds().surface_area() * costs.primitive) * f64::from(n.count())
+    fn area(n: &BvhNode) -> f64 {
+        f64::from(n.bounds().surface_area())
     }
 
-    fn node_cost(n: &BvhNode, costs: Costs) -> f64 {
-        f64::from(n.bounds().surface_area() * costs.node)
-    }
-
-    /// The least cost of a wide node at interior node `n`, by trying every set of at most `WIDTH` nodes that
-    /// cuts its subtree (independently of the dynamic programme's recurrence).
-    fn brute_force(binary: &[BvhNode], n: usize, costs: Costs) -> f64 {
-        // Every cut of the subtree of `b` as (number of roots, their summed cost), `b` itself allowed.
-        fn cuts(binary: &[BvhNode], b: usize, costs: Costs, own: bool) -> Vec<(usize, f64)> {
+    /// The least total area of the wide nodes of a wide tree rooted at interior node `n`, by trying every set of
+    /// at most `WIDTH` nodes that cuts each wide node's subtree (independently of the dynamic programme's
+    /// recurrence).
+    fn brute_force(binary: &[BvhNode], n: usize) -> f64 {
+        // Every cut of the subtree of `b` as (number of roots, the area of the wide nodes below), `b` itself
+        // allowed.
+        fn cuts(binary: &[BvhNode], b: usize, own: bool) -> Vec<(usize, f64)> {
             let node = &binary[b];
             if node.is_leaf() {
-                return vec![(1, leaf_cost(node, costs))];
+                return vec![(1, 0.0)];
             }
             let mut out = Vec::new();
             if own {
-                out.push((1, brute_force(binary, b, costs)));
+                out.push((1, brute_force(binary, b)));
             }
             let f = node.first() as usize;
-            for (kl, cl) in cuts(binary, f, costs, true) {
-                for (kr, cr) in cuts(binary, f + 1, costs, true) {
+            for (kl, cl) in cuts(binary, f, true) {
+                for (kr, cr) in cuts(binary, f + 1, true) {
                     if kl + kr <= WIDTH {
                         out.push((kl + kr, cl + cr));
                     }
@@ -671,12 +650,13 @@ mod tests {
             }
             out
         }
-        let below = cuts(binary, n, costs, false).into_iter().map(|(_, c)| c).fold(f64::INFINITY, f64::min);
-        node_cost(&binary[n], costs) + below
+        let below = cuts(binary, n, false).into_iter().map(|(_, c)| c).fold(f64::INFINITY, f64::min);
+        area(&binary[n]) + below
     }
 
-    /// The cost of the wide tree the choice makes at `n`, checking that each node's children cut its subtree.
-    fn chosen_cost(binary: &[BvhNode], choice: &WideChoice, n: usize, costs: Costs) -> f64 {
+    /// The total area of the wide nodes the choice makes at `n`, checking that each node's children cut its
+    /// subtree.
+    fn chosen_area(binary: &[BvhNode], choice: &WideChoice, n: usize) -> f64 {
         let (kids, k) = wide_children(binary, choice, n);
         assert!((1..=WIDTH).contains(&k));
         let leaves = |b: usize| {
@@ -697,33 +677,26 @@ mod tests {
         let below: f64 = kids[..k]
             .iter()
             .map(|&b| match binary[b].is_leaf() {
-                true => leaf_cost(&binary[b], costs),
-                false => chosen_cost(binary, choice, b, costs),
+                true => 0.0,
+                false => chosen_area(binary, choice, b),
             })
             .sum();
-        node_cost(&binary[n], costs) + below
+        area(&binary[n]) + below
     }
 
     #[test]
-    fn the_collapse_is_the_least_cost_cut() {
+    fn the_collapse_is_the_cut_of_least_area() {
         for seed in 0..60u64 {
             let leaves = 2 + (seed as usize * 7) % 15;
             let binary = random_tree(leaves, seed);
-            for (node, primitive) in [(1.0f32, 0.3f32), (1.0, 1.0), (0.5, 4.0), (0.0, 1.0)] {
-                let costs = Costs { node, primitive };
-                let choice = WideChoice::new(&binary, costs);
-                let (best, got) = (brute_force(&binary, 0, costs), chosen_cost(&binary, &choice, 0, costs));
-                assert!(
-                    (got - best).abs() <= 1e-4 * best,
-                    "seed {seed}, {leaves} leaves, {costs:?}: {got} against {best}"
-                );
-            }
+            let (best, got) = (brute_force(&binary, 0), chosen_area(&binary, &WideChoice::new(&binary), 0));
+            assert!((got - best).abs() <= 1e-5 * best, "seed {seed}, {leaves} leaves: {got} against {best}");
         }
     }
 
     #[test]
-    fn the_collapse_cuts_every_subtree_when_its_costs_overflow() {
-        // Boxes near the largest float: their areas, and so every cost, are infinite, and no cost compares.
+    fn the_collapse_cuts_every_subtree_when_its_areas_overflow() {
+        // Boxes near the largest float: their areas are infinite, and no sum of them compares.
         for seed in 0..10u64 {
             let mut binary = random_tree(13, seed);
             for n in &mut binary {
@@ -735,8 +708,7 @@ mod tests {
                     BvhNode::interior(&big, n.first())
                 };
             }
-            let costs = Costs { node: 1.0, primitive: 1.0 };
-            assert!(chosen_cost(&binary, &WideChoice::new(&binary, costs), 0, costs).is_infinite());
+            assert!(chosen_area(&binary, &WideChoice::new(&binary), 0).is_infinite());
         }
     }
 }
