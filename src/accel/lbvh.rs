@@ -329,9 +329,9 @@ impl Emit<'_> {
     }
 
     /// The children of the wide node over interior span `s`: its two radix-tree children, the interior one with
-    /// more keys split again until there are `WIDTH` (the greedy collapse, as Embree's wide builders open the child
-    /// of largest area; here bounds are not known yet, and the key count stands in for it). Emitting wide nodes directly skips the binary tree and
-    /// its collapse.
+    /// more keys split again until there are `WIDTH` (the greedy collapse, as Embree's wide builders open the
+    /// child of largest area; here bounds are not known yet, and the key count stands in for it). Emitting wide
+    /// nodes directly skips the binary tree and its collapse.
     fn wide_spans(&self, s: Span) -> ([Span; WIDTH], usize) {
         let split = |(first, last, depth): Span| {
             let m = find_split(self.codes, first, last);
