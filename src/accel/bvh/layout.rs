@@ -242,22 +242,22 @@ impl WideChoice {
     }
 
     /// The least total area of the wide nodes of binary node `n`'s subtree cut into at most `i` roots, for
-    /// each `i` (index `i − 1`), and the number of its leaves (at most `WIDTH`); the cut codes of the interior
-    /// nodes go to `cuts`. A leaf, a root of no area of its own, is answered here, without a call.
+    /// each `i` (index `i − 1`); the cut codes of the interior nodes go to `cuts`. A leaf, a root of no area of
+    /// its own, is answered here, without a call.
     #[inline(always)]
-    fn solve(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> ([f32; WIDTH], usize) {
+    fn solve(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> [f32; WIDTH] {
         if binary[n].is_leaf() {
-            return ([0.0; WIDTH], 1);
+            return [0.0; WIDTH];
         }
         Self::solve_interior(binary, n, cuts, level)
     }
 
     /// [`WideChoice::solve`] of an interior node.
-    fn solve_interior(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> ([f32; WIDTH], usize) {
+    fn solve_interior(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> [f32; WIDTH] {
         let node = &binary[n];
         let own = node.bounds().surface_area();
         let l = node.first() as usize;
-        let ((cl, nl), (cr, nr)) = if level < PARALLEL_CHOICE_LEVELS {
+        let (cl, cr) = if level < PARALLEL_CHOICE_LEVELS {
             rayon::join(|| Self::solve(binary, l, cuts, level + 1), || Self::solve(binary, l + 1, cuts, level + 1))
         } else {
             (Self::solve(binary, l, cuts, level + 1), Self::solve(binary, l + 1, cuts, level + 1))
@@ -265,11 +265,12 @@ impl WideChoice {
         // The best share of at most j roots between the children, k from the left.
         let share = |k: usize, j: usize| (k | (j - k) << 4) as u8;
         let mut dist = [(f32::INFINITY, 0u8); WIDTH + 1];
-        if nl == 1 || nr == 1 {
+        let (left_leaf, right_leaf) = (binary[l].is_leaf(), binary[l + 1].is_leaf());
+        if left_leaf || right_leaf {
             // A leaf is one root whatever its share, and a row never rises with more roots: the other child
             // takes all the others.
             for (j, d) in dist.iter_mut().enumerate().skip(2) {
-                *d = if nl == 1 { (cl[0] + cr[j - 2], share(1, j)) } else { (cl[j - 2] + cr[0], share(j - 1, j)) };
+                *d = if left_leaf { (cl[0] + cr[j - 2], share(1, j)) } else { (cl[j - 2] + cr[0], share(j - 1, j)) };
             }
         } else {
             for (j, d) in dist.iter_mut().enumerate().skip(2) {
@@ -285,7 +286,6 @@ impl WideChoice {
                 *d = (best_c, share(best_k, j));
             }
         }
-        let leaves = (nl + nr).min(WIDTH);
         let mut codes = [0u8; WIDTH];
         codes[0] = dist[WIDTH].1;
         let mut row = [0f32; WIDTH];
@@ -298,7 +298,7 @@ impl WideChoice {
             (row[i - 1], codes[i - 1]) = best;
         }
         cuts[n].store(u64::from_le_bytes(codes), Ordering::Relaxed);
-        (row, leaves)
+        row
     }
 
     /// Byte `byte` of binary interior node `n`'s cut codes.
