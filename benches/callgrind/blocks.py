@@ -8,10 +8,11 @@ OUT is a profile written with `valgrind --tool=callgrind --dump-instr=yes [--cac
 BINARY the executable or library the function is in (disassembled with objdump); FUNCTION a substring of the
 function's name as callgrind gives it (for a stripped library, its address as callgrind names it, e.g.
 `0x00000000016dc7b0`). Prints the profile's totals (everything collected: the function and its callees) divided
-by N (rays, say), then the function's own blocks costing at least F instructions per N (default 4). With `--node-test`, also the execution count of the most executed 8-wide integer
-maximum (`vpmaxsd` on ymm registers), over N: the wide-node tests of raylab's and Embree's AVX2 traversals both
-take their entry distance with it, so this counts the nodes a ray visits in a binary without symbols. `--callee` prints the name of the first
-function that the function NAME calls (how an entry point of a stripped library leads to its kernel).
+by N (rays, say), then the function's own blocks costing at least F instructions per N (default 4). With
+`--node-test`, also the execution count of the most executed 8-wide integer maximum (`vpmaxsd` on ymm
+registers), over N: the wide-node tests of raylab's and Embree's AVX2 traversals both take their entry distance
+with it, so this counts the nodes a ray visits in a binary without symbols. `--callee` prints the name of the
+first function that the function NAME calls (how an entry point of a stripped library leads to its kernel).
 """
 
 import argparse
