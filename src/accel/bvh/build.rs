@@ -279,11 +279,11 @@ fn split_small(range: &mut [BuildRef], r: Range, cfg: &SahConfig, axis: usize) -
 /// Smallest range binned into two sets of bins (see [`bin_prims`]).
 const TWO_SETS_FROM: usize = 64;
 
-/// Fills `scratch.bins` along `axes` with the primitives of `range` (`bin_of` gives a centroid's bin on every
-/// axis). Neighbouring primitives of a mesh mostly fall into the same bin, so each bin update would wait for
-/// the previous one to be stored: in ranges of at least [`TWO_SETS_FROM`] primitives, alternate primitives go
-/// to two sets of bins, merged at the end (in smaller ones, clearing and merging the second set costs more
-/// than it saves).
+/// Fills `scratch.bins` along `axes` (all three, or one) with the primitives of `range` (`bin_of` gives a
+/// centroid's bin on every axis). Neighbouring primitives of a mesh mostly fall into the same bin, so each bin
+/// update would wait for the previous one to be stored: in ranges of at least [`TWO_SETS_FROM`] primitives,
+/// alternate primitives go to two sets of bins, merged at the end (in smaller ones, clearing and merging the
+/// second set costs more than it saves).
 fn bin_prims(
     range: &[BuildRef],
     axes: std::ops::Range<usize>,
@@ -291,53 +291,71 @@ fn bin_prims(
     bin_of: &impl Fn(Vec3) -> [u32; 3],
     scratch: &mut Scratch,
 ) {
-    let (bins, odd) = (&mut scratch.bins, &mut scratch.odd);
-    for a in axes.clone() {
-        bins[a][..nb].fill(EMPTY_BIN);
+    // Most calls bin one axis: each axis its own loop, the axis a constant, so that a centroid's bin on it is
+    // taken from its register rather than stored and read back by a run-time index.
+    if axes.len() == 1 {
+        return match axes.start {
+            0 => bin_axis::<0>(range, nb, bin_of, scratch),
+            1 => bin_axis::<1>(range, nb, bin_of, scratch),
+            _ => bin_axis::<2>(range, nb, bin_of, scratch),
+        };
     }
+    debug_assert_eq!(axes, 0..3);
+    let (bins, odd) = (&mut scratch.bins, &mut scratch.odd);
+    for axis_bins in bins.iter_mut() {
+        axis_bins[..nb].fill(EMPTY_BIN);
+    }
+    let add = |bins: &mut [[Bin; MAX_BINS]; 3], p: &BuildRef, c: Vec3| {
+        let k = bin_of(c);
+        for a in 0..3 {
+            bins[a][k[a] as usize].add(p, c);
+        }
+    };
     if range.len() < TWO_SETS_FROM {
         for p in range {
-            let c = p.centroid();
-            let k = bin_of(c);
-            for a in axes.clone() {
-                bins[a][k[a] as usize].add(p, c);
-            }
+            add(bins, p, p.centroid());
         }
         return;
     }
-    for a in axes.clone() {
-        odd[a][..nb].fill(EMPTY_BIN);
+    for axis_bins in odd.iter_mut() {
+        axis_bins[..nb].fill(EMPTY_BIN);
     }
-    // One loop for all three axes and one for a single axis, most of the calls: a loop over a run-time range
-    // of axes costs the single-axis binning more instructions.
     let mut pairs = range.chunks_exact(2);
-    if axes.len() == 3 {
-        for pair in &mut pairs {
-            let (c0, c1) = (pair[0].centroid(), pair[1].centroid());
-            let (k0, k1) = (bin_of(c0), bin_of(c1));
-            for a in 0..3 {
-                bins[a][k0[a] as usize].add(&pair[0], c0);
-                odd[a][k1[a] as usize].add(&pair[1], c1);
-            }
-        }
-    } else {
-        let a = axes.start;
-        for pair in &mut pairs {
-            let (c0, c1) = (pair[0].centroid(), pair[1].centroid());
-            bins[a][bin_of(c0)[a] as usize].add(&pair[0], c0);
-            odd[a][bin_of(c1)[a] as usize].add(&pair[1], c1);
-        }
+    for pair in &mut pairs {
+        add(bins, &pair[0], pair[0].centroid());
+        add(odd, &pair[1], pair[1].centroid());
     }
     if let [p] = pairs.remainder() {
-        let c = p.centroid();
-        let k = bin_of(c);
-        for a in axes.clone() {
-            bins[a][k[a] as usize].add(p, c);
+        add(bins, p, p.centroid());
+    }
+    for (axis_bins, axis_odd) in bins.iter_mut().zip(odd.iter()) {
+        Bin::merge_into(&mut axis_bins[..nb], &axis_odd[..nb]);
+    }
+}
+
+/// [`bin_prims`] along axis `A` alone.
+#[inline(always)]
+fn bin_axis<const A: usize>(range: &[BuildRef], nb: usize, bin_of: &impl Fn(Vec3) -> [u32; 3], scratch: &mut Scratch) {
+    // Whole arrays, not `..nb` slices: their indices are checked against a constant.
+    let (bins, odd) = (&mut scratch.bins[A], &mut scratch.odd[A]);
+    bins[..nb].fill(EMPTY_BIN);
+    let add = |bins: &mut [Bin; MAX_BINS], p: &BuildRef, c: Vec3| bins[bin_of(c)[A] as usize].add(p, c);
+    if range.len() < TWO_SETS_FROM {
+        for p in range {
+            add(bins, p, p.centroid());
         }
+        return;
     }
-    for a in axes {
-        Bin::merge_into(&mut bins[a][..nb], &odd[a][..nb]);
+    odd[..nb].fill(EMPTY_BIN);
+    let mut pairs = range.chunks_exact(2);
+    for pair in &mut pairs {
+        add(bins, &pair[0], pair[0].centroid());
+        add(odd, &pair[1], pair[1].centroid());
     }
+    if let [p] = pairs.remainder() {
+        add(bins, p, p.centroid());
+    }
+    Bin::merge_into(&mut bins[..nb], &odd[..nb]);
 }
 
 /// Ranges from this size are binned in parallel ([`bin_parallel`]): the root and the first levels, whose binning
@@ -422,10 +440,11 @@ fn split_binned(
     // 2²³, which leaves the rounded integer in the low mantissa bits (cheaper than three checked casts; the
     // 0.5 shift turns rounding into flooring, and binning and partitioning use the same function).
     let top = Vec3::splat(nbf - 1.0);
-    let bin_of = |c: Vec3| {
-        let x = ((c - cb.min) * scale - Vec3::splat(0.5)).clamp(Vec3::ZERO, top) + Vec3::splat(8_388_608.0);
-        x.to_array().map(|f| f.to_bits() & 0x7f_ffff)
-    };
+    // Both closures own copies of the constants they use, so that the loops keep them in registers (through
+    // references, any bin update might, for all the compiler knows, change them, and they would be reloaded).
+    let bin_pos =
+        move |c: Vec3| ((c - cb.min) * scale - Vec3::splat(0.5)).clamp(Vec3::ZERO, top) + Vec3::splat(8_388_608.0);
+    let bin_of = move |c: Vec3| bin_pos(c).to_array().map(|f| f.to_bits() & 0x7f_ffff);
     let range = &mut refs[r.start..r.end];
     let axes = if all_axes { 0..3 } else { longest..longest + 1 };
     if range.len() >= PARALLEL_BINNING_FROM {
@@ -470,12 +489,17 @@ fn split_binned(
             // Partition in place without branches (Lomuto's scheme, swapping unconditionally and advancing
             // the boundary by the comparison): which side a primitive goes to is a coin toss the branch
             // predictor loses, and Hoare's branching loop was a fifth of the build. The children's bounds come
-            // from the bins.
+            // from the bins. The side is a comparison of bin positions as floats (2²³ + bin, in the order of the
+            // bins' integers), its lane read from the comparison's mask, so that nothing goes through memory to be
+            // read back by the run-time axis.
+            let edge = Vec3::splat(k as f32 + 8_388_608.0);
             let mut store = 0usize;
             for i in 0..n {
-                let left = bin_of(range[i].centroid())[axis] < k;
-                range.swap(i, store);
-                store += usize::from(left);
+                let p = range[i];
+                let left = bin_pos(p.centroid()).cmplt(edge).bitmask() >> axis & 1;
+                range[i] = range[store];
+                range[store] = p;
+                store += left as usize;
             }
             if store > 0 && store < n {
                 let axis_bins = &scratch.bins[axis][..nb];
