@@ -302,8 +302,12 @@ fn bin_prims(
     }
     debug_assert_eq!(axes, 0..3);
     let (bins, odd) = (&mut scratch.bins, &mut scratch.odd);
-    for axis_bins in bins.iter_mut() {
+    let two_sets = range.len() >= TWO_SETS_FROM;
+    for (axis_bins, axis_odd) in bins.iter_mut().zip(odd.iter_mut()) {
         axis_bins[..nb].fill(EMPTY_BIN);
+        if two_sets {
+            axis_odd[..nb].fill(EMPTY_BIN);
+        }
     }
     let add = |bins: &mut [[Bin; MAX_BINS]; 3], p: &BuildRef, c: Vec3| {
         let k = bin_of(c);
@@ -311,25 +315,11 @@ fn bin_prims(
             bins[a][k[a] as usize].add(p, c);
         }
     };
-    if range.len() < TWO_SETS_FROM {
-        for p in range {
-            add(bins, p, p.centroid());
+    add_alternately(range, bins, odd, add);
+    if two_sets {
+        for (axis_bins, axis_odd) in bins.iter_mut().zip(odd.iter()) {
+            Bin::merge_into(&mut axis_bins[..nb], &axis_odd[..nb]);
         }
-        return;
-    }
-    for axis_bins in odd.iter_mut() {
-        axis_bins[..nb].fill(EMPTY_BIN);
-    }
-    let mut pairs = range.chunks_exact(2);
-    for pair in &mut pairs {
-        add(bins, &pair[0], pair[0].centroid());
-        add(odd, &pair[1], pair[1].centroid());
-    }
-    if let [p] = pairs.remainder() {
-        add(bins, p, p.centroid());
-    }
-    for (axis_bins, axis_odd) in bins.iter_mut().zip(odd.iter()) {
-        Bin::merge_into(&mut axis_bins[..nb], &axis_odd[..nb]);
     }
 }
 
@@ -338,15 +328,27 @@ fn bin_prims(
 fn bin_axis<const A: usize>(range: &[BuildRef], nb: usize, bin_of: &impl Fn(Vec3) -> [u32; 3], scratch: &mut Scratch) {
     // Whole arrays, not `..nb` slices: their indices are checked against a constant.
     let (bins, odd) = (&mut scratch.bins[A], &mut scratch.odd[A]);
+    let two_sets = range.len() >= TWO_SETS_FROM;
     bins[..nb].fill(EMPTY_BIN);
-    let add = |bins: &mut [Bin; MAX_BINS], p: &BuildRef, c: Vec3| bins[bin_of(c)[A] as usize].add(p, c);
+    if two_sets {
+        odd[..nb].fill(EMPTY_BIN);
+    }
+    add_alternately(range, bins, odd, |bins: &mut [Bin; MAX_BINS], p, c| bins[bin_of(c)[A] as usize].add(p, c));
+    if two_sets {
+        Bin::merge_into(&mut bins[..nb], &odd[..nb]);
+    }
+}
+
+/// Adds every primitive of `range`, with its centroid, to `bins` by `add`; from [`TWO_SETS_FROM`] primitives,
+/// alternate ones to `bins` and `odd` (see [`bin_prims`]).
+#[inline(always)]
+fn add_alternately<B>(range: &[BuildRef], bins: &mut B, odd: &mut B, add: impl Fn(&mut B, &BuildRef, Vec3)) {
     if range.len() < TWO_SETS_FROM {
         for p in range {
             add(bins, p, p.centroid());
         }
         return;
     }
-    odd[..nb].fill(EMPTY_BIN);
     let mut pairs = range.chunks_exact(2);
     for pair in &mut pairs {
         add(bins, &pair[0], pair[0].centroid());
@@ -355,7 +357,6 @@ fn bin_axis<const A: usize>(range: &[BuildRef], nb: usize, bin_of: &impl Fn(Vec3
     if let [p] = pairs.remainder() {
         add(bins, p, p.centroid());
     }
-    Bin::merge_into(&mut bins[..nb], &odd[..nb]);
 }
 
 /// Ranges from this size are binned in parallel ([`bin_parallel`]): the root and the first levels, whose binning
