@@ -2,7 +2,7 @@
 
 use crate::geometry::{Aabb, Vec3};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// Deepest tree the traversal stack can hold; builders stop splitting below this depth.
 pub(crate) const MAX_DEPTH: usize = 64;
@@ -186,7 +186,7 @@ impl NodeArray {
         }
         let mut grouped = vec![0; ids.len()];
         let choice = WideChoice::new(&binary);
-        let wide = collapse_parallel(&binary, &choice, &ids, &mut grouped, 0, 0, 0);
+        let wide = collapse_tree(&binary, &choice, &ids, &mut grouped);
         (NodeArray { root: Some(root.as_child(0)), wide }, grouped)
     }
 
@@ -228,7 +228,13 @@ pub(crate) struct WideChoice {
     /// `r` from the right's): byte 0 the cut of its subtree into the `WIDTH` slots of its own wide node, byte
     /// `i − 1` (for `i` ≥ 2) its cut into at most `i` roots, 0 there meaning the node itself as the one root.
     cuts: Vec<AtomicU64>,
+    /// Per binary interior node, the number of wide nodes of its subtree when it is a wide node's root (its own
+    /// and all below it), so that the collapse can give each parallel task its part of the node array.
+    counts: Vec<AtomicU32>,
 }
+
+/// Where [`WideChoice::solve`] writes: the cut codes and the wide-node counts of the interior nodes.
+type Out<'a> = (&'a [AtomicU64], &'a [AtomicU32]);
 
 /// Levels of the binary tree whose two subtrees [`WideChoice::new`] solves in parallel.
 const PARALLEL_CHOICE_LEVELS: usize = 6;
@@ -237,40 +243,49 @@ impl WideChoice {
     /// The choice for `binary` (root at 0, each interior node's children after it).
     pub(crate) fn new(binary: &[BvhNode]) -> Self {
         let cuts: Vec<AtomicU64> = std::iter::repeat_with(|| AtomicU64::new(0)).take(binary.len()).collect();
-        Self::solve(binary, 0, &cuts, 0);
-        WideChoice { cuts }
+        let counts: Vec<AtomicU32> = std::iter::repeat_with(|| AtomicU32::new(0)).take(binary.len()).collect();
+        Self::solve(binary, 0, (&cuts, &counts), 0);
+        WideChoice { cuts, counts }
+    }
+
+    /// The number of wide nodes of binary interior node `n`'s subtree, `n`'s own included.
+    pub(crate) fn wide_count(&self, n: usize) -> usize {
+        self.counts[n].load(Ordering::Relaxed) as usize
     }
 
     /// The least total area of the wide nodes of binary node `n`'s subtree cut into at most `i` roots, for
-    /// each `i` (index `i − 1`); the cut codes of the interior nodes go to `cuts`. A leaf, a root of no area of
-    /// its own, is answered here, without a call.
+    /// each `i` (index `i − 1`), and the number of wide nodes of that cut; the cut codes and the wide-node counts
+    /// of the interior nodes go to `out`. A leaf, a root of no area of its own, is answered here, without a call.
     #[inline(always)]
-    fn solve(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> [f32; WIDTH] {
+    fn solve(binary: &[BvhNode], n: usize, out: Out, level: usize) -> ([f32; WIDTH], [u32; WIDTH]) {
         if binary[n].is_leaf() {
-            return [0.0; WIDTH];
+            return ([0.0; WIDTH], [0; WIDTH]);
         }
-        Self::solve_interior(binary, n, cuts, level)
+        Self::solve_interior(binary, n, out, level)
     }
 
     /// [`WideChoice::solve`] of an interior node.
-    fn solve_interior(binary: &[BvhNode], n: usize, cuts: &[AtomicU64], level: usize) -> [f32; WIDTH] {
+    fn solve_interior(binary: &[BvhNode], n: usize, out: Out, level: usize) -> ([f32; WIDTH], [u32; WIDTH]) {
         let node = &binary[n];
         let own = node.bounds().surface_area();
         let l = node.first() as usize;
-        let (cl, cr) = if level < PARALLEL_CHOICE_LEVELS {
-            rayon::join(|| Self::solve(binary, l, cuts, level + 1), || Self::solve(binary, l + 1, cuts, level + 1))
+        let ((cl, nl), (cr, nr)) = if level < PARALLEL_CHOICE_LEVELS {
+            rayon::join(|| Self::solve(binary, l, out, level + 1), || Self::solve(binary, l + 1, out, level + 1))
         } else {
-            (Self::solve(binary, l, cuts, level + 1), Self::solve(binary, l + 1, cuts, level + 1))
+            (Self::solve(binary, l, out, level + 1), Self::solve(binary, l + 1, out, level + 1))
         };
         // The best share of at most j roots between the children, k from the left.
         let share = |k: usize, j: usize| (k | (j - k) << 4) as u8;
         let mut dist = [(f32::INFINITY, 0u8); WIDTH + 1];
+        // The wide nodes of each share (a leaf's count row is zeros).
+        let mut dist_nodes = [0u32; WIDTH + 1];
         let (left_leaf, right_leaf) = (binary[l].is_leaf(), binary[l + 1].is_leaf());
         if left_leaf || right_leaf {
             // A leaf is one root whatever its share, and a row never rises with more roots: the other child
             // takes all the others.
             for (j, d) in dist.iter_mut().enumerate().skip(2) {
                 *d = if left_leaf { (cl[0] + cr[j - 2], share(1, j)) } else { (cl[j - 2] + cr[0], share(j - 1, j)) };
+                dist_nodes[j] = if left_leaf { nr[j - 2] } else { nl[j - 2] };
             }
         } else {
             for (j, d) in dist.iter_mut().enumerate().skip(2) {
@@ -284,21 +299,24 @@ impl WideChoice {
                     }
                 }
                 *d = (best_c, share(best_k, j));
+                dist_nodes[j] = nl[best_k - 1] + nr[j - best_k - 1];
             }
         }
         let mut codes = [0u8; WIDTH];
         codes[0] = dist[WIDTH].1;
-        let mut row = [0f32; WIDTH];
+        let (mut row, mut nodes) = ([0f32; WIDTH], [0u32; WIDTH]);
         let mut best = (own + dist[WIDTH].0, 0u8);
-        row[0] = best.0;
+        let mut best_nodes = 1 + dist_nodes[WIDTH];
+        (row[0], nodes[0]) = (best.0, best_nodes);
         for i in 2..=WIDTH {
             if dist[i].0 < best.0 {
-                best = dist[i];
+                (best, best_nodes) = (dist[i], dist_nodes[i]);
             }
-            (row[i - 1], codes[i - 1]) = best;
+            (row[i - 1], codes[i - 1], nodes[i - 1]) = (best.0, best.1, best_nodes);
         }
-        cuts[n].store(u64::from_le_bytes(codes), Ordering::Relaxed);
-        row
+        out.0[n].store(u64::from_le_bytes(codes), Ordering::Relaxed);
+        out.1[n].store(nodes[0], Ordering::Relaxed);
+        (row, nodes)
     }
 
     /// Byte `byte` of binary interior node `n`'s cut codes.
@@ -345,30 +363,31 @@ pub(crate) fn wide_children(binary: &[BvhNode], choice: &WideChoice, i: usize) -
     (kids, n)
 }
 
-/// Appends the wide node for binary interior node `i` and, depth first, those below it; returns its index. The
-/// primitive indices of its leaves (read from `ids`) go to `out` from `*at` on, in grouped order: a node's leaf
+/// Writes the wide node for binary interior node `i` to `wide[*len]` and, depth first, those below it after it
+/// (`wide` starts at index `at` of the whole array and holds [`WideNode::EMPTY`]s); returns its index. The
+/// primitive indices of its leaves (read from `ids`) go to `out` from `*next` on, in grouped order: a node's leaf
 /// children side by side in slot order, then its subtrees in slot order (as [`group_leaves`] orders them);
 /// `out[0]` is index `base` of the whole array.
 pub(crate) fn collapse(
-    wide: &mut Vec<WideNode>,
+    (wide, len, at): (&mut [WideNode], &mut usize, u32),
     binary: &[BvhNode],
     choice: &WideChoice,
     ids: &[u32],
-    (out, base, at): (&mut [u32], u32, &mut usize),
+    (out, base, next): (&mut [u32], u32, &mut usize),
     i: usize,
 ) -> u32 {
     let (kids, n) = wide_children(binary, choice, i);
-    let slot = wide.len();
-    wide.push(WideNode::EMPTY);
-    *at += set_leaves(&mut wide[slot], binary, ids, &kids[..n], &mut out[*at..], base + *at as u32);
+    let slot = *len;
+    *len += 1;
+    *next += set_leaves(&mut wide[slot], binary, ids, &kids[..n], &mut out[*next..], base + *next as u32);
     for (k, &b) in kids[..n].iter().enumerate() {
         let node = &binary[b];
         if !node.is_leaf() {
-            let first = collapse(wide, binary, choice, ids, (&mut *out, base, &mut *at), b);
+            let first = collapse((&mut *wide, &mut *len, at), binary, choice, ids, (&mut *out, base, &mut *next), b);
             wide[slot].set(k, &node.as_child(first));
         }
     }
-    slot as u32
+    at + slot as u32
 }
 
 /// Sets the leaf children among binary nodes `kids` (slot `k` for `kids[k]`) in `node`, their primitive
@@ -408,59 +427,61 @@ fn primitives_under(binary: &[BvhNode], b: usize) -> usize {
     (hi.first() + hi.count() - lo.first()) as usize
 }
 
-/// Levels of the wide tree whose subtrees are collapsed as parallel tasks (up to 4 + 16 tasks).
+/// Levels of the wide tree whose subtrees are collapsed as parallel tasks (up to 8 + 64 tasks).
 pub(crate) const PARALLEL_COLLAPSE_LEVELS: usize = 2;
 
-/// The wide nodes of the subtree under binary interior node `i`, its root first and links relative to it, its
-/// leaves' primitive indices written to `out` (all of the subtree's, `out[0]` being index `base` of the whole
-/// array) as [`collapse`] orders them. The first levels collapse their children's subtrees in parallel, each
-/// into its own part of `out`, and append their nodes in order, so the layout is the serial one whatever the
-/// thread count.
-pub(crate) fn collapse_parallel(
+/// The wide nodes of the binary tree `binary` (its root, at 0, an interior node) as `choice` cuts it, the root
+/// first, its leaves' primitive indices (read from `ids`) written to `out` as [`collapse`] orders them. The first levels collapse their children's
+/// subtrees in parallel, each into its own parts of the node array and of `out`, so the layout is the serial one
+/// whatever the thread count.
+pub(crate) fn collapse_tree(binary: &[BvhNode], choice: &WideChoice, ids: &[u32], out: &mut [u32]) -> Vec<WideNode> {
+    // One array, filled in parallel as the binary one is, each parallel task writing its nodes once into its
+    // own part (sized by the choice's counts): touching fresh memory costs more than the writes themselves on a
+    // virtual machine (BENCHMARKS.md, "The wide tree written once"), so no task has an array of its own to copy.
+    let mut wide: Vec<WideNode> = (0..choice.wide_count(0)).into_par_iter().map(|_| WideNode::EMPTY).collect();
+    collapse_parallel(binary, choice, ids, (out, 0), (&mut wide, 0), (0, 0));
+    wide
+}
+
+/// [`collapse_tree`] of the subtree under binary interior node `i` at wide level `level`, into `wide` (starting
+/// at index `at` of the whole array, as many nodes as the subtree has) and `out` (starting at index `base` of the
+/// whole index array).
+fn collapse_parallel(
     binary: &[BvhNode],
     choice: &WideChoice,
     ids: &[u32],
-    out: &mut [u32],
-    base: u32,
-    i: usize,
-    level: usize,
-) -> Vec<WideNode> {
+    (out, base): (&mut [u32], u32),
+    (wide, at): (&mut [WideNode], u32),
+    (i, level): (usize, usize),
+) {
     if level >= PARALLEL_COLLAPSE_LEVELS {
-        // At most one wide node per binary interior node, of which a tree over n primitives has at most n − 1:
-        // reserved (address space, not touched memory) so that the array never moves while it grows.
-        let mut wide = Vec::with_capacity(out.len().saturating_sub(1).max(1));
-        collapse(&mut wide, binary, choice, ids, (out, base, &mut 0), i);
-        return wide;
+        let mut len = 0;
+        collapse((&mut *wide, &mut len, at), binary, choice, ids, (out, base, &mut 0), i);
+        debug_assert_eq!(len, wide.len(), "the subtree's nodes fill its part");
+        return;
     }
     let (kids, n) = wide_children(binary, choice, i);
-    let mut root = WideNode::EMPTY;
-    let leaves = set_leaves(&mut root, binary, ids, &kids[..n], out, base);
-    // Each interior child's part of `out`, in slot order after the leaves.
+    let (root, mut below) = wide.split_first_mut().expect("a subtree has its root");
+    let leaves = set_leaves(root, binary, ids, &kids[..n], out, base);
+    // Each interior child's parts of `out` and `wide`, in slot order after the leaves and the root.
     let mut rest = &mut out[leaves..];
     let mut parts = Vec::with_capacity(n);
-    let mut start = base + leaves as u32;
+    let (mut start, mut first) = (base + leaves as u32, at + 1);
     for (k, &b) in kids[..n].iter().enumerate() {
         if !binary[b].is_leaf() {
             let count = primitives_under(binary, b);
             let (part, tail) = std::mem::take(&mut rest).split_at_mut(count);
-            parts.push((k, b, part, start));
-            start += count as u32;
-            rest = tail;
+            let nodes = choice.wide_count(b);
+            let (nodes_part, nodes_tail) = std::mem::take(&mut below).split_at_mut(nodes);
+            root.set(k, &binary[b].as_child(first));
+            parts.push((b, (part, start), (nodes_part, first)));
+            (start, first, rest, below) = (start + count as u32, first + nodes as u32, tail, nodes_tail);
         }
     }
-    debug_assert!(rest.is_empty(), "the subtrees' ranges cover the node's");
-    let below: Vec<(usize, Vec<WideNode>)> = parts
-        .into_par_iter()
-        .map(|(k, b, part, start)| (k, collapse_parallel(binary, choice, ids, part, start, b, level + 1)))
-        .collect();
-    let mut wide = Vec::with_capacity(1 + below.iter().map(|(_, sub)| sub.len()).sum::<usize>());
-    wide.push(root);
-    for (k, sub) in below {
-        let first = wide.len() as u32;
-        wide.extend(sub.into_iter().map(|w| w.offset_links(first)));
-        wide[0].set(k, &binary[kids[k]].as_child(first));
-    }
-    wide
+    debug_assert!(rest.is_empty() && below.is_empty(), "the subtrees' parts cover the node's");
+    parts.into_par_iter().for_each(|(b, out, wide)| {
+        collapse_parallel(binary, choice, ids, out, wide, (b, level + 1));
+    });
 }
 
 /// Adds `child` (a leaf, or a wide subtree given as its nodes with links relative to their start) as one more
@@ -682,6 +703,43 @@ mod tests {
             })
             .sum();
         area(&binary[n]) + below
+    }
+
+    /// The wide nodes of `n`'s subtree, counted through the cuts.
+    fn counted(binary: &[BvhNode], choice: &WideChoice, n: usize) -> usize {
+        let (kids, k) = wide_children(binary, choice, n);
+        1 + kids[..k].iter().filter(|&&b| !binary[b].is_leaf()).map(|&b| counted(binary, choice, b)).sum::<usize>()
+    }
+
+    #[test]
+    fn the_choice_counts_the_wide_nodes_of_every_subtree() {
+        for seed in 0..40u64 {
+            let binary = random_tree(2 + (seed as usize * 13) % 90, seed);
+            assert!(!binary[0].is_leaf());
+            let choice = WideChoice::new(&binary);
+            for n in (0..binary.len()).filter(|&n| !binary[n].is_leaf()) {
+                assert_eq!(choice.wide_count(n), counted(&binary, &choice, n), "seed {seed}, node {n}");
+            }
+            // The leaves given consecutive primitive ranges, left to right, as the builders give them.
+            let mut binary = binary;
+            let mut stack = vec![0];
+            let mut prims = 0;
+            while let Some(n) = stack.pop() {
+                let node = binary[n];
+                if node.is_leaf() {
+                    binary[n] = BvhNode::leaf_node(&node.bounds(), prims, node.count());
+                    prims += node.count();
+                } else {
+                    stack.extend([node.first() as usize + 1, node.first() as usize]);
+                }
+            }
+            let ids: Vec<u32> = (0..prims).rev().collect();
+            let mut out = vec![u32::MAX; prims as usize];
+            let wide = collapse_tree(&binary, &choice, &ids, &mut out);
+            assert_eq!(wide.len(), counted(&binary, &choice, 0), "seed {seed}");
+            out.sort_unstable();
+            assert_eq!(out, (0..prims).collect::<Vec<_>>(), "seed {seed}: every primitive once");
+        }
     }
 
     #[test]
