@@ -167,9 +167,27 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
     let (root, wide) = if ctx.is_leaf(root) {
         (ctx.leaf(root, &mut grouped, 0), Vec::new())
     } else {
-        ctx.wide_parallel(root, &mut grouped, 0)
+        let (root, parts) = ctx.wide_parallel(root, &mut grouped, 0);
+        (root, assemble(parts))
     };
     (root, wide, grouped)
+}
+
+/// A wide subtree emitted by parallel tasks: its nodes are the parts' nodes in order (`len` in all), each part
+/// with its offset (where it starts in the subtree) and links relative to its own start, so that the parts are
+/// copied into one array once, at the end, however many parallel levels joined them.
+struct Parts {
+    parts: Vec<(u32, Vec<WideNode>)>,
+    len: usize,
+}
+
+/// The nodes of `parts` in one array, links relative to its start.
+fn assemble(parts: Parts) -> Vec<WideNode> {
+    let mut wide = Vec::with_capacity(parts.len);
+    for (offset, nodes) in parts.parts {
+        wide.extend(nodes.into_iter().map(|w| w.offset_links(offset)));
+    }
+    wide
 }
 
 /// Spreads the low 21 bits of `v` to every third bit of a 63-bit word.
@@ -384,15 +402,15 @@ impl Emit<'_> {
         Child { bounds, first: slot as u32, count: 0 }
     }
 
-    /// The wide subtree over interior span `s`, its root first and links relative to it, its indices written to
-    /// `out` from position `pos` as [`Emit::wide`] orders them; spans of more than [`PARALLEL_THRESHOLD`] keys
-    /// emit their subtrees as parallel tasks, appended in order, so the layout is the serial one whatever the
-    /// thread count.
-    fn wide_parallel(&self, s: Span, out: &mut [u32], pos: usize) -> (Child, Vec<WideNode>) {
+    /// The wide subtree over interior span `s` as [`Parts`], its root first and links relative to it, its
+    /// indices written to `out` from position `pos` as [`Emit::wide`] orders them; spans of more than
+    /// [`PARALLEL_THRESHOLD`] keys emit their subtrees as parallel tasks, in order, so the layout is the serial
+    /// one whatever the thread count.
+    fn wide_parallel(&self, s: Span, out: &mut [u32], pos: usize) -> (Child, Parts) {
         if s.1 - s.0 < PARALLEL_THRESHOLD {
             let mut nodes = Vec::new();
             let root = self.wide(s, &mut nodes, out, pos);
-            return (root, nodes);
+            return (root, Parts { len: nodes.len(), parts: vec![(0, nodes)] });
         }
         let (spans, n) = self.wide_spans(s);
         let (leaves, at) = self.leaves(&spans[..n], out, pos);
@@ -407,17 +425,26 @@ impl Emit<'_> {
         }
         let below: Vec<_> = tasks.into_par_iter().map(|(c, part, pos)| self.wide_parallel(c, part, pos)).collect();
         let mut below = below.into_iter();
-        let children = leaves[..n]
-            .iter()
-            .map(|leaf| match leaf {
-                Some(child) => (*child, None),
+        // The root, then each subtree's parts in slot order, their links moved by where the subtree starts.
+        let (mut root, mut bounds) = (WideNode::EMPTY, Aabb::EMPTY);
+        let mut joined = Parts { len: 1, parts: Vec::new() };
+        for (k, leaf) in leaves[..n].iter().enumerate() {
+            let child = match leaf {
+                Some(child) => *child,
                 None => {
-                    let (child, nodes) = below.next().expect("one subtree per interior child");
-                    (child, Some(nodes))
+                    let (mut child, sub) = below.next().expect("one subtree per interior child");
+                    let start = joined.len as u32;
+                    child.first += start;
+                    joined.parts.extend(sub.parts.into_iter().map(|(offset, nodes)| (offset + start, nodes)));
+                    joined.len += sub.len;
+                    child
                 }
-            })
-            .collect();
-        join_wide(children)
+            };
+            bounds = bounds.union(&child.bounds);
+            root.set(k, &child);
+        }
+        joined.parts.insert(0, (0, vec![root]));
+        (Child { bounds, first: 0, count: 0 }, joined)
     }
 }
 
