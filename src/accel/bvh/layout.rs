@@ -299,7 +299,8 @@ impl WideChoice {
                     }
                 }
                 *d = (best_c, share(best_k, j));
-                dist_nodes[j] = nl[best_k - 1] + nr[j - best_k - 1];
+                // Masked so that the compiler knows the indices are in the rows' range (they are: 1 ≤ k < j).
+                dist_nodes[j] = nl[(best_k - 1) & (WIDTH - 1)] + nr[(j - best_k - 1) & (WIDTH - 1)];
             }
         }
         let mut codes = [0u8; WIDTH];
