@@ -5,9 +5,9 @@ use raylab::accel::{self, AccelParams};
 use raylab::geometry::Vec3;
 use raylab::image::Placement;
 use raylab::render::{self, OutputFormat, RayCounters, RenderOptions, RenderStats, Sampler};
-use raylab::scene::xml::{LoadOptions, LoadedScene, load_scene_with_files};
+use raylab::scene::xml::{FieldOfView, LoadOptions, LoadedScene, load_scene_with_files};
 use raylab::scene::{Defines, INTEGRATORS, IntegratorDesc, RenderScene, Scene, builtin, models};
-use raylab::settings::{Crop, Framebuffer};
+use raylab::settings::{Crop, Framebuffer, Settings};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -37,6 +37,10 @@ impl CmdError {
 
 fn usage(e: impl std::fmt::Display) -> CmdError {
     CmdError::Usage(e.to_string())
+}
+
+fn failure(e: impl std::fmt::Display) -> CmdError {
+    CmdError::Runtime(e.to_string())
 }
 
 /// Parses a size such as `1GiB`, `512MiB`, `64KiB`, `2GB` or a plain byte count.
@@ -113,9 +117,68 @@ pub fn check_models_dir(d: &Path) -> Result<(), CmdError> {
     }
 }
 
-/// Runs a render as the options ask.
+/// Runs a render as the options ask: every option checked before any work, then the scene loaded, built,
+/// rendered and written.
 pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
-    // Everything that can be checked is checked before any work, so a bad option leaves nothing behind.
+    let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
+    let outputs = check_options(args, &output)?;
+    let defines = Defines::parse(&args.define).map_err(usage)?;
+    let accel_params = AccelParams::parse(&args.accel_param).map_err(usage)?;
+
+    let t_scene = Instant::now();
+    let (mut scene, fov) = load(args, &defines, &outputs)?;
+    choose_integrator(&mut scene, args)?;
+    check_particle_tracer(&scene, args)?;
+    apply_settings(&mut scene, args, fov)?;
+    let settings = scene.settings.clone();
+    let Some(specs) = accel::params_of(&settings.accel) else {
+        return Err(usage(format!(
+            "unknown acceleration structure '{}' (valid: {})",
+            settings.accel,
+            accel::NAMES.join(", ")
+        )));
+    };
+    accel_params.check_known(&settings.accel, specs).map_err(usage)?;
+    let mut stats = RenderStats {
+        scene: scene.name.clone(),
+        spheres: scene.spheres.len() as u64,
+        triangles: scene.triangle_count() as u64,
+        accel: settings.accel.clone(),
+        width: settings.width,
+        height: settings.height,
+        crop: settings.crop.map(|c| [c.x, c.y, c.width, c.height]),
+        spp: settings.samples_per_pixel,
+        threads: if settings.threads == 0 { rayon::current_num_threads() } else { settings.threads },
+        ..Default::default()
+    };
+    stats.primitives = stats.spheres + stats.triangles;
+    stats.phases.scene = t_scene.elapsed().as_secs_f64();
+
+    // Bad parameter values surface here, still before anything is written.
+    let rs = RenderScene::build(scene, &settings.accel, &accel_params).map_err(usage)?;
+    stats.phases.build = rs.accel_stats.build_seconds;
+    stats.accel_stats.build = rs.accel_stats.clone();
+    stats.integrator = rs.integrator.name().to_string();
+    let heat_note = if args.heatmap {
+        Some(render_heatmap(&rs, &settings, args, &output, &mut stats)?)
+    } else {
+        render_image(&rs, &settings, args, &output, &mut stats)?;
+        None
+    };
+    if let Some(p) = &args.stats_json {
+        let json = serde_json::to_string_pretty(&stats).map_err(failure)?;
+        render::write_atomic(p, json.as_bytes())
+            .map_err(|e| CmdError::Runtime(format!("cannot write '{}': {e}", p.display())))?;
+    }
+    if !args.quiet {
+        report(&settings, &output, &stats, heat_note.as_deref());
+    }
+    Ok(())
+}
+
+/// The checks of the command line that need no scene: the scene's name, the outputs (none of them an input,
+/// no two the same) and their formats. Returns the outputs, each with its option.
+fn check_options<'a>(args: &'a RenderArgs, output: &'a Path) -> Result<Vec<(&'static str, &'a Path)>, CmdError> {
     if args.scene_file.is_some() && args.scene.is_some() {
         return Err(usage("give either a scene file or --scene NAME, not both"));
     }
@@ -128,8 +191,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             f.display()
         )));
     }
-    let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
-    let mut outputs = vec![("-o", output.as_path())];
+    let mut outputs = vec![("-o", output)];
     if let Some(v) = &args.variance {
         outputs.push(("--variance", v.as_path()));
     }
@@ -138,7 +200,7 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     }
     let scene_inputs: Vec<&Path> = args.scene_file.iter().map(PathBuf::as_path).collect();
     crate::outputs::check_outputs(&outputs, &scene_inputs).map_err(usage)?;
-    let format = OutputFormat::for_path(&output).map_err(usage)?;
+    let format = OutputFormat::for_path(output).map_err(usage)?;
     if args.heatmap && matches!(format, OutputFormat::Exr | OutputFormat::Pfm) {
         return Err(usage(format!(
             "a heat map is an 8-bit image: give a .png or .ppm output, not {}",
@@ -156,43 +218,60 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             return Err(usage("--variance does not apply to --heatmap"));
         }
     }
-    let defines = Defines::parse(&args.define).map_err(usage)?;
-    let accel_params = AccelParams::parse(&args.accel_param).map_err(usage)?;
+    Ok(outputs)
+}
 
-    let t_scene = Instant::now();
-    let mut fov = None;
-    let mut scene = match &args.scene_file {
+/// The scene file, or the built-in scene the options name (the default one if neither), with the field of view
+/// of a Mitsuba sensor, which the final image size turns into a vertical angle. The files a scene file read
+/// are checked against the outputs as soon as they are known.
+fn load(
+    args: &RenderArgs,
+    defines: &Defines,
+    outputs: &[(&str, &Path)],
+) -> Result<(Scene, Option<FieldOfView>), CmdError> {
+    match &args.scene_file {
         Some(f) => {
             let limit = args.memory_limit.as_deref().map(parse_size).transpose()?;
             let (loaded, files) =
                 load_scene_file(f, &args.define, args.lenient, args.models.as_deref(), limit, args.quiet)?;
-            // The files the scene read are known only now, still before any rendering.
             let inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
-            crate::outputs::check_outputs(&outputs, &inputs).map_err(usage)?;
-            fov = loaded.fov;
-            loaded.scene
+            crate::outputs::check_outputs(outputs, &inputs).map_err(usage)?;
+            Ok((loaded.scene, loaded.fov))
         }
         None => {
             let scene_name = args.scene.as_deref().unwrap_or(builtin::DEFAULT_SCENE);
-            builtin::build(scene_name, &defines).map_err(usage)?
-        }
-    };
-    choose_integrator(&mut scene, args)?;
-    if let IntegratorDesc::ParticleTracer { .. } = scene.integrator {
-        if args.variance.is_some() {
-            return Err(usage(
-                "--variance does not apply to the particle tracer (ptracer): its pixels are sums of \
-                              splats, not means of samples, so there is no per-sample variance",
-            ));
-        }
-        let c = &scene.camera;
-        if c.aperture_radius > 0.0 || !matches!(c.projection, raylab::scene::Projection::Perspective) {
-            return Err(usage(
-                "the particle tracer (ptracer) joins light paths to a pinhole camera only: use a \
-                              perspective sensor without an aperture, or another integrator",
-            ));
+            Ok((builtin::build(scene_name, defines).map_err(usage)?, None))
         }
     }
+}
+
+/// What the particle tracer cannot do: a variance image, a camera other than a pinhole.
+fn check_particle_tracer(scene: &Scene, args: &RenderArgs) -> Result<(), CmdError> {
+    if !matches!(scene.integrator, IntegratorDesc::ParticleTracer { .. }) {
+        return Ok(());
+    }
+    if args.variance.is_some() {
+        return Err(usage(
+            "--variance does not apply to the particle tracer (ptracer): its pixels are sums of splats, not \
+             means of samples, so there is no per-sample variance",
+        ));
+    }
+    let c = &scene.camera;
+    if c.aperture_radius > 0.0 || !matches!(c.projection, raylab::scene::Projection::Perspective) {
+        return Err(usage(
+            "the particle tracer (ptracer) joins light paths to a pinhole camera only: use a perspective sensor \
+             without an aperture, or another integrator",
+        ));
+    }
+    Ok(())
+}
+
+/// The command line's settings over the scene's: image size and window, samples, background, structure,
+/// threads, seed, memory limit; then the whole checked for the kind of image asked for, and the field of view
+/// set for the final size.
+fn apply_settings(scene: &mut Scene, args: &RenderArgs, fov: Option<FieldOfView>) -> Result<(), CmdError> {
+    let physically_based = scene.integrator.is_physically_based();
+    let integrator_name = scene.integrator.name();
     let s = &mut scene.settings;
     if args.width.is_some() || args.height.is_some() {
         s.crop = None;
@@ -226,11 +305,10 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         s.light_samples = v;
     }
     if let Some(v) = &args.background {
-        if scene.integrator.is_physically_based() {
+        if physically_based {
             return Err(usage(format!(
-                "--background applies to the phong integrator; with '{}' the background is the scene's \
-                 environment emitters (add a constant or envmap emitter)",
-                scene.integrator.name()
+                "--background applies to the phong integrator; with '{integrator_name}' the background is the \
+                 scene's environment emitters (add a constant or envmap emitter)"
             )));
         }
         s.background = parse_rgb(v)?;
@@ -253,40 +331,47 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
         (false, false) => Framebuffer::Image,
     };
     s.validate_for(framebuffer).map_err(usage)?;
-    // A Mitsuba field of view is measured along an axis; the vertical angle follows the final image size.
     if let Some(f) = fov {
         scene.camera.vfov_degrees = f.vertical(s.width, s.height);
     }
-    let Some(specs) = accel::params_of(&s.accel) else {
-        return Err(usage(format!(
-            "unknown acceleration structure '{}' (valid: {})",
-            s.accel,
-            accel::NAMES.join(", ")
-        )));
-    };
-    accel_params.check_known(&s.accel, specs).map_err(usage)?;
-    let settings = scene.settings.clone();
-    let mut stats = RenderStats {
-        scene: scene.name.clone(),
-        spheres: scene.spheres.len() as u64,
-        triangles: scene.triangle_count() as u64,
-        accel: settings.accel.clone(),
-        width: settings.width,
-        height: settings.height,
-        crop: settings.crop.map(|c| [c.x, c.y, c.width, c.height]),
-        spp: settings.samples_per_pixel,
-        threads: if settings.threads == 0 { rayon::current_num_threads() } else { settings.threads },
-        ..Default::default()
-    };
-    stats.primitives = stats.spheres + stats.triangles;
-    stats.phases.scene = t_scene.elapsed().as_secs_f64();
+    Ok(())
+}
 
-    // Bad parameter values surface here, still before anything is written.
-    let rs = RenderScene::build(scene, &settings.accel, &accel_params).map_err(usage)?;
-    stats.phases.build = rs.accel_stats.build_seconds;
-    stats.accel_stats.build = rs.accel_stats.clone();
+/// Renders and writes the heat map of the structure's work per camera ray; returns the line that describes it.
+fn render_heatmap(
+    rs: &RenderScene,
+    settings: &Settings,
+    args: &RenderArgs,
+    output: &Path,
+    stats: &mut RenderStats,
+) -> Result<String, CmdError> {
+    let t_render = Instant::now();
+    let map = render::heatmap(rs, settings).map_err(failure)?;
+    stats.phases.render = t_render.elapsed().as_secs_f64();
+    let t_write = Instant::now();
+    let scale_max = args.heatmap_max.unwrap_or_else(|| map.max_cost()).max(1);
+    let (w, h, rgb) = raylab::bench::charts::heatmap_with_legend(&map, scale_max, &settings.accel).map_err(failure)?;
+    render::write_rgb8(output, w, h, &rgb).map_err(failure)?;
+    stats.phases.write = t_write.elapsed().as_secs_f64();
+    let camera = u64::from(settings.width) * u64::from(settings.height);
+    stats.set_counters(&RayCounters { camera, traversal: map.totals, ..Default::default() });
+    Ok(format!(
+        "heat map   cost per camera ray (nodes visited + primitive tests): mean {:.1}, max {}, scale 0 to \
+         {scale_max}; written with its legend as {w}x{h}",
+        map.mean_cost(),
+        map.max_cost()
+    ))
+}
 
-    let integrator = render::integrator::create(&rs.integrator, &settings);
+/// Renders the image (and its variance and output variables, when asked for) and writes them.
+fn render_image(
+    rs: &RenderScene,
+    settings: &Settings,
+    args: &RenderArgs,
+    output: &Path,
+    stats: &mut RenderStats,
+) -> Result<(), CmdError> {
+    let integrator = render::integrator::create(&rs.integrator, settings);
     if !integrator.report_pattern() {
         let n = Sampler::sample_count(rs.sampler, settings.samples_per_pixel);
         if n != settings.samples_per_pixel && !args.quiet {
@@ -296,106 +381,74 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
             );
         }
     }
-    stats.integrator = rs.integrator.name().to_string();
     let options = RenderOptions {
         progress: !args.quiet && std::io::stderr().is_terminal(),
         variance: args.variance.is_some(),
         ..Default::default()
     };
     let t_render = Instant::now();
-    let mut heat_note = None;
-    if args.heatmap {
-        let map = render::heatmap(&rs, &settings).map_err(|e| CmdError::Runtime(e.to_string()))?;
-        stats.phases.render = t_render.elapsed().as_secs_f64();
-        let t_write = Instant::now();
-        let scale_max = args.heatmap_max.unwrap_or_else(|| map.max_cost()).max(1);
-        let (w, h, rgb) = raylab::bench::charts::heatmap_with_legend(&map, scale_max, &settings.accel)
-            .map_err(|e| CmdError::Runtime(e.to_string()))?;
-        render::write_rgb8(&output, w, h, &rgb).map_err(|e| CmdError::Runtime(e.to_string()))?;
-        stats.phases.write = t_write.elapsed().as_secs_f64();
-        let camera = u64::from(settings.width) * u64::from(settings.height);
-        stats.set_counters(&RayCounters { camera, traversal: map.totals, ..Default::default() });
-        heat_note = Some(format!(
-            "heat map   cost per camera ray (nodes visited + primitive tests): mean {:.1}, max {}, scale 0 to \
-             {scale_max}; written with its legend as {w}x{h}",
-            map.mean_cost(),
-            map.max_cost()
-        ));
+    let out = render::render(rs, settings, integrator.as_ref(), options).map_err(failure)?;
+    stats.phases.render = t_render.elapsed().as_secs_f64();
+    stats.spp = out.samples_per_pixel;
+    stats.nonfinite_samples = out.nonfinite_samples;
+    if out.nonfinite_samples > 0 && !args.quiet {
+        eprintln!(
+            "raylab: warning: {} samples were not finite (NaN or infinite) and were dropped",
+            out.nonfinite_samples
+        );
+    }
+    // The output variables, from the same camera samples (.exr files hold them beside the image).
+    let exr = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    let aovs = if !rs.aovs.is_empty() && exr {
+        let t_aovs = Instant::now();
+        let aovs = render::render_aovs(rs, settings).map_err(failure)?;
+        stats.phases.render += t_aovs.elapsed().as_secs_f64();
+        Some(aovs)
     } else {
-        let out = render::render(&rs, &settings, integrator.as_ref(), options)
-            .map_err(|e| CmdError::Runtime(e.to_string()))?;
-        stats.phases.render = t_render.elapsed().as_secs_f64();
-        stats.spp = out.samples_per_pixel;
-        stats.nonfinite_samples = out.nonfinite_samples;
-        if out.nonfinite_samples > 0 && !args.quiet {
+        None
+    };
+    let t_write = Instant::now();
+    // A window records where it lies in the whole image (in .exr files), for `raylab assemble`.
+    let placement =
+        settings.crop.map(|c| Placement { x: c.x, y: c.y, full_width: settings.width, full_height: settings.height });
+    if let Some(aovs) = &aovs {
+        raylab::image::write_exr_channels(output, &out.image, aovs, placement).map_err(failure)?;
+    } else {
+        if !rs.aovs.is_empty() && !args.quiet {
             eprintln!(
-                "raylab: warning: {} samples were not finite (NaN or infinite) and were dropped",
-                out.nonfinite_samples
+                "raylab: warning: the scene's output variables (aovs) are written to .exr files only; {} holds \
+                 the image alone",
+                output.display()
             );
         }
-
-        // The output variables, from the same camera samples (.exr files hold them beside the image).
-        let exr = output.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-        let aovs = if !rs.aovs.is_empty() && exr {
-            let t_aovs = Instant::now();
-            let aovs = render::render_aovs(&rs, &settings).map_err(|e| CmdError::Runtime(e.to_string()))?;
-            stats.phases.render += t_aovs.elapsed().as_secs_f64();
-            Some(aovs)
-        } else {
-            None
-        };
-        let t_write = Instant::now();
-        // A window records where it lies in the whole image (in .exr files), for `raylab assemble`.
-        let placement = settings.crop.map(|c| Placement {
-            x: c.x,
-            y: c.y,
-            full_width: settings.width,
-            full_height: settings.height,
-        });
-        if let Some(aovs) = &aovs {
-            raylab::image::write_exr_channels(&output, &out.image, aovs, placement)
-                .map_err(|e| CmdError::Runtime(e.to_string()))?;
-        } else {
-            if !rs.aovs.is_empty() && !args.quiet {
-                eprintln!(
-                    "raylab: warning: the scene's output variables (aovs) are written to .exr files only; {} \
-                     holds the image alone",
-                    output.display()
-                );
-            }
-            render::write_image_at(&output, &out.image, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
-        }
-        if let (Some(path), Some(var)) = (&args.variance, &out.variance) {
-            render::write_image_at(path, var, placement).map_err(|e| CmdError::Runtime(e.to_string()))?;
-        }
-        stats.phases.write = t_write.elapsed().as_secs_f64();
-        stats.set_counters(&out.counters);
+        render::write_image_at(output, &out.image, placement).map_err(failure)?;
     }
-
-    if let Some(p) = &args.stats_json {
-        let json = serde_json::to_string_pretty(&stats).map_err(|e| CmdError::Runtime(e.to_string()))?;
-        render::write_atomic(p, json.as_bytes())
-            .map_err(|e| CmdError::Runtime(format!("cannot write '{}': {e}", p.display())))?;
+    if let (Some(path), Some(var)) = (&args.variance, &out.variance) {
+        render::write_image_at(path, var, placement).map_err(failure)?;
     }
-    if !args.quiet {
-        let (w, h) = settings.output_size();
-        match settings.crop {
-            Some(c) => println!(
-                "wrote {} ({w}x{h}: the window at ({}, {}) of the {}x{} image)",
-                output.display(),
-                c.x,
-                c.y,
-                settings.width,
-                settings.height
-            ),
-            None => println!("wrote {} ({w}x{h})", output.display()),
-        }
-        println!("{}", stats.summary());
-        if let Some(note) = heat_note {
-            println!("{note}");
-        }
-    }
+    stats.phases.write = t_write.elapsed().as_secs_f64();
+    stats.set_counters(&out.counters);
     Ok(())
+}
+
+/// What was written, and the render's summary.
+fn report(settings: &Settings, output: &Path, stats: &RenderStats, heat_note: Option<&str>) {
+    let (w, h) = settings.output_size();
+    match settings.crop {
+        Some(c) => println!(
+            "wrote {} ({w}x{h}: the window at ({}, {}) of the {}x{} image)",
+            output.display(),
+            c.x,
+            c.y,
+            settings.width,
+            settings.height
+        ),
+        None => println!("wrote {} ({w}x{h})", output.display()),
+    }
+    println!("{}", stats.summary());
+    if let Some(note) = heat_note {
+        println!("{note}");
+    }
 }
 
 /// Applies `--integrator` and `--max-depth` to the scene. An integrator named on the command line keeps the

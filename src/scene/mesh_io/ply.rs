@@ -447,142 +447,203 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
         .read_header(&mut rest)
         .map_err(|e| LoadError::file(path, format!("bad PLY header: {}", ply_message(&e.to_string()))))?;
     let header_len = bytes.len() - rest.len();
-    let encoding = header.encoding;
-    let format = match encoding {
+    let header_line = line_col(bytes, header_len).0;
+    let header_err = |msg: String| LoadError::at(path, Position::Line(header_line.saturating_sub(1).max(1)), msg);
+    let layout = Layout::of(&header, rest.len()).map_err(header_err)?;
+    let format = match header.encoding {
         Encoding::Ascii => "PLY (ASCII)",
         Encoding::BinaryLittleEndian => "PLY (binary little-endian)",
         Encoding::BinaryBigEndian => "PLY (binary big-endian)",
     };
-    let header_line = line_col(bytes, header_len).0;
-    let header_err = |msg: String| LoadError::at(path, Position::Line(header_line.saturating_sub(1).max(1)), msg);
+    let mut reader =
+        Reader { bytes, path, encoding: header.encoding, at: Cursor { offset: header_len, line: header_line } };
+    let (vertices, faces) = read_vertices(&header, &layout, &mut reader)?;
+    let Triangles { indices, attributes: face_attributes } = read_triangles(&header, &layout, &mut reader, &faces)?;
+    let attributes = (layout.vertex_groups.into_iter().zip(vertices.attributes))
+        .chain(layout.face_groups.into_iter().zip(face_attributes))
+        .map(|(g, values)| MeshAttribute { name: g.name, dim: g.fields.len(), values })
+        .collect();
+    let (has_normals, has_uvs) = (layout.has_normals, layout.has_uvs);
+    let mesh = Mesh {
+        positions: vertices.positions,
+        normals: has_normals.then_some(vertices.normals),
+        indices,
+        uvs: has_uvs.then_some(vertices.uvs),
+        attributes,
+    };
+    Ok(LoadedMesh { mesh, file_vertices: layout.vertices, format })
+}
 
-    // Refuse impossible counts before reading (and so before allocating) anything.
-    let mut needed: u64 = 0;
-    for e in header.elements.values() {
-        let per = min_entry_bytes(e, encoding);
-        if per == 0 && e.count > 0 {
-            return Err(header_err(format!("element '{}' has {} entries but no properties", e.name, e.count)));
-        }
-        needed = needed.saturating_add(per.saturating_mul(e.count as u64));
-    }
-    if needed > rest.len() as u64 {
-        return Err(header_err(format!(
-            "the header declares elements needing at least {needed} bytes, but only {} bytes follow it \
-             (truncated file or impossible counts)",
-            rest.len()
-        )));
-    }
-    let Some(vdef) = header.elements.get("vertex") else {
-        return Err(header_err("no 'vertex' element".into()));
-    };
-    for c in ["x", "y", "z"] {
-        match vdef.properties.get(c).map(|p| &p.data_type) {
-            Some(PropertyType::Scalar(_)) => {}
-            _ => return Err(header_err(format!("the 'vertex' element has no scalar property '{c}'"))),
-        }
-    }
-    let scalar_property =
-        |c: &str| matches!(vdef.properties.get(c).map(|p| &p.data_type), Some(PropertyType::Scalar(_)));
-    let has_normals = ["nx", "ny", "nz"].iter().all(|c| scalar_property(c));
-    // Texture coordinates under any of the names Mitsuba's reader accepts.
-    let has_uvs = [("u", "v"), ("texture_u", "texture_v"), ("s", "t"), ("texture_s", "texture_t")]
-        .iter()
-        .any(|(u, v)| scalar_property(u) && scalar_property(v));
-    for e in header.elements.values().filter(|e| matches!(kind_of(e), Kind::Face | Kind::Strips)) {
-        let integer_list = e.properties.values().any(|p| {
-            is_index_list(&p.name)
-                && matches!(p.data_type, PropertyType::List(_, ref t) if !matches!(t, ScalarType::Float | ScalarType::Double))
-        });
-        if !integer_list {
-            return Err(header_err(format!("element '{}' has no integer list 'vertex_indices'", e.name)));
-        }
-    }
-    let n = vdef.count;
-    let extra_names = |e: &ElementDef| -> Vec<String> {
-        let scalars = e.properties.values().filter(|p| matches!(p.data_type, PropertyType::Scalar(_)));
-        scalars.filter(|p| standard_slot(&p.name).is_none()).take(MAX_EXTRA).map(|p| p.name.clone()).collect()
-    };
-    let groups_of = |kind: &str, e: &ElementDef| {
-        let names = extra_names(e);
-        attribute_groups(kind, &names.iter().map(String::as_str).collect::<Vec<_>>())
-    };
-    let vertex_groups = groups_of("vertex_", vdef);
-    let face_groups = header.elements.get("face").map_or_else(Vec::new, |f| groups_of("face_", f));
-    let dims = |g: &[AttributeGroup]| g.iter().map(|g| g.fields.len() as u64).sum::<u64>();
-    let mut vertex_attributes: Vec<Vec<f32>> = vec![Vec::new(); vertex_groups.len()];
-    let mut face_attributes: Vec<Vec<f32>> = vec![Vec::new(); face_groups.len()];
+/// What the header says the file holds, checked before anything is read: the vertex count, which optional
+/// vertex properties are present, and the attribute groups of the vertices and faces.
+struct Layout {
+    vertices: usize,
+    has_normals: bool,
+    has_uvs: bool,
+    vertex_groups: Vec<AttributeGroup>,
+    face_groups: Vec<AttributeGroup>,
+}
 
-    // First pass: check every entry and count the triangles; the vertices, allocated at their exact count, are
-    // filled on the way. Where each element starts is remembered for the second pass.
-    let mut reader = Reader { bytes, path, encoding, at: Cursor { offset: header_len, line: header_line } };
+impl Layout {
+    /// The layout of `header`, with `available` bytes after it; an error message for a header that cannot
+    /// describe a mesh, or whose counts need more bytes than follow it (refused before anything is allocated).
+    fn of(header: &Header, available: usize) -> Result<Layout, String> {
+        let mut needed: u64 = 0;
+        for e in header.elements.values() {
+            let per = min_entry_bytes(e, header.encoding);
+            if per == 0 && e.count > 0 {
+                return Err(format!("element '{}' has {} entries but no properties", e.name, e.count));
+            }
+            needed = needed.saturating_add(per.saturating_mul(e.count as u64));
+        }
+        if needed > available as u64 {
+            return Err(format!(
+                "the header declares elements needing at least {needed} bytes, but only {available} bytes follow \
+                 it (truncated file or impossible counts)"
+            ));
+        }
+        let Some(vdef) = header.elements.get("vertex") else {
+            return Err("no 'vertex' element".into());
+        };
+        let scalar_property =
+            |c: &str| matches!(vdef.properties.get(c).map(|p| &p.data_type), Some(PropertyType::Scalar(_)));
+        if let Some(c) = ["x", "y", "z"].into_iter().find(|c| !scalar_property(c)) {
+            return Err(format!("the 'vertex' element has no scalar property '{c}'"));
+        }
+        for e in header.elements.values().filter(|e| matches!(kind_of(e), Kind::Face | Kind::Strips)) {
+            let integer_list = e.properties.values().any(|p| {
+                is_index_list(&p.name)
+                    && matches!(p.data_type, PropertyType::List(_, ref t) if !matches!(t, ScalarType::Float | ScalarType::Double))
+            });
+            if !integer_list {
+                return Err(format!("element '{}' has no integer list 'vertex_indices'", e.name));
+            }
+        }
+        let groups_of = |kind: &str, e: &ElementDef| {
+            let scalars = e.properties.values().filter(|p| matches!(p.data_type, PropertyType::Scalar(_)));
+            let names: Vec<&str> =
+                scalars.filter(|p| standard_slot(&p.name).is_none()).take(MAX_EXTRA).map(|p| p.name.as_str()).collect();
+            attribute_groups(kind, &names)
+        };
+        Ok(Layout {
+            vertices: vdef.count,
+            has_normals: ["nx", "ny", "nz"].iter().all(|c| scalar_property(c)),
+            // Texture coordinates under any of the names Mitsuba's reader accepts.
+            has_uvs: [("u", "v"), ("texture_u", "texture_v"), ("s", "t"), ("texture_s", "texture_t")]
+                .iter()
+                .any(|(u, v)| scalar_property(u) && scalar_property(v)),
+            vertex_groups: groups_of("vertex_", vdef),
+            face_groups: header.elements.get("face").map_or_else(Vec::new, |f| groups_of("face_", f)),
+        })
+    }
+}
+
+/// Scalars per entry of the groups `g`.
+fn dims(g: &[AttributeGroup]) -> u64 {
+    g.iter().map(|g| g.fields.len() as u64).sum()
+}
+
+/// A mesh's vertex arrays, as read.
+struct Vertices {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    uvs: Vec<glam::Vec2>,
+    attributes: Vec<Vec<f32>>,
+}
+
+/// Where the file's elements start, the triangles its faces make, and the bytes the mesh decodes to so far.
+struct Faces {
+    starts: Vec<Cursor>,
+    triangles: u64,
+    decoded: u64,
+}
+
+/// The first pass: every entry checked and the triangles counted; the vertices, allocated at their exact count,
+/// are filled on the way. Where each element starts is remembered for the second pass.
+fn read_vertices(header: &Header, layout: &Layout, reader: &mut Reader) -> Result<(Vertices, Faces), LoadError> {
+    let n = layout.vertices;
+    let mut v = Vertices {
+        positions: Vec::new(),
+        normals: Vec::new(),
+        uvs: Vec::new(),
+        attributes: vec![Vec::new(); layout.vertex_groups.len()],
+    };
+    let mut faces = Faces { starts: Vec::new(), triangles: 0, decoded: 0 };
     let mut entry = Entry::default();
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut normals: Vec<Vec3> = Vec::new();
-    let mut uvs: Vec<glam::Vec2> = Vec::new();
-    let mut triangle_count: u64 = 0;
-    let mut starts = Vec::new();
-    let mut decoded = 0u64;
     for e in header.elements.values() {
-        starts.push(reader.at);
+        faces.starts.push(reader.at);
         let kind = kind_of(e);
         if kind == Kind::Vertex {
-            decoded += (n as u64) * (std::mem::size_of::<Vec3>() as u64) * if has_normals { 2 } else { 1 };
-            decoded += if has_uvs { n as u64 * 8 } else { 0 };
-            decoded += n as u64 * 4 * dims(&vertex_groups);
-            check_decoded_size(path, bytes.len(), decoded)?;
-            for (values, g) in vertex_attributes.iter_mut().zip(&vertex_groups) {
+            let per_vertex = std::mem::size_of::<Vec3>() as u64 * if layout.has_normals { 2 } else { 1 }
+                + if layout.has_uvs { 8 } else { 0 }
+                + 4 * dims(&layout.vertex_groups);
+            faces.decoded += n as u64 * per_vertex;
+            check_decoded_size(reader.path, reader.bytes.len(), faces.decoded)?;
+            for (values, g) in v.attributes.iter_mut().zip(&layout.vertex_groups) {
                 values.reserve_exact(n * g.fields.len());
             }
-            positions.reserve_exact(n);
-            if has_normals {
-                normals.reserve_exact(n);
-            }
-            if has_uvs {
-                uvs.reserve_exact(n);
-            }
+            v.positions.reserve_exact(n);
+            v.normals.reserve_exact(if layout.has_normals { n } else { 0 });
+            v.uvs.reserve_exact(if layout.has_uvs { n } else { 0 });
         }
         for k in 0..e.count {
             let at = reader.next(e, k, &mut entry)?;
             match kind {
                 Kind::Vertex => {
-                    let v = &entry;
-                    let p = Vec3::new(v.p[0] as f32, v.p[1] as f32, v.p[2] as f32);
+                    let p = Vec3::new(entry.p[0] as f32, entry.p[1] as f32, entry.p[2] as f32);
                     if !p.is_finite() {
-                        let [x, y, z] = v.p;
+                        let [x, y, z] = entry.p;
                         let what = format!("a coordinate is not finite (or too large for 32 bits): {x}, {y}, {z}");
                         return Err(reader.error(at, e, k, what));
                     }
-                    positions.push(p);
-                    if has_normals {
-                        let nv = Vec3::new(v.n[0] as f32, v.n[1] as f32, v.n[2] as f32);
-                        normals.push(if nv.is_finite() { nv.normalize_or_zero() } else { Vec3::ZERO });
+                    v.positions.push(p);
+                    if layout.has_normals {
+                        let nv = Vec3::new(entry.n[0] as f32, entry.n[1] as f32, entry.n[2] as f32);
+                        v.normals.push(if nv.is_finite() { nv.normalize_or_zero() } else { Vec3::ZERO });
                     }
-                    if has_uvs {
-                        let t = glam::Vec2::new(v.t[0] as f32, v.t[1] as f32);
-                        uvs.push(if t.is_finite() { t } else { glam::Vec2::ZERO });
+                    if layout.has_uvs {
+                        let t = glam::Vec2::new(entry.t[0] as f32, entry.t[1] as f32);
+                        v.uvs.push(if t.is_finite() { t } else { glam::Vec2::ZERO });
                     }
-                    for (values, g) in vertex_attributes.iter_mut().zip(&vertex_groups) {
-                        values.extend(g.fields.iter().map(|&f| finite_or_zero(v.extra[f])));
+                    for (values, g) in v.attributes.iter_mut().zip(&layout.vertex_groups) {
+                        values.extend(g.fields.iter().map(|&f| finite_or_zero(entry.extra[f])));
                     }
                 }
                 Kind::Face | Kind::Strips => {
-                    triangles(kind, &entry.list, n, |_| triangle_count += 1).map_err(|m| reader.error(at, e, k, m))?;
+                    triangles(kind, &entry.list, n, |_| faces.triangles += 1).map_err(|m| reader.error(at, e, k, m))?;
                 }
                 Kind::Other => {}
             }
         }
     }
-    decoded += triangle_count * (12 + 4 * dims(&face_groups));
-    check_decoded_size(path, bytes.len(), decoded)?;
+    faces.decoded += faces.triangles * (12 + 4 * dims(&layout.face_groups));
+    check_decoded_size(reader.path, reader.bytes.len(), faces.decoded)?;
+    Ok((v, faces))
+}
 
-    // Second pass: the triangles, into an array of the exact size, each with its face's attributes (a
-    // polygon's for each triangle of its fan; zeros for a strip's, which has none).
+/// A mesh's triangles and their face attributes, as read.
+struct Triangles {
+    indices: Vec<[u32; 3]>,
+    attributes: Vec<Vec<f32>>,
+}
+
+/// The second pass: the triangles, into an array of the exact size, each with its face's attributes (a
+/// polygon's for each triangle of its fan; zeros for a strip's, which has none).
+fn read_triangles(
+    header: &Header,
+    layout: &Layout,
+    reader: &mut Reader,
+    faces: &Faces,
+) -> Result<Triangles, LoadError> {
+    let count = faces.triangles as usize;
     let mut indices: Vec<[u32; 3]> = Vec::new();
-    indices.reserve_exact(triangle_count as usize);
-    for (values, g) in face_attributes.iter_mut().zip(&face_groups) {
-        values.reserve_exact(triangle_count as usize * g.fields.len());
+    indices.reserve_exact(count);
+    let mut attributes: Vec<Vec<f32>> = vec![Vec::new(); layout.face_groups.len()];
+    for (values, g) in attributes.iter_mut().zip(&layout.face_groups) {
+        values.reserve_exact(count * g.fields.len());
     }
-    for (e, &start) in header.elements.values().zip(&starts) {
+    let mut entry = Entry::default();
+    for (e, &start) in header.elements.values().zip(&faces.starts) {
         let kind = kind_of(e);
         if !matches!(kind, Kind::Face | Kind::Strips) {
             continue;
@@ -592,21 +653,15 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<LoadedMesh, LoadError> {
             let at = reader.next(e, k, &mut entry)?;
             let emit = |t| {
                 indices.push(t);
-                for (values, g) in face_attributes.iter_mut().zip(&face_groups) {
+                for (values, g) in attributes.iter_mut().zip(&layout.face_groups) {
                     let face = kind == Kind::Face;
                     values.extend(g.fields.iter().map(|&f| if face { finite_or_zero(entry.extra[f]) } else { 0.0 }));
                 }
             };
-            triangles(kind, &entry.list, n, emit).map_err(|m| reader.error(at, e, k, m))?;
+            triangles(kind, &entry.list, layout.vertices, emit).map_err(|m| reader.error(at, e, k, m))?;
         }
     }
-    let attributes = (vertex_groups.into_iter().zip(vertex_attributes))
-        .chain(face_groups.into_iter().zip(face_attributes))
-        .map(|(g, values)| MeshAttribute { name: g.name, dim: g.fields.len(), values })
-        .collect();
-    let mesh =
-        Mesh { positions, normals: has_normals.then_some(normals), indices, uvs: has_uvs.then_some(uvs), attributes };
-    Ok(LoadedMesh { mesh, file_vertices: n, format })
+    Ok(Triangles { indices, attributes })
 }
 
 /// ply-rs-bw's message for a bad header, on one line: without its own line counter (relative to the
