@@ -3,6 +3,7 @@
 use super::*;
 use crate::geometry::{Aabb, Vec3};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// Builds the tree over `prims`: the nodes, and the primitive indices in leaf order, the leaves of each wide
 /// node adjacent (see [`group_leaves`]).
@@ -18,8 +19,13 @@ pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -
         return (NodeArray::default(), Vec::new());
     }
     let root = Range::over(&refs, 0, refs.len());
-    let tree = build_sah(&mut refs, 0, root, cfg, 0);
-    NodeArray::from_subtree(tree, refs.par_iter().map(BuildRef::id).collect())
+    // Room for the most nodes a tree over n primitives can have, 2n − 1 (every leaf holds at least one), so
+    // that each parallel task writes its subtree straight into its own part (see `build_sah`); the parts' unused
+    // ends are never written, and their pages never touched.
+    let mut binary = BinaryTree::with_slots(2 * refs.len() - 1);
+    let (root_slot, rest) = binary.slots_mut().split_first_mut().expect("a tree over primitives has a root");
+    root_slot.write(build_sah(&mut refs, 0, root, cfg, 0, (rest, 1)));
+    NodeArray::from_binary(binary, refs.par_iter().map(BuildRef::id).collect())
 }
 
 /// Cost model and limits of the SAH builder.
@@ -96,59 +102,61 @@ impl Range {
 }
 
 /// Builds the subtree over `refs` (which it reorders into leaf order; `offset` is their position in the whole
-/// array).
-pub(crate) fn build_sah(refs: &mut [BuildRef], offset: usize, r: Range, cfg: &SahConfig, depth: usize) -> Subtree {
+/// array) and returns its root; its other nodes go to `slots`, whose first is node `base` of the whole array.
+/// A range of n primitives is given 2n − 2 slots, the most its root's descendants can take: two subtrees
+/// built in parallel take their two roots' pair first, then the left's part, then the right's, so every part's
+/// place is known before it is built (as a serial build places each node's two children after it).
+pub(crate) fn build_sah(
+    refs: &mut [BuildRef],
+    offset: usize,
+    r: Range,
+    cfg: &SahConfig,
+    depth: usize,
+    (slots, base): (&mut [MaybeUninit<BvhNode>], usize),
+) -> BvhNode {
+    debug_assert!(slots.len() >= 2 * r.len() - 2);
     if r.len() > PARALLEL_THRESHOLD
         && let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new())
     {
         let mid = left.len();
         let (left_refs, right_refs) = refs.split_at_mut(mid);
         let right = Range { start: right.start - mid, end: right.end - mid, ..right };
+        let (pair, rest) = slots.split_at_mut(2);
+        let (left_slots, right_slots) = rest.split_at_mut(2 * mid - 2);
+        let right_base = base + 2 + left_slots.len();
         let (l, rt) = rayon::join(
-            || build_sah(left_refs, offset, left, cfg, depth + 1),
-            || build_sah(right_refs, offset + mid, right, cfg, depth + 1),
+            || build_sah(left_refs, offset, left, cfg, depth + 1, (left_slots, base + 2)),
+            || build_sah(right_refs, offset + mid, right, cfg, depth + 1, (right_slots, right_base)),
         );
-        return Subtree::join(BvhNode::interior(&r.bounds, 0), l, rt);
+        pair[0].write(l);
+        pair[1].write(rt);
+        return BvhNode::interior(&r.bounds, base as u32);
     }
-    Subtree::Nodes(build_serial(refs, offset, r, cfg, depth))
+    let mut used = 0;
+    build_node(refs, (offset, r, depth), cfg, (slots, base, &mut used), &mut Scratch::new())
 }
 
-/// The serial builder: each interior node reserving two adjacent child slots, the left subtree built before
-/// the right.
-pub(crate) fn build_serial(
-    refs: &mut [BuildRef],
-    offset: usize,
-    r: Range,
-    cfg: &SahConfig,
-    depth: usize,
-) -> Vec<BvhNode> {
-    // At most 2n − 1 nodes: every leaf holds at least one of the n primitives.
-    let mut nodes = Vec::with_capacity(2 * r.len());
-    nodes.push(BvhNode::default());
-    let mut scratch = Scratch::new();
-    build_node(refs, (offset, r, depth), cfg, (&mut nodes, 0), &mut scratch);
-    nodes
-}
-
-/// Builds the subtree over range `r` (of the array starting at `offset`, at depth `d`) into `nodes[node]` and
-/// new slots after it, recursively (the depth is bounded by [`MAX_DEPTH`]).
+/// Builds the subtree over range `r` (of the array starting at `offset`, at depth `d`) and returns its root;
+/// each interior node's two children go to the next two free slots (`slots[*used]` on, node `base + *used`), the
+/// left subtree built before the right (the depth is bounded by [`MAX_DEPTH`]).
 fn build_node(
     refs: &mut [BuildRef],
     (offset, r, d): (usize, Range, usize),
     cfg: &SahConfig,
-    (nodes, node): (&mut Vec<BvhNode>, usize),
+    (slots, base, used): (&mut [MaybeUninit<BvhNode>], usize, &mut usize),
     scratch: &mut Scratch,
-) {
+) -> BvhNode {
     let n = r.len();
     match split_sah(refs, r, cfg, d, scratch) {
-        None => nodes[node] = BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32),
+        None => BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32),
         Some((left, right)) => {
-            let child = nodes.len();
-            nodes.push(BvhNode::default());
-            nodes.push(BvhNode::default());
-            nodes[node] = BvhNode::interior(&r.bounds, child as u32);
-            build_node(refs, (offset, left, d + 1), cfg, (&mut *nodes, child), scratch);
-            build_node(refs, (offset, right, d + 1), cfg, (nodes, child + 1), scratch);
+            let child = *used;
+            *used += 2;
+            let l = build_node(refs, (offset, left, d + 1), cfg, (&mut *slots, base, &mut *used), scratch);
+            slots[child].write(l);
+            let rt = build_node(refs, (offset, right, d + 1), cfg, (&mut *slots, base, &mut *used), scratch);
+            slots[child + 1].write(rt);
+            BvhNode::interior(&r.bounds, (base + child) as u32)
         }
     }
 }

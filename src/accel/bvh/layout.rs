@@ -43,11 +43,6 @@ impl BvhNode {
         self.hi.w.to_bits()
     }
 
-    pub(crate) fn with_first(mut self, first: u32) -> Self {
-        self.lo.w = f32::from_bits(first);
-        self
-    }
-
     /// A leaf over `count` primitive indices starting at `first`.
     pub(crate) fn leaf_node(b: &Aabb, first: u32, count: u32) -> Self {
         Self { lo: b.min.extend(f32::from_bits(first)), hi: b.max.extend(f32::from_bits(count)) }
@@ -163,6 +158,53 @@ pub(crate) struct Child {
     pub(crate) count: u32,
 }
 
+/// The binary tree a builder writes: root at 0, each interior node's two children adjacent and after it. Slots
+/// that no child link reaches may never have been written: the SAH builder gives each part it builds in parallel
+/// room for the most nodes its primitives can make and leaves the rest ([`super::build::build_sah`]), so that no
+/// part is copied and the unused room is never touched. Reads go through child links from the root (the only
+/// way any code here reaches a node), so they read written slots only.
+pub(crate) struct BinaryTree {
+    nodes: Vec<std::mem::MaybeUninit<BvhNode>>,
+}
+
+impl BinaryTree {
+    /// `n` slots, none written.
+    pub(crate) fn with_slots(n: usize) -> Self {
+        let mut nodes = Vec::with_capacity(n);
+        // SAFETY: `MaybeUninit` needs no initialisation, and the capacity is `n`.
+        unsafe { nodes.set_len(n) };
+        BinaryTree { nodes }
+    }
+
+    /// The tree of `nodes`, every slot written.
+    #[cfg(test)]
+    pub(crate) fn from_nodes(nodes: Vec<BvhNode>) -> Self {
+        BinaryTree { nodes: nodes.into_iter().map(std::mem::MaybeUninit::new).collect() }
+    }
+
+    /// The slots, for the builder to write.
+    pub(crate) fn slots_mut(&mut self) -> &mut [std::mem::MaybeUninit<BvhNode>] {
+        &mut self.nodes
+    }
+
+    /// Number of slots.
+    pub(crate) fn len(&self) -> usize {
+        self.nodes.len()
+    }
+}
+
+impl std::ops::Index<usize> for BinaryTree {
+    type Output = BvhNode;
+
+    /// Node `i`, a slot reached by child links from the root.
+    #[inline(always)]
+    fn index(&self, i: usize) -> &BvhNode {
+        // SAFETY: the readers reach slots only through child links from the root, and a builder writes the root
+        // and every node it links to before the tree is read (the type's invariant, above).
+        unsafe { self.nodes[i].assume_init_ref() }
+    }
+}
+
 /// The traversal tree: the root, and the wide nodes in one contiguous, cache-line-aligned array in depth-first
 /// order.
 #[derive(Clone, Debug, Default)]
@@ -172,14 +214,11 @@ pub(crate) struct NodeArray {
 }
 
 impl NodeArray {
-    /// Lays the binary `tree` out (each interior node's two children adjacent) and collapses it to the wide
-    /// tree of least surface area ([`WideChoice`]). `ids` are the primitive indices the binary leaves point
-    /// into; returns the tree and the indices regrouped so that the leaf children of every wide node hold
-    /// adjacent ranges in slot order (see [`group_leaves`], which this does in the same pass).
-    pub(crate) fn from_subtree(tree: Subtree, ids: Vec<u32>) -> (Self, Vec<u32>) {
-        // Filled in parallel (`place` then overwrites every slot), so that no thread waits on a serial fill.
-        let mut binary: Vec<BvhNode> = (0..tree.len()).into_par_iter().map(|_| BvhNode::default()).collect();
-        binary[0] = place(tree, &mut binary[1..], 1);
+    /// Collapses the binary tree `binary` to the wide tree of least surface area ([`WideChoice`]). `ids` are the
+    /// primitive indices the binary leaves point into; returns the tree and the indices regrouped so that the leaf
+    /// children of every wide node hold adjacent ranges in slot order (see [`group_leaves`], which this does in
+    /// the same pass).
+    pub(crate) fn from_binary(binary: BinaryTree, ids: Vec<u32>) -> (Self, Vec<u32>) {
         let root = binary[0];
         if root.is_leaf() {
             return (NodeArray { root: Some(root.as_child(0)), wide: Vec::new() }, ids);
@@ -233,6 +272,20 @@ pub(crate) struct WideChoice {
     counts: Vec<AtomicU32>,
 }
 
+/// `n` atomics `A` of zero, from zeroed memory when `A` has the layout of the integer `I` (as `AtomicU64` and
+/// `AtomicU32` have on x86-64): memory the allocator takes fresh from the system is zero already, so untouched
+/// parts of it are never faulted in.
+fn zeroed<A: Default, I: Copy + Default>(n: usize) -> Vec<A> {
+    if size_of::<A>() != size_of::<I>() || align_of::<A>() != align_of::<I>() {
+        return std::iter::repeat_with(A::default).take(n).collect();
+    }
+    let v = std::mem::ManuallyDrop::new(vec![I::default(); n]);
+    // SAFETY: `A` has `I`'s size and alignment (checked above), so the allocation is the one a `Vec<A>` of the
+    // same capacity frees; and the atomics are integers of zero bits, which is the value of `I::default()`
+    // for the integer types this is called with.
+    unsafe { Vec::from_raw_parts(v.as_ptr() as *mut A, v.len(), v.capacity()) }
+}
+
 /// Where [`WideChoice::solve`] writes: the cut codes and the wide-node counts of the interior nodes.
 type Out<'a> = (&'a [AtomicU64], &'a [AtomicU32]);
 
@@ -241,9 +294,9 @@ const PARALLEL_CHOICE_LEVELS: usize = 6;
 
 impl WideChoice {
     /// The choice for `binary` (root at 0, each interior node's children after it).
-    pub(crate) fn new(binary: &[BvhNode]) -> Self {
-        let cuts: Vec<AtomicU64> = std::iter::repeat_with(|| AtomicU64::new(0)).take(binary.len()).collect();
-        let counts: Vec<AtomicU32> = std::iter::repeat_with(|| AtomicU32::new(0)).take(binary.len()).collect();
+    pub(crate) fn new(binary: &BinaryTree) -> Self {
+        // Zeroed, not written: the slots of binary nodes that no link reaches stay untouched (see `zeroed`).
+        let (cuts, counts) = (zeroed::<AtomicU64, u64>(binary.len()), zeroed::<AtomicU32, u32>(binary.len()));
         Self::solve(binary, 0, (&cuts, &counts), 0);
         WideChoice { cuts, counts }
     }
@@ -257,7 +310,7 @@ impl WideChoice {
     /// each `i` (index `i − 1`), and the number of wide nodes of that cut; the cut codes and the wide-node counts
     /// of the interior nodes go to `out`. A leaf, a root of no area of its own, is answered here, without a call.
     #[inline(always)]
-    fn solve(binary: &[BvhNode], n: usize, out: Out, level: usize) -> ([f32; WIDTH], [u32; WIDTH]) {
+    fn solve(binary: &BinaryTree, n: usize, out: Out, level: usize) -> ([f32; WIDTH], [u32; WIDTH]) {
         if binary[n].is_leaf() {
             return ([0.0; WIDTH], [0; WIDTH]);
         }
@@ -265,7 +318,7 @@ impl WideChoice {
     }
 
     /// [`WideChoice::solve`] of an interior node.
-    fn solve_interior(binary: &[BvhNode], n: usize, out: Out, level: usize) -> ([f32; WIDTH], [u32; WIDTH]) {
+    fn solve_interior(binary: &BinaryTree, n: usize, out: Out, level: usize) -> ([f32; WIDTH], [u32; WIDTH]) {
         let node = &binary[n];
         let own = node.bounds().surface_area();
         let l = node.first() as usize;
@@ -326,7 +379,7 @@ impl WideChoice {
     }
 
     /// Appends to `out` the roots of binary node `n`'s subtree as cut by code `c`.
-    fn roots(&self, binary: &[BvhNode], n: usize, c: u8, out: &mut [usize; WIDTH], len: &mut usize) {
+    fn roots(&self, binary: &BinaryTree, n: usize, c: u8, out: &mut [usize; WIDTH], len: &mut usize) {
         if c == 0 || binary[n].is_leaf() {
             out[*len] = n;
             *len += 1;
@@ -344,7 +397,7 @@ impl WideChoice {
 
 /// The binary nodes that become the children of the wide node for binary interior node `i` ([`WideChoice`]),
 /// in ascending order of area, so that any-hit queries, which visit the last hit child first, try the largest.
-pub(crate) fn wide_children(binary: &[BvhNode], choice: &WideChoice, i: usize) -> ([usize; WIDTH], usize) {
+pub(crate) fn wide_children(binary: &BinaryTree, choice: &WideChoice, i: usize) -> ([usize; WIDTH], usize) {
     let (mut kids, mut n) = ([0; WIDTH], 0);
     choice.roots(binary, i, choice.code(i, 0), &mut kids, &mut n);
     let area = |b: usize| binary[b].bounds().surface_area();
@@ -371,7 +424,7 @@ pub(crate) fn wide_children(binary: &[BvhNode], choice: &WideChoice, i: usize) -
 /// `out[0]` is index `base` of the whole array.
 pub(crate) fn collapse(
     (wide, len, at): (&mut [WideNode], &mut usize, u32),
-    binary: &[BvhNode],
+    binary: &BinaryTree,
     choice: &WideChoice,
     ids: &[u32],
     (out, base, next): (&mut [u32], u32, &mut usize),
@@ -396,7 +449,7 @@ pub(crate) fn collapse(
 /// how many.
 fn set_leaves(
     node: &mut WideNode,
-    binary: &[BvhNode],
+    binary: &BinaryTree,
     ids: &[u32],
     kids: &[usize],
     out: &mut [u32],
@@ -417,7 +470,7 @@ fn set_leaves(
 
 /// The number of primitives under binary node `b`: the builders give each subtree a contiguous range of the
 /// index array, its leftmost leaf's first and its rightmost leaf's last.
-fn primitives_under(binary: &[BvhNode], b: usize) -> usize {
+fn primitives_under(binary: &BinaryTree, b: usize) -> usize {
     let (mut lo, mut hi) = (&binary[b], &binary[b]);
     while !lo.is_leaf() {
         lo = &binary[lo.first() as usize];
@@ -432,10 +485,10 @@ fn primitives_under(binary: &[BvhNode], b: usize) -> usize {
 pub(crate) const PARALLEL_COLLAPSE_LEVELS: usize = 2;
 
 /// The wide nodes of the binary tree `binary` (its root, at 0, an interior node) as `choice` cuts it, the root
-/// first, its leaves' primitive indices (read from `ids`) written to `out` as [`collapse`] orders them. The first levels collapse their children's
-/// subtrees in parallel, each into its own parts of the node array and of `out`, so the layout is the serial one
-/// whatever the thread count.
-pub(crate) fn collapse_tree(binary: &[BvhNode], choice: &WideChoice, ids: &[u32], out: &mut [u32]) -> Vec<WideNode> {
+/// first, its leaves' primitive indices (read from `ids`) written to `out` as [`collapse`] orders them. The first
+/// levels collapse their children's subtrees in parallel, each into its own parts of the node array and of
+/// `out`, so the layout is the serial one whatever the thread count.
+pub(crate) fn collapse_tree(binary: &BinaryTree, choice: &WideChoice, ids: &[u32], out: &mut [u32]) -> Vec<WideNode> {
     // One array, filled in parallel as the binary one is, each parallel task writing its nodes once into its
     // own part (sized by the choice's counts): touching fresh memory costs more than the writes themselves on a
     // virtual machine (BENCHMARKS.md, "The wide tree written once"), so no task has an array of its own to copy.
@@ -448,7 +501,7 @@ pub(crate) fn collapse_tree(binary: &[BvhNode], choice: &WideChoice, ids: &[u32]
 /// at index `at` of the whole array, as many nodes as the subtree has) and `out` (starting at index `base` of the
 /// whole index array).
 fn collapse_parallel(
-    binary: &[BvhNode],
+    binary: &BinaryTree,
     choice: &WideChoice,
     ids: &[u32],
     (out, base): (&mut [u32], u32),
@@ -527,58 +580,6 @@ pub(crate) fn join_wide(children: Vec<(Child, Option<Vec<WideNode>>)>) -> (Child
     (Child { bounds, first: 0, count: 0 }, out)
 }
 
-/// A subtree as a builder returns it, before layout: nodes built serially (root first, child links relative
-/// to that root), or two subtrees built in parallel under a root node. [`NodeArray::from_subtree`] lays the
-/// whole tree out once; joining the arrays at every parallel level instead copied the lower levels again at
-/// each.
-#[derive(Debug)]
-pub(crate) enum Subtree {
-    /// Serially built nodes.
-    Nodes(Vec<BvhNode>),
-    /// A root (its child link is set at layout) over two subtrees; `len` counts all their nodes.
-    Join { root: BvhNode, children: Box<(Subtree, Subtree)>, len: usize },
-}
-
-impl Subtree {
-    /// The subtree with root `root` (an interior node) over `left` and `right`.
-    pub(crate) fn join(root: BvhNode, left: Subtree, right: Subtree) -> Self {
-        let len = 1 + left.len() + right.len();
-        Subtree::Join { root, children: Box::new((left, right)), len }
-    }
-
-    pub(crate) fn len(&self) -> usize {
-        match self {
-            Subtree::Nodes(v) => v.len(),
-            Subtree::Join { len, .. } => *len,
-        }
-    }
-}
-
-/// Writes the nodes of `tree` other than its root into `rest`, whose first slot is node index `base`, and
-/// returns the root (for the caller to store beside its sibling). The two subtrees of a join go to disjoint
-/// ranges and are placed in parallel.
-pub(crate) fn place(tree: Subtree, rest: &mut [BvhNode], base: usize) -> BvhNode {
-    match tree {
-        Subtree::Nodes(v) => {
-            // Local index k > 0 goes to base + k − 1.
-            let fix = |n: BvhNode| if n.is_leaf() { n } else { n.with_first(n.first() + base as u32 - 1) };
-            for (slot, &n) in rest.iter_mut().zip(&v[1..]) {
-                *slot = fix(n);
-            }
-            fix(v[0])
-        }
-        Subtree::Join { root, children, .. } => {
-            let (left, right) = *children;
-            let (roots, tail) = rest.split_at_mut(2);
-            let (left_rest, right_rest) = tail.split_at_mut(left.len() - 1);
-            let right_base = base + 2 + left_rest.len();
-            let (l, r) = rayon::join(|| place(left, left_rest, base + 2), || place(right, right_rest, right_base));
-            (roots[0], roots[1]) = (l, r);
-            root.with_first(base as u32)
-        }
-    }
-}
-
 /// Renumbers the leaves of the wide tree `nodes` over `ids` (the primitive indices in leaf order) so that the
 /// leaf children of every wide node hold adjacent ranges, in slot order: depth first, a node's leaves before its
 /// subtrees. The traversal then hands all the hit leaves of a node to the primitive set as one range, which it
@@ -616,7 +617,12 @@ mod tests {
 
     /// A random binary tree of `leaves` leaves laid out as the builders do (root at 0, each interior node's
     /// two children adjacent and after it); leaf boxes random, interior boxes their children's union.
-    fn random_tree(leaves: usize, seed: u64) -> Vec<BvhNode> {
+    fn random_tree(leaves: usize, seed: u64) -> BinaryTree {
+        BinaryTree::from_nodes(random_nodes(leaves, seed))
+    }
+
+    /// The nodes of [`random_tree`].
+    fn random_nodes(leaves: usize, seed: u64) -> Vec<BvhNode> {
         let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
         let mut next = move || {
             state ^= state << 13;
@@ -650,10 +656,10 @@ mod tests {
     /// The least total area of the wide nodes of a wide tree rooted at interior node `n`, by trying every set of
     /// at most `WIDTH` nodes that cuts each wide node's subtree (independently of the dynamic programme's
     /// recurrence).
-    fn brute_force(binary: &[BvhNode], n: usize) -> f64 {
+    fn brute_force(binary: &BinaryTree, n: usize) -> f64 {
         // Every cut of the subtree of `b` as (number of roots, the area of the wide nodes below), `b` itself
         // allowed.
-        fn cuts(binary: &[BvhNode], b: usize, own: bool) -> Vec<(usize, f64)> {
+        fn cuts(binary: &BinaryTree, b: usize, own: bool) -> Vec<(usize, f64)> {
             let node = &binary[b];
             if node.is_leaf() {
                 return vec![(1, 0.0)];
@@ -678,7 +684,7 @@ mod tests {
 
     /// The total area of the wide nodes the choice makes at `n`, checking that each node's children cut its
     /// subtree.
-    fn chosen_area(binary: &[BvhNode], choice: &WideChoice, n: usize) -> f64 {
+    fn chosen_area(binary: &BinaryTree, choice: &WideChoice, n: usize) -> f64 {
         let (kids, k) = wide_children(binary, choice, n);
         assert!((1..=WIDTH).contains(&k));
         let leaves = |b: usize| {
@@ -707,7 +713,7 @@ mod tests {
     }
 
     /// The wide nodes of `n`'s subtree, counted through the cuts.
-    fn counted(binary: &[BvhNode], choice: &WideChoice, n: usize) -> usize {
+    fn counted(binary: &BinaryTree, choice: &WideChoice, n: usize) -> usize {
         let (kids, k) = wide_children(binary, choice, n);
         1 + kids[..k].iter().filter(|&&b| !binary[b].is_leaf()).map(|&b| counted(binary, choice, b)).sum::<usize>()
     }
@@ -715,20 +721,21 @@ mod tests {
     #[test]
     fn the_choice_counts_the_wide_nodes_of_every_subtree() {
         for seed in 0..40u64 {
-            let binary = random_tree(2 + (seed as usize * 13) % 90, seed);
+            let nodes = random_nodes(2 + (seed as usize * 13) % 90, seed);
+            let binary = BinaryTree::from_nodes(nodes.clone());
             assert!(!binary[0].is_leaf());
             let choice = WideChoice::new(&binary);
             for n in (0..binary.len()).filter(|&n| !binary[n].is_leaf()) {
                 assert_eq!(choice.wide_count(n), counted(&binary, &choice, n), "seed {seed}, node {n}");
             }
             // The leaves given consecutive primitive ranges, left to right, as the builders give them.
-            let mut binary = binary;
+            let mut nodes = nodes;
             let mut stack = vec![0];
             let mut prims = 0;
             while let Some(n) = stack.pop() {
-                let node = binary[n];
+                let node = nodes[n];
                 if node.is_leaf() {
-                    binary[n] = BvhNode::leaf_node(&node.bounds(), prims, node.count());
+                    nodes[n] = BvhNode::leaf_node(&node.bounds(), prims, node.count());
                     prims += node.count();
                 } else {
                     stack.extend([node.first() as usize + 1, node.first() as usize]);
@@ -736,6 +743,7 @@ mod tests {
             }
             let ids: Vec<u32> = (0..prims).rev().collect();
             let mut out = vec![u32::MAX; prims as usize];
+            let binary = BinaryTree::from_nodes(nodes);
             let wide = collapse_tree(&binary, &choice, &ids, &mut out);
             assert_eq!(wide.len(), counted(&binary, &choice, 0), "seed {seed}");
             out.sort_unstable();
@@ -757,8 +765,8 @@ mod tests {
     fn the_collapse_cuts_every_subtree_when_its_areas_overflow() {
         // Boxes near the largest float: their areas are infinite, and no sum of them compares.
         for seed in 0..10u64 {
-            let mut binary = random_tree(13, seed);
-            for n in &mut binary {
+            let mut nodes = random_nodes(13, seed);
+            for n in &mut nodes {
                 let b = n.bounds();
                 let big = Aabb { min: b.min * 3e37, max: b.max * 3e37 };
                 *n = if n.is_leaf() {
@@ -767,6 +775,7 @@ mod tests {
                     BvhNode::interior(&big, n.first())
                 };
             }
+            let binary = BinaryTree::from_nodes(nodes);
             assert!(chosen_area(&binary, &WideChoice::new(&binary), 0).is_infinite());
         }
     }
