@@ -21,8 +21,12 @@ pub(crate) fn build_tree<P: PrimitiveSet + ?Sized>(prims: &P, cfg: &SahConfig) -
     let root = Range::over(&refs, 0, refs.len());
     // Room for the most nodes a tree over n primitives can have, 2n − 1 (every leaf holds at least one), so
     // that each parallel task writes its subtree straight into its own part (see `build_sah`); the parts' unused
-    // ends are never written, and their pages never touched.
-    let mut binary = BinaryTree::with_slots(2 * refs.len() - 1);
+    // ends are never written, and their pages never touched. Links are `u32`s.
+    let slots = 2 * refs.len() - 1;
+    assert!(u32::try_from(slots).is_ok(), "{} primitives are more than a tree's u32 links can number", refs.len());
+    // SAFETY: the root is written below, and `build_sah` writes both children of every interior node it makes
+    // (the slots it links to), before the tree is read.
+    let mut binary = unsafe { BinaryTree::with_slots(slots) };
     let (root_slot, rest) = binary.slots_mut().split_first_mut().expect("a tree over primitives has a root");
     root_slot.write(build_sah(&mut refs, 0, root, cfg, 0, (rest, 1)));
     NodeArray::from_binary(binary, refs.par_iter().map(BuildRef::id).collect())
@@ -114,7 +118,7 @@ pub(crate) fn build_sah(
     depth: usize,
     (slots, base): (&mut [MaybeUninit<BvhNode>], usize),
 ) -> BvhNode {
-    debug_assert!(slots.len() >= 2 * r.len() - 2);
+    debug_assert_eq!(slots.len(), 2 * r.len() - 2);
     if r.len() > PARALLEL_THRESHOLD
         && let Some((left, right)) = split_sah(refs, r, cfg, depth, &mut Scratch::new())
     {
@@ -148,7 +152,11 @@ fn build_node(
 ) -> BvhNode {
     let n = r.len();
     match split_sah(refs, r, cfg, d, scratch) {
-        None => BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32),
+        None => {
+            // A leaf of no primitives would read as an interior node linking to slots never written.
+            assert!(n > 0, "the splits leave a primitive on each side");
+            BvhNode::leaf_node(&r.bounds, (offset + r.start) as u32, n as u32)
+        }
         Some((left, right)) => {
             let child = *used;
             *used += 2;

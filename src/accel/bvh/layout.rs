@@ -19,6 +19,7 @@ pub struct BvhNode {
     pub(crate) hi: glam::Vec4,
 }
 
+#[cfg(test)]
 impl Default for BvhNode {
     fn default() -> Self {
         Self::leaf_node(&Aabb::EMPTY, 0, 0)
@@ -161,15 +162,20 @@ pub(crate) struct Child {
 /// The binary tree a builder writes: root at 0, each interior node's two children adjacent and after it. Slots
 /// that no child link reaches may never have been written: the SAH builder gives each part it builds in parallel
 /// room for the most nodes its primitives can make and leaves the rest ([`super::build::build_sah`]), so that no
-/// part is copied and the unused room is never touched. Reads go through child links from the root (the only
-/// way any code here reaches a node), so they read written slots only.
+/// part is copied and the unused room is never touched. Its invariant, which [`BinaryTree::with_slots`]' caller
+/// upholds: slot 0 and every slot a written interior node links to are written before the tree is read. Reads
+/// outside the tests go through child links from the root, so they read written slots only.
 pub(crate) struct BinaryTree {
     nodes: Vec<std::mem::MaybeUninit<BvhNode>>,
 }
 
 impl BinaryTree {
     /// `n` slots, none written.
-    pub(crate) fn with_slots(n: usize) -> Self {
+    ///
+    /// # Safety
+    /// Before the tree is read (indexed, or passed to [`NodeArray::from_binary`]), the caller must write slot 0 and,
+    /// for every interior node written, both slots it links to, each a node of this tree.
+    pub(crate) unsafe fn with_slots(n: usize) -> Self {
         let mut nodes = Vec::with_capacity(n);
         // SAFETY: `MaybeUninit` needs no initialisation, and the capacity is `n`.
         unsafe { nodes.set_len(n) };
@@ -199,8 +205,8 @@ impl std::ops::Index<usize> for BinaryTree {
     /// Node `i`, a slot reached by child links from the root.
     #[inline(always)]
     fn index(&self, i: usize) -> &BvhNode {
-        // SAFETY: the readers reach slots only through child links from the root, and a builder writes the root
-        // and every node it links to before the tree is read (the type's invariant, above).
+        // SAFETY: the readers reach slots only through child links from the root, and the root and every node it
+        // links to were written before the tree is read ([`BinaryTree::with_slots`]' contract).
         unsafe { self.nodes[i].assume_init_ref() }
     }
 }
@@ -272,18 +278,33 @@ pub(crate) struct WideChoice {
     counts: Vec<AtomicU32>,
 }
 
-/// `n` atomics `A` of zero, from zeroed memory when `A` has the layout of the integer `I` (as `AtomicU64` and
-/// `AtomicU32` have on x86-64): memory the allocator takes fresh from the system is zero already, so untouched
-/// parts of it are never faulted in.
-fn zeroed<A: Default, I: Copy + Default>(n: usize) -> Vec<A> {
-    if size_of::<A>() != size_of::<I>() || align_of::<A>() != align_of::<I>() {
+/// An atomic integer that [`zeroed`] can take from zeroed memory: it has the bit validity of its integer `Int`, so
+/// all-zero bits are the value 0.
+trait ZeroableAtomic: Default {
+    /// The integer of the same bit validity.
+    type Int: Copy + Default;
+}
+
+impl ZeroableAtomic for AtomicU64 {
+    type Int = u64;
+}
+
+impl ZeroableAtomic for AtomicU32 {
+    type Int = u32;
+}
+
+/// `n` atomics of zero, from zeroed memory where the atomic has its integer's layout (`AtomicU64` does not on
+/// 32-bit x86, and is then written): `vec![0; n]` asks the allocator for zeroed memory, which it takes fresh from
+/// the system without writing it, so its untouched parts are never faulted in.
+fn zeroed<A: ZeroableAtomic>(n: usize) -> Vec<A> {
+    if size_of::<A>() != size_of::<A::Int>() || align_of::<A>() != align_of::<A::Int>() {
         return std::iter::repeat_with(A::default).take(n).collect();
     }
-    let v = std::mem::ManuallyDrop::new(vec![I::default(); n]);
-    // SAFETY: `A` has `I`'s size and alignment (checked above), so the allocation is the one a `Vec<A>` of the
-    // same capacity frees; and the atomics are integers of zero bits, which is the value of `I::default()`
-    // for the integer types this is called with.
-    unsafe { Vec::from_raw_parts(v.as_ptr() as *mut A, v.len(), v.capacity()) }
+    let mut v = std::mem::ManuallyDrop::new(vec![A::Int::default(); n]);
+    // SAFETY: `A` has its integer's size and alignment (checked above), so the allocation is the one a `Vec<A>` of
+    // the same capacity frees, and every element holds zero bits (the integers' default), which is a valid `A`
+    // of value 0 (`ZeroableAtomic`).
+    unsafe { Vec::from_raw_parts(v.as_mut_ptr().cast::<A>(), v.len(), v.capacity()) }
 }
 
 /// Where [`WideChoice::solve`] writes: the cut codes and the wide-node counts of the interior nodes.
@@ -296,7 +317,7 @@ impl WideChoice {
     /// The choice for `binary` (root at 0, each interior node's children after it).
     pub(crate) fn new(binary: &BinaryTree) -> Self {
         // Zeroed, not written: the slots of binary nodes that no link reaches stay untouched (see `zeroed`).
-        let (cuts, counts) = (zeroed::<AtomicU64, u64>(binary.len()), zeroed::<AtomicU32, u32>(binary.len()));
+        let (cuts, counts) = (zeroed::<AtomicU64>(binary.len()), zeroed::<AtomicU32>(binary.len()));
         Self::solve(binary, 0, (&cuts, &counts), 0);
         WideChoice { cuts, counts }
     }
@@ -489,7 +510,7 @@ pub(crate) const PARALLEL_COLLAPSE_LEVELS: usize = 2;
 /// levels collapse their children's subtrees in parallel, each into its own parts of the node array and of
 /// `out`, so the layout is the serial one whatever the thread count.
 pub(crate) fn collapse_tree(binary: &BinaryTree, choice: &WideChoice, ids: &[u32], out: &mut [u32]) -> Vec<WideNode> {
-    // One array, filled in parallel as the binary one is, each parallel task writing its nodes once into its
+    // One array, its empty nodes written in parallel, each parallel task then writing its nodes once into its
     // own part (sized by the choice's counts): touching fresh memory costs more than the writes themselves on a
     // virtual machine (BENCHMARKS.md, "The wide tree written once"), so no task has an array of its own to copy.
     let mut wide: Vec<WideNode> = (0..choice.wide_count(0)).into_par_iter().map(|_| WideNode::EMPTY).collect();

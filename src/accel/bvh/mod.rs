@@ -3,10 +3,10 @@
 //! Build: Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies" (IEEE RT 2007): primitive
 //! centroids are binned, the SAH (Goldsmith and Salmon 1987; MacDonald and Booth 1990) is evaluated at every
 //! bin boundary, and a node becomes a leaf when no split is cheaper than intersecting its primitives. Subtrees
-//! above a size threshold are built in parallel (rayon) and laid out once, so the result is the same whatever
-//! the thread count. The builder produces a binary tree of 32-byte `BvhNode`s, the two children of a node
-//! adjacent; leaves hold a range of one primitive-index array in leaf order, and the scene reorders its
-//! primitives into that order (see [`Accelerator::leaf_order`]).
+//! above a size threshold are built in parallel (rayon), each into its own part of one node array, so the
+//! result is the same whatever the thread count. The builder produces a binary tree of 32-byte `BvhNode`s, the
+//! two children of a node adjacent; leaves hold a range of one primitive-index array in leaf order, and the
+//! scene reorders its primitives into that order (see [`Accelerator::leaf_order`]).
 //!
 //! Traversal: the binary tree is collapsed eight wide (`NodeArray`): each node's children, up to eight, are
 //! stored together, transposed, still 32 bytes a child, and tested with two 4-wide SSE slab tests per step, or one
@@ -20,8 +20,8 @@
 //! ([`PrimitiveSet::relative_test_cost`]). The box test is the robust
 //! slab test of `slab.rs` (exits and the best distance widened by `robust::T_SLACK`, NaN slab parameters ignored),
 //! with a second instantiation for queries with a negative `t_min`; ties go to the lowest primitive index
-//! ([`Nearest`](crate::accel::Nearest)), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces the same [`Bvh`] and so
-//! shares this traversal: the two differ only in how they are built.
+//! ([`Nearest`](crate::accel::Nearest)), so the answer is brute force's exactly. The LBVH (`lbvh.rs`) produces
+//! the same [`Bvh`] and so shares this traversal: the two differ only in how they are built.
 
 mod build;
 mod check;

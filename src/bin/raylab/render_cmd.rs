@@ -117,8 +117,9 @@ pub fn check_models_dir(d: &Path) -> Result<(), CmdError> {
     }
 }
 
-/// Runs a render as the options ask: every option checked before any work, then the scene loaded, built,
-/// rendered and written.
+/// Runs a render as the options ask: the scene loaded, built, rendered and written. Everything that can be
+/// checked is checked before any output is written, so a bad option leaves nothing behind: the options that need
+/// no scene first, then those that need it (the files it reads, the settings, the structure's parameters).
 pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     let output = args.output.clone().unwrap_or_else(|| PathBuf::from("render.png"));
     let outputs = check_options(args, &output)?;
@@ -176,8 +177,9 @@ pub fn run(args: &RenderArgs) -> Result<(), CmdError> {
     Ok(())
 }
 
-/// The checks of the command line that need no scene: the scene's name, the outputs (none of them an input,
-/// no two the same) and their formats. Returns the outputs, each with its option.
+/// The checks of the command line that need no scene: a scene file or a built-in scene, not both, and a scene
+/// file named `.xml`; the outputs (none of them an input, no two the same) and their formats. Returns the
+/// outputs, each with its option.
 fn check_options<'a>(args: &'a RenderArgs, output: &'a Path) -> Result<Vec<(&'static str, &'a Path)>, CmdError> {
     if args.scene_file.is_some() && args.scene.is_some() {
         return Err(usage("give either a scene file or --scene NAME, not both"));

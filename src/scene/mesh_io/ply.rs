@@ -512,8 +512,8 @@ impl Layout {
         }
         for e in header.elements.values().filter(|e| matches!(kind_of(e), Kind::Face | Kind::Strips)) {
             let integer_list = e.properties.values().any(|p| {
-                is_index_list(&p.name)
-                    && matches!(p.data_type, PropertyType::List(_, ref t) if !matches!(t, ScalarType::Float | ScalarType::Double))
+                let integer = |t: &ScalarType| !matches!(t, ScalarType::Float | ScalarType::Double);
+                is_index_list(&p.name) && matches!(p.data_type, PropertyType::List(_, ref t) if integer(t))
             });
             if !integer_list {
                 return Err(format!("element '{}' has no integer list 'vertex_indices'", e.name));
