@@ -2,7 +2,9 @@
 # Build times of raylab's `bvh` and `lbvh` against Embree 4.4's on the Embree kit's meshes
 # (../shared/peers/embree): one row per model, primitive kind (triangles; one sphere per vertex at the kit's
 # radius) and thread count, each program run in turn in every round (Embree's harness first, then each raylab
-# binary given), so that all of them see the machine in the same state. A cell is the median over the rounds of a
+# binary given, in reverse order on even rounds; each raylab structure's builds in a process of their own, so that
+# one structure's builds do not leave the allocator's state to the next's), so that all of them see the machine in
+# the same state. A cell is the median over the rounds of a
 # program's median build (`embree_rays ... THREADS BUILDS`, timed from rtcNewScene to rtcCommitScene; `raylab
 # trace --builds BUILDS`, timed from the first pass to the primitives in leaf order). The rays traced after the
 # builds are the first 1,000 primary rays of the bunny (the builds do not depend on them).
@@ -49,16 +51,23 @@ for round in $(seq "${ROUNDS:-3}"); do
         embree=$("$OUT/bin/embree_rays" "$OUT/$m.bin" "$geom" "$radius" "$tmp/few.rays" "$t" "${BUILDS:-5}" - |
           python3 -c "import json, sys; print(json.load(sys.stdin)['build_ms']['median'])")
         line="{\"round\": $round, \"model\": \"$m\", \"geometry\": \"$geom\", \"threads\": $t, \"embree\": $embree"
+        # Each structure in a process of its own (a process's builds leave its allocator in a state the next
+        # structure's builds would inherit), the binaries in forward order on odd rounds and reverse on even ones.
+        order=()
         for k in "${!BINS[@]}"; do
-          "${BINS[$k]}" trace "$mesh" "${spheres[@]}" --rays "$tmp/few.rays" --runs 1 --builds "${BUILDS:-5}" \
-            --threads "$t" --accel bvh --accel lbvh --json "$tmp/trace.json" >/dev/null 2>"$tmp/err" ||
-            { cat "$tmp/err" >&2; exit 1; }
-          ms=$(python3 -c "
+          if [ $((round % 2)) = 0 ]; then order=("$k" "${order[@]}"); else order+=("$k"); fi
+        done
+        for k in "${order[@]}"; do
+          for accel in bvh lbvh; do
+            "${BINS[$k]}" trace "$mesh" "${spheres[@]}" --rays "$tmp/few.rays" --runs 1 --builds "${BUILDS:-5}" \
+              --threads "$t" --accel "$accel" --json "$tmp/trace.json" >/dev/null 2>"$tmp/err" ||
+              { cat "$tmp/err" >&2; exit 1; }
+            ms=$(python3 -c "
 import json, sys
-for r in json.load(open(sys.argv[1]))['structures']:
-    b = r['build_ms']
-    print(r['accel'], b['median'] if isinstance(b, dict) else b)" "$tmp/trace.json")
-          line="$line, \"bvh$k\": $(echo "$ms" | awk '$1 == "bvh" {print $2}'), \"lbvh$k\": $(echo "$ms" | awk '$1 == "lbvh" {print $2}')"
+b = json.load(open(sys.argv[1]))['structures'][0]['build_ms']
+print(b['median'] if isinstance(b, dict) else b)" "$tmp/trace.json")
+            line="$line, \"$accel$k\": $ms"
+          done
         done
         echo "$line}" >>"$rows"
       done
