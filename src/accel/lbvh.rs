@@ -14,9 +14,7 @@
 //! parallel radix sort. The LBVH shares the BVH's node format and traversal exactly: the two differ only in how
 //! they are built. How each of these choices measured is in BENCHMARKS.md.
 
-use super::bvh::{
-    Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, add_root_child, join_wide,
-};
+use super::bvh::{Bvh, Child, DEFAULT_TRAVERSAL_COST, MAX_DEPTH, NodeArray, WIDTH, WideNode, add_root_child};
 use super::{
     AccelError, AccelParams, AccelStats, Accelerator, Build, Hit, ParamSpec, PrimitiveSet, RayQuery, TraversalCounters,
 };
@@ -103,16 +101,16 @@ impl Build for Lbvh {
             }
             _ => {
                 // The large primitives go into the slot the rest's root kept free (`Emit::root_width`): a root
-                // of two children cost every ray a level (on the sphereflake 153.5 M boxes tested instead of
-                // 139.7 M, lbvh's render 0.454 s instead of 0.441 s).
+                // of two children costs every ray a level (BENCHMARKS.md, the sphereflake's table).
                 let large = parts.pop().expect("two parts");
                 let (mut root, rest) = parts.pop().expect("two parts");
                 let mut wide = rest.unwrap_or_default();
                 match add_root_child(&mut root, &mut wide, large) {
                     Ok(()) => NodeArray::from_wide(root, wide),
-                    Err(large) => {
-                        let (root, wide) = join_wide(vec![(root, (root.count == 0).then_some(wide)), large]);
-                        NodeArray::from_wide(root, wide)
+                    Err((large, large_nodes)) => {
+                        let rest = (root, (root.count == 0).then(|| Parts::whole(wide)));
+                        let (root, joined) = join([rest, (large, large_nodes.map(Parts::whole))].into_iter());
+                        NodeArray::from_wide(root, assemble(joined))
                     }
                 }
             }
@@ -179,6 +177,33 @@ fn karras_tree<P: PrimitiveSet + ?Sized>(
 struct Parts {
     parts: Vec<(u32, Vec<WideNode>)>,
     len: usize,
+}
+
+impl Parts {
+    /// A subtree of one part.
+    fn whole(nodes: Vec<WideNode>) -> Self {
+        Parts { len: nodes.len(), parts: vec![(0, nodes)] }
+    }
+}
+
+/// The wide subtree whose root has `children`, each a leaf (`None`) or a subtree as [`Parts`] (the child's `first`
+/// being its root's index there, usually 0): the subtrees follow the root in order, each part's offset moved by
+/// where its subtree starts. Returns the root as a child, and the parts.
+fn join(children: impl Iterator<Item = (Child, Option<Parts>)>) -> (Child, Parts) {
+    let (mut root, mut bounds) = (WideNode::EMPTY, Aabb::EMPTY);
+    let mut joined = Parts { len: 1, parts: Vec::new() };
+    for (k, (mut child, sub)) in children.enumerate() {
+        if let Some(sub) = sub {
+            let start = joined.len as u32;
+            child.first += start;
+            joined.parts.extend(sub.parts.into_iter().map(|(offset, nodes)| (offset + start, nodes)));
+            joined.len += sub.len;
+        }
+        bounds = bounds.union(&child.bounds);
+        root.set(k, &child);
+    }
+    joined.parts.insert(0, (0, vec![root]));
+    (Child { bounds, first: 0, count: 0 }, joined)
 }
 
 /// The nodes of `parts` in one array, links relative to its start.
@@ -410,7 +435,7 @@ impl Emit<'_> {
         if s.1 - s.0 < PARALLEL_THRESHOLD {
             let mut nodes = Vec::new();
             let root = self.wide(s, &mut nodes, out, pos);
-            return (root, Parts { len: nodes.len(), parts: vec![(0, nodes)] });
+            return (root, Parts::whole(nodes));
         }
         let (spans, n) = self.wide_spans(s);
         let (leaves, at) = self.leaves(&spans[..n], out, pos);
@@ -425,26 +450,14 @@ impl Emit<'_> {
         }
         let below: Vec<_> = tasks.into_par_iter().map(|(c, part, pos)| self.wide_parallel(c, part, pos)).collect();
         let mut below = below.into_iter();
-        // The root, then each subtree's parts in slot order, their links moved by where the subtree starts.
-        let (mut root, mut bounds) = (WideNode::EMPTY, Aabb::EMPTY);
-        let mut joined = Parts { len: 1, parts: Vec::new() };
-        for (k, leaf) in leaves[..n].iter().enumerate() {
-            let child = match leaf {
-                Some(child) => *child,
-                None => {
-                    let (mut child, sub) = below.next().expect("one subtree per interior child");
-                    let start = joined.len as u32;
-                    child.first += start;
-                    joined.parts.extend(sub.parts.into_iter().map(|(offset, nodes)| (offset + start, nodes)));
-                    joined.len += sub.len;
-                    child
-                }
-            };
-            bounds = bounds.union(&child.bounds);
-            root.set(k, &child);
-        }
-        joined.parts.insert(0, (0, vec![root]));
-        (Child { bounds, first: 0, count: 0 }, joined)
+        let children = leaves[..n].iter().map(|leaf| match leaf {
+            Some(child) => (*child, None),
+            None => {
+                let (child, sub) = below.next().expect("one subtree per interior child");
+                (child, Some(sub))
+            }
+        });
+        join(children)
     }
 }
 

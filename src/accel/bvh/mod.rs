@@ -25,6 +25,7 @@
 
 mod build;
 mod check;
+mod collapse;
 mod layout;
 mod packet;
 mod traverse;
