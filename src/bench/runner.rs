@@ -174,6 +174,52 @@ pub fn none_stride(mode: NonePixels, width: u32, height: u32, spp: u32, primitiv
 
 /// Runs `case` with every structure of `cfg`; `log` receives one line per structure as it finishes.
 pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<Vec<Row>, BenchError> {
+    let scene = configured_scene(case, cfg)?;
+    let settings = &scene.settings;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(cfg.threads).build()?;
+    let integrator = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
+    let primitives = (scene.spheres.len() + scene.triangle_count()) as u64;
+
+    // Brute force first: the others are checked against its pixels.
+    let mut order: Vec<&String> = cfg.accels.iter().filter(|a| *a == "none").collect();
+    order.extend(cfg.accels.iter().filter(|a| *a != "none"));
+
+    let mut rows: Vec<Row> = Vec::new();
+    let mut reference: Option<(RenderOptions, Vec<u8>)> = None;
+    for accel in order {
+        let stride = if accel == "none" {
+            none_stride(cfg.none_pixels, settings.width, settings.height, settings.samples_per_pixel, primitives)
+        } else {
+            1
+        };
+        let options = RenderOptions { pixel_stride: stride, ..Default::default() };
+        let (rs, build) = timed_builds(&scene, accel, cfg, &pool)?;
+        // Warm-up renders fault in the structure and start the threads; for brute force, whose runs take
+        // seconds to minutes, a quarter of its pixels does that as well as all of them.
+        let warm = if accel == "none" { RenderOptions { pixel_stride: stride * 2, ..options } } else { options };
+        let (out, render) = timed_renders((&rs, settings), &integrator, (warm, options), cfg.warmup, cfg.runs)?;
+
+        let rgb = out.image.to_srgb8();
+        let check = reference.as_ref().map(|(o, r)| compare(&rgb, r, o, settings.width));
+        if accel == "none" {
+            reference = Some((options, rgb));
+        }
+        let measured = Measured { accel, options, build, render, out: &out, stats: &rs.accel_stats, check };
+        let row = measured.row(case, &scene, pool.current_num_threads());
+        log(&measured.line(case, &row));
+        rows.push(row);
+    }
+    if let Some(none) = rows.iter().find(|r| r.accel == "none").map(|r| (r.total_seconds, r.render.median)) {
+        for r in &mut rows {
+            r.speedup_total = (r.total_seconds > 0.0).then(|| none.0 / r.total_seconds);
+            r.speedup_render = (r.render.median > 0.0).then(|| none.1 / r.render.median);
+        }
+    }
+    Ok(rows)
+}
+
+/// The scene of `case` with `cfg`'s image size, samples, seed and threads, checked.
+fn configured_scene(case: &Case, cfg: &BenchConfig) -> Result<crate::scene::Scene, BenchError> {
     let (mut scene, fov) = case.scene()?;
     let s = &mut scene.settings;
     if let Some(v) = cfg.width {
@@ -194,101 +240,105 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
     if let Some(f) = fov {
         scene.camera.vfov_degrees = f.vertical(scene.settings.width, scene.settings.height);
     }
-    let settings = scene.settings.clone();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(cfg.threads).build()?;
-    let threads = pool.current_num_threads();
-    let integrator = PhongIntegrator { max_depth: settings.max_depth, light_samples: settings.light_samples };
-    let (spheres, triangles) = (scene.spheres.len() as u64, scene.triangle_count() as u64);
-    let primitives = spheres + triangles;
-    let all_pixels = u64::from(settings.width) * u64::from(settings.height);
+    Ok(scene)
+}
 
-    // Brute force first: the others are checked against its pixels.
-    let mut order: Vec<&String> = cfg.accels.iter().filter(|a| *a == "none").collect();
-    order.extend(cfg.accels.iter().filter(|a| *a != "none"));
+/// Builds `accel` over `scene` on `pool`: the warm-up builds, then `cfg.runs` timed ones (at least one); returns
+/// the last build and their times.
+fn timed_builds(
+    scene: &crate::scene::Scene,
+    accel: &str,
+    cfg: &BenchConfig,
+    pool: &rayon::ThreadPool,
+) -> Result<(RenderScene, Timing), BenchError> {
+    // The scene is cloned outside the timed region; RenderScene times the build itself.
+    let build_once = || {
+        let copy = scene.clone();
+        pool.install(|| RenderScene::build(copy, accel, &AccelParams::default()))
+    };
+    // Warm-up builds: `--warmup` of them and, for builds of a few milliseconds, as many more as fill
+    // BUILD_WARMUP: the first short builds after another structure's renders run slower than the ones after
+    // them, the idle core waking rather than the build (BENCHMARKS.md, "Sphereflake level 5").
+    let warm_start = Instant::now();
+    let mut warm = 0;
+    while warm < cfg.warmup || (cfg.warmup > 0 && warm < MAX_BUILD_WARMUPS && warm_start.elapsed() < BUILD_WARMUP) {
+        build_once()?;
+        warm += 1;
+    }
+    let mut rs = build_once()?;
+    let mut runs = vec![rs.accel_stats.build_seconds];
+    for _ in 1..cfg.runs {
+        rs = build_once()?;
+        runs.push(rs.accel_stats.build_seconds);
+    }
+    Ok((rs, Timing::from_runs(runs)))
+}
 
-    let mut rows: Vec<Row> = Vec::new();
-    let mut reference: Option<(RenderOptions, Vec<u8>)> = None;
-    for accel in order {
-        let stride = if accel == "none" {
-            none_stride(cfg.none_pixels, settings.width, settings.height, settings.samples_per_pixel, primitives)
-        } else {
-            1
-        };
-        let options = RenderOptions { pixel_stride: stride, ..Default::default() };
-        let rendered = options.rendered_pixels(settings.width, settings.height);
+/// Renders `rs` at `settings` with `integrator`: `warmup` untimed renders with the first options, then `runs` timed ones (at
+/// least one) with the second; returns the last render and the times.
+fn timed_renders(
+    (rs, settings): (&RenderScene, &crate::settings::Settings),
+    integrator: &PhongIntegrator,
+    (warm, options): (RenderOptions, RenderOptions),
+    warmup: usize,
+    runs: usize,
+) -> Result<(render::RenderOutput, Timing), BenchError> {
+    for _ in 0..warmup {
+        render::render(rs, settings, integrator, warm)?;
+    }
+    let render_once = || -> Result<_, BenchError> {
+        let start = Instant::now();
+        let out = render::render(rs, settings, integrator, options)?;
+        Ok((out, start.elapsed().as_secs_f64()))
+    };
+    let (mut out, seconds) = render_once()?;
+    let mut times = vec![seconds];
+    for _ in 1..runs {
+        let (o, seconds) = render_once()?;
+        out = o;
+        times.push(seconds);
+    }
+    Ok((out, Timing::from_runs(times)))
+}
+
+/// What one structure measured on one case, before it becomes a [`Row`].
+struct Measured<'a> {
+    accel: &'a str,
+    options: RenderOptions,
+    build: Timing,
+    /// Over the rendered pixels only.
+    render: Timing,
+    out: &'a render::RenderOutput,
+    stats: &'a crate::accel::AccelStats,
+    check: Option<ImageCheck>,
+}
+
+impl Measured<'_> {
+    /// The table row, the render's figures extrapolated to the whole image when only a subset was rendered.
+    fn row(&self, case: &Case, scene: &crate::scene::Scene, threads: usize) -> Row {
+        let settings = &scene.settings;
+        let all_pixels = u64::from(settings.width) * u64::from(settings.height);
+        let rendered = self.options.rendered_pixels(settings.width, settings.height);
         let scale = all_pixels as f64 / rendered.max(1) as f64;
-
-        // Builds: the scene is cloned outside the timed region; RenderScene times the build itself.
-        let build_once = || {
-            let copy = scene.clone();
-            pool.install(|| RenderScene::build(copy, accel, &AccelParams::default()))
-        };
-        // Warm-up builds: `--warmup` of them and, for builds of a few milliseconds, as many more as fill
-        // BUILD_WARMUP. On this machine the first short builds after another structure's renders ran up to
-        // 1.7× slower than the ones after them (an LBVH build of the sphereflake: 8.5, 9.2, 8.2, then 5.4 and
-        // 5.8 ms after two warm-ups; 5.4 to 6.3 ms after six), which is the idle core waking, not the build.
-        let warm_start = Instant::now();
-        let mut warm = 0;
-        while warm < cfg.warmup || (cfg.warmup > 0 && warm < MAX_BUILD_WARMUPS && warm_start.elapsed() < BUILD_WARMUP) {
-            build_once()?;
-            warm += 1;
-        }
-        let mut rs = build_once()?;
-        let mut build_runs = vec![rs.accel_stats.build_seconds];
-        for _ in 1..cfg.runs {
-            rs = build_once()?;
-            build_runs.push(rs.accel_stats.build_seconds);
-        }
-
-        // Warm-up renders fault in the structure and start the threads; for brute force, whose runs take
-        // seconds to minutes, a quarter of its pixels does that as well as all of them.
-        let warm_options =
-            if accel == "none" { RenderOptions { pixel_stride: stride * 2, ..options } } else { options };
-        for _ in 0..cfg.warmup {
-            render::render(&rs, &settings, &integrator, warm_options)?;
-        }
-        let render_once = || -> Result<_, BenchError> {
-            let start = Instant::now();
-            let out = render::render(&rs, &settings, &integrator, options)?;
-            Ok((out, start.elapsed().as_secs_f64()))
-        };
-        let (mut out, seconds) = render_once()?;
-        let mut render_runs = vec![seconds];
-        for _ in 1..cfg.runs {
-            let (o, seconds) = render_once()?;
-            out = o;
-            render_runs.push(seconds);
-        }
-
-        let rgb = out.image.to_srgb8();
-        let check = match &reference {
-            Some((ref_options, ref_rgb)) => Some(compare(&rgb, ref_rgb, ref_options, settings.width)),
-            None => None,
-        };
-        if accel == "none" {
-            reference = Some((options, rgb));
-        }
-
-        let c = &out.counters;
+        let c = &self.out.counters;
         let extrapolate = |x: u64| (x as f64 * scale).round() as u64;
-        let build = Timing::from_runs(build_runs);
-        let render = Timing::from_runs(render_runs).scaled(scale);
+        let render = self.render.scaled(scale);
         let TraversalCounters { nodes_visited, intersection_tests } = c.traversal;
         let rays = extrapolate(c.total());
-        let stats = &rs.accel_stats;
-        let row = Row {
+        let (spheres, triangles) = (scene.spheres.len() as u64, scene.triangle_count() as u64);
+        Row {
             suite: case.suite.id(),
             case: case.label.clone(),
             scene: scene.name.clone(),
             spheres,
             triangles,
-            primitives,
-            accel: accel.clone(),
+            primitives: spheres + triangles,
+            accel: self.accel.to_string(),
             width: settings.width,
             height: settings.height,
             spp: settings.samples_per_pixel,
             threads,
-            total_seconds: build.median + render.median,
+            total_seconds: self.build.median + render.median,
             rays,
             camera_rays: extrapolate(c.camera),
             shadow_rays: extrapolate(c.shadow),
@@ -296,22 +346,28 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
             intersection_tests: extrapolate(intersection_tests),
             nodes_visited: extrapolate(nodes_visited),
             rays_per_second: if render.median > 0.0 { rays as f64 / render.median } else { 0.0 },
-            memory_bytes: stats.bytes,
-            nodes: stats.nodes,
-            max_depth: stats.max_depth,
-            sah_cost: stats.sah_cost,
+            memory_bytes: self.stats.bytes,
+            nodes: self.stats.nodes,
+            max_depth: self.stats.max_depth,
+            sah_cost: self.stats.sah_cost,
             estimated: rendered < all_pixels,
             pixel_fraction: rendered as f64 / all_pixels.max(1) as f64,
             speedup_total: None,
             speedup_render: None,
-            check,
-            build,
+            check: self.check,
+            build: self.build.clone(),
             render,
-        };
-        log(&format!(
+        }
+    }
+
+    /// The progress line of `row`.
+    fn line(&self, case: &Case, row: &Row) -> String {
+        let all_pixels = u64::from(row.width) * u64::from(row.height);
+        let rendered = self.options.rendered_pixels(row.width, row.height);
+        format!(
             "{} / {}: build {:.4} s, render {:.4} s{}{}",
             case.label,
-            accel,
+            self.accel,
             row.build.median,
             row.render.median,
             if row.estimated { format!(" (estimated from {rendered} of {all_pixels} pixels)") } else { String::new() },
@@ -319,16 +375,8 @@ pub fn run_case(case: &Case, cfg: &BenchConfig, log: &mut dyn FnMut(&str)) -> Re
                 Some(c) if !c.passed() => format!(", IMAGE DIFFERS from brute force in {} pixels", c.differing),
                 _ => String::new(),
             }
-        ));
-        rows.push(row);
+        )
     }
-    if let Some(none) = rows.iter().find(|r| r.accel == "none").map(|r| (r.total_seconds, r.render.median)) {
-        for r in &mut rows {
-            r.speedup_total = (r.total_seconds > 0.0).then(|| none.0 / r.total_seconds);
-            r.speedup_render = (r.render.median > 0.0).then(|| none.1 / r.render.median);
-        }
-    }
-    Ok(rows)
 }
 
 /// Compares two sRGB images on the pixels `subset` renders.

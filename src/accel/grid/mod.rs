@@ -44,19 +44,9 @@ use crate::geometry::{Aabb, Ray, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, Ordering};
 
-/// Cells per primitive, chosen by measurement with the large primitives kept out of the cells (the default).
-/// Render seconds, 640×480, 2 spp, 2 threads (`raylab render SCENE --accel grid --accel-param lambda=L`, one
-/// run each on an otherwise idle machine, 2026-12-13; bvh for comparison):
-///
-/// | scene                          | λ = 4 | λ = 8 | λ = 16 | λ = 64 | λ = 64, whole scene | bvh   |
-/// |--------------------------------|-------|-------|--------|--------|---------------------|-------|
-/// | sphereflake level 5            | 0.622 | 0.655 | 0.682  | 0.920  | 1.124               | 0.381 |
-/// | bunny, 35,947 spheres          | 0.177 | 0.176 | 0.173  | 0.189  | 0.477               | 0.120 |
-/// | bunny, 69,451 triangles        | 0.257 | 0.248 | 0.210  | 0.241  | 0.778               | 0.124 |
-///
-/// Fitting the grid to the objects rather than to the floor is worth 1.7–3.2×; with it, the textbook λ of a
-/// few cells per primitive is right again: 8 is within 6 % of the best on the sphere scenes and 18 % on the
-/// triangles (where 16 is best), at a ninth of the cells of 64. (The whole-scene grid needed λ = 64 to reach 1.0–1.1 s on the sphereflake.)
+/// Cells per primitive: the textbook few (the heuristic above), which suit a grid fitted to the objects with the
+/// large primitives kept out of the cells (the default); 8 by measurement (BENCHMARKS.md, "The grid's cells per
+/// primitive").
 const DEFAULT_LAMBDA: f64 = 8.0;
 const DEFAULT_LAMBDA_TEXT: &str = "8";
 

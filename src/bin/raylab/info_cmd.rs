@@ -72,6 +72,7 @@ fn info(args: &InfoArgs, o: &mut String) -> Result<(), CmdError> {
     Ok(())
 }
 
+/// The summary of scene `s`, loaded in `secs` seconds.
 fn print_scene(o: &mut String, s: &Scene, secs: f64) {
     let st = &s.settings;
     let area_lights = s.spheres.iter().filter(|o| s.materials[o.material as usize].is_emissive()).count();
@@ -102,6 +103,17 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         out!(o, "  crop:      the {}x{} window at ({}, {})", c.width, c.height, c.x, c.y);
     }
     let view = PhongView::of(s);
+    print_view(o, s, &view);
+    print_materials(o, s, &view);
+    print_emitters(o, s);
+    for w in &view.warnings {
+        out!(o, "  phong view: {w}");
+    }
+}
+
+/// The integrator, the output variables and the camera of `s`.
+fn print_view(o: &mut String, s: &Scene, view: &PhongView) {
+    let st = &s.settings;
     out!(
         o,
         "  integrator: {}; phong background {}, ambient {}",
@@ -125,6 +137,10 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
     if c.aperture_radius > 0.0 {
         out!(o, "  lens:      aperture radius {}, in focus at {}", c.aperture_radius, c.focus_distance);
     }
+}
+
+/// The materials of `s`, each with the Phong terms the report's integrator sees.
+fn print_materials(o: &mut String, s: &Scene, view: &PhongView) {
     out!(o, "  materials: {}", s.materials.len());
     for (i, m) in s.materials.iter().enumerate() {
         let p = &view.mesh_materials[i];
@@ -143,6 +159,10 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
         };
         out!(o, "    {i}: {}{emit} (phong: {kind}, colour {})", m.bsdf.plugin_name(), v3(p.color));
     }
+}
+
+/// The emitters and the participating media of `s`.
+fn print_emitters(o: &mut String, s: &Scene) {
     out!(o, "  emitters: {}", s.emitters.len());
     for e in &s.emitters {
         match e {
@@ -173,8 +193,5 @@ fn print_scene(o: &mut String, s: &Scene, secs: f64) {
                 }
             }
         }
-    }
-    for w in &view.warnings {
-        out!(o, "  phong view: {w}");
     }
 }

@@ -44,41 +44,10 @@ fn scene_of(src: &Source, args: &BenchArgs, defines: &Defines) -> Result<TraceSc
 /// Runs `raylab bench --kernels`.
 pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
     let accels = chosen_accels(args)?;
-    let runs = args.runs.unwrap_or(if args.quick { QUICK.2 } else { 3 });
-    let warmup = args.warmup.unwrap_or(if args.quick { 0 } else { 1 });
-    if !(1..=1000).contains(&runs) {
-        return Err(usage(format!("--runs must be between 1 and 1000, got {runs}")));
-    }
-    if warmup > 100 {
-        return Err(usage(format!("--warmup must be between 0 and 100, got {warmup}")));
-    }
-    for (name, v) in [("--width", args.width), ("--height", args.height)] {
-        if let Some(v) = v
-            && !(1..=8192).contains(&v)
-        {
-            return Err(usage(format!("{name} must be between 1 and 8192, got {v}")));
-        }
-    }
-    if let Some(d) = &args.models_dir {
-        crate::render_cmd::check_models_dir(d)?;
-    }
-    check_outputs(args)?;
+    let (runs, warmup) = check_options(args)?;
     let scene_name = args.scene.clone().unwrap_or_else(|| builtin::DEFAULT_SCENE.to_string());
     let defines = Defines::parse(&args.define).map_err(usage)?;
     builtin::build(&scene_name, &defines).map_err(usage)?;
-    let mut sources = Vec::new();
-    if !args.no_models {
-        let kinds = match args.primitives {
-            PrimitivesArg::Spheres => &[Primitives::Spheres][..],
-            PrimitivesArg::Triangles => &[Primitives::Triangles][..],
-            PrimitivesArg::Both => &[Primitives::Spheres, Primitives::Triangles][..],
-        };
-        for &p in kinds {
-            sources.extend(bench::MODELS.iter().map(|m| Source::Model(m, p)));
-        }
-    }
-    sources.push(Source::Builtin(scene_name.clone()));
-
     let config = KernelConfig { builds: runs, warmup, runs, grouped: true };
     let budget = if args.quick { NONE_BUDGET / 10.0 } else { NONE_BUDGET };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build().map_err(runtime)?;
@@ -97,7 +66,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
         }
     };
     let mut rows: Vec<KernelRow> = Vec::new();
-    for src in &sources {
+    for src in &sources(args, &scene_name) {
         let label = match src {
             Source::Model(name, _) => name.to_string(),
             Source::Builtin(name) if args.define.is_empty() => name.clone(),
@@ -127,8 +96,58 @@ pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
         let text = serde_json::to_string_pretty(&report).map_err(runtime)? + "\n";
         output::write_text(p, &text).map_err(runtime)?;
     }
-    let failed: Vec<String> = rows
-        .iter()
+    let failed = disagreements(&rows);
+    if !failed.is_empty() {
+        return Err(runtime(format!("results differ from the reference structure's: {}", failed.join("; "))));
+    }
+    Ok(())
+}
+
+/// The timed runs and warm-up passes asked for, after checking every option's range and the output paths.
+fn check_options(args: &BenchArgs) -> Result<(usize, usize), CmdError> {
+    let runs = args.runs.unwrap_or(if args.quick { QUICK.2 } else { 3 });
+    let warmup = args.warmup.unwrap_or(if args.quick { 0 } else { 1 });
+    if !(1..=1000).contains(&runs) {
+        return Err(usage(format!("--runs must be between 1 and 1000, got {runs}")));
+    }
+    if warmup > 100 {
+        return Err(usage(format!("--warmup must be between 0 and 100, got {warmup}")));
+    }
+    for (name, v) in [("--width", args.width), ("--height", args.height)] {
+        if let Some(v) = v
+            && !(1..=8192).contains(&v)
+        {
+            return Err(usage(format!("{name} must be between 1 and 8192, got {v}")));
+        }
+    }
+    if let Some(d) = &args.models_dir {
+        crate::render_cmd::check_models_dir(d)?;
+    }
+    check_outputs(args)?;
+    Ok((runs, warmup))
+}
+
+/// What the kernels are measured on: the report's models as the primitives asked for (unless `--no-models`),
+/// then the built-in scene `scene_name`.
+fn sources(args: &BenchArgs, scene_name: &str) -> Vec<Source> {
+    let mut sources = Vec::new();
+    if !args.no_models {
+        let kinds = match args.primitives {
+            PrimitivesArg::Spheres => &[Primitives::Spheres][..],
+            PrimitivesArg::Triangles => &[Primitives::Triangles][..],
+            PrimitivesArg::Both => &[Primitives::Spheres, Primitives::Triangles][..],
+        };
+        for &p in kinds {
+            sources.extend(bench::MODELS.iter().map(|m| Source::Model(m, p)));
+        }
+    }
+    sources.push(Source::Builtin(scene_name.to_string()));
+    sources
+}
+
+/// The row kinds whose answers differed from the reference structure's, one line each.
+fn disagreements(rows: &[KernelRow]) -> Vec<String> {
+    rows.iter()
         .flat_map(|r| r.kinds.iter().map(move |k| (r, k)))
         .filter_map(|(r, k)| {
             let a = k.agreement?;
@@ -143,9 +162,5 @@ pub fn run(args: &BenchArgs) -> Result<(), CmdError> {
                 )
             })
         })
-        .collect();
-    if !failed.is_empty() {
-        return Err(runtime(format!("results differ from the reference structure's: {}", failed.join("; "))));
-    }
-    Ok(())
+        .collect()
 }
