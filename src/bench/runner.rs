@@ -274,8 +274,8 @@ fn timed_builds(
     Ok((rs, Timing::from_runs(runs)))
 }
 
-/// Renders `rs` at `settings` with `integrator`: `warmup` untimed renders with the first options, then `runs` timed ones (at
-/// least one) with the second; returns the last render and the times.
+/// Renders `rs` at `settings` with `integrator`: `warmup` untimed renders with the first options, then `runs`
+/// timed ones (at least one) with the second; returns the last render and the times.
 fn timed_renders(
     (rs, settings): (&RenderScene, &crate::settings::Settings),
     integrator: &PhongIntegrator,

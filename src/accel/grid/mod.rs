@@ -28,9 +28,9 @@
 //! **Robustness.** Cell boundaries computed by the traversal and by the build round differently, and the primitive
 //! tests round too, so every primitive is also listed in the cells within a small margin of its bounds; a hit at
 //! a boundary is then found from either side. Rays from so far away that the rounding relative to the distance
-//! along them (the primitive tests' and the entry point's) exceeds the margin take a thick walk (see `walk.rs`). Axes along which the ray moves by
-//! less than half the margin (zero, tiny or subnormal direction components) keep their cell, so no plane
-//! parameter is ever `0 · ∞`. Primitives whose bounds are not finite (or are empty) are kept in a side list
+//! along them (the primitive tests' and the entry point's) exceeds the margin take a thick walk (see
+//! `walk.rs`). Axes along which the ray moves by less than half the margin (zero, tiny or subnormal direction
+//! components) keep their cell, so no plane parameter is ever `0 · ∞`. Primitives whose bounds are not finite (or are empty) are kept in a side list
 //! that every ray tests, so the answer stays exact whatever the input.
 //!
 //! **Parameters.** `lambda` (cells per primitive, default 8, measured: see `DEFAULT_LAMBDA`), `max_cells`

@@ -24,6 +24,17 @@ pub enum PrimitivesArg {
     Both,
 }
 
+impl PrimitivesArg {
+    /// The forms of the models to measure, in table order.
+    pub fn kinds(self) -> &'static [Primitives] {
+        match self {
+            PrimitivesArg::Spheres => &[Primitives::Spheres],
+            PrimitivesArg::Triangles => &[Primitives::Triangles],
+            PrimitivesArg::Both => &[Primitives::Spheres, Primitives::Triangles],
+        }
+    }
+}
+
 /// Options of `raylab bench`.
 #[derive(Args, Debug, Default)]
 #[command(allow_negative_numbers = true)]
@@ -209,12 +220,7 @@ fn plan(args: &BenchArgs) -> Result<(BenchConfig, Vec<Case>), CmdError> {
 
     let mut cases = Vec::new();
     if !args.no_models {
-        let kinds = match args.primitives {
-            PrimitivesArg::Spheres => &[Primitives::Spheres][..],
-            PrimitivesArg::Triangles => &[Primitives::Triangles][..],
-            PrimitivesArg::Both => &[Primitives::Spheres, Primitives::Triangles][..],
-        };
-        for &p in kinds {
+        for &p in args.primitives.kinds() {
             cases.extend(bench::model_cases(p, args.models_dir.clone()));
         }
     }

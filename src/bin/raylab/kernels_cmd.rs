@@ -1,7 +1,7 @@
 //! `raylab bench --kernels`: every structure's ray kernels on the report's models and a built-in scene, Mrays/s
 //! per standard ray set (see `raylab::bench::kernel_bench`).
 
-use crate::bench_cmd::{BenchArgs, PrimitivesArg, check_outputs, chosen_accels, runtime, usage};
+use crate::bench_cmd::{BenchArgs, check_outputs, chosen_accels, runtime, usage};
 use crate::render_cmd::CmdError;
 use raylab::bench::kernel_bench::{self, KernelRow, NONE_BUDGET};
 use raylab::bench::kernels::{KernelConfig, TraceScene};
@@ -132,12 +132,7 @@ fn check_options(args: &BenchArgs) -> Result<(usize, usize), CmdError> {
 fn sources(args: &BenchArgs, scene_name: &str) -> Vec<Source> {
     let mut sources = Vec::new();
     if !args.no_models {
-        let kinds = match args.primitives {
-            PrimitivesArg::Spheres => &[Primitives::Spheres][..],
-            PrimitivesArg::Triangles => &[Primitives::Triangles][..],
-            PrimitivesArg::Both => &[Primitives::Spheres, Primitives::Triangles][..],
-        };
-        for &p in kinds {
+        for &p in args.primitives.kinds() {
             sources.extend(bench::MODELS.iter().map(|m| Source::Model(m, p)));
         }
     }
